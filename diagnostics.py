@@ -1,0 +1,162 @@
+"""Residual-whiteness diagnostics for evaluation (NumPy, statsmodels, SciPy; not for training).
+
+What a controls researcher checks after fitting a model (MATLAB `resid`, statsmodels): the residual
+autocorrelation with a confidence band, the cross-correlation of residuals with the input, and the
+Ljung-Box Q with its p-value. Plus `plot_acf`, which draws the ACF of one or more models side by side.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from statsmodels.stats.diagnostic import acorr_ljungbox
+from statsmodels.tsa.stattools import acf as _sm_acf
+from statsmodels.tsa.stattools import ccf as _sm_ccf
+
+
+def acf(e, nlags: int = 20, band: str = "white", alpha: float = 0.05):
+    """Sample autocorrelation of a 1-D residual series with a confidence band.
+
+    Formula:
+        rho_k = sum_{t>=k} (e_t - mean)(e_{t-k} - mean) / sum_t (e_t - mean)^2   (statsmodels)
+        band "white":    +- z_{1-alpha/2} / sqrt(N)
+        band "bartlett": +- z_{1-alpha/2} sqrt((1 + 2 sum_{j<k} rho_j^2) / N)
+
+    Args:
+        e: residual series, shape `(N,)`.
+        nlags: largest lag.
+        band: "white" (white-noise null) or "bartlett" (MA(k-1) null, grows with k).
+        alpha: two-sided level.
+
+    Returns:
+        `(rho, band)`: rho is `(nlags + 1,)` with rho[0] = 1; band is `(nlags + 1,)` half-widths.
+    """
+    e = np.asarray(e, dtype=float).ravel()
+    n = e.size
+    if n < nlags + 2:
+        raise ValueError(f"series of length {n} is too short for {nlags} lags")
+    rho = _sm_acf(e, nlags=nlags, adjusted=False, fft=n > 2000)
+    z = stats.norm.ppf(1 - alpha / 2)
+    if band == "white":
+        width = np.full(nlags + 1, z / np.sqrt(n))
+    elif band == "bartlett":
+        cum = np.concatenate([[0.0], np.cumsum(rho[1:] ** 2)])[:-1]
+        width = z * np.sqrt((1 + 2 * cum) / n)
+    else:
+        raise ValueError(f"band must be 'white' or 'bartlett', got {band!r}")
+    width[0] = 0.0
+    return rho, width
+
+
+def ccf(e, u, nlags: int = 20, alpha: float = 0.05):
+    """Cross-correlation of residuals with the input, lags 0..nlags (u leading e).
+
+    Formula:
+        r_eu(k) = corr(e_{t+k}, u_t),  band +- z_{1-alpha/2} / sqrt(N)
+
+    A model that has captured the input-output dynamics leaves residuals uncorrelated with past
+    inputs (MATLAB judges output-error models mainly on this).
+
+    Returns:
+        `(r, band)`, both `(nlags + 1,)`.
+    """
+    e = np.asarray(e, dtype=float).ravel()
+    u = np.asarray(u, dtype=float).ravel()
+    if e.shape != u.shape:
+        raise ValueError(f"e and u must have the same length, got {e.size} and {u.size}")
+    if np.std(u) == 0 or np.std(e) == 0:
+        return np.zeros(nlags + 1), np.full(nlags + 1, np.nan)
+    r = _sm_ccf(e, u, adjusted=False, fft=True)[: nlags + 1]
+    z = stats.norm.ppf(1 - alpha / 2)
+    return r, np.full(nlags + 1, z / np.sqrt(e.size))
+
+
+def ljung_box_test(e, lags: int = 5):
+    """Ljung-Box Q of a 1-D series and its p-value (statsmodels `acorr_ljungbox`).
+
+    Formula:
+        Q = N (N + 2) sum_{k=1..L} rho_k^2 / (N - k),   p = P(chi2_L > Q)
+
+    Returns:
+        `(Q, p)` as floats.
+    """
+    e = np.asarray(e, dtype=float).ravel()
+    out = acorr_ljungbox(e, lags=[lags])
+    return float(out["lb_stat"].iloc[0]), float(out["lb_pvalue"].iloc[0])
+
+
+def chi2_pvalue(q, dof: int):
+    """Upper-tail chi-square p-value, e.g. for a Q computed elsewhere (scipy)."""
+    return stats.chi2.sf(q, dof)
+
+
+def pooled_acf(residuals, nlags: int):
+    """Pooled lag-k correlation across windows (NumPy twin of `losses.autocorrelation`).
+
+    Formula:
+        rho_k = sum_{b,t>=k} r_{b,t} r_{b,t-k} / sum_{b,t} r_{b,t}^2
+
+    Args:
+        residuals: `(batch, n, channels)`.
+
+    Returns:
+        `(nlags + 1, channels)` with rho_0 = 1.
+    """
+    r = np.asarray(residuals, dtype=float)
+    den = np.sum(r**2, axis=(0, 1))
+    den = np.where(den > 0, den, np.inf)
+    out = [np.ones(r.shape[2])]
+    for k in range(1, nlags + 1):
+        out.append(np.sum(r[:, k:] * r[:, :-k], axis=(0, 1)) / den)
+    return np.stack(out)
+
+
+def plot_acf(series: dict, path, title: str = "", nlags: int | None = None, band=None):
+    """Draw residual ACFs of several models side by side, one panel per model, and save a PNG.
+
+    Args:
+        series: `{label: (rho, band)}`; rho and band are `(nlags + 1,)` arrays (lag 0 is drawn
+            but the y-axis is scaled to the other lags, as the paper's figures suppress lag 0).
+        path: where the PNG goes (parent folders are made; written atomically).
+        title: figure title.
+        nlags: draw lags 0..nlags only.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(series)
+    fig, axes = plt.subplots(
+        len(labels), 1, figsize=(7, 2.2 * len(labels)), sharex=True, squeeze=False
+    )
+    ymax = 0.0
+    for ax, label in zip(axes[:, 0], labels):
+        rho, width = (np.asarray(a, dtype=float) for a in series[label])
+        if nlags is not None:
+            rho, width = rho[: nlags + 1], width[: nlags + 1]
+        lags = np.arange(rho.size)
+        ax.vlines(lags[1:], 0, rho[1:], color="C0", lw=2)
+        ax.plot(lags[1:], rho[1:], "o", color="C0", ms=3)
+        ax.fill_between(lags, -width, width, color="C1", alpha=0.25, step="mid", label="95% band")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_ylabel("ACF")
+        ax.set_title(label, fontsize=9, loc="left")
+        finite = np.abs(rho[1:])[np.isfinite(rho[1:])]
+        ymax = max(ymax, float(finite.max()) if finite.size else 0.0, float(np.nanmax(width)))
+    for ax in axes[:, 0]:
+        ax.set_ylim(-1.15 * ymax - 1e-3, 1.15 * ymax + 1e-3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("lag (samples); lag 0 suppressed")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
