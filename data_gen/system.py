@@ -1,0 +1,58 @@
+"""What every system module provides: a `System` record and the shared excitation helpers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+SPLITS = ("train", "val", "test_interp", "test_extrap")
+DEFAULT_SIZES = {"train": 25_000, "val": 10_000, "test_interp": 10_000, "test_extrap": 25_000}
+
+
+@dataclass(frozen=True)
+class System:
+    """A system-identification dataset.
+
+    Attributes:
+        name: registry key.
+        columns: CSV columns, `t` first.
+        inputs: actuation columns (`u`), possibly empty.
+        outputs: measured output columns (the model's states).
+        dt: sampling time in seconds.
+        generate: `generate(split, n, rng, noise=True) -> DataFrame` with `columns`.
+        describe: `describe() -> dict` of parameters, noise and excitation for meta.json.
+        relative: outputs that drift without bound (an encoder angle): windows express them
+            relative to the last observed value.
+        splits: the splits this system has.
+    """
+
+    name: str
+    columns: tuple
+    inputs: tuple
+    outputs: tuple
+    dt: float
+    generate: Callable
+    describe: Callable
+    relative: tuple = ()
+    splits: tuple = field(default=SPLITS)
+
+
+def piecewise_constant(rng, n: int, amplitude: float, hold_min: int, hold_max: int):
+    """Random steps: levels ~ U(-amplitude, amplitude) held for U{hold_min..hold_max} samples."""
+    out = np.empty(n)
+    i = 0
+    while i < n:
+        hold = int(rng.integers(hold_min, hold_max + 1))
+        out[i : i + hold] = rng.uniform(-amplitude, amplitude)
+        i += hold
+    return out
+
+
+def episode_lengths(n: int, episode: int):
+    """Split n samples into episodes of `episode` samples (the last one may be shorter)."""
+    lengths = [episode] * (n // episode)
+    if n % episode:
+        lengths.append(n % episode)
+    return lengths

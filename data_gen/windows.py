@@ -1,0 +1,189 @@
+"""CSV series -> (lookback, look-forward) windows, with normalization fitted on training data only.
+
+A window starting at sample t (the last observed sample) holds:
+
+- inputs: the past `lb` outputs y_{t-lb+1..t} and actuations u_{t-lb+1..t}; with `future_inputs`
+  (the default) `lf` more rows follow, each carrying the actuation u_{t+j-1} that drives the
+  system into y_{t+j}, with the output channels zeroed and a last "observed" flag channel set to 0
+  (1 on the lookback rows). Shape `(lb [+ lf], n_outputs + n_inputs [+ 1])`.
+- targets: y_{t+1..t+lf}, shape `(lf, n_outputs)`.
+
+`future_inputs=False` is the paper-literal reading (eq. 2: past states and past actuation only),
+where the unknown actuation over the horizon dominates multi-step errors (DOMAIN.md section 9).
+Systems without inputs get lookback rows only either way.
+
+Outputs listed as `relative` (an encoder angle that drifts without bound) are expressed relative
+to y_t in both the lookback and the targets; errors on them are unchanged by that offset.
+
+Windows never straddle two episodes: an episode ends wherever `t` does not advance by `dt`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    lb: int = 10
+    lf: int = 10
+    future_inputs: bool = True
+
+
+def segments(t: np.ndarray, dt: float):
+    """Index ranges `[(start, stop), ...]` of contiguous episodes in a time column."""
+    t = np.asarray(t, dtype=float)
+    breaks = np.flatnonzero(np.abs(np.diff(t) - dt) > 1e-6 * max(dt, 1e-12)) + 1
+    edges = np.concatenate([[0], breaks, [t.size]])
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+@dataclass
+class Normalizer:
+    """Per-channel affine scaling fitted on training windows.
+
+    Formula:
+        y_norm = (y - y_mean) / y_std,   u_norm = (u - u_mean) / u_std
+    y statistics come from the training targets (after the relative offset), u statistics from the
+    training actuation series. A constant channel gets std 1.
+    """
+
+    y_mean: np.ndarray
+    y_std: np.ndarray
+    u_mean: np.ndarray
+    u_std: np.ndarray
+
+    @classmethod
+    def fit(cls, raw_y: np.ndarray, u: np.ndarray):
+        y = raw_y.reshape(-1, raw_y.shape[-1])
+        u = u.reshape(-1, u.shape[-1]) if u.size else np.zeros((1, 0))
+        y_std = y.std(axis=0)
+        u_std = u.std(axis=0) if u.shape[1] else np.zeros(0)
+        return cls(
+            y.mean(axis=0), np.where(y_std > 0, y_std, 1.0),
+            u.mean(axis=0) if u.shape[1] else np.zeros(0), np.where(u_std > 0, u_std, 1.0),
+        )
+
+    def to_dict(self) -> dict:
+        return {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, d: dict):
+        return cls(**{k: np.asarray(d[k], dtype=float) for k in ("y_mean", "y_std", "u_mean", "u_std")})
+
+
+@dataclass
+class Windows:
+    """Raw (unnormalized) windows of one split plus what is needed to rebuild series from them."""
+
+    y_hist: np.ndarray  # (N, lb, n_out), relative channels already offset
+    u_hist: np.ndarray  # (N, lb, n_u)
+    u_future: np.ndarray  # (N, lf, n_u): u_{t+j-1}, j = 1..lf
+    y_next: np.ndarray  # (N, lf, n_out), relative channels already offset
+    offset: np.ndarray  # (N, n_out): what was subtracted (y_t on relative channels, else 0)
+    start: np.ndarray  # (N,) row index t of the last observed sample
+    segment: np.ndarray  # (N,) episode number
+
+
+def make_windows(df, inputs, outputs, dt, spec: WindowSpec, relative=(), stride: int = 1) -> Windows:
+    """Cut every full window out of a split's DataFrame (see the module docstring)."""
+    y = df[list(outputs)].to_numpy(dtype=float)
+    u = df[list(inputs)].to_numpy(dtype=float) if inputs else np.zeros((len(df), 0))
+    rel = np.array([c in relative for c in outputs], dtype=bool)
+    lb, lf = spec.lb, spec.lf
+    parts = {k: [] for k in ("y_hist", "u_hist", "u_future", "y_next", "start", "segment")}
+    for seg, (a, b) in enumerate(segments(df["t"].to_numpy(), dt)):
+        starts = np.arange(a + lb - 1, b - lf, stride)
+        if starts.size == 0:
+            continue
+        hist = starts[:, None] + np.arange(-lb + 1, 1)[None, :]
+        fut = starts[:, None] + np.arange(1, lf + 1)[None, :]
+        parts["y_hist"].append(y[hist])
+        parts["u_hist"].append(u[hist])
+        parts["u_future"].append(u[fut - 1])
+        parts["y_next"].append(y[fut])
+        parts["start"].append(starts)
+        parts["segment"].append(np.full(starts.size, seg))
+    if not parts["start"]:
+        raise ValueError(f"no episode is longer than lb + lf = {lb + lf} samples")
+    w = {k: np.concatenate(v) for k, v in parts.items()}
+    offset = np.where(rel[None, :], w["y_hist"][:, -1, :], 0.0)
+    return Windows(
+        y_hist=w["y_hist"] - offset[:, None, :],
+        u_hist=w["u_hist"],
+        u_future=w["u_future"],
+        y_next=w["y_next"] - offset[:, None, :],
+        offset=offset,
+        start=w["start"],
+        segment=w["segment"],
+    )
+
+
+def model_inputs(y_hist, u_hist, u_future, norm: Normalizer, spec: WindowSpec) -> np.ndarray:
+    """Normalized model input `(N, T_in, F)` from raw window parts (see the module docstring)."""
+    yh = (y_hist - norm.y_mean) / norm.y_std
+    n = yh.shape[0]
+    if u_hist.shape[-1] == 0:
+        return yh.astype(np.float32)
+    uh = (u_hist - norm.u_mean) / norm.u_std
+    past = np.concatenate([yh, uh], axis=-1)
+    if not spec.future_inputs:
+        return past.astype(np.float32)
+    uf = (u_future - norm.u_mean) / norm.u_std
+    future = np.concatenate([np.zeros((n, spec.lf, yh.shape[-1])), uf], axis=-1)
+    past = np.concatenate([past, np.ones((n, spec.lb, 1))], axis=-1)
+    future = np.concatenate([future, np.zeros((n, spec.lf, 1))], axis=-1)
+    return np.concatenate([past, future], axis=1).astype(np.float32)
+
+
+def arrays(w: Windows, norm: Normalizer, spec: WindowSpec):
+    """`(X, Y)` normalized float32 arrays for Keras."""
+    x = model_inputs(w.y_hist, w.u_hist, w.u_future, norm, spec)
+    y = ((w.y_next - norm.y_mean) / norm.y_std).astype(np.float32)
+    return x, y
+
+
+def input_shape(n_outputs: int, n_inputs: int, spec: WindowSpec):
+    if n_inputs == 0:
+        return (spec.lb, n_outputs)
+    if not spec.future_inputs:
+        return (spec.lb, n_outputs + n_inputs)
+    return (spec.lb + spec.lf, n_outputs + n_inputs + 1)
+
+
+def free_run(predict, y0, u, norm: Normalizer, spec: WindowSpec, relative_mask, steps: int):
+    """Simulate a model on its own predictions, lf samples per call.
+
+    Args:
+        predict: `f(X) -> Y_norm` for a batch of model inputs.
+        y0: `(lb, n_out)` true outputs that start the simulation.
+        u: `(lb + steps, n_u)` actuation over the run (rows aligned with y0 first).
+        relative_mask: `(n_out,)` booleans for relative channels.
+        steps: samples to simulate after y0.
+
+    Returns:
+        `(steps, n_out)` simulated outputs.
+    """
+    lb, lf = spec.lb, spec.lf
+    hist = np.array(y0, dtype=float)
+    out = []
+    pos = lb - 1  # row of the last known sample in u
+    while len(out) < steps:
+        off = np.where(relative_mask, hist[-1], 0.0)
+        u_hist = u[pos - lb + 1 : pos + 1]
+        u_fut = u[pos : pos + lf]
+        if u_fut.shape[0] < lf:  # past the end: repeat the last actuation
+            pad = np.repeat(u[-1:], lf - u_fut.shape[0], axis=0) if u.shape[1] else u_fut
+            u_fut = np.concatenate([u_fut, pad]) if u.shape[1] else np.zeros((lf, 0))
+        x = model_inputs((hist - off)[None], u_hist[None], u_fut[None], norm, spec)
+        y = np.asarray(predict(x))[0] * norm.y_std + norm.y_mean + off
+        out.extend(y)
+        hist = np.concatenate([hist, y])[-lb:]
+        pos += lf
+    return np.array(out[:steps])
+
+
+def spec_dict(spec: WindowSpec) -> dict:
+    return asdict(spec)

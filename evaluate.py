@@ -1,0 +1,105 @@
+"""Metrics of a trained time-series model on one split, as stored in `metrics.json`.
+
+Everything here is in physical units (targets de-normalized). Per output channel:
+
+- `rmse`: the paper's "average 10 LookForward RMS error": mean over horizon steps j of
+  RMSE_j = sqrt(mean over windows of e_j^2).
+- `rmse_per_step`: RMSE_j for j = 1..lf.
+- `err_std`: standard deviation of all errors (one reading of the paper's "Std" column; the tables
+  show the standard deviation of `rmse` over seeds, the other reading).
+- `sum_autocorr`: the paper's sum AutoCorr, `losses.sum_autocorr` (pooled, sum of |rho_1..5|).
+- `ljb_q`: pooled Ljung-Box Q along the look-forward axis (what the loss minimizes).
+- `acf_lookforward`: pooled rho_0..rho_{lf-1} along the look-forward axis.
+- `onestep`: the 1-step-ahead residual series over time (windows in time order): its ACF up to
+  `ACF_LAGS` with the white-noise band, Ljung-Box Q and p-value (statsmodels, 5 lags) and the
+  cross-correlation with the first input.
+- `rrse_1step`, `rrse_lf`: root relative squared error of the 1-step and lf-step predictions,
+  sqrt(sum e^2 / sum (y - mean y)^2), as SysIdentPy reports it.
+- `free_run`: the model simulated on its own predictions over a long segment (RMSE and RRSE).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import diagnostics
+import losses
+from data_gen.windows import arrays, free_run
+
+ACF_LAGS = 40
+LB_LAGS = 5
+
+
+def _rrse(err, truth):
+    den = np.sum((truth - truth.mean(axis=0)) ** 2, axis=0)
+    return np.sqrt(np.sum(err**2, axis=0) / np.where(den > 0, den, np.nan))
+
+
+def _list(a):
+    return np.round(np.asarray(a, dtype=float), 8).tolist()
+
+
+def evaluate_split(model, w, df, norm, spec, inputs, outputs, relative, lags, free_run_steps,
+                   max_windows=None, batch_size=2048):
+    """Metrics dict for one split (see the module docstring)."""
+    if max_windows is not None and len(w.start) > max_windows:
+        keep = slice(0, max_windows)
+        w = type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
+    x, y_norm = arrays(w, norm, spec)
+    pred_norm = model.predict(x, batch_size=batch_size, verbose=0)
+    truth = w.y_next
+    pred = pred_norm * norm.y_std + norm.y_mean
+    err = truth - pred  # (N, lf, C), physical units
+    per_step = np.sqrt(np.mean(err**2, axis=0))  # (lf, C)
+    out = {
+        "n_windows": int(err.shape[0]),
+        "rmse": _list(per_step.mean(axis=0)),
+        "rmse_norm": _list(np.sqrt(np.mean((y_norm - pred_norm) ** 2, axis=0)).mean(axis=0)),
+        "rmse_per_step": _list(per_step),
+        "err_std": _list(err.reshape(-1, err.shape[-1]).std(axis=0)),
+        "sum_autocorr": _list(np.asarray(losses.sum_autocorr(err, lags))),
+        "ljb_q": _list(np.asarray(losses.ljung_box(err, lags))),
+        "acf_lookforward": _list(diagnostics.pooled_acf(err, err.shape[1] - 1)),
+        "rrse_1step": _list(_rrse(err[:, 0], truth[:, 0] + w.offset)),
+        "rrse_lf": _list(_rrse(err[:, -1], truth[:, -1] + w.offset)),
+    }
+    # The 1-step residual series in time order (windows are cut in order, stride 1).
+    e1 = err[:, 0, :]
+    onestep = {"n": int(e1.shape[0]), "acf": [], "band": [], "lb_q": [], "lb_pvalue": []}
+    nlags = min(ACF_LAGS, e1.shape[0] - 2)
+    for c in range(e1.shape[1]):
+        rho, band = diagnostics.acf(e1[:, c], nlags)
+        q, p = diagnostics.ljung_box_test(e1[:, c], LB_LAGS)
+        onestep["acf"].append(_list(rho))
+        onestep["band"].append(float(band[1]))
+        onestep["lb_q"].append(round(q, 6))
+        onestep["lb_pvalue"].append(float(p))
+    if inputs:
+        u_now = w.u_hist[:, -1, 0]
+        onestep["ccf_u"] = [_list(diagnostics.ccf(e1[:, c], u_now, nlags)[0]) for c in range(e1.shape[1])]
+    out["onestep"] = onestep
+    out["free_run"] = _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, free_run_steps)
+    return out
+
+
+def _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, steps):
+    """Simulate from the first lb samples of the split's first episode."""
+    from data_gen.windows import segments
+
+    dt = float(df["t"].iloc[1] - df["t"].iloc[0])
+    a, b = max(segments(df["t"].to_numpy(), dt), key=lambda s: s[1] - s[0])
+    steps = int(min(steps, b - a - spec.lb))
+    if steps < spec.lf:
+        return {"steps": 0}
+    y = df[list(outputs)].to_numpy(dtype=float)[a : a + spec.lb + steps]
+    u = df[list(inputs)].to_numpy(dtype=float)[a : a + spec.lb + steps] if inputs else np.zeros((spec.lb + steps, 0))
+    rel = np.array([c in relative for c in outputs])
+    sim = free_run(lambda x: model(x, training=False), y[: spec.lb], u, norm, spec, rel, steps)
+    err = y[spec.lb :] - sim
+    finite = bool(np.all(np.isfinite(sim)))
+    return {
+        "steps": steps,
+        "finite": finite,
+        "rmse": _list(np.sqrt(np.mean(err**2, axis=0))) if finite else None,
+        "rrse": _list(_rrse(err, y[spec.lb :])) if finite else None,
+    }

@@ -1,0 +1,287 @@
+"""Tables and figures built only from `metrics.json` files (the training/reporting contract).
+
+    python -m report                      # every system under results/runs
+    python -m report --system pendulum --out results
+
+Writes, per system:
+- `tables/<system>_<split>.md|csv`: the paper's table shape (rows Dense, RNN, 1D-CNN, LSTM and
+  their LJB versions; per state RMSE, Std over seeds, sum AutoCorr), next to the paper's numbers
+  from `paper_tables.csv`;
+- `tables/<system>_paired.md|csv`: MSE vs MSE+LJB paired across seeds (ratio, 95% interval, p);
+- `tables/dc_motor_regularizers_<split>.md` for the dropout / L2 study (paper Tables 7-8);
+- `figures/<system>_acf_lstm.png`: residual ACF of LSTM vs LSTM+LJB with the white-noise band.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from data_gen.io import atomic_write_text
+
+LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
+MODEL_ORDER = ("linear", "dense", "rnn", "cnn", "lstm")
+PAPER_TABLES = {  # (system, split) -> paper table number
+    ("pendulum", "test_interp"): 1,
+    ("pendulum", "test_extrap"): 2,
+    ("double_pendulum", "test_interp"): 3,
+    ("dc_motor", "test_interp"): 4,
+    ("dc_motor", "test_extrap"): 5,
+}
+REGULARIZER_TABLES = {"test_interp": 7, "test_extrap": 8}
+SPLIT_TITLES = {"val": "validation", "test_interp": "interpolating test", "test_extrap": "extrapolating test"}
+PAPER_CSV = Path(__file__).resolve().parent / "results" / "paper_tables.csv"
+
+
+def load_runs(out: Path, system: str | None = None) -> list[dict]:
+    """Every finished run's metrics.json (failed ones included, with status 'failed')."""
+    root = out / "runs"
+    pattern = f"{system}/*/*/seed*/metrics.json" if system else "*/*/*/seed*/metrics.json"
+    runs = []
+    for path in sorted(root.glob(pattern)):
+        m = json.loads(path.read_text())
+        m["path"] = str(path.parent)
+        runs.append(m)
+    return runs
+
+
+def default_ljb_variant(system: str) -> str:
+    from train import DEFAULT_LJB_WEIGHT
+
+    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT[system]:g}"
+
+
+def row_label(model_variant: str, loss_variant: str) -> str:
+    base, *opts = model_variant.split("-")
+    label = LABELS.get(base, base)
+    if opts:
+        label += " [" + "-".join(opts) + "]"
+    if loss_variant.startswith("mse+ljb-scaled"):
+        label += " (LJB-scaled, " + loss_variant.split("-w")[1] + ")"
+    elif loss_variant.startswith("mse+ljb"):
+        label += " (LJB)"
+    return label
+
+
+def summarize(runs, split):
+    """Aggregate ok runs by (model_variant, loss_variant): mean/std over seeds, per state."""
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") == "ok" and split in m["splits"]:
+            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    rows = []
+    for (mv, lv), ms in groups.items():
+        rmse = np.array([m["splits"][split]["rmse"] for m in ms])
+        sac = np.array([m["splits"][split]["sum_autocorr"] for m in ms])
+        fr = [m["splits"][split].get("free_run", {}) for m in ms]
+        fr_rmse = [f["rmse"] for f in fr if f.get("rmse")]
+        row = {"model_variant": mv, "loss_variant": lv, "model": ms[0]["model"], "loss": ms[0]["loss"],
+               "seeds": len(ms), "outputs": ms[0]["outputs"]}
+        for c, name in enumerate(ms[0]["outputs"]):
+            row[f"{name}_rmse"] = rmse[:, c].mean()
+            row[f"{name}_std"] = rmse[:, c].std(ddof=1) if len(ms) > 1 else np.nan
+            row[f"{name}_sumac"] = sac[:, c].mean()
+            row[f"{name}_freerun"] = np.mean([f[c] for f in fr_rmse]) if fr_rmse else np.nan
+        rows.append(row)
+    return rows
+
+
+def _fmt(x):
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "–"
+    return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.2e}"
+
+
+def _sort_key(row):
+    base = row["model_variant"].split("-")[0]
+    return (row["loss"] != "mse", row["loss"], MODEL_ORDER.index(base) if base in MODEL_ORDER else 9,
+            row["model_variant"], row["loss_variant"])
+
+
+def paper_rows(table: int) -> pd.DataFrame:
+    if not PAPER_CSV.is_file():
+        return pd.DataFrame()
+    df = pd.read_csv(PAPER_CSV)
+    return df[df["table"] == table]
+
+
+def _paper_markdown(table: int, n_states: int) -> str:
+    df = paper_rows(table)
+    if df.empty:
+        return ""
+    lines = [f"Paper, Table {table} (published numbers, for comparison only):", ""]
+    header = "| Model | " + " | ".join(f"S{s} RMSE | S{s} Std | S{s} ΣAC" for s in range(n_states)) + " |"
+    lines += [header, "|" + "---|" * (1 + 3 * n_states)]
+    for (model, loss, reg), g in df.groupby(["model", "loss", "regularizer"], sort=False):
+        name = model + ("" if reg == "none" else f" [{reg}]") + (" (LJB)" if loss != "mse" else "")
+        vals = []
+        for s in range(n_states):
+            for metric in ("rmse", "std", "sum_autocorr"):
+                v = g[(g["state"] == f"state-{s}") & (g["metric"] == metric)]["value"]
+                vals.append(str(v.iloc[0]) if len(v) else "–")
+        lines.append(f"| {name} | " + " | ".join(vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
+    lines = [f"# {title}", "", f"Built by `{command}` from the runs' metrics.json files.",
+             "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
+             "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
+             "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
+             "free-run: RMSE of the model simulated on its own predictions.", ""]
+    header = "| Model | seeds | " + " | ".join(
+        f"{o} RMSE | {o} Std | {o} ΣAC | {o} free-run" for o in outputs) + " |"
+    lines += [header, "|" + "---|" * (2 + 4 * len(outputs))]
+    for r in sorted(rows, key=_sort_key):
+        vals = []
+        for o in outputs:
+            vals += [_fmt(r[f"{o}_rmse"]), _fmt(r[f"{o}_std"]), _fmt(r[f"{o}_sumac"]), _fmt(r[f"{o}_freerun"])]
+        lines.append(f"| {row_label(r['model_variant'], r['loss_variant'])} | {r['seeds']} | " + " | ".join(vals) + " |")
+    lines.append("")
+    if paper_table:
+        lines.append(_paper_markdown(paper_table, len(outputs)))
+    return "\n".join(lines)
+
+
+def paired(runs, split, ljb_variant, metric="rmse"):
+    """MSE vs LJB per model, paired by seed: ratio LJB/MSE of the channel-mean metric."""
+    by = defaultdict(dict)
+    for m in runs:
+        if m.get("status") == "ok" and split in m["splits"]:
+            by[(m["model_variant"], m["loss_variant"])][m["seed"]] = float(np.mean(m["splits"][split][metric]))
+    out = []
+    for (mv, lv), seeds in sorted(by.items()):
+        if lv != "mse" or (mv, ljb_variant) not in by:
+            continue
+        other = by[(mv, ljb_variant)]
+        common = sorted(set(seeds) & set(other))
+        if not common:
+            continue
+        a = np.array([seeds[s] for s in common])
+        b = np.array([other[s] for s in common])
+        ratio = b / a
+        n = len(common)
+        if n > 1:
+            half = stats.t.ppf(0.975, n - 1) * ratio.std(ddof=1) / np.sqrt(n)
+            p = float(stats.ttest_rel(b, a).pvalue) if np.any(a != b) else 1.0
+        else:
+            half, p = np.nan, np.nan
+        out.append({"model_variant": mv, "split": split, "metric": metric, "pairs": n,
+                    "mse_mean": a.mean(), "ljb_mean": b.mean(), "ratio_mean": ratio.mean(),
+                    "ratio_lo": ratio.mean() - half, "ratio_hi": ratio.mean() + half, "p_paired_t": p,
+                    "p_wilcoxon": float(stats.wilcoxon(b, a).pvalue) if n >= 6 and np.any(a != b) else np.nan})
+    return out
+
+
+def _write(path: Path, text: str, written: list):
+    atomic_write_text(path, text)
+    written.append(path)
+
+
+def acf_figure(runs, system, ljb_variant, path: Path):
+    """LSTM vs LSTM+LJB one-step residual ACF on test_interp (lowest seed of each)."""
+    import diagnostics
+
+    pick = {}
+    for m in sorted(runs, key=lambda m: m["seed"]):
+        if m.get("status") == "ok" and m["model_variant"] == "lstm" and m["loss_variant"] in ("mse", ljb_variant):
+            pick.setdefault(m["loss_variant"], m)
+    if len(pick) < 2:
+        return None
+    series = {}
+    for lv in ("mse", ljb_variant):
+        m = pick[lv]
+        one = m["splits"]["test_interp"]["onestep"]
+        for c, name in enumerate(m["outputs"]):
+            rho = np.array(one["acf"][c])
+            band = np.full(rho.size, one["band"][c])
+            band[0] = 0
+            label = f"LSTM {'MSE' if lv == 'mse' else 'MSE+LJB (' + lv.split('-w')[1] + ')'} · {name} · " \
+                    f"Ljung-Box p = {one['lb_pvalue'][c]:.2g} (seed {m['seed']})"
+            series[label] = (rho, band)
+    return diagnostics.plot_acf(series, path, title=f"{system}: 1-step residual ACF, interpolating test set")
+
+
+def build(out: Path, systems=None, command=None) -> list:
+    """Write every table and figure for the given systems (default: all with runs)."""
+    out = Path(out)
+    command = command or "python -m report --out " + str(out)
+    if systems is None:
+        systems = sorted(p.name for p in (out / "runs").glob("*") if p.is_dir())
+    written = []
+    for system in systems:
+        runs = load_runs(out, system)
+        ok = [m for m in runs if m.get("status") == "ok"]
+        if not ok:
+            continue
+        ljb = default_ljb_variant(system)
+        main_runs = [m for m in ok if m["loss_variant"] in ("mse", ljb) or m["loss"] == "mse+ljb-scaled"]
+        plain = [m for m in main_runs if "-" not in m["model_variant"]]
+        outputs = ok[0]["outputs"]
+        all_pairs = []
+        for split in ok[0]["splits"]:
+            rows = summarize(plain, split)
+            if not rows:
+                continue
+            table = PAPER_TABLES.get((system, split))
+            title = f"{system}: {SPLIT_TITLES.get(split, split)} set" + (f" (paper Table {table})" if table else "")
+            stem = out / "tables" / f"{system}_{split}"
+            _write(stem.with_suffix(".md"), table_markdown(rows, outputs, title, command, table), written)
+            _write(stem.with_suffix(".csv"), pd.DataFrame(rows).drop(columns="outputs").to_csv(index=False), written)
+            for metric in ("rmse", "sum_autocorr"):
+                all_pairs += paired(plain, split, ljb, metric)
+            if system == "dc_motor" and split in REGULARIZER_TABLES:
+                reg = [m for m in main_runs if m["model"] == "lstm" and m["loss"] != "mse+ljb-scaled"]
+                reg_rows = summarize(reg, split)
+                if any("-" in r["model_variant"] for r in reg_rows):
+                    t = REGULARIZER_TABLES[split]
+                    _write(out / "tables" / f"dc_motor_regularizers_{split}.md",
+                           table_markdown(reg_rows, outputs, f"dc_motor: LSTM with dropout / L2, "
+                                          f"{SPLIT_TITLES[split]} set (paper Table {t})", command, t), written)
+        if all_pairs:
+            df = pd.DataFrame(all_pairs)
+            _write(out / "tables" / f"{system}_paired.csv", df.to_csv(index=False), written)
+            lines = [f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed", "",
+                     f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
+                     "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
+                     "signed-rank needs >= 6 pairs).", "",
+                     "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
+                     "|---|---|---|---|---|---|---|---|---|---|"]
+            for r in all_pairs:
+                lines.append(f"| {LABELS.get(r['model_variant'], r['model_variant'])} | {r['split']} | {r['metric']} | "
+                             f"{r['pairs']} | {_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
+                             f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | {_fmt(r['p_wilcoxon'])} |")
+            _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
+        fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_acf_lstm.png")
+        if fig:
+            written.append(fig)
+        failed = [m for m in runs if m.get("status") != "ok"]
+        if failed:
+            lines = [f"# {system}: failed runs", ""] + [f"- {m['path']}: {m.get('reason')}" for m in failed]
+            _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
+    return written
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m report", description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="results", help="results root holding runs/")
+    p.add_argument("--system", action="append", help="only this system (repeatable)")
+    a = p.parse_args(argv)
+    if not (Path(a.out) / "runs").is_dir():
+        print(f"report: error: {a.out}/runs not found; train first (python train.py)", file=sys.stderr)
+        return 2
+    cmd = "python -m report --out " + a.out + "".join(f" --system {s}" for s in a.system or [])
+    for path in build(Path(a.out), a.system, cmd):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

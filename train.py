@@ -1,0 +1,467 @@
+"""Train and evaluate the paper's models with MSE and MSE + LJB, then write the system's tables.
+
+    python train.py --system pendulum --loss mse+ljb            # 4 families x {MSE, MSE+LJB}
+    python train.py --system dc_motor --model lstm --dropout 0.1 --recurrent-dropout 0.25
+    python train.py --help
+
+Each run writes `<out>/runs/<system>/<model>/<loss>/seed<k>/` with config.json, history.csv,
+metrics.json, model.keras and normalization.json. A run is built in `seed<k>.partial/` and renamed
+when complete; a finished run is skipped when run again, an interrupted one resumes from its last
+epoch (Keras BackupAndRestore), and a run whose loss became NaN is kept, marked failed.
+
+This is the one place that joins systems, models and losses (through `SYSTEMS`, `MODELS`,
+`get_loss`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import numpy as np  # noqa: E402
+
+from data_gen import SIMULATED, SYSTEMS, DataError, generate_dataset, load_splits  # noqa: E402
+from data_gen.io import write_csv, write_json  # noqa: E402
+from data_gen.windows import Normalizer, WindowSpec, arrays, input_shape, make_windows  # noqa: E402
+
+LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
+MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear")
+PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")
+
+# The paper's learning rates: 0.01 for the simulated pendulums, 0.001 for the DC motor.
+LEARNING_RATE = {"pendulum": 0.01, "double_pendulum": 0.01, "dc_motor": 0.001, "dc_generator": 0.001}
+# Default LJB weight lambda per system. Q is scale-free while the MSE of normalized targets is
+# small, so lambda decides everything; these values were chosen on the validation split only, by
+# `python sweep_weight.py` (results/tables/<system>_ljb_weight.md): the largest weight on the grid
+# whose validation RMSE stays within 10% of the MSE model's (see README, "Choosing the LJB weight").
+DEFAULT_LJB_WEIGHT = {"pendulum": 1e-3, "double_pendulum": 1e-3, "dc_motor": 1e-3, "dc_generator": 1e-3}
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How long to train. `paper` is the paper's recipe; the others are shorter for CPUs."""
+
+    epochs: int
+    es_patience: int  # EarlyStopping patience (epochs), best weights restored
+    lr_patience: int  # ReduceLROnPlateau patience (epochs), factor 0.5
+    seeds: str
+    train_stride: int = 1  # use every k-th training window (1 = all)
+    max_train_windows: int | None = None
+    max_eval_windows: int | None = None
+    free_run_steps: int = 500
+
+
+PROFILES = {
+    # Seconds, for tests: a few hundred windows, two epochs.
+    "smoke": Profile(epochs=2, es_patience=2, lr_patience=1, seeds="0", max_train_windows=256,
+                     max_eval_windows=256, free_run_steps=40),
+    # About 15-25 minutes per system on 2 CPU cores for 4 models x 2 losses x 2 seeds: every other
+    # training window, at most 15 epochs.
+    "quick": Profile(epochs=15, es_patience=5, lr_patience=3, seeds="0-1", train_stride=2),
+    # The paper: up to 1000 epochs, plateau halving after 10, early stopping after 30, 10 seeds.
+    "paper": Profile(epochs=1000, es_patience=30, lr_patience=10, seeds="0-9"),
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    system: str = "pendulum"
+    models: tuple = PAPER_MODELS
+    losses: tuple = ("mse", "mse+ljb")
+    ljb_weight: float | None = None  # None: DEFAULT_LJB_WEIGHT[system]
+    lags: int = 5
+    estimator: str = "pooled"
+    dropout: float = 0.0
+    recurrent_dropout: float = 0.0
+    l2: float = 0.0
+    seeds: tuple = (0, 1)
+    profile: str = "quick"
+    data_dir: str | None = None
+    out: str = "results"
+    lb: int = 10
+    lf: int = 10
+    future_inputs: bool = True
+    lr: float | None = None  # None: LEARNING_RATE[system]
+    batch_size: int = 512
+    epochs: int | None = None  # None: the profile's
+    jit_compile: bool = False
+    report: bool = True
+    verbose: int = 1
+    argv: tuple = field(default=(), compare=False)
+
+    @property
+    def weight(self) -> float:
+        return DEFAULT_LJB_WEIGHT[self.system] if self.ljb_weight is None else self.ljb_weight
+
+    @property
+    def learning_rate(self) -> float:
+        return LEARNING_RATE[self.system] if self.lr is None else self.lr
+
+    @property
+    def spec(self) -> WindowSpec:
+        return WindowSpec(self.lb, self.lf, self.future_inputs)
+
+    @property
+    def data_path(self) -> Path | None:
+        if self.system == "dc_generator":
+            return Path(self.data_dir) if self.data_dir else None
+        return Path(self.data_dir or Path("data") / self.system)
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported in one line, exit code 2."""
+
+
+def parse_seeds(text: str) -> tuple:
+    """'0-9' -> (0..9), '0,3,5' -> (0, 3, 5), '2' -> (2,)."""
+    seeds = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                a, b = part.split("-")
+                seeds.extend(range(int(a), int(b) + 1))
+            else:
+                seeds.append(int(part))
+    except ValueError:
+        raise UsageError(f"--seeds: cannot read {text!r}; use e.g. 0-9 or 0,3,5") from None
+    if not seeds or min(seeds) < 0:
+        raise UsageError(f"--seeds: {text!r} gives no non-negative seed")
+    return tuple(dict.fromkeys(seeds))
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints the usage block otherwise)
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="train.py",
+        description="Train the paper's models with MSE and MSE+LJB on one system, evaluate them "
+        "on the interpolating and extrapolating test sets, and write the tables.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--system", default="pendulum", choices=list(SYSTEMS),
+                   help="dataset; simulated ones are generated into --data-dir on first use")
+    p.add_argument("--model", default="all",
+                   help=f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}); "
+                   f"one of {','.join(MODEL_NAMES)}")
+    p.add_argument("--loss", default="mse,mse+ljb",
+                   help=f"loss or comma list of {','.join(LOSS_NAMES)}. mse+ljb is the paper's "
+                   "MSE + lambda*LJB; mse+ljb-scaled is MSE*(1 + lambda*LJB). An LJB loss given "
+                   "alone also trains its MSE baseline (see --no-baseline)")
+    p.add_argument("--no-baseline", action="store_true",
+                   help="with an LJB loss, do not also train the MSE baseline")
+    p.add_argument("--ljb-weight", type=float, default=None,
+                   help="lambda, the weight of the LJB term (default: per system, chosen on "
+                   f"validation data: {DEFAULT_LJB_WEIGHT})")
+    p.add_argument("--lags", type=int, default=5, help="Ljung-Box lags L (must be < --lf)")
+    p.add_argument("--estimator", default="pooled", choices=["pooled", "window"],
+                   help="autocorrelation estimator of the LJB term (pooled: the paper's eq. 5)")
+    p.add_argument("--dropout", type=float, default=0.0,
+                   help="input dropout (recurrent models) or Dropout rate after each hidden layer; "
+                   "the paper's regularizer study uses 0.1")
+    p.add_argument("--recurrent-dropout", type=float, default=0.0,
+                   help="recurrent dropout of RNN/LSTM layers; the paper uses 0.25")
+    p.add_argument("--l2", type=float, default=0.0, help="L2 weight decay; the paper uses 0.001")
+    p.add_argument("--seeds", default=None, help="seeds, e.g. 0-9 or 0,3 (default: the profile's)")
+    p.add_argument("--profile", default="quick", choices=list(PROFILES),
+                   help="smoke: seconds, for tests; quick: minutes per run on a CPU; paper: the "
+                   "paper's recipe (1000 epochs, patience 30/10, 10 seeds)")
+    p.add_argument("--data-dir", default=None,
+                   help="dataset folder (default data/<system>; for dc_generator the folder with "
+                   "x_cc.csv and y_cc.csv, default ../shared/data/dc_generator)")
+    p.add_argument("--out", default="results", help="results root: runs/, tables/, figures/")
+    p.add_argument("--lb", type=int, default=10, help="lookback window (samples)")
+    p.add_argument("--lf", type=int, default=10, help="look-forward window (samples)")
+    p.add_argument("--no-future-inputs", action="store_true",
+                   help="paper-literal inputs: past outputs and actuation only, not the actuation "
+                   "over the look-forward horizon")
+    p.add_argument("--lr", type=float, default=None,
+                   help=f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})")
+    p.add_argument("--batch-size", type=int, default=512, help="mini-batch size (the paper: 512)")
+    p.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the profile's)")
+    p.add_argument("--jit-compile", action="store_true",
+                   help="XLA-compile the training step (slower on CPU here, see benchmarks/)")
+    p.add_argument("--no-report", action="store_true", help="skip writing tables and plots")
+    p.add_argument("--quiet", action="store_true", help="no per-epoch progress bars")
+    return p
+
+
+def _split_list(text, allowed, flag):
+    items = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
+    bad = [s for s in items if s not in allowed]
+    if bad or not items:
+        raise UsageError(f"{flag}: unknown {bad[0] if bad else 'empty'!r}; choose from {', '.join(allowed)}")
+    return items
+
+
+def parse_args(argv=None) -> Config:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    a = build_parser().parse_args(argv)
+    models = PAPER_MODELS if a.model == "all" else _split_list(a.model, MODEL_NAMES, "--model")
+    loss_list = _split_list(a.loss, LOSS_NAMES, "--loss")
+    if not a.no_baseline and "mse" not in loss_list:
+        loss_list = ("mse",) + loss_list
+    if a.ljb_weight is not None and not (a.ljb_weight >= 0 and np.isfinite(a.ljb_weight)):
+        raise UsageError(f"--ljb-weight must be a finite number >= 0, got {a.ljb_weight}")
+    for name in ("lb", "lf", "batch_size"):
+        if getattr(a, name) < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 1")
+    if a.epochs is not None and a.epochs < 1:
+        raise UsageError("--epochs must be >= 1")
+    if not 1 <= a.lags < a.lf:
+        raise UsageError(f"--lags must be between 1 and --lf - 1 = {a.lf - 1}, got {a.lags}")
+    for name in ("dropout", "recurrent_dropout"):
+        if not 0 <= getattr(a, name) < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be in [0, 1)")
+    if a.l2 < 0:
+        raise UsageError("--l2 must be >= 0")
+    if a.lr is not None and not a.lr > 0:
+        raise UsageError("--lr must be > 0")
+    profile = PROFILES[a.profile]
+    return Config(
+        system=a.system, models=models, losses=loss_list, ljb_weight=a.ljb_weight, lags=a.lags,
+        estimator=a.estimator, dropout=a.dropout, recurrent_dropout=a.recurrent_dropout, l2=a.l2,
+        seeds=parse_seeds(a.seeds or profile.seeds), profile=a.profile, data_dir=a.data_dir,
+        out=a.out, lb=a.lb, lf=a.lf, future_inputs=not a.no_future_inputs, lr=a.lr,
+        batch_size=a.batch_size, epochs=a.epochs, jit_compile=a.jit_compile,
+        report=not a.no_report, verbose=0 if a.quiet else 1, argv=tuple(argv),
+    )
+
+
+# ---- naming -------------------------------------------------------------------------------------
+
+
+def model_variant(cfg: Config, model: str) -> str:
+    """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
+    name = model
+    if cfg.dropout or cfg.recurrent_dropout:
+        name += f"-do{cfg.dropout:g}" + (f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else "")
+    if cfg.l2:
+        name += f"-l2{cfg.l2:g}"
+    if (cfg.lb, cfg.lf) != (10, 10):
+        name += f"-lb{cfg.lb}-lf{cfg.lf}"
+    if not cfg.future_inputs and SYSTEMS[cfg.system].inputs:
+        name += "-pastinputs"
+    return name
+
+
+def loss_variant(cfg: Config, loss: str) -> str:
+    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001'."""
+    if loss == "mse":
+        return "mse"
+    name = f"{loss}-w{cfg.weight:g}"
+    if cfg.lags != 5:
+        name += f"-L{cfg.lags}"
+    if cfg.estimator != "pooled":
+        name += f"-{cfg.estimator}"
+    return name
+
+
+def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
+    return Path(cfg.out) / "runs" / cfg.system / model_variant(cfg, model) / loss_variant(cfg, loss) / f"seed{seed}"
+
+
+# ---- data ---------------------------------------------------------------------------------------
+
+
+def ensure_data(cfg: Config) -> dict:
+    """Load the system's splits, generating a simulated dataset on first use (never overwriting)."""
+    path = cfg.data_path
+    if cfg.system in SIMULATED and not path.exists():
+        print(f"generating {path}/ (first use; python -m data_gen --system {cfg.system})", flush=True)
+        generate_dataset(cfg.system, path, seed=0, progress=cfg.verbose > 0)
+    return load_splits(cfg.system, path)
+
+
+def prepare(cfg: Config, frames: dict):
+    """Windows per split, the normalizer (training data only) and Keras arrays."""
+    spec_sys = SYSTEMS[cfg.system]
+    profile = PROFILES[cfg.profile]
+    windows = {}
+    for split, df in frames.items():
+        try:
+            windows[split] = make_windows(
+                df, spec_sys.inputs, spec_sys.outputs, spec_sys.dt, cfg.spec, spec_sys.relative
+            )
+        except ValueError as exc:
+            raise DataError(f"{split}: {exc}") from None
+    train = windows["train"]
+    u_train = frames["train"][list(spec_sys.inputs)].to_numpy(float) if spec_sys.inputs else np.zeros((1, 0))
+    norm = Normalizer.fit(train.y_next, u_train)
+    x, y = arrays(train, norm, cfg.spec)
+    x, y = x[:: profile.train_stride], y[:: profile.train_stride]
+    if profile.max_train_windows:
+        x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
+    xv, yv = arrays(windows["val"], norm, cfg.spec)
+    if profile.max_eval_windows:
+        xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
+    return windows, norm, (x, y), (xv, yv)
+
+
+# ---- one run ------------------------------------------------------------------------------------
+
+
+def _set_seed(seed: int):
+    import keras
+
+    keras.utils.set_random_seed(seed)
+    if keras.backend.backend() == "tensorflow":
+        import tensorflow as tf
+
+        tf.config.experimental.enable_op_determinism()
+        tf.get_logger().setLevel("ERROR")  # no retracing chatter from evaluation
+
+
+def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> dict:
+    d = asdict(cfg)
+    d.update(models=None, losses=None, seeds=None, argv=list(cfg.argv))
+    d.update(model=model, loss=loss, seed=seed, ljb_weight=cfg.weight if loss != "mse" else 0.0,
+             learning_rate=cfg.learning_rate, profile_settings=asdict(PROFILES[cfg.profile]),
+             model_variant=model_variant(cfg, model), loss_variant=loss_variant(cfg, loss),
+             n_train_windows=n_train, command="python train.py " + " ".join(cfg.argv))
+    return d
+
+
+def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> dict:
+    """Train, evaluate and save one run; returns its metrics (skips a finished run)."""
+    import keras
+
+    import evaluate
+    import losses as losses_mod
+    from models import MODELS, ModelConfig
+
+    final = run_dir(cfg, model_name, loss_name, seed)
+    if (final / "metrics.json").is_file():
+        metrics = json.loads((final / "metrics.json").read_text())
+        if metrics.get("status") == "ok":
+            print(f"skip   {final} (finished)", flush=True)
+            return metrics
+        shutil.rmtree(final)  # a failed run is retried
+    frames, windows, norm, (x, y), (xv, yv) = data
+    partial = final.with_name(final.name + ".partial")
+    partial.mkdir(parents=True, exist_ok=True)
+    resumed = (partial / "backup").exists()
+    profile = PROFILES[cfg.profile]
+    write_json(_run_config(cfg, model_name, loss_name, seed, len(x)), partial / "config.json")
+    write_json(norm.to_dict(), partial / "normalization.json")
+
+    _set_seed(seed)
+    sys_spec = SYSTEMS[cfg.system]
+    mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
+    model = MODELS[model_name](mcfg, x.shape[1:], y.shape[1:])
+    loss = losses_mod.get_loss(loss_name, cfg.weight, cfg.lags, cfg.estimator)
+    model.compile(keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"],
+                  jit_compile=cfg.jit_compile)
+    callbacks = [
+        keras.callbacks.BackupAndRestore(str(partial / "backup")),
+        keras.callbacks.CSVLogger(str(partial / "history.csv"), append=resumed),
+        keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5, patience=profile.lr_patience),
+        keras.callbacks.EarlyStopping("val_loss", patience=profile.es_patience, restore_best_weights=True),
+        keras.callbacks.TerminateOnNaN(),
+    ]
+    epochs = cfg.epochs or profile.epochs
+    start = time.perf_counter()
+    hist = model.fit(x, y, validation_data=(xv, yv), batch_size=cfg.batch_size, epochs=epochs,
+                     callbacks=callbacks, verbose=cfg.verbose, shuffle=True)
+    seconds = time.perf_counter() - start
+    losses_seen = np.asarray(hist.history.get("loss", [np.nan]), dtype=float)
+    base = {"system": cfg.system, "model": model_name, "loss": loss_name, "seed": seed,
+            "model_variant": model_variant(cfg, model_name), "loss_variant": loss_variant(cfg, loss_name),
+            "ljb_weight": cfg.weight if loss_name != "mse" else 0.0, "profile": cfg.profile,
+            "outputs": list(sys_spec.outputs), "train_seconds": round(seconds, 2),
+            "epochs_run": int(len(losses_seen)), "resumed": resumed}
+    if not np.all(np.isfinite(losses_seen)):
+        metrics = {**base, "status": "failed", "reason": f"loss became NaN/inf at epoch {len(losses_seen)}"}
+        write_json(metrics, partial / "metrics.json")
+        shutil.rmtree(partial / "backup", ignore_errors=True)
+        _publish(partial, final)
+        print(f"FAILED {final}: {metrics['reason']}", flush=True)
+        return metrics
+    val_hist = np.asarray(hist.history.get("val_loss", [np.nan]), dtype=float)
+    metrics = {**base, "status": "ok", "best_epoch": int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
+               "n_params": int(model.count_params()), "splits": {}}
+    for split, w in windows.items():
+        if split == "train":
+            continue
+        metrics["splits"][split] = evaluate.evaluate_split(
+            model, w, frames[split], norm, cfg.spec, sys_spec.inputs, sys_spec.outputs,
+            sys_spec.relative, cfg.lags, profile.free_run_steps, profile.max_eval_windows)
+    model.save(partial / "model.keras")
+    write_json(metrics, partial / "metrics.json")
+    shutil.rmtree(partial / "backup", ignore_errors=True)
+    _publish(partial, final)
+    _summary(final, metrics)
+    return metrics
+
+
+def _publish(partial: Path, final: Path):
+    if final.exists():
+        shutil.rmtree(final)
+    partial.rename(final)
+
+
+def _summary(final: Path, m: dict):
+    parts = [f"done   {final}  {m['epochs_run']} ep {m['train_seconds']:.0f}s"]
+    for split in ("test_interp", "test_extrap"):
+        if split in m["splits"]:
+            s = m["splits"][split]
+            parts.append(f"{split} rmse={np.mean(s['rmse']):.4g} sumAC={np.mean(s['sum_autocorr']):.3f}")
+    print("  ".join(parts), flush=True)
+
+
+def _check_writable(out: Path):
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"--out {out}: not writable ({exc.strerror or exc})") from None
+
+
+def run(cfg: Config) -> list:
+    """Every (model, loss, seed) of the config, then the system's report."""
+    _check_writable(Path(cfg.out))
+    frames = ensure_data(cfg)
+    windows, norm, train_xy, val_xy = prepare(cfg, frames)
+    data = (frames, windows, norm, train_xy, val_xy)
+    results = []
+    jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]
+    for i, (model, loss, seed) in enumerate(jobs, 1):
+        print(f"[{i}/{len(jobs)}] {cfg.system} {model} {loss_variant(cfg, loss)} seed {seed}", flush=True)
+        results.append(train_one(cfg, model, loss, seed, data))
+    if cfg.report:
+        import report
+
+        written = report.build(Path(cfg.out), systems=[cfg.system])
+        for path in written:
+            print(f"wrote  {path}")
+    return results
+
+
+def main(argv=None) -> int:
+    try:
+        cfg = parse_args(argv)
+        run(cfg)
+    except (UsageError, DataError) as exc:
+        print(f"train.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("train.py: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
