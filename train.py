@@ -92,6 +92,8 @@ class Config:
     lr: float | None = None  # None: LEARNING_RATE[system]
     batch_size: int = 512
     epochs: int | None = None  # None: the profile's
+    es_patience: int | None = None  # None: the profile's
+    lr_patience: int | None = None  # None: the profile's
     jit_compile: bool = False
     report: bool = True
     verbose: int = 1
@@ -190,6 +192,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})")
     p.add_argument("--batch-size", type=int, default=512, help="mini-batch size (the paper: 512)")
     p.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the profile's)")
+    p.add_argument("--es-patience", type=int, default=None,
+                   help="EarlyStopping patience in epochs (default: the profile's; paper 30)")
+    p.add_argument("--lr-patience", type=int, default=None,
+                   help="ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)")
     p.add_argument("--jit-compile", action="store_true",
                    help="XLA-compile the training step (slower on CPU here, see benchmarks/)")
     p.add_argument("--no-report", action="store_true", help="skip writing tables and plots")
@@ -217,8 +223,9 @@ def parse_args(argv=None) -> Config:
     for name in ("lb", "lf", "batch_size"):
         if getattr(a, name) < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 1")
-    if a.epochs is not None and a.epochs < 1:
-        raise UsageError("--epochs must be >= 1")
+    for name in ("epochs", "es_patience", "lr_patience"):
+        if getattr(a, name) is not None and getattr(a, name) < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 1")
     if not 1 <= a.lags < a.lf:
         raise UsageError(f"--lags must be between 1 and --lf - 1 = {a.lf - 1}, got {a.lags}")
     for name in ("dropout", "recurrent_dropout"):
@@ -234,7 +241,8 @@ def parse_args(argv=None) -> Config:
         estimator=a.estimator, dropout=a.dropout, recurrent_dropout=a.recurrent_dropout, l2=a.l2,
         seeds=parse_seeds(a.seeds or profile.seeds), profile=a.profile, data_dir=a.data_dir,
         out=a.out, lb=a.lb, lf=a.lf, future_inputs=not a.no_future_inputs, lr=a.lr,
-        batch_size=a.batch_size, epochs=a.epochs, jit_compile=a.jit_compile,
+        batch_size=a.batch_size, epochs=a.epochs, es_patience=a.es_patience,
+        lr_patience=a.lr_patience, jit_compile=a.jit_compile,
         report=not a.no_report, verbose=0 if a.quiet else 1, argv=tuple(argv),
     )
 
@@ -366,8 +374,10 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     callbacks = [
         keras.callbacks.BackupAndRestore(str(partial / "backup")),
         keras.callbacks.CSVLogger(str(partial / "history.csv"), append=resumed),
-        keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5, patience=profile.lr_patience),
-        keras.callbacks.EarlyStopping("val_loss", patience=profile.es_patience, restore_best_weights=True),
+        keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5,
+                                          patience=cfg.lr_patience or profile.lr_patience),
+        keras.callbacks.EarlyStopping("val_loss", patience=cfg.es_patience or profile.es_patience,
+                                      restore_best_weights=True),
         keras.callbacks.TerminateOnNaN(),
     ]
     epochs = cfg.epochs or profile.epochs

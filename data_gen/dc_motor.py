@@ -46,9 +46,10 @@ PARAMS = {
 DT = 0.01  # sampling time, s
 SUBSTEPS = 20  # RK4 steps of 5e-4 s per sample (h*158 rad/s = 0.08; h*1000 /s friction = 0.5)
 EPISODE = 500  # samples per episode (5 s); episodes run in parallel
-# Duty held for a number of samples: exactly 10 (10 Hz PWM updates) when interpolating, 1..10
-# samples (10..100 Hz) for the extrapolating set, as in the paper.
-HOLD = {"interp": (10, 10), "extrap": (1, 10)}
+# Duty held for a number of samples: exactly 10 (10 Hz PWM updates) when interpolating, 1..3
+# samples (33..100 Hz, 50 Hz on average) for the extrapolating set: "up to 100 Hz", about the
+# paper's tenfold increase in switching frequency.
+HOLD = {"interp": (10, 10), "extrap": (1, 3)}
 COLUMNS = ("t", "u", "theta", "theta_dot")
 OUTPUTS = ("theta", "theta_dot")
 

@@ -123,9 +123,9 @@ class DoublePendulumEnv(gym.Env):
     ## Observation Space
     | Num | Observation                    | Min  | Max | Unit    |
     |-----|--------------------------------|------|-----|---------|
-    | 0   | theta: link-1 angle from down  | -Inf | Inf | rad     |
-    | 1   | theta_dot: link-1 velocity     | -Inf | Inf | rad/s   |
-    | 2   | theta_ddot: link-1 acceleration| -Inf | Inf | rad/s^2 |
+    | 0   | theta: link-1 angle from down  | -1e4 | 1e4 | rad     |
+    | 1   | theta_dot: link-1 velocity     | -1e3 | 1e3 | rad/s   |
+    | 2   | theta_ddot: link-1 acceleration| -1e5 | 1e5 | rad/s^2 |
     Angles are not wrapped. The full state (t1, t2, w1, w2) is `env.unwrapped.state`.
 
     ## Starting State
@@ -159,7 +159,8 @@ class DoublePendulumEnv(gym.Env):
         self.params = {"m1": m1, "l1": l1, "m2": m2, "l2": l2, "g": g}
         self.dt, self.substeps, self.max_torque = dt, substeps, max_torque
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float32)
+        high = np.array([1e4, 1e3, 1e5], dtype=np.float32)  # generous finite bounds (check_env)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.state = None
 
     def _dsdt(self, state, u=0.0):

@@ -17,6 +17,9 @@ from keras import layers
 HIDDEN_LAYERS = 5
 UNITS = {"dense": 256, "rnn": 50, "lstm": 50, "cnn": 128}
 KERNEL = 2  # 1D-CNN kernel size
+# Keras defaults to 0.99, whose moving statistics need a few hundred steps to catch up; an epoch
+# here is only 25-50 steps of 512, so inference statistics lagged training by several epochs.
+BN_MOMENTUM = 0.9
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ def build_dense(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     x = layers.Flatten()(inputs)
     for i in range(cfg.hidden_layers):
         x = layers.Dense(_units(cfg, "dense"), "relu", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
-        x = layers.BatchNormalization(name=f"bn_{i}")(x)
+        x = layers.BatchNormalization(momentum=BN_MOMENTUM, name=f"bn_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
     return keras.Model(inputs, _head(x, cfg, output_shape), name="dense")
@@ -68,7 +71,7 @@ def build_cnn(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
             _units(cfg, "cnn"), KERNEL, padding="causal", activation="relu",
             kernel_regularizer=_reg(cfg), name=f"conv_{i}",
         )(x)
-        x = layers.BatchNormalization(name=f"bn_{i}")(x)
+        x = layers.BatchNormalization(momentum=BN_MOMENTUM, name=f"bn_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
     x = layers.Flatten()(x)
@@ -89,7 +92,7 @@ def _build_recurrent(cell, name, cfg: ModelConfig, input_shape, output_shape) ->
             recurrent_regularizer=_reg(cfg),
             name=f"{name}_{i}",
         )(x)
-        x = layers.BatchNormalization(name=f"bn_{i}")(x)
+        x = layers.BatchNormalization(momentum=BN_MOMENTUM, name=f"bn_{i}")(x)
     return keras.Model(inputs, _head(x, cfg, output_shape), name=name)
 
 

@@ -1,0 +1,196 @@
+"""Models, the training CLI end to end (smoke profile), resume, determinism and bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import keras
+
+import train
+from data_gen import generate_dataset
+from models import MODELS, ModelConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+SIZES = {"train": 800, "val": 400, "test_interp": 400, "test_extrap": 400}
+
+
+@pytest.fixture(scope="session")
+def pendulum_dir(tmp_path_factory):
+    return generate_dataset("pendulum", tmp_path_factory.mktemp("data") / "pendulum", 0, SIZES)
+
+
+def smoke_args(data_dir, out, *extra):
+    return ["--system", "pendulum", "--profile", "smoke", "--data-dir", str(data_dir),
+            "--out", str(out), "--quiet", *extra]
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_models_build_with_paper_sizes_and_map_shapes(name):
+    model = MODELS[name](ModelConfig(), (20, 5), (10, 3))
+    assert model.output_shape == (None, 10, 3)
+    x = np.random.default_rng(0).standard_normal((4, 20, 5)).astype("float32")
+    assert model(x).shape == (4, 10, 3)
+    bns = [lay for lay in model.layers if isinstance(lay, keras.layers.BatchNormalization)]
+    assert len(bns) == (0 if name == "linear" else 5)
+    hidden = {"dense": keras.layers.Dense, "rnn": keras.layers.SimpleRNN, "cnn": keras.layers.Conv1D,
+              "lstm": keras.layers.LSTM}
+    if name in hidden:
+        layers = [lay for lay in model.layers if type(lay) is hidden[name] and lay.name != "head"]
+        assert len(layers) == 5
+        width = {"dense": "units", "rnn": "units", "lstm": "units", "cnn": "filters"}[name]
+        assert {getattr(lay, width) for lay in layers} == {train_units(name)}
+    # Only the head follows the last BatchNormalization: no normalization on the final layer.
+    assert not isinstance(model.layers[-2], keras.layers.BatchNormalization) or name == "linear"
+
+
+def train_units(name):
+    return {"dense": 256, "rnn": 50, "lstm": 50, "cnn": 128}[name]
+
+
+def test_regularizer_options_reach_the_layers():
+    model = MODELS["lstm"](ModelConfig(dropout=0.1, recurrent_dropout=0.25, l2=1e-3), (10, 4), (10, 2))
+    lstm = [lay for lay in model.layers if isinstance(lay, keras.layers.LSTM)]
+    assert all(lay.dropout == 0.1 and lay.recurrent_dropout == 0.25 for lay in lstm)
+    assert all(lay.kernel_regularizer is not None for lay in lstm)
+    assert len(model.losses) > 0  # L2 penalties are collected
+
+
+def test_smoke_run_writes_a_complete_run_and_a_table(pendulum_dir, tmp_path, capsys):
+    out = tmp_path / "res"
+    assert train.main(smoke_args(pendulum_dir, out, "--model", "dense", "--loss", "mse+ljb")) == 0
+    runs = sorted((out / "runs" / "pendulum" / "dense").glob("*/seed0"))
+    assert [p.parent.name for p in runs] == ["mse", "mse+ljb-w0.001"]
+    for run in runs:
+        assert sorted(p.name for p in run.iterdir()) == [
+            "config.json", "history.csv", "metrics.json", "model.keras", "normalization.json"]
+        m = json.loads((run / "metrics.json").read_text())
+        assert m["status"] == "ok" and set(m["splits"]) == {"val", "test_interp", "test_extrap"}
+        s = m["splits"]["test_extrap"]
+        assert len(s["rmse"]) == 3 and np.all(np.isfinite(s["rmse"]))
+        assert np.array(s["rmse_per_step"]).shape == (10, 3)
+        assert 0 <= min(s["onestep"]["lb_pvalue"]) <= 1
+        cfg = json.loads((run / "config.json").read_text())
+        assert cfg["model"] == "dense" and cfg["batch_size"] == 512
+        model = keras.models.load_model(run / "model.keras")  # no custom_objects needed
+        assert model.output_shape == (None, 10, 3)
+    table = (out / "tables" / "pendulum_test_extrap.md").read_text()
+    assert "| Dense (LJB) |" in table and "Paper, Table 2" in table
+    assert not list(out.rglob("*.partial"))
+    assert "done" in capsys.readouterr().out
+
+
+def test_rerun_skips_finished_runs(pendulum_dir, tmp_path, capsys):
+    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--no-report")
+    assert train.main(args) == 0
+    metrics = tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json"
+    before = metrics.stat().st_mtime_ns
+    capsys.readouterr()
+    assert train.main(args) == 0
+    assert "skip" in capsys.readouterr().out
+    assert metrics.stat().st_mtime_ns == before
+
+
+def test_same_seed_gives_the_same_metrics_on_cpu(pendulum_dir, tmp_path):
+    for name in ("a", "b"):
+        args = smoke_args(pendulum_dir, tmp_path / name, "--model", "lstm", "--loss", "mse+ljb",
+                          "--no-baseline", "--no-report")
+        assert train.main(args) == 0
+    ma, mb = (json.loads(next((tmp_path / n).rglob("metrics.json")).read_text()) for n in "ab")
+    assert ma["splits"] == mb["splits"]
+
+
+def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
+    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--lr", "1e30",
+                      "--epochs", "2", "--no-report")
+    assert train.main(args) == 0
+    m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
+    assert m["status"] == "failed" and "NaN" in m["reason"]
+
+
+def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
+    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--epochs", "400",
+                      "--es-patience", "1000", "--no-report")
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    proc = subprocess.Popen([sys.executable, "train.py", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    history = tmp_path / "runs/pendulum/dense/mse/seed0.partial/history.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if history.exists() and len(history.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(history.read_text().splitlines()) - 1
+    assert done_before >= 3
+    assert not (tmp_path / "runs/pendulum/dense/mse/seed0").exists()  # no half-written run
+    # Resume with a short budget: it must pick up after the epochs already done.
+    args[args.index("400")] = str(done_before + 2)
+    assert train.main(args) == 0
+    run = tmp_path / "runs/pendulum/dense/mse/seed0"
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["resumed"] is True
+    epochs = [int(line.split(",")[0]) for line in (run / "history.csv").read_text().splitlines()[1:]]
+    assert epochs[0] == 0 and epochs == sorted(epochs) and len(set(epochs)) == len(epochs)
+
+
+@pytest.mark.parametrize(
+    "extra,match",
+    [
+        (["--system", "moon"], "invalid choice"),
+        (["--model", "transformer"], "--model"),
+        (["--loss", "mae"], "--loss"),
+        (["--ljb-weight", "-1"], "--ljb-weight"),
+        (["--lags", "10"], "--lags"),
+        (["--seeds", "a-b"], "--seeds"),
+        (["--dropout", "1.5"], "--dropout"),
+    ],
+)
+def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, extra, match):
+    assert train.main(smoke_args(pendulum_dir, tmp_path, *extra)) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1 and err.startswith("train.py: error:")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_missing_corrupt_data_and_unwritable_output_exit_2(pendulum_dir, tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert train.main(smoke_args(empty, tmp_path / "o1")) == 2
+    assert "meta.json: file not found" in capsys.readouterr().err
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for f in pendulum_dir.iterdir():
+        (bad / f.name).write_bytes(f.read_bytes())
+    (bad / "test_extrap.csv").write_text("t,u,cos_theta,sin_theta,theta_dot\n0,1,2,3,nan\n")
+    assert train.main(smoke_args(bad, tmp_path / "o2")) == 2
+    err = capsys.readouterr().err
+    assert "test_extrap.csv" in err and len(err.strip().splitlines()) == 1
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert train.main(smoke_args(pendulum_dir, blocker / "out")) == 2
+    assert "not writable" in capsys.readouterr().err
+    for o in ("o1", "o2"):
+        assert not (tmp_path / o / "runs").exists()
+
+
+def test_user_data_is_never_overwritten(pendulum_dir, tmp_path):
+    before = {f.name: f.read_bytes() for f in pendulum_dir.iterdir()}
+    assert train.main(smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse",
+                                 "--no-report")) == 0
+    assert {f.name: f.read_bytes() for f in pendulum_dir.iterdir()} == before
+
+
+def test_help_documents_every_flag():
+    text = train.build_parser().format_help()
+    for flag in ("--system", "--model", "--loss", "--ljb-weight", "--lags", "--dropout", "--l2",
+                 "--seeds", "--profile", "--data-dir", "--out", "--no-future-inputs"):
+        assert flag in text
+    assert train.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
