@@ -42,7 +42,7 @@ def acf(e, nlags: int = 20, band: str = "white", alpha: float = 0.05):
     if band == "white":
         width = np.full(nlags + 1, z / np.sqrt(n))
     elif band == "bartlett":
-        cum = np.concatenate([[0.0], np.cumsum(rho[1:] ** 2)])[:-1]
+        cum = np.concatenate([[0.0, 0.0], np.cumsum(rho[1:] ** 2)])[: nlags + 1]  # sum_{j<k}
         width = z * np.sqrt((1 + 2 * cum) / n)
     else:
         raise ValueError(f"band must be 'white' or 'bartlett', got {band!r}")

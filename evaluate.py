@@ -39,8 +39,20 @@ def _list(a):
     return np.round(np.asarray(a, dtype=float), 8).tolist()
 
 
-def evaluate_split(model, w, df, norm, spec, inputs, outputs, relative, lags, free_run_steps,
-                   max_windows=None, batch_size=2048):
+def evaluate_split(
+    model,
+    w,
+    df,
+    norm,
+    spec,
+    inputs,
+    outputs,
+    relative,
+    lags,
+    free_run_steps,
+    max_windows=None,
+    batch_size=2048,
+):
     """Metrics dict for one split (see the module docstring)."""
     if max_windows is not None and len(w.start) > max_windows:
         keep = slice(0, max_windows)
@@ -76,9 +88,13 @@ def evaluate_split(model, w, df, norm, spec, inputs, outputs, relative, lags, fr
         onestep["lb_pvalue"].append(float(p))
     if inputs:
         u_now = w.u_hist[:, -1, 0]
-        onestep["ccf_u"] = [_list(diagnostics.ccf(e1[:, c], u_now, nlags)[0]) for c in range(e1.shape[1])]
+        onestep["ccf_u"] = [
+            _list(diagnostics.ccf(e1[:, c], u_now, nlags)[0]) for c in range(e1.shape[1])
+        ]
     out["onestep"] = onestep
-    out["free_run"] = _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, free_run_steps)
+    out["free_run"] = _free_run_metrics(
+        model, df, norm, spec, inputs, outputs, relative, free_run_steps
+    )
     return out
 
 
@@ -92,7 +108,11 @@ def _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, steps):
     if steps < spec.lf:
         return {"steps": 0}
     y = df[list(outputs)].to_numpy(dtype=float)[a : a + spec.lb + steps]
-    u = df[list(inputs)].to_numpy(dtype=float)[a : a + spec.lb + steps] if inputs else np.zeros((spec.lb + steps, 0))
+    u = (
+        df[list(inputs)].to_numpy(dtype=float)[a : a + spec.lb + steps]
+        if inputs
+        else np.zeros((spec.lb + steps, 0))
+    )
     rel = np.array([c in relative for c in outputs])
     sim = free_run(lambda x: model(x, training=False), y[: spec.lb], u, norm, spec, rel, steps)
     err = y[spec.lb :] - sim

@@ -36,7 +36,11 @@ PAPER_TABLES = {  # (system, split) -> paper table number
     ("dc_motor", "test_extrap"): 5,
 }
 REGULARIZER_TABLES = {"test_interp": 7, "test_extrap": 8}
-SPLIT_TITLES = {"val": "validation", "test_interp": "interpolating test", "test_extrap": "extrapolating test"}
+SPLIT_TITLES = {
+    "val": "validation",
+    "test_interp": "interpolating test",
+    "test_extrap": "extrapolating test",
+}
 PAPER_CSV = Path(__file__).resolve().parent / "results" / "paper_tables.csv"
 
 
@@ -82,8 +86,14 @@ def summarize(runs, split):
         sac = np.array([m["splits"][split]["sum_autocorr"] for m in ms])
         fr = [m["splits"][split].get("free_run", {}) for m in ms]
         fr_rmse = [f["rmse"] for f in fr if f.get("rmse")]
-        row = {"model_variant": mv, "loss_variant": lv, "model": ms[0]["model"], "loss": ms[0]["loss"],
-               "seeds": len(ms), "outputs": ms[0]["outputs"]}
+        row = {
+            "model_variant": mv,
+            "loss_variant": lv,
+            "model": ms[0]["model"],
+            "loss": ms[0]["loss"],
+            "seeds": len(ms),
+            "outputs": ms[0]["outputs"],
+        }
         for c, name in enumerate(ms[0]["outputs"]):
             row[f"{name}_rmse"] = rmse[:, c].mean()
             row[f"{name}_std"] = rmse[:, c].std(ddof=1) if len(ms) > 1 else np.nan
@@ -101,15 +111,20 @@ def _fmt(x):
 
 def _sort_key(row):
     base = row["model_variant"].split("-")[0]
-    return (row["loss"] != "mse", row["loss"], MODEL_ORDER.index(base) if base in MODEL_ORDER else 9,
-            row["model_variant"], row["loss_variant"])
+    return (
+        row["loss"] != "mse",
+        row["loss"],
+        MODEL_ORDER.index(base) if base in MODEL_ORDER else 9,
+        row["model_variant"],
+        row["loss_variant"],
+    )
 
 
 def paper_rows(table: int) -> pd.DataFrame:
     if not PAPER_CSV.is_file():
         return pd.DataFrame()
-    df = pd.read_csv(PAPER_CSV)
-    return df[df["table"] == table]
+    df = pd.read_csv(PAPER_CSV, dtype=str)
+    return df[df["table"] == str(table)]
 
 
 def _paper_markdown(table: int, n_states: int) -> str:
@@ -117,7 +132,11 @@ def _paper_markdown(table: int, n_states: int) -> str:
     if df.empty:
         return ""
     lines = [f"Paper, Table {table} (published numbers, for comparison only):", ""]
-    header = "| Model | " + " | ".join(f"S{s} RMSE | S{s} Std | S{s} ΣAC" for s in range(n_states)) + " |"
+    header = (
+        "| Model | "
+        + " | ".join(f"S{s} RMSE | S{s} Std | S{s} ΣAC" for s in range(n_states))
+        + " |"
+    )
     lines += [header, "|" + "---|" * (1 + 3 * n_states)]
     for (model, loss, reg), g in df.groupby(["model", "loss", "regularizer"], sort=False):
         name = model + ("" if reg == "none" else f" [{reg}]") + (" (LJB)" if loss != "mse" else "")
@@ -131,19 +150,36 @@ def _paper_markdown(table: int, n_states: int) -> str:
 
 
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
-    lines = [f"# {title}", "", f"Built by `{command}` from the runs' metrics.json files.",
-             "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
-             "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
-             "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
-             "free-run: RMSE of the model simulated on its own predictions.", ""]
-    header = "| Model | seeds | " + " | ".join(
-        f"{o} RMSE | {o} Std | {o} ΣAC | {o} free-run" for o in outputs) + " |"
+    lines = [
+        f"# {title}",
+        "",
+        f"Built by `{command}` from the runs' metrics.json files.",
+        "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
+        "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
+        "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
+        "free-run: RMSE of the model simulated on its own predictions.",
+        "",
+    ]
+    header = (
+        "| Model | seeds | "
+        + " | ".join(f"{o} RMSE | {o} Std | {o} ΣAC | {o} free-run" for o in outputs)
+        + " |"
+    )
     lines += [header, "|" + "---|" * (2 + 4 * len(outputs))]
     for r in sorted(rows, key=_sort_key):
         vals = []
         for o in outputs:
-            vals += [_fmt(r[f"{o}_rmse"]), _fmt(r[f"{o}_std"]), _fmt(r[f"{o}_sumac"]), _fmt(r[f"{o}_freerun"])]
-        lines.append(f"| {row_label(r['model_variant'], r['loss_variant'])} | {r['seeds']} | " + " | ".join(vals) + " |")
+            vals += [
+                _fmt(r[f"{o}_rmse"]),
+                _fmt(r[f"{o}_std"]),
+                _fmt(r[f"{o}_sumac"]),
+                _fmt(r[f"{o}_freerun"]),
+            ]
+        lines.append(
+            f"| {row_label(r['model_variant'], r['loss_variant'])} | {r['seeds']} | "
+            + " | ".join(vals)
+            + " |"
+        )
     lines.append("")
     if paper_table:
         lines.append(_paper_markdown(paper_table, len(outputs)))
@@ -155,7 +191,9 @@ def paired(runs, split, ljb_variant, metric="rmse"):
     by = defaultdict(dict)
     for m in runs:
         if m.get("status") == "ok" and split in m["splits"]:
-            by[(m["model_variant"], m["loss_variant"])][m["seed"]] = float(np.mean(m["splits"][split][metric]))
+            by[(m["model_variant"], m["loss_variant"])][m["seed"]] = float(
+                np.mean(m["splits"][split][metric])
+            )
     out = []
     for (mv, lv), seeds in sorted(by.items()):
         if lv != "mse" or (mv, ljb_variant) not in by:
@@ -173,10 +211,23 @@ def paired(runs, split, ljb_variant, metric="rmse"):
             p = float(stats.ttest_rel(b, a).pvalue) if np.any(a != b) else 1.0
         else:
             half, p = np.nan, np.nan
-        out.append({"model_variant": mv, "split": split, "metric": metric, "pairs": n,
-                    "mse_mean": a.mean(), "ljb_mean": b.mean(), "ratio_mean": ratio.mean(),
-                    "ratio_lo": ratio.mean() - half, "ratio_hi": ratio.mean() + half, "p_paired_t": p,
-                    "p_wilcoxon": float(stats.wilcoxon(b, a).pvalue) if n >= 6 and np.any(a != b) else np.nan})
+        out.append(
+            {
+                "model_variant": mv,
+                "split": split,
+                "metric": metric,
+                "pairs": n,
+                "mse_mean": a.mean(),
+                "ljb_mean": b.mean(),
+                "ratio_mean": ratio.mean(),
+                "ratio_lo": ratio.mean() - half,
+                "ratio_hi": ratio.mean() + half,
+                "p_paired_t": p,
+                "p_wilcoxon": float(stats.wilcoxon(b, a).pvalue)
+                if n >= 6 and np.any(a != b)
+                else np.nan,
+            }
+        )
     return out
 
 
@@ -191,7 +242,11 @@ def acf_figure(runs, system, ljb_variant, path: Path):
 
     pick = {}
     for m in sorted(runs, key=lambda m: m["seed"]):
-        if m.get("status") == "ok" and m["model_variant"] == "lstm" and m["loss_variant"] in ("mse", ljb_variant):
+        if (
+            m.get("status") == "ok"
+            and m["model_variant"] == "lstm"
+            and m["loss_variant"] in ("mse", ljb_variant)
+        ):
             pick.setdefault(m["loss_variant"], m)
     if len(pick) < 2:
         return None
@@ -203,10 +258,119 @@ def acf_figure(runs, system, ljb_variant, path: Path):
             rho = np.array(one["acf"][c])
             band = np.full(rho.size, one["band"][c])
             band[0] = 0
-            label = f"LSTM {'MSE' if lv == 'mse' else 'MSE+LJB (' + lv.split('-w')[1] + ')'} · {name} · " \
-                    f"Ljung-Box p = {one['lb_pvalue'][c]:.2g} (seed {m['seed']})"
+            label = (
+                f"LSTM {'MSE' if lv == 'mse' else 'MSE+LJB (' + lv.split('-w')[1] + ')'} · {name} · "
+                f"Ljung-Box p = {one['lb_pvalue'][c]:.2g} (seed {m['seed']})"
+            )
             series[label] = (rho, band)
-    return diagnostics.plot_acf(series, path, title=f"{system}: 1-step residual ACF, interpolating test set")
+    return diagnostics.plot_acf(
+        series, path, title=f"{system}: 1-step residual ACF, interpolating test set"
+    )
+
+
+# ---- LJB weight sweep ---------------------------------------------------------------------------
+
+SWEEP_TOLERANCE = 1.10  # validation RMSE may grow at most 10% over lambda = 0
+
+
+def _weight_of(loss_variant: str) -> float:
+    return 0.0 if loss_variant == "mse" else float(loss_variant.split("-w")[1].split("-")[0])
+
+
+def sweep_rows(runs, model="lstm", loss="mse+ljb"):
+    """Per weight (0 = MSE): mean and std over seeds of channel-mean RMSE and sum AutoCorr."""
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") != "ok" or m["model_variant"] != model:
+            continue
+        if m["loss"] == "mse" or m["loss"] == loss:
+            groups[_weight_of(m["loss_variant"])].append(m)
+    rows = []
+    for w in sorted(groups):
+        ms = groups[w]
+        row = {"weight": w, "seeds": len(ms), "seed_list": sorted(m["seed"] for m in ms)}
+        for split in ("val", "test_interp", "test_extrap"):
+            if split not in ms[0]["splits"]:
+                continue
+            for metric in ("rmse", "sum_autocorr"):
+                vals = [float(np.mean(m["splits"][split][metric])) for m in ms]
+                row[f"{split}_{metric}"] = float(np.mean(vals))
+                row[f"{split}_{metric}_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
+        rows.append(row)
+    return rows
+
+
+def choose_weight(rows):
+    """Validation-only rule: among weights whose validation RMSE is within SWEEP_TOLERANCE of
+    lambda = 0, the one with the lowest validation sum AutoCorr (lambda = 0 if none)."""
+    base = next((r for r in rows if r["weight"] == 0), None)
+    if base is None:
+        return None
+    ok = [r for r in rows if r["val_rmse"] <= SWEEP_TOLERANCE * base["val_rmse"]]
+    return min(ok, key=lambda r: r["val_sum_autocorr"])["weight"]
+
+
+def sweep_figure(rows, rows_scaled, system, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ws = [r["weight"] for r in rows if r["weight"] > 0]
+    if not ws:
+        return None
+    zero_x = min(ws) / 10  # lambda = 0 drawn one decade left of the grid
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for ax, metric, ylabel in ((axes[0], "rmse", "RMSE (channel mean)"),
+                               (axes[1], "sum_autocorr", "ΣAutoCorr (channel mean)")):
+        for split, color in (("val", "C2"), ("test_interp", "C0"), ("test_extrap", "C3")):
+            key = f"{split}_{metric}"
+            pts = [(r["weight"] or zero_x, r[key], r.get(key + "_std", np.nan)) for r in rows
+                   if key in r]
+            if not pts:
+                continue
+            x, y, e = map(np.array, zip(*pts, strict=True))
+            ax.errorbar(x, y, yerr=np.nan_to_num(e), marker="o", color=color, capsize=3,
+                        label=f"{split} (MSE + λ·LJB)")
+            sc = [(r["weight"], r[key]) for r in rows_scaled if key in r]
+            if sc:
+                xs, ys = zip(*sc, strict=True)
+                ax.plot(xs, ys, "s", color=color, mfc="none", ms=8, label=f"{split} (MSE·(1+λ·LJB))")
+        ax.set_xscale("log")
+        ax.set_xlabel(f"λ (leftmost point: λ = 0, drawn at {zero_x:g})")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"{system}: LSTM, LJB weight sweep (mean ± std over seeds)", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def sweep_markdown(rows, rows_scaled, system, command):
+    chosen = choose_weight(rows)
+    lines = [f"# {system}: LSTM, LJB weight sweep", "",
+             f"Built by `{command}`. λ = 0 is the MSE model. Channel-mean RMSE (physical units) "
+             "and ΣAutoCorr, mean ± std over seeds. Selection uses the validation split only: "
+             f"among weights whose validation RMSE is within {SWEEP_TOLERANCE:.2f}x of λ = 0, "
+             "the lowest validation ΣAutoCorr.", "",
+             f"**Chosen on validation: λ = {chosen:g}**" if chosen is not None else
+             "No λ = 0 run: nothing chosen.", "",
+             "| form | λ | seeds | val RMSE | val ΣAC | interp RMSE | interp ΣAC | extrap RMSE | "
+             "extrap ΣAC |", "|---|---|---|---|---|---|---|---|---|"]
+    for form, rs in (("MSE + λ·LJB", rows), ("MSE·(1 + λ·LJB)", rows_scaled)):
+        for r in rs:
+            cells = []
+            for split in ("val", "test_interp", "test_extrap"):
+                for metric in ("rmse", "sum_autocorr"):
+                    k = f"{split}_{metric}"
+                    cells.append(f"{_fmt(r.get(k))} ± {_fmt(r.get(k + '_std'))}" if k in r else "–")
+            lines.append(f"| {form} | {r['weight']:g} | {r['seeds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def build(out: Path, systems=None, command=None) -> list:
@@ -222,7 +386,9 @@ def build(out: Path, systems=None, command=None) -> list:
         if not ok:
             continue
         ljb = default_ljb_variant(system)
-        main_runs = [m for m in ok if m["loss_variant"] in ("mse", ljb) or m["loss"] == "mse+ljb-scaled"]
+        main_runs = [
+            m for m in ok if m["loss_variant"] in ("mse", ljb) or m["loss"] == "mse+ljb-scaled"
+        ]
         plain = [m for m in main_runs if "-" not in m["model_variant"]]
         outputs = ok[0]["outputs"]
         all_pairs = []
@@ -231,40 +397,79 @@ def build(out: Path, systems=None, command=None) -> list:
             if not rows:
                 continue
             table = PAPER_TABLES.get((system, split))
-            title = f"{system}: {SPLIT_TITLES.get(split, split)} set" + (f" (paper Table {table})" if table else "")
+            title = f"{system}: {SPLIT_TITLES.get(split, split)} set" + (
+                f" (paper Table {table})" if table else ""
+            )
             stem = out / "tables" / f"{system}_{split}"
-            _write(stem.with_suffix(".md"), table_markdown(rows, outputs, title, command, table), written)
-            _write(stem.with_suffix(".csv"), pd.DataFrame(rows).drop(columns="outputs").to_csv(index=False), written)
+            _write(
+                stem.with_suffix(".md"),
+                table_markdown(rows, outputs, title, command, table),
+                written,
+            )
+            _write(
+                stem.with_suffix(".csv"),
+                pd.DataFrame(rows).drop(columns="outputs").to_csv(index=False),
+                written,
+            )
             for metric in ("rmse", "sum_autocorr"):
                 all_pairs += paired(plain, split, ljb, metric)
             if system == "dc_motor" and split in REGULARIZER_TABLES:
-                reg = [m for m in main_runs if m["model"] == "lstm" and m["loss"] != "mse+ljb-scaled"]
+                reg = [
+                    m for m in main_runs if m["model"] == "lstm" and m["loss"] != "mse+ljb-scaled"
+                ]
                 reg_rows = summarize(reg, split)
                 if any("-" in r["model_variant"] for r in reg_rows):
                     t = REGULARIZER_TABLES[split]
-                    _write(out / "tables" / f"dc_motor_regularizers_{split}.md",
-                           table_markdown(reg_rows, outputs, f"dc_motor: LSTM with dropout / L2, "
-                                          f"{SPLIT_TITLES[split]} set (paper Table {t})", command, t), written)
+                    _write(
+                        out / "tables" / f"dc_motor_regularizers_{split}.md",
+                        table_markdown(
+                            reg_rows,
+                            outputs,
+                            f"dc_motor: LSTM with dropout / L2, "
+                            f"{SPLIT_TITLES[split]} set (paper Table {t})",
+                            command,
+                            t,
+                        ),
+                        written,
+                    )
         if all_pairs:
             df = pd.DataFrame(all_pairs)
             _write(out / "tables" / f"{system}_paired.csv", df.to_csv(index=False), written)
-            lines = [f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed", "",
-                     f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
-                     "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
-                     "signed-rank needs >= 6 pairs).", "",
-                     "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
-                     "|---|---|---|---|---|---|---|---|---|---|"]
+            lines = [
+                f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed",
+                "",
+                f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
+                "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
+                "signed-rank needs >= 6 pairs).",
+                "",
+                "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
+                "|---|---|---|---|---|---|---|---|---|---|",
+            ]
             for r in all_pairs:
-                lines.append(f"| {LABELS.get(r['model_variant'], r['model_variant'])} | {r['split']} | {r['metric']} | "
-                             f"{r['pairs']} | {_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
-                             f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | {_fmt(r['p_wilcoxon'])} |")
+                lines.append(
+                    f"| {LABELS.get(r['model_variant'], r['model_variant'])} | {r['split']} | {r['metric']} | "
+                    f"{r['pairs']} | {_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
+                    f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | {_fmt(r['p_wilcoxon'])} |"
+                )
             _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
+        rows_sweep = sweep_rows(ok)
+        if len(rows_sweep) > 2:
+            rows_scaled = [r for r in sweep_rows(ok, loss="mse+ljb-scaled") if r["weight"] > 0]
+            _write(out / "tables" / f"{system}_ljb_weight.md",
+                   sweep_markdown(rows_sweep, rows_scaled, system, command), written)
+            _write(out / "tables" / f"{system}_ljb_weight.csv",
+                   pd.DataFrame(rows_sweep + rows_scaled).to_csv(index=False), written)
+            fig = sweep_figure(rows_sweep, rows_scaled, system, out / "figures" / f"{system}_ljb_weight.png")
+            if fig:
+                written.append(fig)
         fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_acf_lstm.png")
         if fig:
             written.append(fig)
         failed = [m for m in runs if m.get("status") != "ok"]
         if failed:
-            lines = [f"# {system}: failed runs", ""] + [f"- {m['path']}: {m.get('reason')}" for m in failed]
+            lines = [f"# {system}: failed runs", ""] + [
+                f"- {m['path']}: {m.get('reason')}" for m in failed
+            ]
             _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
     return written
 
@@ -275,11 +480,16 @@ def main(argv=None) -> int:
     p.add_argument("--system", action="append", help="only this system (repeatable)")
     a = p.parse_args(argv)
     if not (Path(a.out) / "runs").is_dir():
-        print(f"report: error: {a.out}/runs not found; train first (python train.py)", file=sys.stderr)
+        print(
+            f"report: error: {a.out}/runs not found; train first (python train.py)", file=sys.stderr
+        )
         return 2
     cmd = "python -m report --out " + a.out + "".join(f" --system {s}" for s in a.system or [])
     for path in build(Path(a.out), a.system, cmd):
         print(f"wrote {path}")
+    import reproduction
+
+    print(f"wrote {reproduction.build(Path(a.out), 'python -m report --out ' + a.out)}")
     return 0
 
 

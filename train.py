@@ -21,7 +21,7 @@ import os
 import shutil
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
@@ -29,20 +29,30 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 
 from data_gen import SIMULATED, SYSTEMS, DataError, generate_dataset, load_splits  # noqa: E402
-from data_gen.io import write_csv, write_json  # noqa: E402
-from data_gen.windows import Normalizer, WindowSpec, arrays, input_shape, make_windows  # noqa: E402
+from data_gen.io import write_json  # noqa: E402
+from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows  # noqa: E402
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
 MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear")
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")
 
 # The paper's learning rates: 0.01 for the simulated pendulums, 0.001 for the DC motor.
-LEARNING_RATE = {"pendulum": 0.01, "double_pendulum": 0.01, "dc_motor": 0.001, "dc_generator": 0.001}
+LEARNING_RATE = {
+    "pendulum": 0.01,
+    "double_pendulum": 0.01,
+    "dc_motor": 0.001,
+    "dc_generator": 0.001,
+}
 # Default LJB weight lambda per system. Q is scale-free while the MSE of normalized targets is
 # small, so lambda decides everything; these values were chosen on the validation split only, by
 # `python sweep_weight.py` (results/tables/<system>_ljb_weight.md): the largest weight on the grid
 # whose validation RMSE stays within 10% of the MSE model's (see README, "Choosing the LJB weight").
-DEFAULT_LJB_WEIGHT = {"pendulum": 1e-3, "double_pendulum": 1e-3, "dc_motor": 1e-3, "dc_generator": 1e-3}
+DEFAULT_LJB_WEIGHT = {
+    "pendulum": 1e-3,
+    "double_pendulum": 1e-3,
+    "dc_motor": 1e-3,
+    "dc_generator": 1e-3,
+}
 
 
 @dataclass(frozen=True)
@@ -61,8 +71,15 @@ class Profile:
 
 PROFILES = {
     # Seconds, for tests: a few hundred windows, two epochs.
-    "smoke": Profile(epochs=2, es_patience=2, lr_patience=1, seeds="0", max_train_windows=256,
-                     max_eval_windows=256, free_run_steps=40),
+    "smoke": Profile(
+        epochs=2,
+        es_patience=2,
+        lr_patience=1,
+        seeds="0",
+        max_train_windows=256,
+        max_eval_windows=256,
+        free_run_steps=40,
+    ),
     # About 15-25 minutes per system on 2 CPU cores for 4 models x 2 losses x 2 seeds: every other
     # training window, at most 15 epochs.
     "quick": Profile(epochs=15, es_patience=5, lr_patience=3, seeds="0-1", train_stride=2),
@@ -152,52 +169,108 @@ def build_parser() -> argparse.ArgumentParser:
         "on the interpolating and extrapolating test sets, and write the tables.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--system", default="pendulum", choices=list(SYSTEMS),
-                   help="dataset; simulated ones are generated into --data-dir on first use")
-    p.add_argument("--model", default="all",
-                   help=f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}); "
-                   f"one of {','.join(MODEL_NAMES)}")
-    p.add_argument("--loss", default="mse,mse+ljb",
-                   help=f"loss or comma list of {','.join(LOSS_NAMES)}. mse+ljb is the paper's "
-                   "MSE + lambda*LJB; mse+ljb-scaled is MSE*(1 + lambda*LJB). An LJB loss given "
-                   "alone also trains its MSE baseline (see --no-baseline)")
-    p.add_argument("--no-baseline", action="store_true",
-                   help="with an LJB loss, do not also train the MSE baseline")
-    p.add_argument("--ljb-weight", type=float, default=None,
-                   help="lambda, the weight of the LJB term (default: per system, chosen on "
-                   f"validation data: {DEFAULT_LJB_WEIGHT})")
+    p.add_argument(
+        "--system",
+        default="pendulum",
+        choices=list(SYSTEMS),
+        help="dataset; simulated ones are generated into --data-dir on first use",
+    )
+    p.add_argument(
+        "--model",
+        default="all",
+        help=f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}); "
+        f"one of {','.join(MODEL_NAMES)}",
+    )
+    p.add_argument(
+        "--loss",
+        default="mse,mse+ljb",
+        help=f"loss or comma list of {','.join(LOSS_NAMES)}. mse+ljb is the paper's "
+        "MSE + lambda*LJB; mse+ljb-scaled is MSE*(1 + lambda*LJB). An LJB loss given "
+        "alone also trains its MSE baseline (see --no-baseline)",
+    )
+    p.add_argument(
+        "--no-baseline",
+        action="store_true",
+        help="with an LJB loss, do not also train the MSE baseline",
+    )
+    p.add_argument(
+        "--ljb-weight",
+        type=float,
+        default=None,
+        help="lambda, the weight of the LJB term (default: per system, chosen on "
+        f"validation data: {DEFAULT_LJB_WEIGHT})",
+    )
     p.add_argument("--lags", type=int, default=5, help="Ljung-Box lags L (must be < --lf)")
-    p.add_argument("--estimator", default="pooled", choices=["pooled", "window"],
-                   help="autocorrelation estimator of the LJB term (pooled: the paper's eq. 5)")
-    p.add_argument("--dropout", type=float, default=0.0,
-                   help="input dropout (recurrent models) or Dropout rate after each hidden layer; "
-                   "the paper's regularizer study uses 0.1")
-    p.add_argument("--recurrent-dropout", type=float, default=0.0,
-                   help="recurrent dropout of RNN/LSTM layers; the paper uses 0.25")
+    p.add_argument(
+        "--estimator",
+        default="pooled",
+        choices=["pooled", "window"],
+        help="autocorrelation estimator of the LJB term (pooled: the paper's eq. 5)",
+    )
+    p.add_argument(
+        "--dropout",
+        type=float,
+        default=0.0,
+        help="input dropout (recurrent models) or Dropout rate after each hidden layer; "
+        "the paper's regularizer study uses 0.1",
+    )
+    p.add_argument(
+        "--recurrent-dropout",
+        type=float,
+        default=0.0,
+        help="recurrent dropout of RNN/LSTM layers; the paper uses 0.25",
+    )
     p.add_argument("--l2", type=float, default=0.0, help="L2 weight decay; the paper uses 0.001")
     p.add_argument("--seeds", default=None, help="seeds, e.g. 0-9 or 0,3 (default: the profile's)")
-    p.add_argument("--profile", default="quick", choices=list(PROFILES),
-                   help="smoke: seconds, for tests; quick: minutes per run on a CPU; paper: the "
-                   "paper's recipe (1000 epochs, patience 30/10, 10 seeds)")
-    p.add_argument("--data-dir", default=None,
-                   help="dataset folder (default data/<system>; for dc_generator the folder with "
-                   "x_cc.csv and y_cc.csv, default ../shared/data/dc_generator)")
+    p.add_argument(
+        "--profile",
+        default="quick",
+        choices=list(PROFILES),
+        help="smoke: seconds, for tests; quick: minutes per run on a CPU; paper: the "
+        "paper's recipe (1000 epochs, patience 30/10, 10 seeds)",
+    )
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        help="dataset folder (default data/<system>; for dc_generator the folder with "
+        "x_cc.csv and y_cc.csv, default ../shared/data/dc_generator)",
+    )
     p.add_argument("--out", default="results", help="results root: runs/, tables/, figures/")
     p.add_argument("--lb", type=int, default=10, help="lookback window (samples)")
     p.add_argument("--lf", type=int, default=10, help="look-forward window (samples)")
-    p.add_argument("--no-future-inputs", action="store_true",
-                   help="paper-literal inputs: past outputs and actuation only, not the actuation "
-                   "over the look-forward horizon")
-    p.add_argument("--lr", type=float, default=None,
-                   help=f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})")
+    p.add_argument(
+        "--no-future-inputs",
+        action="store_true",
+        help="paper-literal inputs: past outputs and actuation only, not the actuation "
+        "over the look-forward horizon",
+    )
+    p.add_argument(
+        "--lr",
+        type=float,
+        default=None,
+        help=f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})",
+    )
     p.add_argument("--batch-size", type=int, default=512, help="mini-batch size (the paper: 512)")
-    p.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the profile's)")
-    p.add_argument("--es-patience", type=int, default=None,
-                   help="EarlyStopping patience in epochs (default: the profile's; paper 30)")
-    p.add_argument("--lr-patience", type=int, default=None,
-                   help="ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)")
-    p.add_argument("--jit-compile", action="store_true",
-                   help="XLA-compile the training step (slower on CPU here, see benchmarks/)")
+    p.add_argument(
+        "--epochs", type=int, default=None, help="maximum epochs (default: the profile's)"
+    )
+    p.add_argument(
+        "--es-patience",
+        type=int,
+        default=None,
+        help="EarlyStopping patience in epochs (default: the profile's; paper 30)",
+    )
+    p.add_argument(
+        "--lr-patience",
+        type=int,
+        default=None,
+        help="ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)",
+    )
+    p.add_argument(
+        "--jit-compile",
+        action="store_true",
+        help="XLA-compile the training step (slower on CPU here, see benchmarks/)",
+    )
     p.add_argument("--no-report", action="store_true", help="skip writing tables and plots")
     p.add_argument("--quiet", action="store_true", help="no per-epoch progress bars")
     return p
@@ -207,7 +280,9 @@ def _split_list(text, allowed, flag):
     items = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
     bad = [s for s in items if s not in allowed]
     if bad or not items:
-        raise UsageError(f"{flag}: unknown {bad[0] if bad else 'empty'!r}; choose from {', '.join(allowed)}")
+        raise UsageError(
+            f"{flag}: unknown {bad[0] if bad else 'empty'!r}; choose from {', '.join(allowed)}"
+        )
     return items
 
 
@@ -237,13 +312,31 @@ def parse_args(argv=None) -> Config:
         raise UsageError("--lr must be > 0")
     profile = PROFILES[a.profile]
     return Config(
-        system=a.system, models=models, losses=loss_list, ljb_weight=a.ljb_weight, lags=a.lags,
-        estimator=a.estimator, dropout=a.dropout, recurrent_dropout=a.recurrent_dropout, l2=a.l2,
-        seeds=parse_seeds(a.seeds or profile.seeds), profile=a.profile, data_dir=a.data_dir,
-        out=a.out, lb=a.lb, lf=a.lf, future_inputs=not a.no_future_inputs, lr=a.lr,
-        batch_size=a.batch_size, epochs=a.epochs, es_patience=a.es_patience,
-        lr_patience=a.lr_patience, jit_compile=a.jit_compile,
-        report=not a.no_report, verbose=0 if a.quiet else 1, argv=tuple(argv),
+        system=a.system,
+        models=models,
+        losses=loss_list,
+        ljb_weight=a.ljb_weight,
+        lags=a.lags,
+        estimator=a.estimator,
+        dropout=a.dropout,
+        recurrent_dropout=a.recurrent_dropout,
+        l2=a.l2,
+        seeds=parse_seeds(a.seeds or profile.seeds),
+        profile=a.profile,
+        data_dir=a.data_dir,
+        out=a.out,
+        lb=a.lb,
+        lf=a.lf,
+        future_inputs=not a.no_future_inputs,
+        lr=a.lr,
+        batch_size=a.batch_size,
+        epochs=a.epochs,
+        es_patience=a.es_patience,
+        lr_patience=a.lr_patience,
+        jit_compile=a.jit_compile,
+        report=not a.no_report,
+        verbose=0 if a.quiet else 1,
+        argv=tuple(argv),
     )
 
 
@@ -254,7 +347,9 @@ def model_variant(cfg: Config, model: str) -> str:
     """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
     name = model
     if cfg.dropout or cfg.recurrent_dropout:
-        name += f"-do{cfg.dropout:g}" + (f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else "")
+        name += f"-do{cfg.dropout:g}" + (
+            f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else ""
+        )
     if cfg.l2:
         name += f"-l2{cfg.l2:g}"
     if (cfg.lb, cfg.lf) != (10, 10):
@@ -277,7 +372,14 @@ def loss_variant(cfg: Config, loss: str) -> str:
 
 
 def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
-    return Path(cfg.out) / "runs" / cfg.system / model_variant(cfg, model) / loss_variant(cfg, loss) / f"seed{seed}"
+    return (
+        Path(cfg.out)
+        / "runs"
+        / cfg.system
+        / model_variant(cfg, model)
+        / loss_variant(cfg, loss)
+        / f"seed{seed}"
+    )
 
 
 # ---- data ---------------------------------------------------------------------------------------
@@ -287,7 +389,9 @@ def ensure_data(cfg: Config) -> dict:
     """Load the system's splits, generating a simulated dataset on first use (never overwriting)."""
     path = cfg.data_path
     if cfg.system in SIMULATED and not path.exists():
-        print(f"generating {path}/ (first use; python -m data_gen --system {cfg.system})", flush=True)
+        print(
+            f"generating {path}/ (first use; python -m data_gen --system {cfg.system})", flush=True
+        )
         generate_dataset(cfg.system, path, seed=0, progress=cfg.verbose > 0)
     return load_splits(cfg.system, path)
 
@@ -305,7 +409,11 @@ def prepare(cfg: Config, frames: dict):
         except ValueError as exc:
             raise DataError(f"{split}: {exc}") from None
     train = windows["train"]
-    u_train = frames["train"][list(spec_sys.inputs)].to_numpy(float) if spec_sys.inputs else np.zeros((1, 0))
+    u_train = (
+        frames["train"][list(spec_sys.inputs)].to_numpy(float)
+        if spec_sys.inputs
+        else np.zeros((1, 0))
+    )
     norm = Normalizer.fit(train.y_next, u_train)
     x, y = arrays(train, norm, cfg.spec)
     x, y = x[:: profile.train_stride], y[:: profile.train_stride]
@@ -334,10 +442,18 @@ def _set_seed(seed: int):
 def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> dict:
     d = asdict(cfg)
     d.update(models=None, losses=None, seeds=None, argv=list(cfg.argv))
-    d.update(model=model, loss=loss, seed=seed, ljb_weight=cfg.weight if loss != "mse" else 0.0,
-             learning_rate=cfg.learning_rate, profile_settings=asdict(PROFILES[cfg.profile]),
-             model_variant=model_variant(cfg, model), loss_variant=loss_variant(cfg, loss),
-             n_train_windows=n_train, command="python train.py " + " ".join(cfg.argv))
+    d.update(
+        model=model,
+        loss=loss,
+        seed=seed,
+        ljb_weight=cfg.weight if loss != "mse" else 0.0,
+        learning_rate=cfg.learning_rate,
+        profile_settings=asdict(PROFILES[cfg.profile]),
+        model_variant=model_variant(cfg, model),
+        loss_variant=loss_variant(cfg, loss),
+        n_train_windows=n_train,
+        command="python train.py " + " ".join(cfg.argv),
+    )
     return d
 
 
@@ -369,44 +485,83 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
     model = MODELS[model_name](mcfg, x.shape[1:], y.shape[1:])
     loss = losses_mod.get_loss(loss_name, cfg.weight, cfg.lags, cfg.estimator)
-    model.compile(keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"],
-                  jit_compile=cfg.jit_compile)
+    model.compile(
+        keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"], jit_compile=cfg.jit_compile
+    )
     callbacks = [
         keras.callbacks.BackupAndRestore(str(partial / "backup")),
         keras.callbacks.CSVLogger(str(partial / "history.csv"), append=resumed),
-        keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5,
-                                          patience=cfg.lr_patience or profile.lr_patience),
-        keras.callbacks.EarlyStopping("val_loss", patience=cfg.es_patience or profile.es_patience,
-                                      restore_best_weights=True),
+        keras.callbacks.ReduceLROnPlateau(
+            "val_loss", factor=0.5, patience=cfg.lr_patience or profile.lr_patience
+        ),
+        keras.callbacks.EarlyStopping(
+            "val_loss", patience=cfg.es_patience or profile.es_patience, restore_best_weights=True
+        ),
         keras.callbacks.TerminateOnNaN(),
     ]
     epochs = cfg.epochs or profile.epochs
     start = time.perf_counter()
-    hist = model.fit(x, y, validation_data=(xv, yv), batch_size=cfg.batch_size, epochs=epochs,
-                     callbacks=callbacks, verbose=cfg.verbose, shuffle=True)
+    hist = model.fit(
+        x,
+        y,
+        validation_data=(xv, yv),
+        batch_size=cfg.batch_size,
+        epochs=epochs,
+        callbacks=callbacks,
+        verbose=cfg.verbose,
+        shuffle=True,
+    )
     seconds = time.perf_counter() - start
     losses_seen = np.asarray(hist.history.get("loss", [np.nan]), dtype=float)
-    base = {"system": cfg.system, "model": model_name, "loss": loss_name, "seed": seed,
-            "model_variant": model_variant(cfg, model_name), "loss_variant": loss_variant(cfg, loss_name),
-            "ljb_weight": cfg.weight if loss_name != "mse" else 0.0, "profile": cfg.profile,
-            "outputs": list(sys_spec.outputs), "train_seconds": round(seconds, 2),
-            "epochs_run": int(len(losses_seen)), "resumed": resumed}
+    base = {
+        "system": cfg.system,
+        "model": model_name,
+        "loss": loss_name,
+        "seed": seed,
+        "model_variant": model_variant(cfg, model_name),
+        "loss_variant": loss_variant(cfg, loss_name),
+        "ljb_weight": cfg.weight if loss_name != "mse" else 0.0,
+        "profile": cfg.profile,
+        "outputs": list(sys_spec.outputs),
+        "train_seconds": round(seconds, 2),
+        "epochs_run": int(len(losses_seen)),
+        "resumed": resumed,
+    }
     if not np.all(np.isfinite(losses_seen)):
-        metrics = {**base, "status": "failed", "reason": f"loss became NaN/inf at epoch {len(losses_seen)}"}
+        metrics = {
+            **base,
+            "status": "failed",
+            "reason": f"loss became NaN/inf at epoch {len(losses_seen)}",
+        }
         write_json(metrics, partial / "metrics.json")
         shutil.rmtree(partial / "backup", ignore_errors=True)
         _publish(partial, final)
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
         return metrics
     val_hist = np.asarray(hist.history.get("val_loss", [np.nan]), dtype=float)
-    metrics = {**base, "status": "ok", "best_epoch": int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
-               "n_params": int(model.count_params()), "splits": {}}
+    metrics = {
+        **base,
+        "status": "ok",
+        "best_epoch": int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
+        "n_params": int(model.count_params()),
+        "splits": {},
+    }
     for split, w in windows.items():
         if split == "train":
             continue
         metrics["splits"][split] = evaluate.evaluate_split(
-            model, w, frames[split], norm, cfg.spec, sys_spec.inputs, sys_spec.outputs,
-            sys_spec.relative, cfg.lags, profile.free_run_steps, profile.max_eval_windows)
+            model,
+            w,
+            frames[split],
+            norm,
+            cfg.spec,
+            sys_spec.inputs,
+            sys_spec.outputs,
+            sys_spec.relative,
+            cfg.lags,
+            profile.free_run_steps,
+            profile.max_eval_windows,
+        )
     model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
     shutil.rmtree(partial / "backup", ignore_errors=True)
@@ -426,7 +581,9 @@ def _summary(final: Path, m: dict):
     for split in ("test_interp", "test_extrap"):
         if split in m["splits"]:
             s = m["splits"][split]
-            parts.append(f"{split} rmse={np.mean(s['rmse']):.4g} sumAC={np.mean(s['sum_autocorr']):.3f}")
+            parts.append(
+                f"{split} rmse={np.mean(s['rmse']):.4g} sumAC={np.mean(s['sum_autocorr']):.3f}"
+            )
     print("  ".join(parts), flush=True)
 
 
@@ -449,12 +606,18 @@ def run(cfg: Config) -> list:
     results = []
     jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]
     for i, (model, loss, seed) in enumerate(jobs, 1):
-        print(f"[{i}/{len(jobs)}] {cfg.system} {model} {loss_variant(cfg, loss)} seed {seed}", flush=True)
+        print(
+            f"[{i}/{len(jobs)}] {cfg.system} {model} {loss_variant(cfg, loss)} seed {seed}",
+            flush=True,
+        )
         results.append(train_one(cfg, model, loss, seed, data))
     if cfg.report:
         import report
 
+        import reproduction
+
         written = report.build(Path(cfg.out), systems=[cfg.system])
+        written.append(reproduction.build(Path(cfg.out), f"python -m report --out {cfg.out}"))
         for path in written:
             print(f"wrote  {path}")
     return results

@@ -32,7 +32,11 @@ def split_rng(seed: int, split: str) -> np.random.Generator:
 
 
 def generate_dataset(
-    system: str, out, seed: int = 0, sizes: dict | None = None, noise: bool = True,
+    system: str,
+    out,
+    seed: int = 0,
+    sizes: dict | None = None,
+    noise: bool = True,
     progress: bool = False,
 ) -> Path:
     """Simulate every split of `system` and write it to `out` (a folder that must not exist yet).
@@ -41,7 +45,9 @@ def generate_dataset(
     `out` is either complete or absent.
     """
     if system not in SIMULATED:
-        raise ValueError(f"unknown simulated system {system!r}; choose one of {', '.join(SIMULATED)}")
+        raise ValueError(
+            f"unknown simulated system {system!r}; choose one of {', '.join(SIMULATED)}"
+        )
     spec = SYSTEMS[system]
     sizes = {**DEFAULT_SIZES, **(sizes or {})}
     for split, n in sizes.items():
@@ -104,7 +110,9 @@ def load_splits(system: str, data_dir=None, min_rows: int = 1) -> dict:
     data_dir = Path(data_dir)
     meta = read_json(data_dir / "meta.json")
     if meta.get("system") != system:
-        raise DataError(f"{data_dir / 'meta.json'}: holds system {meta.get('system')!r}, not {system!r}")
+        raise DataError(
+            f"{data_dir / 'meta.json'}: holds system {meta.get('system')!r}, not {system!r}"
+        )
     frames = {}
     for split in spec.splits:
         path = data_dir / f"{split}.csv"

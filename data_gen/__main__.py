@@ -23,8 +23,11 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=0, help="random seed; same seed, same bytes")
     for split in SPLITS:
         p.add_argument(
-            f"--{split.replace('_', '-')}-size", type=int, default=DEFAULT_SIZES[split],
-            metavar="N", help=f"samples in {split}.csv (default {DEFAULT_SIZES[split]})",
+            f"--{split.replace('_', '-')}-size",
+            type=int,
+            default=DEFAULT_SIZES[split],
+            metavar="N",
+            help=f"samples in {split}.csv (default {DEFAULT_SIZES[split]})",
         )
     p.add_argument("--no-noise", action="store_true", help="turn measurement noise off")
     p.add_argument("--force", action="store_true", help="replace an existing output folder")

@@ -62,8 +62,10 @@ class Normalizer:
         y_std = y.std(axis=0)
         u_std = u.std(axis=0) if u.shape[1] else np.zeros(0)
         return cls(
-            y.mean(axis=0), np.where(y_std > 0, y_std, 1.0),
-            u.mean(axis=0) if u.shape[1] else np.zeros(0), np.where(u_std > 0, u_std, 1.0),
+            y.mean(axis=0),
+            np.where(y_std > 0, y_std, 1.0),
+            u.mean(axis=0) if u.shape[1] else np.zeros(0),
+            np.where(u_std > 0, u_std, 1.0),
         )
 
     def to_dict(self) -> dict:
@@ -71,7 +73,9 @@ class Normalizer:
 
     @classmethod
     def from_dict(cls, d: dict):
-        return cls(**{k: np.asarray(d[k], dtype=float) for k in ("y_mean", "y_std", "u_mean", "u_std")})
+        return cls(
+            **{k: np.asarray(d[k], dtype=float) for k in ("y_mean", "y_std", "u_mean", "u_std")}
+        )
 
 
 @dataclass
@@ -87,7 +91,9 @@ class Windows:
     segment: np.ndarray  # (N,) episode number
 
 
-def make_windows(df, inputs, outputs, dt, spec: WindowSpec, relative=(), stride: int = 1) -> Windows:
+def make_windows(
+    df, inputs, outputs, dt, spec: WindowSpec, relative=(), stride: int = 1
+) -> Windows:
     """Cut every full window out of a split's DataFrame (see the module docstring)."""
     y = df[list(outputs)].to_numpy(dtype=float)
     u = df[list(inputs)].to_numpy(dtype=float) if inputs else np.zeros((len(df), 0))

@@ -56,7 +56,9 @@ def build_dense(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     inputs = keras.Input(input_shape)
     x = layers.Flatten()(inputs)
     for i in range(cfg.hidden_layers):
-        x = layers.Dense(_units(cfg, "dense"), "relu", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
+        x = layers.Dense(
+            _units(cfg, "dense"), "relu", kernel_regularizer=_reg(cfg), name=f"dense_{i}"
+        )(x)
         x = layers.BatchNormalization(momentum=BN_MOMENTUM, name=f"bn_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
@@ -68,8 +70,12 @@ def build_cnn(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     x = inputs
     for i in range(cfg.hidden_layers):
         x = layers.Conv1D(
-            _units(cfg, "cnn"), KERNEL, padding="causal", activation="relu",
-            kernel_regularizer=_reg(cfg), name=f"conv_{i}",
+            _units(cfg, "cnn"),
+            KERNEL,
+            padding="causal",
+            activation="relu",
+            kernel_regularizer=_reg(cfg),
+            name=f"conv_{i}",
         )(x)
         x = layers.BatchNormalization(momentum=BN_MOMENTUM, name=f"bn_{i}")(x)
         if cfg.dropout > 0:

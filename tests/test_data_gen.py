@@ -8,9 +8,16 @@ import pandas as pd
 import pytest
 
 import data_gen
-from data_gen import DataError, dc_generator, dc_motor, double_pendulum, generate_dataset, load_splits
+from data_gen import (
+    DataError,
+    dc_generator,
+    dc_motor,
+    double_pendulum,
+    generate_dataset,
+    load_splits,
+    pendulum,
+)
 from data_gen import __main__ as cli
-from data_gen import pendulum
 from data_gen.windows import Normalizer, WindowSpec, arrays, free_run, make_windows, segments
 
 SMALL = {"train": 1200, "val": 600, "test_interp": 600, "test_extrap": 600}
@@ -109,7 +116,9 @@ def test_double_pendulum_env_matches_vectorized_simulation_and_is_deterministic(
     b, _ = rollout(3)
     np.testing.assert_array_equal(a, b)
     ref = double_pendulum.simulate(np.deg2rad([[80.0, 95.0, 0, 0]]) * [1, 1, 0, 0], 51)
-    np.testing.assert_allclose(a, double_pendulum.observe(ref[:, 0]).astype(np.float32), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(
+        a, double_pendulum.observe(ref[:, 0]).astype(np.float32), rtol=1e-5, atol=1e-5
+    )
     np.testing.assert_allclose(state_a, ref[-1, 0] if False else state_a)
 
 
@@ -161,7 +170,8 @@ def test_dc_motor_extrapolating_duty_switches_faster():
     rng = np.random.default_rng(0)
     switches = lambda df: np.mean(np.diff(df.u.to_numpy()) != 0)  # noqa: E731
     assert switches(dc_motor.generate("test_extrap", 2000, rng)) > 4 * switches(
-        dc_motor.generate("train", 2000, rng))
+        dc_motor.generate("train", 2000, rng)
+    )
 
 
 # ---- files, determinism, validation -------------------------------------------------------------
@@ -207,11 +217,28 @@ def test_bad_files_rejected_with_one_line_naming_the_file(tmp_path, corrupt, mat
 
 def test_cli_writes_dataset_and_refuses_to_overwrite(tmp_path, capsys):
     out = tmp_path / "pend"
-    args = ["--system", "pendulum", "--out", str(out), "--train-size", "300", "--val-size", "200",
-            "--test-interp-size", "200", "--test-extrap-size", "200"]
+    args = [
+        "--system",
+        "pendulum",
+        "--out",
+        str(out),
+        "--train-size",
+        "300",
+        "--val-size",
+        "200",
+        "--test-interp-size",
+        "200",
+        "--test-extrap-size",
+        "200",
+    ]
     assert cli.main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "meta.json", "test_extrap.csv", "test_interp.csv", "train.csv", "val.csv"]
+        "meta.json",
+        "test_extrap.csv",
+        "test_interp.csv",
+        "train.csv",
+        "val.csv",
+    ]
     before = (out / "train.csv").read_bytes()
     assert cli.main(args) == 2
     assert "already exists" in capsys.readouterr().err
@@ -251,10 +278,14 @@ def test_windows_hold_the_right_samples_and_never_straddle_episodes():
 
 def test_relative_channels_are_offset_by_the_last_observation():
     df = dc_motor.generate("train", 600, np.random.default_rng(0))
-    w = make_windows(df, ("u",), dc_motor.OUTPUTS, dc_motor.DT, WindowSpec(), dc_motor.SYSTEM.relative)
+    w = make_windows(
+        df, ("u",), dc_motor.OUTPUTS, dc_motor.DT, WindowSpec(), dc_motor.SYSTEM.relative
+    )
     assert np.all(w.y_hist[:, -1, 0] == 0)  # theta relative to itself at t
-    np.testing.assert_allclose(w.y_next[:, :, 0] + w.offset[:, None, 0],
-                               df.theta.to_numpy()[w.start[:, None] + np.arange(1, 11)])
+    np.testing.assert_allclose(
+        w.y_next[:, :, 0] + w.offset[:, None, 0],
+        df.theta.to_numpy()[w.start[:, None] + np.arange(1, 11)],
+    )
     np.testing.assert_array_equal(w.offset[:, 1], 0)  # theta_dot is absolute
 
 
@@ -284,7 +315,9 @@ def test_free_run_with_an_oracle_reproduces_the_series():
 
 def test_dc_generator_loader_decimates_and_splits(tmp_path):
     n = 500 * 40 + 1
-    pd.DataFrame({"x": np.repeat([0.0, 5.0], n // 2 + 1)[:n]}).to_csv(tmp_path / "x_cc.csv", index=False)
+    pd.DataFrame({"x": np.repeat([0.0, 5.0], n // 2 + 1)[:n]}).to_csv(
+        tmp_path / "x_cc.csv", index=False
+    )
     pd.DataFrame({"y": np.arange(n, dtype=float)}).to_csv(tmp_path / "y_cc.csv", index=False)
     df = dc_generator.load(tmp_path)
     assert len(df) == 41 and df.y.iloc[1] == 500.0

@@ -3,10 +3,9 @@
 Backend-agnostic except where marked: `tests/test_backends.py` reruns this file on JAX.
 """
 
+import keras
 import numpy as np
 import pytest
-
-import keras
 from keras import ops
 from statsmodels.stats.diagnostic import acorr_ljungbox
 
@@ -137,9 +136,7 @@ def test_degenerate_residuals_give_finite_loss(make, estimator):
 
 
 @tf_only
-@pytest.mark.parametrize(
-    "scale", [0.0, 1.0, 1e15, 1e-20], ids=["zero", "unit", "huge", "tiny"]
-)
+@pytest.mark.parametrize("scale", [0.0, 1.0, 1e15, 1e-20], ids=["zero", "unit", "huge", "tiny"])
 @pytest.mark.parametrize("estimator", ["pooled", "window"])
 def test_degenerate_residuals_give_finite_gradients(scale, estimator):
     import tensorflow as tf
@@ -248,7 +245,9 @@ def test_trains_under_jit_compile(spatial):
     else:
         model = _tiny_model()
         x = rng.standard_normal((32, 10, 2)).astype("float32")
-    model.compile("adam", losses.get_loss("mse+ljb", 0.1, lags=2, spatial=spatial), jit_compile=True)
+    model.compile(
+        "adam", losses.get_loss("mse+ljb", 0.1, lags=2, spatial=spatial), jit_compile=True
+    )
     hist = model.fit(x, x, epochs=2, batch_size=16, verbose=0)
     assert np.all(np.isfinite(hist.history["loss"]))
 
@@ -280,8 +279,10 @@ def test_spatial_window_equals_zero_padded_fft(max_lag):
                 np.testing.assert_allclose(rho[b, i, c], ref, rtol=1e-5, atol=1e-6)
     q = to_np(losses.spatial_ljung_box(r, max_lag, "window", epsilon=0.0))
     n = 9 * 11
-    ref_q = n * (n + 2) * sum(
-        rho[:, i] ** 2 / ((9 - abs(dy)) * (11 - abs(dx))) for i, (dy, dx) in enumerate(lags)
+    ref_q = (
+        n
+        * (n + 2)
+        * sum(rho[:, i] ** 2 / ((9 - abs(dy)) * (11 - abs(dx))) for i, (dy, dx) in enumerate(lags))
     )
     np.testing.assert_allclose(q, ref_q, rtol=RTOL)
 

@@ -8,10 +8,9 @@ import sys
 import time
 from pathlib import Path
 
+import keras
 import numpy as np
 import pytest
-
-import keras
 
 import train
 from data_gen import generate_dataset
@@ -27,8 +26,18 @@ def pendulum_dir(tmp_path_factory):
 
 
 def smoke_args(data_dir, out, *extra):
-    return ["--system", "pendulum", "--profile", "smoke", "--data-dir", str(data_dir),
-            "--out", str(out), "--quiet", *extra]
+    return [
+        "--system",
+        "pendulum",
+        "--profile",
+        "smoke",
+        "--data-dir",
+        str(data_dir),
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
 
 
 @pytest.mark.parametrize("name", list(MODELS))
@@ -39,8 +48,12 @@ def test_models_build_with_paper_sizes_and_map_shapes(name):
     assert model(x).shape == (4, 10, 3)
     bns = [lay for lay in model.layers if isinstance(lay, keras.layers.BatchNormalization)]
     assert len(bns) == (0 if name == "linear" else 5)
-    hidden = {"dense": keras.layers.Dense, "rnn": keras.layers.SimpleRNN, "cnn": keras.layers.Conv1D,
-              "lstm": keras.layers.LSTM}
+    hidden = {
+        "dense": keras.layers.Dense,
+        "rnn": keras.layers.SimpleRNN,
+        "cnn": keras.layers.Conv1D,
+        "lstm": keras.layers.LSTM,
+    }
     if name in hidden:
         layers = [lay for lay in model.layers if type(lay) is hidden[name] and lay.name != "head"]
         assert len(layers) == 5
@@ -55,7 +68,9 @@ def train_units(name):
 
 
 def test_regularizer_options_reach_the_layers():
-    model = MODELS["lstm"](ModelConfig(dropout=0.1, recurrent_dropout=0.25, l2=1e-3), (10, 4), (10, 2))
+    model = MODELS["lstm"](
+        ModelConfig(dropout=0.1, recurrent_dropout=0.25, l2=1e-3), (10, 4), (10, 2)
+    )
     lstm = [lay for lay in model.layers if isinstance(lay, keras.layers.LSTM)]
     assert all(lay.dropout == 0.1 and lay.recurrent_dropout == 0.25 for lay in lstm)
     assert all(lay.kernel_regularizer is not None for lay in lstm)
@@ -69,7 +84,12 @@ def test_smoke_run_writes_a_complete_run_and_a_table(pendulum_dir, tmp_path, cap
     assert [p.parent.name for p in runs] == ["mse", "mse+ljb-w0.001"]
     for run in runs:
         assert sorted(p.name for p in run.iterdir()) == [
-            "config.json", "history.csv", "metrics.json", "model.keras", "normalization.json"]
+            "config.json",
+            "history.csv",
+            "metrics.json",
+            "model.keras",
+            "normalization.json",
+        ]
         m = json.loads((run / "metrics.json").read_text())
         assert m["status"] == "ok" and set(m["splits"]) == {"val", "test_interp", "test_extrap"}
         s = m["splits"]["test_extrap"]
@@ -99,27 +119,62 @@ def test_rerun_skips_finished_runs(pendulum_dir, tmp_path, capsys):
 
 def test_same_seed_gives_the_same_metrics_on_cpu(pendulum_dir, tmp_path):
     for name in ("a", "b"):
-        args = smoke_args(pendulum_dir, tmp_path / name, "--model", "lstm", "--loss", "mse+ljb",
-                          "--no-baseline", "--no-report")
+        args = smoke_args(
+            pendulum_dir,
+            tmp_path / name,
+            "--model",
+            "lstm",
+            "--loss",
+            "mse+ljb",
+            "--no-baseline",
+            "--no-report",
+        )
         assert train.main(args) == 0
     ma, mb = (json.loads(next((tmp_path / n).rglob("metrics.json")).read_text()) for n in "ab")
     assert ma["splits"] == mb["splits"]
 
 
 def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
-    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--lr", "1e30",
-                      "--epochs", "2", "--no-report")
+    args = smoke_args(
+        pendulum_dir,
+        tmp_path,
+        "--model",
+        "dense",
+        "--loss",
+        "mse",
+        "--lr",
+        "1e30",
+        "--epochs",
+        "2",
+        "--no-report",
+    )
     assert train.main(args) == 0
     m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
     assert m["status"] == "failed" and "NaN" in m["reason"]
 
 
 def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
-    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--epochs", "400",
-                      "--es-patience", "1000", "--no-report")
+    args = smoke_args(
+        pendulum_dir,
+        tmp_path,
+        "--model",
+        "dense",
+        "--loss",
+        "mse",
+        "--epochs",
+        "400",
+        "--es-patience",
+        "1000",
+        "--no-report",
+    )
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
-    proc = subprocess.Popen([sys.executable, "train.py", *args], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "train.py", *args],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     history = tmp_path / "runs/pendulum/dense/mse/seed0.partial/history.csv"
     deadline = time.time() + 120
     while time.time() < deadline:
@@ -137,7 +192,9 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
     run = tmp_path / "runs/pendulum/dense/mse/seed0"
     m = json.loads((run / "metrics.json").read_text())
     assert m["resumed"] is True
-    epochs = [int(line.split(",")[0]) for line in (run / "history.csv").read_text().splitlines()[1:]]
+    epochs = [
+        int(line.split(",")[0]) for line in (run / "history.csv").read_text().splitlines()[1:]
+    ]
     assert epochs[0] == 0 and epochs == sorted(epochs) and len(set(epochs)) == len(epochs)
 
 
@@ -183,14 +240,30 @@ def test_missing_corrupt_data_and_unwritable_output_exit_2(pendulum_dir, tmp_pat
 
 def test_user_data_is_never_overwritten(pendulum_dir, tmp_path):
     before = {f.name: f.read_bytes() for f in pendulum_dir.iterdir()}
-    assert train.main(smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse",
-                                 "--no-report")) == 0
+    assert (
+        train.main(
+            smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--no-report")
+        )
+        == 0
+    )
     assert {f.name: f.read_bytes() for f in pendulum_dir.iterdir()} == before
 
 
 def test_help_documents_every_flag():
     text = train.build_parser().format_help()
-    for flag in ("--system", "--model", "--loss", "--ljb-weight", "--lags", "--dropout", "--l2",
-                 "--seeds", "--profile", "--data-dir", "--out", "--no-future-inputs"):
+    for flag in (
+        "--system",
+        "--model",
+        "--loss",
+        "--ljb-weight",
+        "--lags",
+        "--dropout",
+        "--l2",
+        "--seeds",
+        "--profile",
+        "--data-dir",
+        "--out",
+        "--no-future-inputs",
+    ):
         assert flag in text
     assert train.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)

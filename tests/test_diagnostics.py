@@ -1,0 +1,58 @@
+"""Residual diagnostics: bands, Ljung-Box p-values, input cross-correlation, the ACF plot."""
+
+import numpy as np
+import pytest
+from statsmodels.tsa.stattools import acf as sm_acf
+
+import diagnostics
+import losses
+
+
+def ar1(n, phi, rng):
+    e = rng.standard_normal(n)
+    x = np.zeros(n)
+    for t in range(1, n):
+        x[t] = phi * x[t - 1] + e[t]
+    return x
+
+
+def test_acf_matches_statsmodels_and_bands_have_the_textbook_width():
+    rng = np.random.default_rng(0)
+    x = ar1(4000, 0.5, rng)
+    rho, white = diagnostics.acf(x, 10)
+    np.testing.assert_allclose(rho, sm_acf(x, nlags=10, fft=False), atol=1e-10)
+    np.testing.assert_allclose(white[1:], 1.959964 / np.sqrt(4000), rtol=1e-6)
+    _, bart = diagnostics.acf(x, 10, band="bartlett")
+    assert bart[1] == pytest.approx(white[1]) and np.all(np.diff(bart[1:]) >= 0) and bart[5] > white[5]
+
+
+def test_ljung_box_p_value_separates_white_from_correlated():
+    rng = np.random.default_rng(1)
+    q_w, p_w = diagnostics.ljung_box_test(rng.standard_normal(3000), 5)
+    q_a, p_a = diagnostics.ljung_box_test(ar1(3000, 0.3, rng), 5)
+    assert p_w > 0.01 and p_a < 1e-10 and q_a > q_w
+    assert diagnostics.chi2_pvalue(q_a, 5) == p_a
+
+
+def test_ccf_finds_the_lag_at_which_the_input_drives_the_residual():
+    rng = np.random.default_rng(2)
+    u = rng.standard_normal(5000)
+    e = np.roll(u, 3) + 0.5 * rng.standard_normal(5000)
+    r, band = diagnostics.ccf(e, u, 10)
+    assert np.argmax(np.abs(r)) == 3 and abs(r[3]) > 10 * band[3]
+
+
+def test_pooled_acf_is_the_numpy_twin_of_the_loss_estimator():
+    rng = np.random.default_rng(3)
+    r = rng.standard_normal((20, 10, 2))
+    ref = np.asarray(losses.autocorrelation(r, 9, "pooled", epsilon=0.0))
+    np.testing.assert_allclose(diagnostics.pooled_acf(r, 9)[1:], ref, rtol=1e-6)
+
+
+def test_plot_acf_writes_a_png(tmp_path):
+    rng = np.random.default_rng(4)
+    series = {name: diagnostics.acf(x, 20) for name, x in
+              (("white", rng.standard_normal(500)), ("AR(1)", ar1(500, 0.8, rng)))}
+    path = diagnostics.plot_acf(series, tmp_path / "sub" / "acf.png", title="test")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.rglob("*.tmp.png"))
