@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections import defaultdict
 from pathlib import Path
 
@@ -208,7 +209,9 @@ def paired(runs, split, ljb_variant, metric="rmse"):
         n = len(common)
         if n > 1:
             half = stats.t.ppf(0.975, n - 1) * ratio.std(ddof=1) / np.sqrt(n)
-            p = float(stats.ttest_rel(b, a).pvalue) if np.any(a != b) else 1.0
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # identical differences
+                p = float(stats.ttest_rel(b, a).pvalue) if np.any(a != b) else 1.0
         else:
             half, p = np.nan, np.nan
         out.append(
@@ -236,8 +239,13 @@ def _write(path: Path, text: str, written: list):
     written.append(path)
 
 
-def acf_figure(runs, system, ljb_variant, path: Path):
-    """LSTM vs LSTM+LJB one-step residual ACF on test_interp (lowest seed of each)."""
+def acf_figure(runs, system, ljb_variant, path: Path, kind: str = "onestep"):
+    """LSTM vs LSTM+LJB residual ACF on test_interp (lowest seed of each).
+
+    kind "onestep": ACF over time of the 1-step-ahead residuals, lags 1-40, band 1.96/sqrt(N).
+    kind "lookforward": pooled ACF along the look-forward axis (what the LJB term acts on), lags
+    1..lf-1, band 1.96 sqrt(n-k) / (n sqrt(B)), exact only if the B windows were independent.
+    """
     import diagnostics
 
     pick = {}
@@ -253,19 +261,24 @@ def acf_figure(runs, system, ljb_variant, path: Path):
     series = {}
     for lv in ("mse", ljb_variant):
         m = pick[lv]
-        one = m["splits"]["test_interp"]["onestep"]
+        split = m["splits"]["test_interp"]
+        name_loss = "MSE" if lv == "mse" else "MSE+LJB (λ = " + lv.split("-w")[1] + ")"
         for c, name in enumerate(m["outputs"]):
-            rho = np.array(one["acf"][c])
-            band = np.full(rho.size, one["band"][c])
+            if kind == "onestep":
+                one = split["onestep"]
+                rho = np.array(one["acf"][c])
+                band = np.full(rho.size, one["band"][c])
+                extra = f"Ljung-Box p = {one['lb_pvalue'][c]:.2g}"
+            else:
+                rho = np.array(split["acf_lookforward"])[:, c]
+                n, b = rho.size, split["n_windows"]
+                band = 1.959964 * np.sqrt(n - np.arange(n)) / (n * np.sqrt(b))
+                extra = f"ΣAutoCorr = {split['sum_autocorr'][c]:.3f}"
             band[0] = 0
-            label = (
-                f"LSTM {'MSE' if lv == 'mse' else 'MSE+LJB (' + lv.split('-w')[1] + ')'} · {name} · "
-                f"Ljung-Box p = {one['lb_pvalue'][c]:.2g} (seed {m['seed']})"
-            )
-            series[label] = (rho, band)
-    return diagnostics.plot_acf(
-        series, path, title=f"{system}: 1-step residual ACF, interpolating test set"
-    )
+            series[f"LSTM {name_loss} · {name} · {extra} (seed {m['seed']})"] = (rho, band)
+    title = {"onestep": "1-step residual ACF over time",
+             "lookforward": "residual ACF along the look-forward axis (pooled)"}[kind]
+    return diagnostics.plot_acf(series, path, title=f"{system}: {title}, interpolating test set")
 
 
 # ---- LJB weight sweep ---------------------------------------------------------------------------
@@ -462,9 +475,10 @@ def build(out: Path, systems=None, command=None) -> list:
             fig = sweep_figure(rows_sweep, rows_scaled, system, out / "figures" / f"{system}_ljb_weight.png")
             if fig:
                 written.append(fig)
-        fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_acf_lstm.png")
-        if fig:
-            written.append(fig)
+        for kind, stem in (("onestep", "acf_lstm"), ("lookforward", "acf_lookforward_lstm")):
+            fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_{stem}.png", kind)
+            if fig:
+                written.append(fig)
         failed = [m for m in runs if m.get("status") != "ok"]
         if failed:
             lines = [f"# {system}: failed runs", ""] + [
