@@ -2,7 +2,7 @@
 
 What a controls researcher checks after fitting a model (MATLAB `resid`, statsmodels): the residual
 autocorrelation with a confidence band, the cross-correlation of residuals with the input, and the
-Ljung-Box Q with its p-value. Plus `plot_acf`, which draws the ACF of one or more models side by side.
+Ljung-Box Q with its p-value. Plus `plot_acf`, which draws the ACF of several models side by side.
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def plot_acf(series: dict, path, title: str = "", nlags: int | None = None, band
         len(labels), 1, figsize=(7, 2.2 * len(labels)), sharex=True, squeeze=False
     )
     ymax = 0.0
-    for ax, label in zip(axes[:, 0], labels):
+    for ax, label in zip(axes[:, 0], labels, strict=True):
         rho, width = (np.asarray(a, dtype=float) for a in series[label])
         if nlags is not None:
             rho, width = rho[: nlags + 1], width[: nlags + 1]

@@ -276,8 +276,10 @@ def acf_figure(runs, system, ljb_variant, path: Path, kind: str = "onestep"):
                 extra = f"ΣAutoCorr = {split['sum_autocorr'][c]:.3f}"
             band[0] = 0
             series[f"LSTM {name_loss} · {name} · {extra} (seed {m['seed']})"] = (rho, band)
-    title = {"onestep": "1-step residual ACF over time",
-             "lookforward": "residual ACF along the look-forward axis (pooled)"}[kind]
+    title = {
+        "onestep": "1-step residual ACF over time",
+        "lookforward": "residual ACF along the look-forward axis (pooled)",
+    }[kind]
     return diagnostics.plot_acf(series, path, title=f"{system}: {title}, interpolating test set")
 
 
@@ -308,7 +310,9 @@ def sweep_rows(runs, model="lstm", loss="mse+ljb"):
             for metric in ("rmse", "sum_autocorr"):
                 vals = [float(np.mean(m["splits"][split][metric])) for m in ms]
                 row[f"{split}_{metric}"] = float(np.mean(vals))
-                row[f"{split}_{metric}_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
+                row[f"{split}_{metric}_std"] = (
+                    float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
+                )
         rows.append(row)
     return rows
 
@@ -334,21 +338,35 @@ def sweep_figure(rows, rows_scaled, system, path):
         return None
     zero_x = min(ws) / 10  # lambda = 0 drawn one decade left of the grid
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for ax, metric, ylabel in ((axes[0], "rmse", "RMSE (channel mean)"),
-                               (axes[1], "sum_autocorr", "ΣAutoCorr (channel mean)")):
+    for ax, metric, ylabel in (
+        (axes[0], "rmse", "RMSE (channel mean)"),
+        (axes[1], "sum_autocorr", "ΣAutoCorr (channel mean)"),
+    ):
         for split, color in (("val", "C2"), ("test_interp", "C0"), ("test_extrap", "C3")):
             key = f"{split}_{metric}"
-            pts = [(r["weight"] or zero_x, r[key], r.get(key + "_std", np.nan)) for r in rows
-                   if key in r]
+            pts = [
+                (r["weight"] or zero_x, r[key], r.get(key + "_std", np.nan))
+                for r in rows
+                if key in r
+            ]
             if not pts:
                 continue
             x, y, e = map(np.array, zip(*pts, strict=True))
-            ax.errorbar(x, y, yerr=np.nan_to_num(e), marker="o", color=color, capsize=3,
-                        label=f"{split} (MSE + λ·LJB)")
+            ax.errorbar(
+                x,
+                y,
+                yerr=np.nan_to_num(e),
+                marker="o",
+                color=color,
+                capsize=3,
+                label=f"{split} (MSE + λ·LJB)",
+            )
             sc = [(r["weight"], r[key]) for r in rows_scaled if key in r]
             if sc:
                 xs, ys = zip(*sc, strict=True)
-                ax.plot(xs, ys, "s", color=color, mfc="none", ms=8, label=f"{split} (MSE·(1+λ·LJB))")
+                ax.plot(
+                    xs, ys, "s", color=color, mfc="none", ms=8, label=f"{split} (MSE·(1+λ·LJB))"
+                )
         ax.set_xscale("log")
         ax.set_xlabel(f"λ (leftmost point: λ = 0, drawn at {zero_x:g})")
         ax.set_ylabel(ylabel)
@@ -366,15 +384,22 @@ def sweep_figure(rows, rows_scaled, system, path):
 
 def sweep_markdown(rows, rows_scaled, system, command):
     chosen = choose_weight(rows)
-    lines = [f"# {system}: LSTM, LJB weight sweep", "",
-             f"Built by `{command}`. λ = 0 is the MSE model. Channel-mean RMSE (physical units) "
-             "and ΣAutoCorr, mean ± std over seeds. Selection uses the validation split only: "
-             f"among weights whose validation RMSE is within {SWEEP_TOLERANCE:.2f}x of λ = 0, "
-             "the lowest validation ΣAutoCorr.", "",
-             f"**Chosen on validation: λ = {chosen:g}**" if chosen is not None else
-             "No λ = 0 run: nothing chosen.", "",
-             "| form | λ | seeds | val RMSE | val ΣAC | interp RMSE | interp ΣAC | extrap RMSE | "
-             "extrap ΣAC |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# {system}: LSTM, LJB weight sweep",
+        "",
+        f"Built by `{command}`. λ = 0 is the MSE model. Channel-mean RMSE (physical units) "
+        "and ΣAutoCorr, mean ± std over seeds. Selection uses the validation split only: "
+        f"among weights whose validation RMSE is within {SWEEP_TOLERANCE:.2f}x of λ = 0, "
+        "the lowest validation ΣAutoCorr.",
+        "",
+        f"**Chosen on validation: λ = {chosen:g}**"
+        if chosen is not None
+        else "No λ = 0 run: nothing chosen.",
+        "",
+        "| form | λ | seeds | val RMSE | val ΣAC | interp RMSE | interp ΣAC | extrap RMSE | "
+        "extrap ΣAC |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for form, rs in (("MSE + λ·LJB", rows), ("MSE·(1 + λ·LJB)", rows_scaled)):
         for r in rs:
             cells = []
@@ -455,24 +480,35 @@ def build(out: Path, systems=None, command=None) -> list:
                 "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
                 "signed-rank needs >= 6 pairs).",
                 "",
-                "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
+                "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) "
+                "| p (Wilcoxon) |",
                 "|---|---|---|---|---|---|---|---|---|---|",
             ]
             for r in all_pairs:
+                name = LABELS.get(r["model_variant"], r["model_variant"])
                 lines.append(
-                    f"| {LABELS.get(r['model_variant'], r['model_variant'])} | {r['split']} | {r['metric']} | "
-                    f"{r['pairs']} | {_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
-                    f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | {_fmt(r['p_wilcoxon'])} |"
+                    f"| {name} | {r['split']} | {r['metric']} | {r['pairs']} | "
+                    f"{_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
+                    f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | "
+                    f"{_fmt(r['p_wilcoxon'])} |"
                 )
             _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
         rows_sweep = sweep_rows(ok)
         if len(rows_sweep) > 2:
             rows_scaled = [r for r in sweep_rows(ok, loss="mse+ljb-scaled") if r["weight"] > 0]
-            _write(out / "tables" / f"{system}_ljb_weight.md",
-                   sweep_markdown(rows_sweep, rows_scaled, system, command), written)
-            _write(out / "tables" / f"{system}_ljb_weight.csv",
-                   pd.DataFrame(rows_sweep + rows_scaled).to_csv(index=False), written)
-            fig = sweep_figure(rows_sweep, rows_scaled, system, out / "figures" / f"{system}_ljb_weight.png")
+            _write(
+                out / "tables" / f"{system}_ljb_weight.md",
+                sweep_markdown(rows_sweep, rows_scaled, system, command),
+                written,
+            )
+            _write(
+                out / "tables" / f"{system}_ljb_weight.csv",
+                pd.DataFrame(rows_sweep + rows_scaled).to_csv(index=False),
+                written,
+            )
+            fig = sweep_figure(
+                rows_sweep, rows_scaled, system, out / "figures" / f"{system}_ljb_weight.png"
+            )
             if fig:
                 written.append(fig)
         for kind, stem in (("onestep", "acf_lstm"), ("lookforward", "acf_lookforward_lstm")):

@@ -36,7 +36,9 @@ PEERS_DC_GENERATOR = "DOMAIN.md section 7 (SysIdentPy 0.9.0, polynomial NARX, sa
 def _ratio_rows(runs, system, split_num, split_den=None, metric="rmse"):
     ljb = report.default_ljb_variant(system)
     rows = []
-    for p in report.paired([m for m in runs if "-" not in m["model_variant"]], split_num, ljb, metric):
+    for p in report.paired(
+        [m for m in runs if "-" not in m["model_variant"]], split_num, ljb, metric
+    ):
         rows.append({**p, "system": system})
     return rows
 
@@ -50,21 +52,26 @@ def _verdict(passed: int, total: int, all_needed=True, frac=1.0):
 
 
 def _table(rows, value_label):
-    lines = [f"| system | model | seeds | MSE | MSE+LJB | {value_label} | 95% CI | p (paired t) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"| system | model | seeds | MSE | MSE+LJB | {value_label} | 95% CI | p (paired t) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         lines.append(
             f"| {r['system']} | {report.LABELS.get(r['model_variant'], r['model_variant'])} | "
             f"{r['pairs']} | {report._fmt(r['mse_mean'])} | {report._fmt(r['ljb_mean'])} | "
-            f"{r['ratio_mean']:.3f} | [{report._fmt(r['ratio_lo'])}, {report._fmt(r['ratio_hi'])}] | "
-            f"{report._fmt(r['p_paired_t'])} |")
+            f"{r['ratio_mean']:.3f} | "
+            f"[{report._fmt(r['ratio_lo'])}, {report._fmt(r['ratio_hi'])}] | "
+            f"{report._fmt(r['p_paired_t'])} |"
+        )
     return "\n".join(lines)
 
 
 def _git_commit():
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -74,8 +81,11 @@ def claim_d(runs):
     ljb = report.default_ljb_variant("double_pendulum")
     out = {}
     for lv in ("mse", ljb):
-        ms = [m for m in runs if m.get("status") == "ok" and m["model_variant"] == "lstm"
-              and m["loss_variant"] == lv]
+        ms = [
+            m
+            for m in runs
+            if m.get("status") == "ok" and m["model_variant"] == "lstm" and m["loss_variant"] == lv
+        ]
         if not ms:
             return None
         pvals, inside, sacs = [], [], []
@@ -85,9 +95,14 @@ def claim_d(runs):
             acf = np.array(one["acf"])[:, 1:]
             inside.append(np.mean(np.abs(acf) <= np.array(one["band"])[:, None]))
             sacs.append(np.mean(m["splits"]["test_interp"]["sum_autocorr"]))
-        out[lv] = {"seeds": len(ms), "min_p": float(np.min(pvals)), "max_p": float(np.max(pvals)),
-                   "inside": float(np.mean(inside)), "sumac": float(np.mean(sacs)),
-                   "all_white": all(min(p) > 0.05 for p in pvals)}
+        out[lv] = {
+            "seeds": len(ms),
+            "min_p": float(np.min(pvals)),
+            "max_p": float(np.max(pvals)),
+            "inside": float(np.mean(inside)),
+            "sumac": float(np.mean(sacs)),
+            "all_white": all(min(p) > 0.05 for p in pvals),
+        }
     return out
 
 
@@ -98,7 +113,9 @@ def claim_e(runs, split):
         if m.get("status") != "ok" or m["model"] != "lstm" or m["loss_variant"] not in ("mse", ljb):
             continue
         mv = m["model_variant"]
-        kind = "none" if mv == "lstm" else "dropout" if "-do" in mv else "l2" if "-l2" in mv else None
+        kind = (
+            "none" if mv == "lstm" else "dropout" if "-do" in mv else "l2" if "-l2" in mv else None
+        )
         if kind is None:
             continue
         key = (kind, m["loss"] != "mse")
@@ -133,24 +150,32 @@ def dc_generator_section(runs):
         return float(np.mean(vals))
 
     best = min(groups, key=lambda k: mean(groups[k], "val", "rmse"))
-    lines = [f"Best by validation RMSE: **{report.row_label(*best)}** "
-             f"({len(groups[best])} seeds). RRSE on the peers' validation half (test_interp):", "",
-             "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"Best by validation RMSE: **{report.row_label(*best)}** "
+        f"({len(groups[best])} seeds). RRSE on the peers' validation half (test_interp):",
+        "",
+        "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE |",
+        "|---|---|---|---|---|---|",
+    ]
     for key in sorted(groups):
         ms = groups[key]
-        lines.append(f"| {report.row_label(*key)}{' (best)' if key == best else ''} | {len(ms)} | "
-                     f"{report._fmt(mean(ms, 'val', 'rmse'))} | "
-                     f"{report._fmt(mean(ms, 'test_interp', 'rrse_1step'))} | "
-                     f"{report._fmt(mean(ms, 'test_interp', 'rrse_lf'))} | "
-                     f"{report._fmt(mean(ms, 'test_interp', 'free_run', 'rrse'))} |")
+        lines.append(
+            f"| {report.row_label(*key)}{' (best)' if key == best else ''} | {len(ms)} | "
+            f"{report._fmt(mean(ms, 'val', 'rmse'))} | "
+            f"{report._fmt(mean(ms, 'test_interp', 'rrse_1step'))} | "
+            f"{report._fmt(mean(ms, 'test_interp', 'rrse_lf'))} | "
+            f"{report._fmt(mean(ms, 'test_interp', 'free_run', 'rrse'))} |"
+        )
     peers = report.paper_rows("peers-dc_generator")
     if not peers.empty:
         vals = {r.metric: r.value for r in peers.itertuples()}
-        lines += ["", f"Peers ({PEERS_DC_GENERATOR}): 1-step RRSE {vals.get('rrse_1step')}, "
-                  f"10-step RRSE {vals.get('rrse_10step')}, free-run RRSE {vals.get('rrse_free_run')}. "
-                  "Their 10-step figure iterates a one-step model; ours is the 10th output of a direct "
-                  "10-step model, so the two are not the same quantity."]
+        lines += [
+            "",
+            f"Peers ({PEERS_DC_GENERATOR}): 1-step RRSE {vals.get('rrse_1step')}, "
+            f"10-step RRSE {vals.get('rrse_10step')}, free-run RRSE {vals.get('rrse_free_run')}. "
+            "Their 10-step figure iterates a one-step model; ours is the 10th output of a direct "
+            "10-step model, so the two are not the same quantity.",
+        ]
     return lines
 
 
@@ -158,34 +183,39 @@ def build(out: Path, command: str) -> Path:
     from train import DEFAULT_LJB_WEIGHT, PROFILES
 
     out = Path(out)
-    systems = [s for s in ("pendulum", "double_pendulum", "dc_motor")
-               if (out / "runs" / s).is_dir()]
+    systems = [
+        s for s in ("pendulum", "double_pendulum", "dc_motor") if (out / "runs" / s).is_dir()
+    ]
     runs = {s: report.load_runs(out, s) for s in systems + ["dc_generator"]}
     q = PROFILES["quick"]
-    L = ["# Reproduction report", "",
-         f"Generated by `{command}` from the metrics.json files under `{out}/runs/` "
-         f"(git {_git_commit()}, {platform.machine()}, {platform.python_version()}). The runs "
-         "were made by `./reproduce_quick.sh` (each run's exact command is in its config.json).",
-         "",
-         "## What was run",
-         "",
-         f"- Profile `quick` on 2 CPU cores: Adam, batch 512, at most {q.epochs} epochs, "
-         f"ReduceLROnPlateau (x0.5, patience {q.lr_patience}), EarlyStopping (patience "
-         f"{q.es_patience}, best weights), every {q.train_stride}nd training window. The paper "
-         "trains up to 1000 epochs with patience 10/30 and 10 seeds (`--profile paper`); no GPU was "
-         "available to this session, so **no paper-profile run was made**. Short training "
-         "favours neither loss in particular, but absolute RMSEs here are higher than a "
-         "1000-epoch run would give.",
-         "- Data are simulated here (`python -m data_gen`); the DC motor is a simulated gearmotor "
-         "with backlash, not the paper's rig. Inputs include the actuation over the look-forward "
-         "horizon (our default; `--no-future-inputs` is the paper-literal reading).",
-         f"- LJB weight λ = {DEFAULT_LJB_WEIGHT['pendulum']:g} in the main tables, fixed before "
-         "any test number was seen from the scale of the MSE models' validation statistics "
-         "(λ·Q comparable to the normalized MSE). The LSTM sweep below shows what other weights "
-         "do, and which weight the validation-only rule picks.",
-         "- ΣAutoCorr = sum over lags 1-5 of |pooled autocorrelation| of the residuals along "
-         "the look-forward axis; RMSE = mean over the 10 look-forward steps of the per-step RMSE, "
-         "physical units; Std in tables = standard deviation over seeds.", ""]
+    L = [
+        "# Reproduction report",
+        "",
+        f"Generated by `{command}` from the metrics.json files under `{out}/runs/` "
+        f"(git {_git_commit()}, {platform.machine()}, {platform.python_version()}). The runs "
+        "were made by `./reproduce_quick.sh` (each run's exact command is in its config.json).",
+        "",
+        "## What was run",
+        "",
+        f"- Profile `quick` on 2 CPU cores: Adam, batch 512, at most {q.epochs} epochs, "
+        f"ReduceLROnPlateau (x0.5, patience {q.lr_patience}), EarlyStopping (patience "
+        f"{q.es_patience}, best weights), every {q.train_stride}nd training window. The paper "
+        "trains up to 1000 epochs with patience 10/30 and 10 seeds (`--profile paper`); no GPU was "
+        "available to this session, so **no paper-profile run was made**. Short training "
+        "favours neither loss in particular, but absolute RMSEs here are higher than a "
+        "1000-epoch run would give.",
+        "- Data are simulated here (`python -m data_gen`); the DC motor is a simulated gearmotor "
+        "with backlash, not the paper's rig. Inputs include the actuation over the look-forward "
+        "horizon (our default; `--no-future-inputs` is the paper-literal reading).",
+        f"- LJB weight λ = {DEFAULT_LJB_WEIGHT['pendulum']:g} in the main tables, fixed before "
+        "any test number was seen from the scale of the MSE models' validation statistics "
+        "(λ·Q comparable to the normalized MSE). The LSTM sweep below shows what other weights "
+        "do, and which weight the validation-only rule picks.",
+        "- ΣAutoCorr = sum over lags 1-5 of |pooled autocorrelation| of the residuals along "
+        "the look-forward axis; RMSE = mean over the 10 look-forward steps of the per-step RMSE, "
+        "physical units; Std in tables = standard deviation over seeds.",
+        "",
+    ]
 
     interp, extrap, sac = [], [], []
     for s in systems:
@@ -196,42 +226,74 @@ def build(out: Path, command: str) -> Path:
             extrap += _ratio_rows(ok, s, "test_extrap")
 
     passed = sum(r["ratio_mean"] <= 0.5 for r in sac)
-    L += ["## (a) LJB lowers residual autocorrelation several-fold", "",
-          "Ratio = ΣAutoCorr(MSE+LJB) / ΣAutoCorr(MSE), interpolating test set, channel mean. "
-          "Rule: ratio <= 0.5 for every (system, model).", "", _table(sac, "ratio"), "",
-          f"Verdict: {_verdict(passed, len(sac))} ({passed} of {len(sac)} pairs at least 2x lower).",
-          ""]
+    L += [
+        "## (a) LJB lowers residual autocorrelation several-fold",
+        "",
+        "Ratio = ΣAutoCorr(MSE+LJB) / ΣAutoCorr(MSE), interpolating test set, channel mean. "
+        "Rule: ratio <= 0.5 for every (system, model).",
+        "",
+        _table(sac, "ratio"),
+        "",
+        f"Verdict: {_verdict(passed, len(sac))} ({passed} of {len(sac)} pairs at least 2x lower).",
+        "",
+    ]
     passed = sum(r["ratio_mean"] <= 1.2 for r in interp)
-    L += ["## (b) LJB costs little interpolation RMSE", "",
-          "Ratio = RMSE(MSE+LJB) / RMSE(MSE), interpolating test set, channel mean. Rule: ratio "
-          "<= 1.2 for every pair.", "", _table(interp, "ratio"), "",
-          f"Verdict: {_verdict(passed, len(interp))} ({passed} of {len(interp)} pairs within 20%).",
-          ""]
+    L += [
+        "## (b) LJB costs little interpolation RMSE",
+        "",
+        "Ratio = RMSE(MSE+LJB) / RMSE(MSE), interpolating test set, channel mean. Rule: ratio "
+        "<= 1.2 for every pair.",
+        "",
+        _table(interp, "ratio"),
+        "",
+        f"Verdict: {_verdict(passed, len(interp))} ({passed} of {len(interp)} pairs within 20%).",
+        "",
+    ]
     passed = sum(r["ratio_mean"] < 0.95 for r in extrap)
     worse = sum(r["ratio_mean"] > 1.05 for r in extrap)
-    v = ("**reproduced**" if extrap and passed >= 0.75 * len(extrap) and not worse else
-         "**partly reproduced**" if passed else "**not reproduced**") if extrap else "not measured"
-    L += ["## (c) LJB improves extrapolation RMSE", "",
-          "Ratio = RMSE(MSE+LJB) / RMSE(MSE), extrapolating test set (larger torques for the "
-          "pendulum, faster PWM for the DC motor, higher releases for the double pendulum). "
-          "Rule: ratio < 0.95 for >= 75% of pairs and none above 1.05.", "",
-          _table(extrap, "ratio"), "",
-          f"Verdict: {v} ({passed} of {len(extrap)} pairs better by 5% or more, {worse} worse by "
-          "more than 5%).", ""]
+    v = (
+        (
+            "**reproduced**"
+            if extrap and passed >= 0.75 * len(extrap) and not worse
+            else "**partly reproduced**"
+            if passed
+            else "**not reproduced**"
+        )
+        if extrap
+        else "not measured"
+    )
+    L += [
+        "## (c) LJB improves extrapolation RMSE",
+        "",
+        "Ratio = RMSE(MSE+LJB) / RMSE(MSE), extrapolating test set (larger torques for the "
+        "pendulum, faster PWM for the DC motor, higher releases for the double pendulum). "
+        "Rule: ratio < 0.95 for >= 75% of pairs and none above 1.05.",
+        "",
+        _table(extrap, "ratio"),
+        "",
+        f"Verdict: {v} ({passed} of {len(extrap)} pairs better by 5% or more, {worse} worse by "
+        "more than 5%).",
+        "",
+    ]
     d = claim_d(runs.get("double_pendulum", [])) if "double_pendulum" in systems else None
     L += ["## (d) LJB captures the unobserved second pendulum", ""]
     if d:
         ljb = report.default_ljb_variant("double_pendulum")
-        L += ["1-step residuals of the LSTM on the double pendulum's interpolating test set "
-              "(10,000 windows in time order): Ljung-Box p over seeds and states, and the share of "
-              "ACF lags 1-40 inside the 95% white-noise band. Figure: "
-              "`figures/double_pendulum_acf_lstm.png`.", "",
-              "| LSTM | seeds | Ljung-Box p (min-max) | ACF lags inside band | ΣAutoCorr |",
-              "|---|---|---|---|---|"]
+        L += [
+            "1-step residuals of the LSTM on the double pendulum's interpolating test set "
+            "(10,000 windows in time order): Ljung-Box p over seeds and states, and the share of "
+            "ACF lags 1-40 inside the 95% white-noise band. Figure: "
+            "`figures/double_pendulum_acf_lstm.png`.",
+            "",
+            "| LSTM | seeds | Ljung-Box p (min-max) | ACF lags inside band | ΣAutoCorr |",
+            "|---|---|---|---|---|",
+        ]
         for lv, label in (("mse", "MSE"), (ljb, "MSE+LJB")):
             r = d[lv]
-            L.append(f"| {label} | {r['seeds']} | {r['min_p']:.2g} - {r['max_p']:.2g} | "
-                     f"{100 * r['inside']:.0f}% | {r['sumac']:.3f} |")
+            L.append(
+                f"| {label} | {r['seeds']} | {r['min_p']:.2g} - {r['max_p']:.2g} | "
+                f"{100 * r['inside']:.0f}% | {r['sumac']:.3f} |"
+            )
         ok_d = (d[ljb]["all_white"] and not d["mse"]["all_white"]) or d[ljb]["inside"] >= 0.95
         L += ["", f"Verdict: {'**reproduced**' if ok_d else '**not reproduced**'}.", ""]
     else:
@@ -240,24 +302,43 @@ def build(out: Path, command: str) -> Path:
     e_ext = claim_e(runs.get("dc_motor", []), "test_extrap") if "dc_motor" in systems else {}
     if len(e_ext) == 6:
         e_int = claim_e(runs["dc_motor"], "test_interp")
-        names = {("none", False): "LSTM", ("none", True): "LSTM (LJB)", ("dropout", False):
-                 "Dropout", ("dropout", True): "Dropout & LJB", ("l2", False): "L2Norm",
-                 ("l2", True): "L2Norm & LJB"}
-        L += ["Dropout: input 0.1, recurrent 0.25; L2: 1e-3 (the paper's settings). Channel-mean "
-              "RMSE and ΣAutoCorr; per-state tables: `tables/dc_motor_regularizers_*.md`.", "",
-              "| variant | seeds | interp RMSE | interp ΣAC | extrap RMSE | extrap ΣAC |",
-              "|---|---|---|---|---|---|"]
+        names = {
+            ("none", False): "LSTM",
+            ("none", True): "LSTM (LJB)",
+            ("dropout", False): "Dropout",
+            ("dropout", True): "Dropout & LJB",
+            ("l2", False): "L2Norm",
+            ("l2", True): "L2Norm & LJB",
+        }
+        L += [
+            "Dropout: input 0.1, recurrent 0.25; L2: 1e-3 (the paper's settings). Channel-mean "
+            "RMSE and ΣAutoCorr; per-state tables: `tables/dc_motor_regularizers_*.md`.",
+            "",
+            "| variant | seeds | interp RMSE | interp ΣAC | extrap RMSE | extrap ΣAC |",
+            "|---|---|---|---|---|---|",
+        ]
         for key, label in names.items():
-            L.append(f"| {label} | {e_ext[key]['seeds']} | {report._fmt(e_int[key]['rmse'])} | "
-                     f"{report._fmt(e_int[key]['sumac'])} | {report._fmt(e_ext[key]['rmse'])} | "
-                     f"{report._fmt(e_ext[key]['sumac'])} |")
+            L.append(
+                f"| {label} | {e_ext[key]['seeds']} | {report._fmt(e_int[key]['rmse'])} | "
+                f"{report._fmt(e_int[key]['sumac'])} | {report._fmt(e_ext[key]['rmse'])} | "
+                f"{report._fmt(e_ext[key]['sumac'])} |"
+            )
         best = min(e_ext, key=lambda k: e_ext[k]["rmse"])
         c1 = best == ("dropout", True)
         c2 = e_ext[("l2", True)]["rmse"] >= e_ext[("l2", False)]["rmse"]
-        v = "**reproduced**" if c1 and c2 else "**partly reproduced**" if c1 or c2 else \
-            "**not reproduced**"
-        L += ["", f"Verdict: {v}. Lowest extrapolation RMSE: {names[best]}; L2 + LJB "
-              f"{'is not' if c2 else 'is'} better than L2 alone.", ""]
+        v = (
+            "**reproduced**"
+            if c1 and c2
+            else "**partly reproduced**"
+            if c1 or c2
+            else "**not reproduced**"
+        )
+        L += [
+            "",
+            f"Verdict: {v}. Lowest extrapolation RMSE: {names[best]}; L2 + LJB "
+            f"{'is not' if c2 else 'is'} better than L2 alone.",
+            "",
+        ]
     else:
         L += ["Not measured (the dropout / L2 runs are missing).", ""]
     L += ["## Choosing the LJB weight (LSTM sweeps)", ""]
@@ -269,7 +350,9 @@ def build(out: Path, command: str) -> Path:
         chosen = report.choose_weight(rows)
         base = next(r for r in rows if r["weight"] == 0)
         at = next(r for r in rows if r["weight"] == chosen)
-        doubled = [r["weight"] for r in rows if r["test_interp_rmse"] >= 2 * base["test_interp_rmse"]]
+        doubled = [
+            r["weight"] for r in rows if r["test_interp_rmse"] >= 2 * base["test_interp_rmse"]
+        ]
         grid = ", ".join(f"{r['weight']:g}" for r in rows)
         L.append(
             f"- {s}: weights {grid} "
@@ -278,16 +361,25 @@ def build(out: Path, command: str) -> Path:
             f"{at['test_interp_rmse'] / base['test_interp_rmse']:.2f}, extrap RMSE x"
             f"{at['test_extrap_rmse'] / base['test_extrap_rmse']:.2f}, interp ΣAutoCorr x"
             f"{at['test_interp_sum_autocorr'] / base['test_interp_sum_autocorr']:.2f} vs λ = 0. "
-            + (f"Interpolation RMSE doubles from λ = {min(doubled):g}. " if doubled else
-               "Interpolation RMSE never doubles on this grid. ")
-            + f"Table `tables/{s}_ljb_weight.md`, figure `figures/{s}_ljb_weight.png`.")
+            + (
+                f"Interpolation RMSE doubles from λ = {min(doubled):g}. "
+                if doubled
+                else "Interpolation RMSE never doubles on this grid. "
+            )
+            + f"Table `tables/{s}_ljb_weight.md`, figure `figures/{s}_ljb_weight.png`."
+        )
     L += ["", "## Real DC motor/generator logs", ""] + dc_generator_section(runs["dc_generator"])
-    L += ["", "## Not done here", "",
-          "- The paper profile (1000 epochs, 10 seeds): needs a GPU or a long CPU run "
-          "(`python train.py --system S --profile paper`).",
-          "- The CIFAR-10 autoencoder (paper Table 6) is a separate issue.",
-          "- With 2-3 seeds the paired p-values and intervals are wide; they are shown so that "
-          "nobody reads more into a ratio than the seeds allow.", ""]
+    L += [
+        "",
+        "## Not done here",
+        "",
+        "- The paper profile (1000 epochs, 10 seeds): needs a GPU or a long CPU run "
+        "(`python train.py --system S --profile paper`).",
+        "- The CIFAR-10 autoencoder (paper Table 6) is a separate issue.",
+        "- With 2-3 seeds the paired p-values and intervals are wide; they are shown so that "
+        "nobody reads more into a ratio than the seeds allow.",
+        "",
+    ]
     path = out / "REPRODUCTION.md"
     atomic_write_text(path, "\n".join(L))
     return path

@@ -613,7 +613,6 @@ def run(cfg: Config) -> list:
         results.append(train_one(cfg, model, loss, seed, data))
     if cfg.report:
         import report
-
         import reproduction
 
         written = report.build(Path(cfg.out), systems=[cfg.system])

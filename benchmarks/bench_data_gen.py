@@ -1,6 +1,6 @@
 """Time the generation of the three full simulated datasets (target: under 60 s in all, 2 cores).
 
-    python benchmarks/bench_data_gen.py
+python benchmarks/bench_data_gen.py
 """
 
 import os
@@ -16,8 +16,10 @@ from data_gen.system import DEFAULT_SIZES  # noqa: E402
 
 
 def main():
-    print(f"samples per system: {sum(DEFAULT_SIZES.values())} ({DEFAULT_SIZES}); "
-          f"cpus: {os.cpu_count()}")
+    print(
+        f"samples per system: {sum(DEFAULT_SIZES.values())} ({DEFAULT_SIZES}); "
+        f"cpus: {os.cpu_count()}"
+    )
     total = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for system in SIMULATED:

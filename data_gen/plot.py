@@ -1,6 +1,6 @@
 """Plot one extrapolating trajectory per system next to an interpolating one.
 
-    python -m data_gen.plot --out results/figures/trajectories.png   # reads data/<system>/
+python -m data_gen.plot --out results/figures/trajectories.png   # reads data/<system>/
 """
 
 from __future__ import annotations
@@ -8,8 +8,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from data_gen import SIMULATED, SYSTEMS, DataError, load_splits
 from data_gen.windows import segments
@@ -30,7 +28,7 @@ def plot(data_root: Path, path: Path, seconds: float = 5.0) -> Path:
     for s in systems:
         spec = SYSTEMS[s]
         frames = load_splits(s, data_root / s)
-        for split, color in (("test_interp", "C0"), ("test_extrap", "C3")):
+        for split in ("test_interp", "test_extrap"):
             df = frames[split]
             a, b = segments(df["t"].to_numpy(), spec.dt)[0]
             df = df.iloc[a : min(b, a + int(seconds / spec.dt))]
@@ -39,8 +37,13 @@ def plot(data_root: Path, path: Path, seconds: float = 5.0) -> Path:
             ax = next(axes)
             for split, color in (("test_interp", "C0"), ("test_extrap", "C3")):
                 df = frames[split]
-                ax.plot(df["t"], df[col], color=color, lw=1,
-                        label="interpolating" if split == "test_interp" else "extrapolating")
+                ax.plot(
+                    df["t"],
+                    df[col],
+                    color=color,
+                    lw=1,
+                    label="interpolating" if split == "test_interp" else "extrapolating",
+                )
             ax.set_ylabel(f"{s}\n{col}", fontsize=8)
             ax.grid(alpha=0.3)
         ax.set_xlabel("t (s), first episode of each test set")

@@ -37,7 +37,7 @@ def segments(t: np.ndarray, dt: float):
     t = np.asarray(t, dtype=float)
     breaks = np.flatnonzero(np.abs(np.diff(t) - dt) > 1e-6 * max(dt, 1e-12)) + 1
     edges = np.concatenate([[0], breaks, [t.size]])
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The loss tests again on the JAX backend, in a fresh interpreter (a backend is fixed at import)."""
+"""The loss tests again on the JAX backend, in a fresh interpreter (a backend is set at import)."""
 
 import importlib.util
 import os

@@ -23,7 +23,9 @@ def test_acf_matches_statsmodels_and_bands_have_the_textbook_width():
     np.testing.assert_allclose(rho, sm_acf(x, nlags=10, fft=False), atol=1e-10)
     np.testing.assert_allclose(white[1:], 1.959964 / np.sqrt(4000), rtol=1e-6)
     _, bart = diagnostics.acf(x, 10, band="bartlett")
-    assert bart[1] == pytest.approx(white[1]) and np.all(np.diff(bart[1:]) >= 0) and bart[5] > white[5]
+    assert (
+        bart[1] == pytest.approx(white[1]) and np.all(np.diff(bart[1:]) >= 0) and bart[5] > white[5]
+    )
 
 
 def test_ljung_box_p_value_separates_white_from_correlated():
@@ -51,8 +53,10 @@ def test_pooled_acf_is_the_numpy_twin_of_the_loss_estimator():
 
 def test_plot_acf_writes_a_png(tmp_path):
     rng = np.random.default_rng(4)
-    series = {name: diagnostics.acf(x, 20) for name, x in
-              (("white", rng.standard_normal(500)), ("AR(1)", ar1(500, 0.8, rng)))}
+    series = {
+        name: diagnostics.acf(x, 20)
+        for name, x in (("white", rng.standard_normal(500)), ("AR(1)", ar1(500, 0.8, rng)))
+    }
     path = diagnostics.plot_acf(series, tmp_path / "sub" / "acf.png", title="test")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(tmp_path.rglob("*.tmp.png"))

@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pytest
 
 import report
@@ -17,14 +16,28 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
     for split in SPLITS:
         r, s = rmse[split] if isinstance(rmse, dict) else rmse, sumac
         splits[split] = {
-            "rmse": [r, 2 * r], "sum_autocorr": [s, s], "free_run": {"rmse": [r, r]},
-            "n_windows": 1000, "acf_lookforward": [[1.0, 1.0]] + [[0.1, 0.1]] * 9,
-            "onestep": {"acf": [[1.0] + [0.0] * 40] * 2, "band": [0.02, 0.02],
-                        "lb_pvalue": [0.5, 0.5]},
+            "rmse": [r, 2 * r],
+            "sum_autocorr": [s, s],
+            "free_run": {"rmse": [r, r]},
+            "n_windows": 1000,
+            "acf_lookforward": [[1.0, 1.0]] + [[0.1, 0.1]] * 9,
+            "onestep": {
+                "acf": [[1.0] + [0.0] * 40] * 2,
+                "band": [0.02, 0.02],
+                "lb_pvalue": [0.5, 0.5],
+            },
         }
-    m = {"status": "ok", "system": system, "model": model.split("-")[0], "loss": loss,
-         "seed": seed, "model_variant": model, "loss_variant": loss_variant,
-         "outputs": list(outputs), "splits": splits}
+    m = {
+        "status": "ok",
+        "system": system,
+        "model": model.split("-")[0],
+        "loss": loss,
+        "seed": seed,
+        "model_variant": model,
+        "loss_variant": loss_variant,
+        "outputs": list(outputs),
+        "splits": splits,
+    }
     path = root / "runs" / system / model / loss_variant / f"seed{seed}"
     path.mkdir(parents=True)
     (path / "metrics.json").write_text(json.dumps(m))
@@ -53,7 +66,9 @@ def test_tables_show_means_std_over_seeds_and_the_paper_side_by_side(results):
 
 def test_paired_ratio_and_p_value(results):
     runs = report.load_runs(results, "pendulum")
-    rows = report.paired(runs, "test_extrap", report.default_ljb_variant("pendulum"), "sum_autocorr")
+    rows = report.paired(
+        runs, "test_extrap", report.default_ljb_variant("pendulum"), "sum_autocorr"
+    )
     lstm = next(r for r in rows if r["model_variant"] == "lstm")
     assert lstm["pairs"] == 3 and lstm["ratio_mean"] == pytest.approx(0.25)
     rows = report.paired(runs, "test_extrap", report.default_ljb_variant("pendulum"), "rmse")
@@ -64,13 +79,24 @@ def test_paired_ratio_and_p_value(results):
 def test_weight_rule_uses_validation_only(tmp_path):
     # lambda = 1e-2 whitens most on validation within the 10% band; 1e-1 is out of the band even
     # though it is best on the test sets: the rule must not look at them.
-    specs = {0.0: (0.100, 2.0, 0.50), 1e-3: (0.105, 1.0, 0.45), 1e-2: (0.109, 0.4, 0.48),
-             1e-1: (0.150, 0.1, 0.20)}
+    specs = {
+        0.0: (0.100, 2.0, 0.50),
+        1e-3: (0.105, 1.0, 0.45),
+        1e-2: (0.109, 0.4, 0.48),
+        1e-1: (0.150, 0.1, 0.20),
+    }
     for w, (val, sac, extrap) in specs.items():
         lv = "mse" if w == 0 else f"mse+ljb-w{w:g}"
         for seed in (0, 1, 2):
-            fake_run(tmp_path, "pendulum", "lstm", lv, seed,
-                     {"val": val, "test_interp": val, "test_extrap": extrap}, sac)
+            fake_run(
+                tmp_path,
+                "pendulum",
+                "lstm",
+                lv,
+                seed,
+                {"val": val, "test_interp": val, "test_extrap": extrap},
+                sac,
+            )
     rows = report.sweep_rows(report.load_runs(tmp_path, "pendulum"))
     assert [r["weight"] for r in rows] == [0.0, 1e-3, 1e-2, 1e-1]
     assert report.choose_weight(rows) == 1e-2
