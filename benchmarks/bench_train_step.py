@@ -1,0 +1,57 @@
+"""Training-step time of MSE+LJB over MSE, per model, with and without XLA, side by side.
+
+    python benchmarks/bench_train_step.py [--steps 20] [--models dense,rnn,cnn,lstm]
+
+Each configuration is compiled, warmed up for 3 steps, then timed over --steps steps of batch 512
+(input 20 x 5, output 10 x 3: the pendulum with future inputs). Prints ms/step and the ratio
+LJB / MSE (target <= 1.03 for the time-series models).
+"""
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import keras  # noqa: E402
+import numpy as np  # noqa: E402
+
+import losses  # noqa: E402
+from models import MODELS, ModelConfig  # noqa: E402
+
+
+def step_time(model_name, loss, jit, steps, x, y):
+    keras.utils.set_random_seed(0)
+    model = MODELS[model_name](ModelConfig(), x.shape[1:], y.shape[1:])
+    model.compile(keras.optimizers.Adam(1e-3), loss, jit_compile=jit)
+    for _ in range(3):
+        model.train_on_batch(x, y)
+    start = time.perf_counter()
+    for _ in range(steps):
+        model.train_on_batch(x, y)
+    return (time.perf_counter() - start) / steps * 1e3
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--models", default="dense,rnn,cnn,lstm")
+    p.add_argument("--jit", default="0,1", help="0, 1 or 0,1")
+    a = p.parse_args()
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((512, 20, 5)).astype("float32")
+    y = rng.standard_normal((512, 10, 3)).astype("float32")
+    print(f"keras {keras.__version__} backend {keras.backend.backend()}, cpus {os.cpu_count()}")
+    print(f"{'model':6s} {'jit':>3s} {'mse ms':>8s} {'ljb ms':>8s} {'ljb/mse':>8s}")
+    for name in a.models.split(","):
+        for jit in (bool(int(j)) for j in a.jit.split(",")):
+            t_mse = step_time(name, "mse", jit, a.steps, x, y)
+            t_ljb = step_time(name, losses.LjungBoxLoss(1e-3), jit, a.steps, x, y)
+            print(f"{name:6s} {int(jit):3d} {t_mse:8.1f} {t_ljb:8.1f} {t_ljb / t_mse:8.3f}")
+
+
+if __name__ == "__main__":
+    main()
