@@ -2,9 +2,10 @@
 
     python benchmarks/bench_train_step.py [--steps 20] [--models dense,rnn,cnn,lstm]
 
-Each configuration is compiled, warmed up for 3 steps, then timed over --steps steps of batch 512
-(input 20 x 5, output 10 x 3: the pendulum with future inputs). Prints ms/step and the ratio
-LJB / MSE (target <= 1.03 for the time-series models).
+Both losses are compiled and warmed up, then timed in alternating blocks of --steps steps of batch
+512 (input 20 x 5, output 10 x 3: the pendulum with future inputs); the median block of each is
+reported, so slow drifts in machine load hit both. Prints ms/step and the ratio LJB / MSE (target
+<= 1.03 for the time-series models).
 """
 
 import argparse
@@ -23,21 +24,37 @@ import losses  # noqa: E402
 from models import MODELS, ModelConfig  # noqa: E402
 
 
-def step_time(model_name, loss, jit, steps, x, y):
+def build(model_name, loss, jit, x, y):
     keras.utils.set_random_seed(0)
     model = MODELS[model_name](ModelConfig(), x.shape[1:], y.shape[1:])
     model.compile(keras.optimizers.Adam(1e-3), loss, jit_compile=jit)
-    for _ in range(3):
+    for _ in range(3):  # compile and warm up
         model.train_on_batch(x, y)
+    return model
+
+
+def block(model, steps, x, y):
     start = time.perf_counter()
     for _ in range(steps):
         model.train_on_batch(x, y)
     return (time.perf_counter() - start) / steps * 1e3
 
 
+def compare(model_name, jit, steps, rounds, x, y):
+    """Median ms/step of MSE and MSE+LJB, timed in alternating blocks so load drifts cancel."""
+    a = build(model_name, "mse", jit, x, y)
+    b = build(model_name, losses.LjungBoxLoss(1e-3), jit, x, y)
+    ta, tb = [], []
+    for _ in range(rounds):
+        ta.append(block(a, steps, x, y))
+        tb.append(block(b, steps, x, y))
+    return float(np.median(ta)), float(np.median(tb))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--steps", type=int, default=5, help="steps per timed block")
+    p.add_argument("--rounds", type=int, default=5, help="alternating blocks per loss")
     p.add_argument("--models", default="dense,rnn,cnn,lstm")
     p.add_argument("--jit", default="0,1", help="0, 1 or 0,1")
     a = p.parse_args()
@@ -48,8 +65,7 @@ def main():
     print(f"{'model':6s} {'jit':>3s} {'mse ms':>8s} {'ljb ms':>8s} {'ljb/mse':>8s}")
     for name in a.models.split(","):
         for jit in (bool(int(j)) for j in a.jit.split(",")):
-            t_mse = step_time(name, "mse", jit, a.steps, x, y)
-            t_ljb = step_time(name, losses.LjungBoxLoss(1e-3), jit, a.steps, x, y)
+            t_mse, t_ljb = compare(name, jit, a.steps, a.rounds, x, y)
             print(f"{name:6s} {int(jit):3d} {t_mse:8.1f} {t_ljb:8.1f} {t_ljb / t_mse:8.3f}")
 
 
