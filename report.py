@@ -421,6 +421,12 @@ def build(out: Path, systems=None, command=None) -> list:
     for system in systems:
         runs = load_runs(out, system)
         ok = [m for m in runs if m.get("status") == "ok"]
+        failed = [m for m in runs if m.get("status") != "ok"]
+        if failed:
+            lines = [f"# {system}: failed runs", ""] + [
+                f"- {m['path']}: {m.get('reason')}" for m in failed
+            ]
+            _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
         if not ok:
             continue
         ljb = default_ljb_variant(system)
@@ -515,12 +521,6 @@ def build(out: Path, systems=None, command=None) -> list:
             fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_{stem}.png", kind)
             if fig:
                 written.append(fig)
-        failed = [m for m in runs if m.get("status") != "ok"]
-        if failed:
-            lines = [f"# {system}: failed runs", ""] + [
-                f"- {m['path']}: {m.get('reason')}" for m in failed
-            ]
-            _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
     return written
 
 

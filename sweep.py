@@ -1,0 +1,283 @@
+"""Many train.py runs at once: the cross product of systems, models, losses, weights, regularizers
+and seeds, on a local process pool or on Ray, in the usual run layout, ending with the tables.
+
+    python sweep.py --profile smoke --executor local
+    python sweep.py --systems pendulum,dc_motor --models lstm --losses mse,mse+ljb \\
+        --ljb-weights 1e-4,1e-3,1e-2 --seeds 0-2 --executor ray [--address ray://head:10001]
+
+Finished runs are skipped, a failed run is retried once, and killing the sweep loses only the runs
+in flight (they resume from their last epoch next time). With `--executor ray` and no `--address`
+a local Ray instance is started, so the same command works on a laptop and on a cluster; every
+node must see the repository, `--out` and `--data-root` at the same paths (a shared filesystem).
+Each run asks Ray for one CPU, and one GPU where the cluster has GPUs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+import train
+from data_gen import SYSTEMS
+
+ROOT = Path(__file__).resolve().parent
+REGULARIZERS = {
+    "none": [],
+    "dropout": ["--dropout", "0.1", "--recurrent-dropout", "0.25"],  # the paper's LSTM study
+    "l2": ["--l2", "1e-3"],
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise train.UsageError(message)
+
+
+def build_parser():
+    p = _Parser(
+        prog="sweep.py",
+        description=__doc__.split("\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--systems", default="pendulum", help="comma list of " + ",".join(SYSTEMS))
+    p.add_argument("--models", default="all", help="comma list, or all (dense,rnn,cnn,lstm)")
+    p.add_argument(
+        "--losses", default="mse,mse+ljb", help="comma list of " + ",".join(train.LOSS_NAMES)
+    )
+    p.add_argument(
+        "--ljb-weights",
+        default=None,
+        help="comma list of lambda for the LJB losses (default: each system's)",
+    )
+    p.add_argument("--regularizers", default="none", help="comma list of " + ",".join(REGULARIZERS))
+    p.add_argument("--seeds", default=None, help="e.g. 0-9 or 0,3 (default: the profile's)")
+    p.add_argument(
+        "--profile", default="quick", choices=list(train.PROFILES), help="train.py profile"
+    )
+    p.add_argument("--out", default="results", help="results root (shared by all workers)")
+    p.add_argument("--data-root", default="data", help="folder holding <system>/ datasets")
+    p.add_argument(
+        "--executor", default="local", choices=["local", "ray"], help="where runs execute"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local: processes (default: CPUs // 2, at least 1)",
+    )
+    p.add_argument("--address", default=None, help="ray: address of an existing cluster")
+    p.add_argument("--train-args", default="", help="extra train.py flags for every run, quoted")
+    p.add_argument("--no-report", action="store_true", help="skip the tables at the end")
+    return p
+
+
+def plan(a) -> list[list[str]]:
+    """The argv of every run (one model, one loss, one seed each)."""
+    systems = train._split_list(a.systems, list(SYSTEMS), "--systems")
+    models = (
+        train.PAPER_MODELS
+        if a.models == "all"
+        else train._split_list(a.models, train.MODEL_NAMES, "--models")
+    )
+    loss_names = train._split_list(a.losses, train.LOSS_NAMES, "--losses")
+    regs = train._split_list(a.regularizers, list(REGULARIZERS), "--regularizers")
+    seeds = train.parse_seeds(a.seeds or train.PROFILES[a.profile].seeds)
+    weights = [None] if not a.ljb_weights else [float(w) for w in a.ljb_weights.split(",")]
+    out, data_root = str(Path(a.out).resolve()), Path(a.data_root).resolve()
+    runs = []
+    for system, model, loss, reg, seed in itertools.product(
+        systems, models, loss_names, regs, seeds
+    ):
+        for w in weights if loss != "mse" else [None]:
+            argv = [
+                "--system",
+                system,
+                "--model",
+                model,
+                "--loss",
+                loss,
+                "--no-baseline",
+                "--seeds",
+                str(seed),
+                "--profile",
+                a.profile,
+                "--out",
+                out,
+                "--quiet",
+                "--no-report",
+                *REGULARIZERS[reg],
+                *a.train_args.split(),
+            ]
+            if system != "dc_generator":
+                argv += ["--data-dir", str(data_root / system)]
+            if w is not None:
+                argv += ["--ljb-weight", repr(w)]
+            runs.append(argv)
+    for argv in runs:  # validate every run now: a typo fails before anything starts
+        train.parse_args(argv)
+    return runs
+
+
+def run_path(argv) -> Path:
+    cfg = train.parse_args(argv)
+    return train.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.seeds[0])
+
+
+def status(argv) -> str:
+    path = run_path(argv) / "metrics.json"
+    if not path.is_file():
+        return "missing"
+    return json.loads(path.read_text()).get("status", "unknown")
+
+
+def execute(argv) -> dict:
+    """Run one training job in this process (a pool worker or a Ray task); retry once on failure."""
+    start = time.perf_counter()
+    attempt = 0
+    while attempt < 2:
+        attempt += 1
+        try:
+            rc = train.main(argv)
+        except Exception as exc:  # a crash in one run must not take the sweep down
+            rc, error = 1, f"{type(exc).__name__}: {exc}"
+        else:
+            error = None
+        st = status(argv)
+        if rc == 0 and st == "ok":
+            break
+    return {
+        "argv": argv,
+        "status": st if rc == 0 else "error",
+        "error": error,
+        "attempts": attempt,
+        "seconds": round(time.perf_counter() - start, 1),
+        "path": str(run_path(argv)),
+    }
+
+
+def _init_worker(threads: int):
+    os.environ["TF_NUM_INTRAOP_THREADS"] = str(threads)
+    os.environ["TF_NUM_INTEROP_THREADS"] = "1"
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    import tensorflow as tf
+
+    tf.config.threading.set_intra_op_parallelism_threads(threads)
+    tf.config.threading.set_inter_op_parallelism_threads(1)
+
+
+def run_local(todo, workers, progress):
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    ctx = get_context("spawn")  # TensorFlow does not survive fork
+    with ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
+    ) as pool:
+        futures = [pool.submit(execute, argv) for argv in todo]
+        for fut in as_completed(futures):
+            yield progress(fut.result())
+
+
+def run_ray(todo, address, progress):
+    import ray
+
+    env = {"env_vars": {"PYTHONPATH": str(ROOT), "TF_CPP_MIN_LOG_LEVEL": "3"}}
+    if address:
+        ray.init(address=address, runtime_env=env, log_to_driver=False)
+    else:
+        ray.init(
+            num_cpus=os.cpu_count(), runtime_env=env, log_to_driver=False, include_dashboard=False
+        )
+    try:
+        gpus = 1 if ray.cluster_resources().get("GPU", 0) >= 1 else 0
+        task = ray.remote(num_cpus=1, num_gpus=gpus, max_retries=0)(execute)
+        pending = [task.remote(argv) for argv in todo]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield progress(ray.get(done[0]))
+    finally:
+        ray.shutdown()
+
+
+def sweep(a) -> dict:
+    from tqdm import tqdm
+
+    runs = plan(a)
+    todo = [argv for argv in runs if status(argv) != "ok"]
+    summary = {
+        "planned": len(runs),
+        "skipped": len(runs) - len(todo),
+        "done": 0,
+        "failed": 0,
+        "failures": [],
+    }
+    print(
+        f"sweep: {len(runs)} runs, {summary['skipped']} finished already, {len(todo)} to do "
+        f"({a.executor})",
+        flush=True,
+    )
+    # Datasets first, in this process: two workers must not generate the same one at once.
+    first = {}
+    for argv in todo:
+        first.setdefault(train.parse_args(argv).system, argv)
+    for argv in first.values():
+        train.ensure_data(train.parse_args(argv))
+    bar = tqdm(total=len(todo), unit="run", desc="sweep")
+
+    def progress(result):
+        bar.update(1)
+        if result["status"] == "ok":
+            summary["done"] += 1
+        else:
+            summary["failed"] += 1
+            summary["failures"].append(result)
+            bar.write(f"failed: {result['path']} ({result['status']}: {result['error']})")
+        return result
+
+    if todo:
+        if a.executor == "local":
+            workers = a.workers or max(1, (os.cpu_count() or 1) // 2)
+            results = list(run_local(todo, workers, progress))
+        else:
+            results = list(run_ray(todo, a.address, progress))
+    else:
+        results = []
+    bar.close()
+    summary["seconds"] = round(sum(r["seconds"] for r in results), 1)
+    print(
+        f"sweep: done {summary['done']}, skipped {summary['skipped']}, failed {summary['failed']}",
+        flush=True,
+    )
+    if not a.no_report:
+        import report
+        import reproduction
+
+        systems = sorted({train.parse_args(argv).system for argv in runs})
+        for path in report.build(Path(a.out), systems):
+            print(f"wrote {path}")
+        print(f"wrote {reproduction.build(Path(a.out), f'python -m report --out {a.out}')}")
+    return summary
+
+
+def main(argv=None) -> int:
+    try:
+        a = build_parser().parse_args(argv)
+        if a.workers is not None and a.workers < 1:
+            raise train.UsageError("--workers must be >= 1")
+        summary = sweep(a)
+    except (train.UsageError, train.DataError) as exc:
+        print(f"sweep.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sweep.py: interrupted; run the same command again to continue", file=sys.stderr)
+        return 130
+    return 1 if summary["failed"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

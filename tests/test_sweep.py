@@ -1,0 +1,73 @@
+"""Sweeps on both executors: same tables, resume by skipping, failures reported and kept."""
+
+import importlib.util
+
+import pytest
+
+import sweep
+from data_gen import generate_dataset
+from tests.test_train import SIZES
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("data")
+    generate_dataset("pendulum", root / "pendulum", 0, SIZES)
+    return root
+
+
+def args(data_root, out, *extra):
+    return [
+        "--systems",
+        "pendulum",
+        "--models",
+        "dense",
+        "--losses",
+        "mse,mse+ljb",
+        "--seeds",
+        "0",
+        "--profile",
+        "smoke",
+        "--data-root",
+        str(data_root),
+        "--out",
+        str(out),
+        *extra,
+    ]
+
+
+def tables(out):
+    return {p.name: p.read_text() for p in sorted((out / "tables").glob("*.csv"))}
+
+
+def test_local_sweep_runs_skips_and_reports(data_root, tmp_path, capsys):
+    out = tmp_path / "local"
+    assert sweep.main(args(data_root, out, "--workers", "2")) == 0
+    text = capsys.readouterr().out
+    assert "done 2, skipped 0, failed 0" in text
+    assert (out / "runs/pendulum/dense/mse+ljb-w0.001/seed0/metrics.json").is_file()
+    assert "pendulum_test_extrap.csv" in tables(out)
+    assert sweep.main(args(data_root, out, "--no-report")) == 0
+    assert "done 0, skipped 2, failed 0" in capsys.readouterr().out
+
+
+def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys):
+    out = tmp_path / "fail"
+    extra = ["--losses", "mse", "--train-args", "--lr 1e30 --epochs 2", "--workers", "1"]
+    assert sweep.main(args(data_root, out, *extra)) == 1
+    text = capsys.readouterr().out
+    assert "failed 1" in text
+    assert "failed" in (out / "tables" / "pendulum_failed.md").read_text()
+
+
+def test_bad_sweep_exits_2_before_running(data_root, tmp_path, capsys):
+    assert sweep.main(args(data_root, tmp_path, "--models", "gpt")) == 2
+    assert "--models" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed")
+def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
+    assert sweep.main(args(data_root, tmp_path / "local", "--workers", "1")) == 0
+    assert sweep.main(args(data_root, tmp_path / "ray", "--executor", "ray")) == 0
+    assert tables(tmp_path / "ray") == tables(tmp_path / "local")
