@@ -1,5 +1,6 @@
 """Model builders, one registry: `MODELS[name](cfg, input_shape, output_shape) -> keras.Model`."""
 
+from models.autoencoder import build_autoencoder
 from models.timeseries import (
     ModelConfig,
     build_cnn,
@@ -15,6 +16,7 @@ MODELS = {
     "cnn": build_cnn,
     "lstm": build_lstm,
     "linear": build_linear,
+    "autoencoder": build_autoencoder,  # images (CIFAR-10); not a train.py --model choice yet
 }
 # The four families of the paper's tables, in table order; "linear" is the DC-motor baseline.
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")

@@ -40,7 +40,7 @@ def smoke_args(data_dir, out, *extra):
     ]
 
 
-@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("name", [m for m in MODELS if m != "autoencoder"])
 def test_models_build_with_paper_sizes_and_map_shapes(name):
     model = MODELS[name](ModelConfig(), (20, 5), (10, 3))
     assert model.output_shape == (None, 10, 3)
@@ -267,3 +267,49 @@ def test_help_documents_every_flag():
     ):
         assert flag in text
     assert train.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
+
+
+def test_autoencoder_has_the_papers_layer_sequence():
+    from models.autoencoder import build_autoencoder
+
+    model = build_autoencoder()
+    assert model.output_shape == (None, 32, 32, 3)
+    kinds = []
+    for lay in model.layers[1:]:
+        name = type(lay).__name__
+        kinds.append(
+            f"C{lay.filters}"
+            if name == "Conv2D"
+            else {"BatchNormalization": "BN", "MaxPooling2D": "P", "UpSampling2D": "U"}[name]
+        )
+    assert kinds == [
+        "C64",
+        "C64",
+        "BN",
+        "P",
+        "C32",
+        "C32",
+        "BN",
+        "P",
+        "C16",
+        "C16",
+        "BN",
+        "P",
+        "C16",
+        "C16",
+        "BN",
+        "U",
+        "C32",
+        "C32",
+        "BN",
+        "U",
+        "C64",
+        "C64",
+        "BN",
+        "U",
+        "C3",
+    ]
+    convs = [lay for lay in model.layers if isinstance(lay, keras.layers.Conv2D)]
+    assert {lay.kernel_size for lay in convs} == {(3, 3)}
+    assert convs[-1].activation.__name__ == "sigmoid"
+    assert {lay.activation.__name__ for lay in convs[:-1]} == {"relu"}
