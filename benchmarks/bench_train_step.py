@@ -42,8 +42,9 @@ def block(model, steps, x, y):
 
 def compare(model_name, jit, steps, rounds, x, y):
     """Median ms/step of MSE and MSE+LJB, timed in alternating blocks so load drifts cancel."""
+    ljb = losses.SpatialLjungBoxLoss(1e-3) if x.ndim == 4 else losses.LjungBoxLoss(1e-3)
     a = build(model_name, "mse", jit, x, y)
-    b = build(model_name, losses.LjungBoxLoss(1e-3), jit, x, y)
+    b = build(model_name, ljb, jit, x, y)
     ta, tb = [], []
     for _ in range(rounds):
         ta.append(block(a, steps, x, y))
@@ -55,17 +56,19 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--steps", type=int, default=5, help="steps per timed block")
     p.add_argument("--rounds", type=int, default=5, help="alternating blocks per loss")
-    p.add_argument("--models", default="dense,rnn,cnn,lstm")
+    p.add_argument("--models", default="dense,rnn,cnn,lstm,autoencoder")
     p.add_argument("--jit", default="0,1", help="0, 1 or 0,1")
     a = p.parse_args()
     rng = np.random.default_rng(0)
     x = rng.standard_normal((512, 20, 5)).astype("float32")
     y = rng.standard_normal((512, 10, 3)).astype("float32")
+    images = rng.uniform(size=(128, 32, 32, 3)).astype("float32")  # autoencoder: batch 128
     print(f"keras {keras.__version__} backend {keras.backend.backend()}, cpus {os.cpu_count()}")
     print(f"{'model':6s} {'jit':>3s} {'mse ms':>8s} {'ljb ms':>8s} {'ljb/mse':>8s}")
     for name in a.models.split(","):
         for jit in (bool(int(j)) for j in a.jit.split(",")):
-            t_mse, t_ljb = compare(name, jit, a.steps, a.rounds, x, y)
+            xy = (images, images) if name == "autoencoder" else (x, y)
+            t_mse, t_ljb = compare(name, jit, a.steps, a.rounds, *xy)
             print(f"{name:6s} {int(jit):3d} {t_mse:8.1f} {t_ljb:8.1f} {t_ljb / t_mse:8.3f}")
 
 
