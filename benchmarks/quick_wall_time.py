@@ -1,0 +1,45 @@
+"""Wall time of the runs under results/runs, per system and profile, from the run files.
+
+    python benchmarks/quick_wall_time.py [--out results]
+
+A run's wall time is the time from its config.json (written when it starts) to its metrics.json
+(written when it ends), training and evaluation included; the total is what one worker would
+need to make the runs one after the other.
+"""
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="results")
+    a = p.parse_args()
+    total = defaultdict(float)
+    count = defaultdict(int)
+    train = defaultdict(float)
+    for metrics in Path(a.out).glob("runs/*/*/*/seed*/metrics.json"):
+        m = json.loads(metrics.read_text())
+        cfg = metrics.parent / "config.json"
+        key = (
+            m["system"],
+            m["profile"],
+            "main"
+            if "-" not in m["model_variant"] and m["loss_variant"] in ("mse", "mse+ljb-w0.001")
+            else "other",
+        )
+        total[key] += metrics.stat().st_mtime - cfg.stat().st_mtime
+        train[key] += m.get("train_seconds", 0.0)
+        count[key] += 1
+    print(f"{'system':16s} {'profile':7s} {'runs':5s} {'n':>4s} {'wall min':>9s} {'fit min':>8s}")
+    for key in sorted(total):
+        print(
+            f"{key[0]:16s} {key[1]:7s} {key[2]:5s} {count[key]:4d} {total[key] / 60:9.1f} "
+            f"{train[key] / 60:8.1f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
