@@ -123,3 +123,36 @@ def _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, steps):
         "rmse": _list(np.sqrt(np.mean(err**2, axis=0))) if finite else None,
         "rrse": _list(_rrse(err, y[spec.lb :])) if finite else None,
     }
+
+
+# ---- images (the CIFAR-10 autoencoder) ---------------------------------------------------------
+
+
+def evaluate_images(model, x_in, x_clean, max_lag: int = 2, batch_size: int = 500):
+    """Reconstruction metrics on one image split; pixels in [0, 1].
+
+    - `mse`: mean squared error per pixel and channel; `mse_255`: the same on the 0-255 scale.
+    - `ljb_q2d`: pooled 2-D Ljung-Box statistic of the residuals (`losses.spatial_ljung_box`, lags
+      up to `max_lag`), channel mean, computed over batches of `batch_size` images and averaged;
+      `ljb_q2d_window`: the per-image statistic, mean over images (close to 2K(K+1) if white).
+    - `psnr`, `ssim`: mean over images (data range 1; SSIM with TensorFlow's 11 x 11 Gaussian).
+    """
+    import tensorflow as tf
+
+    pred = model.predict(x_in, batch_size=batch_size, verbose=0)
+    err = x_clean - pred
+    q_pooled, q_window = [], []
+    for i in range(0, len(err), batch_size):
+        e = err[i : i + batch_size]
+        q_pooled.append(float(np.mean(np.asarray(losses.spatial_ljung_box(e, max_lag)))))
+        q_window.append(np.asarray(losses.spatial_ljung_box(e, max_lag, "window")).mean(axis=-1))
+    mse = float(np.mean(err**2))
+    return {
+        "n_images": int(len(err)),
+        "mse": mse,
+        "mse_255": mse * 255.0**2,
+        "ljb_q2d": float(np.mean(q_pooled)),
+        "ljb_q2d_window": float(np.mean(np.concatenate(q_window))),
+        "psnr": float(np.mean(tf.image.psnr(x_clean, pred, max_val=1.0).numpy())),
+        "ssim": float(np.mean(tf.image.ssim(x_clean, pred, max_val=1.0).numpy())),
+    }, pred

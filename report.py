@@ -411,6 +411,130 @@ def sweep_markdown(rows, rows_scaled, system, command):
     return "\n".join(lines) + "\n"
 
 
+# ---- images (paper Table 6, Figure 4) ------------------------------------------------------------
+
+
+def image_rows(runs, split="test"):
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") == "ok" and split in m["splits"]:
+            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    rows = []
+    for (mv, lv), ms in sorted(groups.items()):
+        row = {
+            "model_variant": mv,
+            "loss_variant": lv,
+            "loss": ms[0]["loss"],
+            "seeds": len(ms),
+            "noise": "yes" if "-noise" in mv else "no",
+            "data_source": ms[0]["splits"][split].get("data_source", ""),
+        }
+        for key in ("mse", "mse_255", "ljb_q2d", "ljb_q2d_window", "psnr", "ssim"):
+            vals = [m["splits"][split][key] for m in ms]
+            row[key] = float(np.mean(vals))
+            row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
+        rows.append(row)
+    return rows
+
+
+def image_table_markdown(rows, command):
+    sources = sorted({r["data_source"] for r in rows})
+    lines = [
+        "# cifar10: autoencoder reconstruction, test set (paper Table 6)",
+        "",
+        f"Built by `{command}` from the runs' metrics.json files. Data: "
+        + "; ".join(sources)
+        + (
+            ""
+            if not any("re-encoded" in s for s in sources)
+            else " — **the JPEG-compressed copy, not the official pickles**: absolute numbers "
+            "differ "
+            "from the official CIFAR-10 by JPEG artifacts."
+        ),
+        "",
+        "MSE per pixel and channel on [0, 1] pixels (and on the 0-255 scale); Q2D: pooled "
+        "2-D Ljung-Box statistic of the residuals (lags up to 2, batches of 500 images), and "
+        "the per-image one (about 12 for white residuals); PSNR in dB; SSIM; mean over seeds.",
+        "",
+        "| Method | Noise | seeds | MSE | MSE (0-255) | Q2D pooled | Q2D per image | PSNR | SSIM |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(rows, key=lambda r: (r["loss"] != "mse", r["noise"])):
+        method = "AutoEncoder" if r["loss"] == "mse" else f"AutoEncoder+LJB ({r['loss_variant']})"
+        lines.append(
+            f"| {method} | {r['noise']} | {r['seeds']} | {_fmt(r['mse'])} | "
+            f"{_fmt(r['mse_255'])} | {_fmt(r['ljb_q2d'])} | {_fmt(r['ljb_q2d_window'])} | "
+            f"{r['psnr']:.2f} | {r['ssim']:.4f} |"
+        )
+    paper = paper_rows(6)
+    if not paper.empty:
+        lines += [
+            "",
+            "Paper, Table 6 (published numbers, for comparison only; units not stated):",
+            "",
+            "| Method | Noise | MSE | LJB |",
+            "|---|---|---|---|",
+        ]
+        for (loss, noise), g in paper.groupby(["loss", "noise"], sort=False):
+            vals = {r.metric: r.value for r in g.itertuples()}
+            method = "AutoEncoder" if loss == "mse" else "AutoEncoder+LJB"
+            lines.append(f"| {method} | {noise} | {vals.get('mse')} | {vals.get('ljb')} |")
+    return "\n".join(lines) + "\n"
+
+
+def reconstruction_figure(runs, path):
+    """Figure 4: clean, noisy input, MSE and MSE+LJB reconstructions of eight test images."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [m for m in runs if m.get("status") == "ok"]
+    noisy = [m for m in ok if "-noise" in m["model_variant"]]
+    pool = noisy or ok
+    pick = {}
+    for m in sorted(pool, key=lambda m: m["seed"]):
+        pick.setdefault("mse" if m["loss"] == "mse" else "ljb", m)
+    if set(pick) != {"mse", "ljb"}:
+        return None
+    s_mse = np.load(Path(pick["mse"]["path"]) / "samples.npz")
+    s_ljb = np.load(Path(pick["ljb"]["path"]) / "samples.npz")
+    rows = [("clean", s_mse["clean"])]
+    if noisy:
+        rows.append(
+            (f"noisy input ({pick['mse']['model_variant'].split('-noise')[1]})", s_mse["input"])
+        )
+    rows += [("MSE", s_mse["reconstruction"]), ("MSE+LJB", s_ljb["reconstruction"])]
+    n = rows[0][1].shape[0]
+    fig, axes = plt.subplots(len(rows), n, figsize=(1.2 * n, 1.3 * len(rows)), squeeze=False)
+    for i, (label, imgs) in enumerate(rows):
+        for j in range(n):
+            ax = axes[i, j]
+            ax.imshow(np.clip(imgs[j], 0, 1), interpolation="nearest")
+            ax.set_xticks([])
+            ax.set_yticks([])
+        axes[i, 0].set_ylabel(label, fontsize=8)
+    fig.suptitle(f"cifar10 test images (seed {pick['mse']['seed']} runs)", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def build_images(out: Path, runs, command, written):
+    rows = image_rows(runs)
+    if not rows:
+        return
+    _write(out / "tables" / "cifar10_test.md", image_table_markdown(rows, command), written)
+    _write(out / "tables" / "cifar10_test.csv", pd.DataFrame(rows).to_csv(index=False), written)
+    fig = reconstruction_figure(runs, out / "figures" / "cifar10_reconstructions.png")
+    if fig:
+        written.append(fig)
+
+
 def build(out: Path, systems=None, command=None) -> list:
     """Write every table and figure for the given systems (default: all with runs)."""
     out = Path(out)
@@ -428,6 +552,9 @@ def build(out: Path, systems=None, command=None) -> list:
             ]
             _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
         if not ok:
+            continue
+        if system == "cifar10":
+            build_images(out, ok, command, written)
             continue
         ljb = default_ljb_variant(system)
         main_runs = [

@@ -13,6 +13,9 @@ fixed rules, stated next to each claim and applied by code, so that nobody's hop
   (lags 1-40) stays inside the 95% white-noise band at >= 95% of lags.
 - (e) "dropout + LJB is best, L2 + LJB does not help" (DC motor, LSTM, extrapolating set): dropout
   + LJB has the lowest RMSE of the six variants, and L2 + LJB is not better than L2 alone.
+- (f) "spatial whitening improves the autoencoder, most of all for denoising" (CIFAR-10, test set):
+  with and without input noise, MSE + 2-D LJB gives a lower pooled Q2D and a lower MSE than MSE
+  alone. Reproduced if both hold in both settings, partly if Q2D alone falls.
 
     python reproduction.py --out results
 """
@@ -341,6 +344,39 @@ def build(out: Path, command: str) -> Path:
         ]
     else:
         L += ["Not measured (the dropout / L2 runs are missing).", ""]
+    L += ["## (f) Spatial whitening in the CIFAR-10 autoencoder", ""]
+    rows = report.image_rows(report.load_runs(out, "cifar10"))
+    by = {(r["noise"], r["loss"] != "mse"): r for r in rows}
+    settings = [n for n in ("no", "yes") if (n, False) in by and (n, True) in by]
+    if settings:
+        L += [
+            "Test set; see `tables/cifar10_test.md` (with PSNR, SSIM and the paper's numbers) "
+            "and `figures/cifar10_reconstructions.png`. Data: " + rows[0]["data_source"] + ".",
+            "",
+            "| noise | MSE (MSE) | MSE (LJB) | Q2D (MSE) | Q2D (LJB) | PSNR (MSE) | PSNR (LJB) |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        q_ok = mse_ok = 0
+        for n in settings:
+            a, b = by[(n, False)], by[(n, True)]
+            q_ok += b["ljb_q2d"] < a["ljb_q2d"]
+            mse_ok += b["mse"] < a["mse"]
+            L.append(
+                f"| {n} | {report._fmt(a['mse'])} | {report._fmt(b['mse'])} | "
+                f"{report._fmt(a['ljb_q2d'])} | {report._fmt(b['ljb_q2d'])} | "
+                f"{a['psnr']:.2f} | {b['psnr']:.2f} |"
+            )
+        full = len(settings) == 2 and q_ok == 2 and mse_ok == 2
+        v = "**reproduced**" if full else "**partly reproduced**" if q_ok else "**not reproduced**"
+        L += [
+            "",
+            f"Verdict: {v} (Q2D lower with LJB in {q_ok} of {len(settings)} settings, MSE "
+            f"lower in {mse_ok}). The paper's own Table 6 has MSE growing about 100x with LJB "
+            "while its text says LJB improves reconstruction; the rule above follows the text.",
+            "",
+        ]
+    else:
+        L += ["Not measured (no CIFAR-10 runs with both losses).", ""]
     L += ["## Choosing the LJB weight (LSTM sweeps)", ""]
     for s in systems:
         rows = report.sweep_rows([m for m in runs[s] if m.get("status") == "ok"])

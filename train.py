@@ -33,8 +33,11 @@ from data_gen.io import write_json  # noqa: E402
 from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows  # noqa: E402
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
-MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear")
+MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "autoencoder")
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")
+# Image systems: the paper's CIFAR-10 autoencoder experiment (Table 6), with the 2-D LJB term.
+IMAGE_SYSTEMS = ("cifar10",)
+ALL_SYSTEMS = (*SYSTEMS, *IMAGE_SYSTEMS)
 
 # The paper's learning rates: 0.01 for the simulated pendulums, 0.001 for the DC motor.
 LEARNING_RATE = {
@@ -42,6 +45,7 @@ LEARNING_RATE = {
     "double_pendulum": 0.01,
     "dc_motor": 0.001,
     "dc_generator": 0.001,
+    "cifar10": 0.001,
 }
 # Default LJB weight lambda per system. Q is scale-free while the MSE of normalized targets is
 # small, so lambda decides everything; these values were chosen on the validation split only, by
@@ -52,6 +56,9 @@ DEFAULT_LJB_WEIGHT = {
     "double_pendulum": 1e-3,
     "dc_motor": 1e-3,
     "dc_generator": 1e-3,
+    # CIFAR-10: from training images only, lambda * Q2D ~ 2 x MSE for a blurred reconstruction
+    # (MSE 0.0037, pooled Q2D 665 over 128 images); see README.
+    "cifar10": 1e-5,
 }
 
 
@@ -88,6 +95,32 @@ PROFILES = {
 }
 
 
+IMAGE_PROFILES = {
+    # For images, max_train_windows / max_eval_windows count training / validation images.
+    "smoke": Profile(
+        epochs=2, es_patience=2, lr_patience=1, seeds="0", max_train_windows=64, max_eval_windows=32
+    ),
+    # Minutes on 2 CPU cores: 8,000 of the 40,000 training images, 2,000 validation images, the
+    # whole test set, at most 8 epochs.
+    "quick": Profile(
+        epochs=8,
+        es_patience=3,
+        lr_patience=2,
+        seeds="0",
+        max_train_windows=8000,
+        max_eval_windows=2000,
+    ),
+    # The paper: 40,000 / 10,000 split of the training set, up to 100 epochs, patience 15.
+    "paper": Profile(epochs=100, es_patience=15, lr_patience=10, seeds="0"),
+}
+BATCH_SIZE = {"cifar10": 128}  # the paper does not say; 512 elsewhere (the paper's)
+NOISE_SEED = 1234  # the denoising inputs are the same for every run
+
+
+def profile_of(cfg) -> Profile:
+    return (IMAGE_PROFILES if cfg.system in IMAGE_SYSTEMS else PROFILES)[cfg.profile]
+
+
 @dataclass(frozen=True)
 class Config:
     system: str = "pendulum"
@@ -107,11 +140,15 @@ class Config:
     lf: int = 10
     future_inputs: bool = True
     lr: float | None = None  # None: LEARNING_RATE[system]
-    batch_size: int = 512
+    batch_size: int | None = None  # None: BATCH_SIZE.get(system, 512)
     epochs: int | None = None  # None: the profile's
     es_patience: int | None = None  # None: the profile's
     lr_patience: int | None = None  # None: the profile's
     jit_compile: bool = False
+    noise: float = 0.0  # images: sigma of the Gaussian noise added to the inputs (denoising)
+    spatial_lag: int = 2  # images: largest 2-D lag K of the LJB term
+    cifar_dir: str | None = None
+    allow_unverified_pickle: bool = False
     report: bool = True
     verbose: int = 1
     argv: tuple = field(default=(), compare=False)
@@ -119,6 +156,14 @@ class Config:
     @property
     def weight(self) -> float:
         return DEFAULT_LJB_WEIGHT[self.system] if self.ljb_weight is None else self.ljb_weight
+
+    @property
+    def batch(self) -> int:
+        return self.batch_size or BATCH_SIZE.get(self.system, 512)
+
+    @property
+    def image(self) -> bool:
+        return self.system in IMAGE_SYSTEMS
 
     @property
     def learning_rate(self) -> float:
@@ -172,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--system",
         default="pendulum",
-        choices=list(SYSTEMS),
+        choices=list(ALL_SYSTEMS),
         help="dataset; simulated ones are generated into --data-dir on first use",
     )
     p.add_argument(
@@ -250,7 +295,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})",
     )
-    p.add_argument("--batch-size", type=int, default=512, help="mini-batch size (the paper: 512)")
+    p.add_argument(
+        "--batch-size",
+        type=int,
+        default=None,
+        help="mini-batch size (default: the paper's 512; 128 for cifar10)",
+    )
     p.add_argument(
         "--epochs", type=int, default=None, help="maximum epochs (default: the profile's)"
     )
@@ -271,6 +321,30 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="XLA-compile the training step (slower on CPU here, see benchmarks/)",
     )
+    p.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        help="cifar10: sigma of Gaussian noise on the inputs (denoising; the paper: 0.1)",
+    )
+    p.add_argument(
+        "--spatial-lag",
+        type=int,
+        default=2,
+        help="cifar10: largest 2-D lag K of the LJB term (2K(K+1) lags)",
+    )
+    p.add_argument(
+        "--cifar-dir",
+        default=None,
+        help="cifar10: folder with cifar-10-batches-py/, cifar-10-python.tar.gz or an image "
+        "folder train/<class>/, test/<class>/ (or its .tar.gz); default $WHITEN_CIFAR10_DIR, "
+        "then $KERAS_HOME/datasets",
+    )
+    p.add_argument(
+        "--allow-unverified-pickle",
+        action="store_true",
+        help="cifar10: unpickle batches that do not match the official checksums",
+    )
     p.add_argument("--no-report", action="store_true", help="skip writing tables and plots")
     p.add_argument("--quiet", action="store_true", help="no per-epoch progress bars")
     return p
@@ -289,28 +363,36 @@ def _split_list(text, allowed, flag):
 def parse_args(argv=None) -> Config:
     argv = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(argv)
-    models = PAPER_MODELS if a.model == "all" else _split_list(a.model, MODEL_NAMES, "--model")
+    image = a.system in IMAGE_SYSTEMS
+    if image:
+        allowed = ("autoencoder",)
+        models = allowed if a.model == "all" else _split_list(a.model, allowed, "--model")
+    else:
+        names = tuple(m for m in MODEL_NAMES if m != "autoencoder")
+        models = PAPER_MODELS if a.model == "all" else _split_list(a.model, names, "--model")
     loss_list = _split_list(a.loss, LOSS_NAMES, "--loss")
     if not a.no_baseline and "mse" not in loss_list:
         loss_list = ("mse",) + loss_list
     if a.ljb_weight is not None and not (a.ljb_weight >= 0 and np.isfinite(a.ljb_weight)):
         raise UsageError(f"--ljb-weight must be a finite number >= 0, got {a.ljb_weight}")
-    for name in ("lb", "lf", "batch_size"):
-        if getattr(a, name) < 1:
+    for name in ("lb", "lf", "batch_size", "spatial_lag"):
+        if getattr(a, name) is not None and getattr(a, name) < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 1")
     for name in ("epochs", "es_patience", "lr_patience"):
         if getattr(a, name) is not None and getattr(a, name) < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 1")
-    if not 1 <= a.lags < a.lf:
+    if not image and not 1 <= a.lags < a.lf:
         raise UsageError(f"--lags must be between 1 and --lf - 1 = {a.lf - 1}, got {a.lags}")
     for name in ("dropout", "recurrent_dropout"):
         if not 0 <= getattr(a, name) < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be in [0, 1)")
+    if not 0 <= a.noise < 1:
+        raise UsageError("--noise must be in [0, 1)")
     if a.l2 < 0:
         raise UsageError("--l2 must be >= 0")
     if a.lr is not None and not a.lr > 0:
         raise UsageError("--lr must be > 0")
-    profile = PROFILES[a.profile]
+    profile = (IMAGE_PROFILES if image else PROFILES)[a.profile]
     return Config(
         system=a.system,
         models=models,
@@ -334,6 +416,10 @@ def parse_args(argv=None) -> Config:
         es_patience=a.es_patience,
         lr_patience=a.lr_patience,
         jit_compile=a.jit_compile,
+        noise=a.noise,
+        spatial_lag=a.spatial_lag,
+        cifar_dir=a.cifar_dir,
+        allow_unverified_pickle=a.allow_unverified_pickle,
         report=not a.no_report,
         verbose=0 if a.quiet else 1,
         argv=tuple(argv),
@@ -346,6 +432,8 @@ def parse_args(argv=None) -> Config:
 def model_variant(cfg: Config, model: str) -> str:
     """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
     name = model
+    if cfg.image:
+        return name + (f"-noise{cfg.noise:g}" if cfg.noise else "")
     if cfg.dropout or cfg.recurrent_dropout:
         name += f"-do{cfg.dropout:g}" + (
             f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else ""
@@ -364,6 +452,8 @@ def loss_variant(cfg: Config, loss: str) -> str:
     if loss == "mse":
         return "mse"
     name = f"{loss}-w{cfg.weight:g}"
+    if cfg.image:
+        return name + (f"-K{cfg.spatial_lag}" if cfg.spatial_lag != 2 else "")
     if cfg.lags != 5:
         name += f"-L{cfg.lags}"
     if cfg.estimator != "pooled":
@@ -396,10 +486,25 @@ def ensure_data(cfg: Config) -> dict:
     return load_splits(cfg.system, path)
 
 
-def prepare(cfg: Config, frames: dict):
-    """Windows per split, the normalizer (training data only) and Keras arrays."""
+@dataclass
+class Task:
+    """What one run needs from its data: Keras arrays, and how to evaluate a trained model."""
+
+    x: np.ndarray
+    y: np.ndarray
+    xv: np.ndarray
+    yv: np.ndarray
+    outputs: list
+    normalization: dict
+    evaluate: object  # evaluate(model, folder) -> {split: metrics}; may write files into folder
+
+
+def prepare(cfg: Config, frames: dict) -> Task:
+    """Time series: windows per split, the normalizer (training data only), Keras arrays."""
+    import evaluate
+
     spec_sys = SYSTEMS[cfg.system]
-    profile = PROFILES[cfg.profile]
+    profile = profile_of(cfg)
     windows = {}
     for split, df in frames.items():
         try:
@@ -422,10 +527,83 @@ def prepare(cfg: Config, frames: dict):
     xv, yv = arrays(windows["val"], norm, cfg.spec)
     if profile.max_eval_windows:
         xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
-    return windows, norm, (x, y), (xv, yv)
+
+    def evaluate_all(model, folder):
+        return {
+            split: evaluate.evaluate_split(
+                model,
+                w,
+                frames[split],
+                norm,
+                cfg.spec,
+                spec_sys.inputs,
+                spec_sys.outputs,
+                spec_sys.relative,
+                cfg.lags,
+                profile.free_run_steps,
+                profile.max_eval_windows,
+            )
+            for split, w in windows.items()
+            if split != "train"
+        }
+
+    return Task(x, y, xv, yv, list(spec_sys.outputs), norm.to_dict(), evaluate_all)
 
 
-# ---- one run ------------------------------------------------------------------------------------
+def image_task(cfg: Config) -> Task:
+    """CIFAR-10: the paper's 80/20 split of the training images, the 10,000 test images, pixels in
+    [0, 1]; with --noise, inputs get fixed Gaussian noise (clipped to [0, 1]), targets stay clean.
+    """
+    import evaluate
+    from data_gen import cifar10
+
+    profile = profile_of(cfg)
+    data = cifar10.load(cfg.cifar_dir, cfg.allow_unverified_pickle)
+    order = np.random.default_rng(0).permutation(len(data["x_train"]))
+    cut = int(round(0.8 * len(order)))
+    idx = {"train": order[:cut], "val": order[cut:]}
+    if profile.max_train_windows:
+        idx["train"] = idx["train"][: profile.max_train_windows]
+    if profile.max_eval_windows:
+        idx["val"] = idx["val"][: profile.max_eval_windows]
+    clean = {k: data["x_train"][v].astype(np.float32) / 255.0 for k, v in idx.items()}
+    test = data["x_test"].astype(np.float32) / 255.0
+    clean["test"] = test[: profile.max_eval_windows] if cfg.profile == "smoke" else test
+
+    def noisy(split, x):
+        if not cfg.noise:
+            return x
+        rng = np.random.default_rng([NOISE_SEED, ("train", "val", "test").index(split)])
+        return np.clip(x + cfg.noise * rng.standard_normal(x.shape), 0.0, 1.0).astype(np.float32)
+
+    inputs = {k: noisy(k, v) for k, v in clean.items()}
+    source = data["source"]
+
+    def evaluate_all(model, folder):
+        out = {}
+        for split in ("val", "test"):
+            metrics, pred = evaluate.evaluate_images(
+                model, inputs[split], clean[split], cfg.spatial_lag
+            )
+            out[split] = {**metrics, "data_source": source}
+            if split == "test":  # eight fixed test images for the Figure 4 grid
+                np.savez_compressed(
+                    folder / "samples.npz",
+                    clean=clean[split][:8],
+                    input=inputs[split][:8],
+                    reconstruction=pred[:8],
+                )
+        return out
+
+    norm = {
+        "pixels": "x / 255",
+        "noise_sigma": cfg.noise,
+        "noise_seed": NOISE_SEED,
+        "data_source": source,
+    }
+    return Task(
+        inputs["train"], clean["train"], inputs["val"], clean["val"], ["rgb"], norm, evaluate_all
+    )
 
 
 def _set_seed(seed: int):
@@ -448,7 +626,8 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> 
         seed=seed,
         ljb_weight=cfg.weight if loss != "mse" else 0.0,
         learning_rate=cfg.learning_rate,
-        profile_settings=asdict(PROFILES[cfg.profile]),
+        profile_settings=asdict(profile_of(cfg)),
+        batch_size=cfg.batch,
         model_variant=model_variant(cfg, model),
         loss_variant=loss_variant(cfg, loss),
         n_train_windows=n_train,
@@ -461,7 +640,6 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     """Train, evaluate and save one run; returns its metrics (skips a finished run)."""
     import keras
 
-    import evaluate
     import losses as losses_mod
     from models import MODELS, ModelConfig
 
@@ -472,19 +650,20 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
             print(f"skip   {final} (finished)", flush=True)
             return metrics
         shutil.rmtree(final)  # a failed run is retried
-    frames, windows, norm, (x, y), (xv, yv) = data
+    task = data
+    x, y = task.x, task.y
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
     resumed = (partial / "backup").exists()
-    profile = PROFILES[cfg.profile]
+    profile = profile_of(cfg)
     write_json(_run_config(cfg, model_name, loss_name, seed, len(x)), partial / "config.json")
-    write_json(norm.to_dict(), partial / "normalization.json")
+    write_json(task.normalization, partial / "normalization.json")
 
     _set_seed(seed)
-    sys_spec = SYSTEMS[cfg.system]
     mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
     model = MODELS[model_name](mcfg, x.shape[1:], y.shape[1:])
-    loss = losses_mod.get_loss(loss_name, cfg.weight, cfg.lags, cfg.estimator)
+    lags = cfg.spatial_lag if cfg.image else cfg.lags
+    loss = losses_mod.get_loss(loss_name, cfg.weight, lags, cfg.estimator, spatial=cfg.image)
     model.compile(
         keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"], jit_compile=cfg.jit_compile
     )
@@ -504,8 +683,8 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     hist = model.fit(
         x,
         y,
-        validation_data=(xv, yv),
-        batch_size=cfg.batch_size,
+        validation_data=(task.xv, task.yv),
+        batch_size=cfg.batch,
         epochs=epochs,
         callbacks=callbacks,
         verbose=cfg.verbose,
@@ -522,7 +701,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
         "loss_variant": loss_variant(cfg, loss_name),
         "ljb_weight": cfg.weight if loss_name != "mse" else 0.0,
         "profile": cfg.profile,
-        "outputs": list(sys_spec.outputs),
+        "outputs": task.outputs,
         "train_seconds": round(seconds, 2),
         "epochs_run": int(len(losses_seen)),
         "resumed": resumed,
@@ -546,22 +725,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
         "n_params": int(model.count_params()),
         "splits": {},
     }
-    for split, w in windows.items():
-        if split == "train":
-            continue
-        metrics["splits"][split] = evaluate.evaluate_split(
-            model,
-            w,
-            frames[split],
-            norm,
-            cfg.spec,
-            sys_spec.inputs,
-            sys_spec.outputs,
-            sys_spec.relative,
-            cfg.lags,
-            profile.free_run_steps,
-            profile.max_eval_windows,
-        )
+    metrics["splits"] = task.evaluate(model, partial)
     model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
     shutil.rmtree(partial / "backup", ignore_errors=True)
@@ -584,6 +748,9 @@ def _summary(final: Path, m: dict):
             parts.append(
                 f"{split} rmse={np.mean(s['rmse']):.4g} sumAC={np.mean(s['sum_autocorr']):.3f}"
             )
+    if "test" in m["splits"]:
+        s = m["splits"]["test"]
+        parts.append(f"test mse={s['mse']:.4g} Q2D={s['ljb_q2d']:.3g} psnr={s['psnr']:.2f}")
     print("  ".join(parts), flush=True)
 
 
@@ -600,9 +767,7 @@ def _check_writable(out: Path):
 def run(cfg: Config) -> list:
     """Every (model, loss, seed) of the config, then the system's report."""
     _check_writable(Path(cfg.out))
-    frames = ensure_data(cfg)
-    windows, norm, train_xy, val_xy = prepare(cfg, frames)
-    data = (frames, windows, norm, train_xy, val_xy)
+    data = image_task(cfg) if cfg.image else prepare(cfg, ensure_data(cfg))
     results = []
     jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]
     for i, (model, loss, seed) in enumerate(jobs, 1):
