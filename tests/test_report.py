@@ -21,6 +21,7 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
             "free_run": {"rmse": [r, r]},
             "n_windows": 1000,
             "acf_lookforward": [[1.0, 1.0]] + [[0.1, 0.1]] * 9,
+            "rmse_per_step": [[r, 2 * r]] * 10,
             "onestep": {
                 "acf": [[1.0] + [0.0] * 40] * 2,
                 "band": [0.02, 0.02],
