@@ -7,13 +7,13 @@ Ljung-Box Q with its p-value. Plus `plot_acf`, which draws the ACF of several mo
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from scipy import stats
 from statsmodels.stats.diagnostic import acorr_ljungbox
 from statsmodels.tsa.stattools import acf as _sm_acf
 from statsmodels.tsa.stattools import ccf as _sm_ccf
+
+from data_gen.io import save_figure
 
 
 def acf(e, nlags: int = 20, band: str = "white", alpha: float = 0.05):
@@ -152,11 +152,4 @@ def plot_acf(series: dict, path, title: str = "", nlags: int | None = None, band
     axes[-1, 0].set_xlabel("lag (samples); lag 0 suppressed")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=110)

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from data_gen.io import atomic_write_text
+from data_gen.io import atomic_write_text, save_figure
 
 LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
 MODEL_ORDER = ("linear", "dense", "rnn", "cnn", "lstm")
@@ -373,13 +373,7 @@ def sweep_figure(rows, rows_scaled, system, path):
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=7)
     fig.suptitle(f"{system}: LSTM, LJB weight sweep (mean ± std over seeds)", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def sweep_markdown(rows, rows_scaled, system, command):
@@ -515,13 +509,7 @@ def reconstruction_figure(runs, path):
             ax.set_yticks([])
         axes[i, 0].set_ylabel(label, fontsize=8)
     fig.suptitle(f"cifar10 test images (seed {pick['mse']['seed']} runs)", fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def build_images(out: Path, runs, command, written):

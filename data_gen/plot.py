@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from data_gen import SIMULATED, SYSTEMS, DataError, load_splits
+from data_gen.io import save_figure
 from data_gen.windows import segments
 
 
@@ -48,13 +49,7 @@ def plot(data_root: Path, path: Path, seconds: float = 5.0) -> Path:
             ax.grid(alpha=0.3)
         ax.set_xlabel("t (s), first episode of each test set")
     fig.axes[0].legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def main(argv=None) -> int:
