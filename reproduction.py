@@ -70,6 +70,11 @@ def _table(rows, value_label):
     return "\n".join(lines)
 
 
+def seed_text(rows) -> str:
+    counts = sorted({r["seeds"] for r in rows})
+    return f"{counts[0]} seeds each" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds"
+
+
 def _git_commit():
     try:
         return subprocess.run(
@@ -390,13 +395,18 @@ def build(out: Path, command: str) -> Path:
             r["weight"] for r in rows if r["test_interp_rmse"] >= 2 * base["test_interp_rmse"]
         ]
         grid = ", ".join(f"{r['weight']:g}" for r in rows)
+        white = min(rows, key=lambda r: r["val_sum_autocorr"])
         L.append(
             f"- {s}: weights {grid} "
-            f"(seeds: {min(r['seeds'] for r in rows)}-{max(r['seeds'] for r in rows)}); the "
+            f"({seed_text(rows)}); the "
             f"validation rule picks λ = {chosen:g}: interp RMSE x"
             f"{at['test_interp_rmse'] / base['test_interp_rmse']:.2f}, extrap RMSE x"
             f"{at['test_extrap_rmse'] / base['test_extrap_rmse']:.2f}, interp ΣAutoCorr x"
             f"{at['test_interp_sum_autocorr'] / base['test_interp_sum_autocorr']:.2f} vs λ = 0. "
+            f"The whitest on validation, λ = {white['weight']:g}, gives interp RMSE x"
+            f"{white['test_interp_rmse'] / base['test_interp_rmse']:.2f}, extrap RMSE x"
+            f"{white['test_extrap_rmse'] / base['test_extrap_rmse']:.2f}, interp ΣAutoCorr x"
+            f"{white['test_interp_sum_autocorr'] / base['test_interp_sum_autocorr']:.2f}. "
             + (
                 f"Interpolation RMSE doubles from λ = {min(doubled):g}. "
                 if doubled
