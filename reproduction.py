@@ -245,6 +245,28 @@ def build(out: Path, command: str) -> Path:
         f"Verdict: {_verdict(passed, len(sac))} ({passed} of {len(sac)} pairs at least 2x lower).",
         "",
     ]
+    L += [
+        "Where the correlation goes: mean |pooled rho_k| along the look-forward axis of the "
+        "LSTM, interpolating test set, for the penalized lags 1-5 and the unpenalized lags "
+        "6-9 (mean over states and seeds).",
+        "",
+        "| system | loss | lags 1-5 | lags 6-9 |",
+        "|---|---|---|---|",
+    ]
+    for s in systems:
+        ljb = report.default_ljb_variant(s)
+        for lv, label in (("mse", "MSE"), (ljb, "MSE+LJB")):
+            acfs = [
+                np.abs(np.array(m["splits"]["test_interp"]["acf_lookforward"]))
+                for m in runs[s]
+                if m.get("status") == "ok"
+                and m["model_variant"] == "lstm"
+                and m["loss_variant"] == lv
+            ]
+            if acfs:
+                a = np.mean(acfs, axis=0)
+                L.append(f"| {s} | {label} | {a[1:6].mean():.3f} | {a[6:].mean():.3f} |")
+    L.append("")
     passed = sum(r["ratio_mean"] <= 1.2 for r in interp)
     L += [
         "## (b) LJB costs little interpolation RMSE",
