@@ -17,6 +17,6 @@ $S --systems dc_generator --models lstm,dense --seeds 0-2 \
    --train-args "--batch-size 32 --epochs 150 --es-patience 15 --lr-patience 5"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.
 $S --systems dc_motor --models lstm --regularizers dropout,l2
-# Sweeps on the other two systems.
-$S --systems double_pendulum,dc_motor --models lstm --ljb-weights 1e-4,1e-2,1e-1 --seeds 0-1
+# The LSTM weight sweep on the other two systems, seeds 0-2.
+$S --systems double_pendulum,dc_motor --models lstm --ljb-weights 1e-4,1e-3,1e-2,1e-1 --seeds 0-2
 python -m report --out results
