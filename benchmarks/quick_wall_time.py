@@ -9,8 +9,13 @@ need to make the runs one after the other.
 
 import argparse
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from report import default_ljb_variant  # noqa: E402
 
 
 def main():
@@ -23,16 +28,13 @@ def main():
     for metrics in Path(a.out).glob("runs/*/*/*/seed*/metrics.json"):
         m = json.loads(metrics.read_text())
         cfg = metrics.parent / "config.json"
-        key = (
-            m["system"],
-            m["profile"],
-            "main"
-            if "-" not in m["model_variant"] and m["loss_variant"] in ("mse", "mse+ljb-w0.001")
-            else "other",
-        )
+        plain = "-" not in m["model_variant"] or m["model_variant"] == "autoencoder-noise0.1"
+        main = plain and m["loss_variant"] in ("mse", default_ljb_variant(m["system"]))
+        key = (m["system"], m["profile"], "main" if main else "other")
         total[key] += metrics.stat().st_mtime - cfg.stat().st_mtime
         train[key] += m.get("train_seconds", 0.0)
         count[key] += 1
+    print("main: the default models and losses (the paper's tables); other: sweeps, regularizers")
     print(f"{'system':16s} {'profile':7s} {'runs':5s} {'n':>4s} {'wall min':>9s} {'fit min':>8s}")
     for key in sorted(total):
         print(
