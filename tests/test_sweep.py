@@ -71,3 +71,36 @@ def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
     assert sweep.main(args(data_root, tmp_path / "local", "--workers", "1")) == 0
     assert sweep.main(args(data_root, tmp_path / "ray", "--executor", "ray")) == 0
     assert tables(tmp_path / "ray") == tables(tmp_path / "local")
+
+
+def test_interrupted_sweep_loses_only_the_run_in_flight(data_root, tmp_path):
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "killed"
+    base = args(data_root, out, "--losses", "mse", "--workers", "1", "--no-report")
+    slow = ["--train-args", "--epochs 400 --es-patience 1000"]
+    proc = subprocess.Popen(
+        [sys.executable, "sweep.py", *base, *slow],
+        cwd=sweep.ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+        env=dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3"),
+    )
+    history = out / "runs/pendulum/dense/mse/seed0.partial/history.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (
+        history.exists() and len(history.read_text().splitlines()) >= 3
+    ):
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (out / "runs/pendulum/dense/mse/seed0/metrics.json").exists()
+    assert sweep.main([*base, "--train-args", "--epochs 4 --es-patience 1000"]) == 0
+    m = json.loads((out / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
+    assert m["status"] == "ok" and m["resumed"] is True
