@@ -119,7 +119,7 @@ def test_double_pendulum_env_matches_vectorized_simulation_and_is_deterministic(
     np.testing.assert_allclose(
         a, double_pendulum.observe(ref[:, 0]).astype(np.float32), rtol=1e-5, atol=1e-5
     )
-    np.testing.assert_allclose(state_a, ref[-1, 0] if False else state_a)
+    np.testing.assert_allclose(state_a, ref[-1, 0], rtol=1e-12, atol=1e-12)  # 50 env steps
 
 
 def test_double_pendulum_extrapolating_set_starts_outside_training_range():
