@@ -7,7 +7,8 @@
 Each run writes `<out>/runs/<system>/<model>/<loss>/seed<k>/` with config.json, history.csv,
 metrics.json, model.keras and normalization.json. A run is built in `seed<k>.partial/` and renamed
 when complete; a finished run is skipped when run again, an interrupted one resumes from its last
-epoch (Keras BackupAndRestore), and a run whose loss became NaN is kept, marked failed.
+epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
+atomically), and a run whose loss became NaN is kept, marked failed.
 
 This is the one place that joins systems, models and losses (through `SYSTEMS`, `MODELS`,
 `get_loss`).
@@ -641,6 +642,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     import keras
 
     import losses as losses_mod
+    from checkpoint import RunCheckpoint
     from models import MODELS, ModelConfig
 
     final = run_dir(cfg, model_name, loss_name, seed)
@@ -654,7 +656,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     x, y = task.x, task.y
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    resumed = (partial / "backup").exists()
+    resumed = (partial / "backup" / "state.json").is_file()
     profile = profile_of(cfg)
     write_json(_run_config(cfg, model_name, loss_name, seed, len(x)), partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
@@ -667,20 +669,17 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     model.compile(
         keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"], jit_compile=cfg.jit_compile
     )
-    callbacks = [
-        keras.callbacks.BackupAndRestore(str(partial / "backup")),
-        keras.callbacks.CSVLogger(str(partial / "history.csv"), append=resumed),
-        keras.callbacks.ReduceLROnPlateau(
-            "val_loss", factor=0.5, patience=cfg.lr_patience or profile.lr_patience
-        ),
-        keras.callbacks.EarlyStopping(
-            "val_loss", patience=cfg.es_patience or profile.es_patience, restore_best_weights=True
-        ),
-        keras.callbacks.TerminateOnNaN(),
-    ]
+    plateau = keras.callbacks.ReduceLROnPlateau(
+        "val_loss", factor=0.5, patience=cfg.lr_patience or profile.lr_patience
+    )
+    early = keras.callbacks.EarlyStopping(
+        "val_loss", patience=cfg.es_patience or profile.es_patience, restore_best_weights=True
+    )
+    ckpt = RunCheckpoint(partial / "backup", partial / "history.csv", early, plateau)
+    callbacks = [plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]  # ckpt last: see its doc
     epochs = cfg.epochs or profile.epochs
     start = time.perf_counter()
-    hist = model.fit(
+    model.fit(
         x,
         y,
         validation_data=(task.xv, task.yv),
@@ -691,7 +690,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
         shuffle=True,
     )
     seconds = time.perf_counter() - start
-    losses_seen = np.asarray(hist.history.get("loss", [np.nan]), dtype=float)
+    losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
     base = {
         "system": cfg.system,
         "model": model_name,
@@ -713,11 +712,11 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
             "reason": f"loss became NaN/inf at epoch {len(losses_seen)}",
         }
         write_json(metrics, partial / "metrics.json")
-        shutil.rmtree(partial / "backup", ignore_errors=True)
+        ckpt.discard()
         _publish(partial, final)
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
         return metrics
-    val_hist = np.asarray(hist.history.get("val_loss", [np.nan]), dtype=float)
+    val_hist = ckpt.history("val_loss")
     metrics = {
         **base,
         "status": "ok",
@@ -728,7 +727,7 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> 
     metrics["splits"] = task.evaluate(model, partial)
     model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
-    shutil.rmtree(partial / "backup", ignore_errors=True)
+    ckpt.discard()
     _publish(partial, final)
     _summary(final, metrics)
     return metrics
