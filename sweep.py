@@ -4,6 +4,11 @@ and seeds, on a local process pool or on Ray, in the usual run layout, ending wi
     python sweep.py --profile smoke --executor local
     python sweep.py --systems pendulum,dc_motor --models lstm --losses mse,mse+ljb \\
         --ljb-weights 1e-4,1e-3,1e-2 --seeds 0-2 --executor ray [--address ray://head:10001]
+    python sweep.py --systems cifar10 --cifar-dir ../shared/data/cifar10-jpeg --noise 0,0.1
+
+`--models` applies per system: time-series systems take dense, rnn, cnn, lstm, linear; cifar10
+takes the autoencoder (its only model, and what `all` means for it). `--noise` (the denoising
+variant) applies to cifar10 runs only, `--regularizers` to time-series runs only.
 
 Finished runs are skipped, a failed run is retried once, and killing the sweep loses only the runs
 in flight (they resume from their last epoch next time). With `--executor ray` and no `--address`
@@ -28,6 +33,7 @@ import train
 from data_gen import SYSTEMS
 
 ROOT = Path(__file__).resolve().parent
+ALL_SYSTEMS = (*SYSTEMS, *train.IMAGE_SYSTEMS)
 REGULARIZERS = {
     "none": [],
     "dropout": ["--dropout", "0.1", "--recurrent-dropout", "0.25"],  # the paper's LSTM study
@@ -44,10 +50,14 @@ def build_parser():
     p = _Parser(
         prog="sweep.py",
         description=__doc__.split("\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=train.HelpFormatter,
     )
-    p.add_argument("--systems", default="pendulum", help="comma list of " + ",".join(SYSTEMS))
-    p.add_argument("--models", default="all", help="comma list, or all (dense,rnn,cnn,lstm)")
+    p.add_argument("--systems", default="pendulum", help="comma list of " + ",".join(ALL_SYSTEMS))
+    p.add_argument(
+        "--models",
+        default="all",
+        help="comma list, or all (dense,rnn,cnn,lstm; autoencoder for cifar10)",
+    )
     p.add_argument(
         "--losses", default="mse,mse+ljb", help="comma list of " + ",".join(train.LOSS_NAMES)
     )
@@ -63,6 +73,14 @@ def build_parser():
     )
     p.add_argument("--out", default="results", help="results root (shared by all workers)")
     p.add_argument("--data-root", default="data", help="folder holding <system>/ datasets")
+    p.add_argument(
+        "--cifar-dir",
+        default=None,
+        help="cifar10: the local CIFAR-10 copy (see train.py --help; default: train.py's)",
+    )
+    p.add_argument(
+        "--noise", default="0", help="cifar10: comma list of input-noise sigmas (0.1: denoising)"
+    )
     p.add_argument(
         "--executor", default="local", choices=["local", "ray"], help="where runs execute"
     )
@@ -80,20 +98,42 @@ def build_parser():
 
 def plan(a) -> list[list[str]]:
     """The argv of every run (one model, one loss, one seed each)."""
-    systems = train._split_list(a.systems, list(SYSTEMS), "--systems")
-    models = (
-        train.PAPER_MODELS
-        if a.models == "all"
-        else train._split_list(a.models, train.MODEL_NAMES, "--models")
+    systems = train._split_list(a.systems, list(ALL_SYSTEMS), "--systems")
+    wanted = (
+        None if a.models == "all" else train._split_list(a.models, train.MODEL_NAMES, "--models")
     )
+    try:
+        noises = [float(x) for x in a.noise.split(",")]
+    except ValueError:
+        raise train.UsageError(f"--noise: not a comma list of numbers: {a.noise!r}") from None
     loss_names = train._split_list(a.losses, train.LOSS_NAMES, "--losses")
     regs = train._split_list(a.regularizers, list(REGULARIZERS), "--regularizers")
     seeds = train.parse_seeds(a.seeds or train.PROFILES[a.profile].seeds)
     weights = [None] if not a.ljb_weights else [float(w) for w in a.ljb_weights.split(",")]
+    runs = []
+    for system in systems:
+        image = system in train.IMAGE_SYSTEMS
+        valid = (
+            ("autoencoder",) if image else tuple(m for m in train.MODEL_NAMES if m != "autoencoder")
+        )
+        default = ("autoencoder",) if image else train.PAPER_MODELS
+        models = default if wanted is None else tuple(m for m in wanted if m in valid)
+        if not models:
+            raise train.UsageError(
+                f"--models {a.models} has no model for {system} (it takes {', '.join(valid)})"
+            )
+        runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
+    for argv in runs:  # validate every run now: a typo fails before anything starts
+        train.parse_args(argv)
+    return runs
+
+
+def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
+    image = system in train.IMAGE_SYSTEMS
     out, data_root = str(Path(a.out).resolve()), Path(a.data_root).resolve()
     runs = []
-    for system, model, loss, reg, seed in itertools.product(
-        systems, models, loss_names, regs, seeds
+    for model, loss, reg, seed, noise in itertools.product(
+        models, loss_names, ["none"] if image else regs, seeds, noises if image else [0.0]
     ):
         for w in weights if loss != "mse" else [None]:
             argv = [
@@ -115,13 +155,15 @@ def plan(a) -> list[list[str]]:
                 *REGULARIZERS[reg],
                 *a.train_args.split(),
             ]
-            if system != "dc_generator":
+            if image:
+                argv += ["--noise", repr(noise)]
+                if a.cifar_dir:
+                    argv += ["--cifar-dir", str(Path(a.cifar_dir).resolve())]
+            elif system != "dc_generator":
                 argv += ["--data-dir", str(data_root / system)]
             if w is not None:
                 argv += ["--ljb-weight", repr(w)]
             runs.append(argv)
-    for argv in runs:  # validate every run now: a typo fails before anything starts
-        train.parse_args(argv)
     return runs
 
 
@@ -224,7 +266,8 @@ def sweep(a) -> dict:
     # Datasets first, in this process: two workers must not generate the same one at once.
     first = {}
     for argv in todo:
-        first.setdefault(train.parse_args(argv).system, argv)
+        if train.parse_args(argv).system not in train.IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
+            first.setdefault(train.parse_args(argv).system, argv)
     for argv in first.values():
         train.ensure_data(train.parse_args(argv))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")

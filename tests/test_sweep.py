@@ -104,3 +104,30 @@ def test_interrupted_sweep_loses_only_the_run_in_flight(data_root, tmp_path):
     assert sweep.main([*base, "--train-args", "--epochs 4 --es-patience 1000"]) == 0
     m = json.loads((out / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
     assert m["status"] == "ok" and m["resumed"] is True
+
+
+def test_cifar10_runs_are_planned_per_system_and_run(data_root, tmp_path, capsys):
+    from tests.test_cifar10 import fake_batches
+
+    fake_batches(tmp_path / "cifar", n=20)
+    cifar = ["--cifar-dir", str(tmp_path / "cifar"), "--train-args=--allow-unverified-pickle"]
+    mixed = args(data_root, tmp_path / "out", *cifar, "--noise", "0,0.1")
+    mixed[1], mixed[3] = "pendulum,cifar10", "dense,autoencoder"  # --systems, --models
+    plan = sweep.plan(sweep.build_parser().parse_args(mixed))
+    pairs = [(argv[argv.index("--system") + 1], argv[argv.index("--model") + 1]) for argv in plan]
+    assert pairs.count(("pendulum", "dense")) == 2 and pairs.count(("cifar10", "autoencoder")) == 4
+    assert {argv[argv.index("--noise") + 1] for argv in plan if "--noise" in argv} == {"0.0", "0.1"}
+
+    bad = args(data_root, tmp_path / "bad", "--models", "lstm")
+    bad[1] = "cifar10"
+    assert sweep.main(bad) == 2
+    assert "no model for cifar10" in capsys.readouterr().err
+
+    only = args(data_root, tmp_path / "out", *cifar, "--models", "all", "--workers", "1")
+    only[1] = "cifar10"
+    assert sweep.main(only) == 0
+    assert "done 2, skipped 0, failed 0" in capsys.readouterr().out
+    runs = tmp_path / "out/runs/cifar10/autoencoder"
+    assert (runs / "mse/seed0/metrics.json").is_file()
+    assert (runs / "mse+ljb-w1e-05/seed0/metrics.json").is_file()
+    assert "Paper, Table 6" in (tmp_path / "out/tables/cifar10_test.md").read_text()
