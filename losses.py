@@ -244,8 +244,41 @@ def _check_form(form: str, weight: float) -> None:
         raise ValueError(f"ljb_weight must be >= 0, got {weight}")
 
 
+class _MSEPlusStatistic(keras.losses.Loss):
+    """What both LJB losses share: the weight, the form, the estimator and the MSE combination.
+
+    A subclass names its statistic of the residuals in `statistic` and adds its lag argument.
+    """
+
+    def __init__(self, ljb_weight, estimator, form, epsilon, reduction, name, dtype):
+        super().__init__(name=name, reduction=reduction, dtype=dtype)
+        _check_estimator(estimator)
+        _check_form(form, ljb_weight)
+        self.ljb_weight = float(ljb_weight)
+        self.estimator = estimator
+        self.form = form
+        self.epsilon = float(epsilon)
+
+    def statistic(self, residuals):
+        raise NotImplementedError
+
+    def call(self, y_true, y_pred):
+        q = self.statistic(y_true - y_pred)
+        return _combine(_per_sample_mse(y_true, y_pred), q, self.ljb_weight, self.form)
+
+    def get_config(self):
+        return {
+            "name": self.name,
+            "reduction": self.reduction,
+            "ljb_weight": self.ljb_weight,
+            "estimator": self.estimator,
+            "form": self.form,
+            "epsilon": self.epsilon,
+        }
+
+
 @keras.saving.register_keras_serializable(package="whiten")
-class LjungBoxLoss(keras.losses.Loss):
+class LjungBoxLoss(_MSEPlusStatistic):
     """MSE plus the Ljung-Box statistic of the residuals along the look-forward axis.
 
     Formula (form="paper", the paper's objective):
@@ -277,33 +310,18 @@ class LjungBoxLoss(keras.losses.Loss):
         name="ljung_box_loss",
         dtype=None,
     ):
-        super().__init__(name=name, reduction=reduction, dtype=dtype)
-        _check_estimator(estimator)
-        _check_form(form, ljb_weight)
-        self.ljb_weight = float(ljb_weight)
+        super().__init__(ljb_weight, estimator, form, epsilon, reduction, name, dtype)
         self.lags = int(lags)
-        self.estimator = estimator
-        self.form = form
-        self.epsilon = float(epsilon)
 
-    def call(self, y_true, y_pred):
-        q = ljung_box(y_true - y_pred, self.lags, self.estimator, self.epsilon)
-        return _combine(_per_sample_mse(y_true, y_pred), q, self.ljb_weight, self.form)
+    def statistic(self, residuals):
+        return ljung_box(residuals, self.lags, self.estimator, self.epsilon)
 
     def get_config(self):
-        return {
-            "name": self.name,
-            "reduction": self.reduction,
-            "ljb_weight": self.ljb_weight,
-            "lags": self.lags,
-            "estimator": self.estimator,
-            "form": self.form,
-            "epsilon": self.epsilon,
-        }
+        return {**super().get_config(), "lags": self.lags}
 
 
 @keras.saving.register_keras_serializable(package="whiten")
-class SpatialLjungBoxLoss(keras.losses.Loss):
+class SpatialLjungBoxLoss(_MSEPlusStatistic):
     """MSE plus the 2-D Ljung-Box statistic of image residuals.
 
     Formula (form="paper"):
@@ -311,7 +329,8 @@ class SpatialLjungBoxLoss(keras.losses.Loss):
     Formula (form="scaled"):
         loss_b = mean_{i,j,c} e_{b,i,j,c}^2 * (1 + ljb_weight * mean_c Q2D_c)
 
-    with `Q2D = spatial_ljung_box(y_true - y_pred, max_lag, estimator)`.
+    with `Q2D = spatial_ljung_box(y_true - y_pred, max_lag, estimator)`; the other arguments are
+    those of `LjungBoxLoss`.
     """
 
     def __init__(
@@ -325,29 +344,14 @@ class SpatialLjungBoxLoss(keras.losses.Loss):
         name="spatial_ljung_box_loss",
         dtype=None,
     ):
-        super().__init__(name=name, reduction=reduction, dtype=dtype)
-        _check_estimator(estimator)
-        _check_form(form, ljb_weight)
-        self.ljb_weight = float(ljb_weight)
+        super().__init__(ljb_weight, estimator, form, epsilon, reduction, name, dtype)
         self.max_lag = int(max_lag)
-        self.estimator = estimator
-        self.form = form
-        self.epsilon = float(epsilon)
 
-    def call(self, y_true, y_pred):
-        q = spatial_ljung_box(y_true - y_pred, self.max_lag, self.estimator, self.epsilon)
-        return _combine(_per_sample_mse(y_true, y_pred), q, self.ljb_weight, self.form)
+    def statistic(self, residuals):
+        return spatial_ljung_box(residuals, self.max_lag, self.estimator, self.epsilon)
 
     def get_config(self):
-        return {
-            "name": self.name,
-            "reduction": self.reduction,
-            "ljb_weight": self.ljb_weight,
-            "max_lag": self.max_lag,
-            "estimator": self.estimator,
-            "form": self.form,
-            "epsilon": self.epsilon,
-        }
+        return {**super().get_config(), "max_lag": self.max_lag}
 
 
 # The one place a CLI string becomes a loss. "mse+ljb" is the paper's objective; "mse+ljb-scaled"
