@@ -223,6 +223,7 @@ def paired(runs, split, ljb_variant, metric="rmse"):
                 "mse_mean": a.mean(),
                 "ljb_mean": b.mean(),
                 "ratio_mean": ratio.mean(),
+                "ratio_median": float(np.median(ratio)),
                 "ratio_lo": ratio.mean() - half,
                 "ratio_hi": ratio.mean() + half,
                 "p_paired_t": p,
@@ -231,6 +232,43 @@ def paired(runs, split, ljb_variant, metric="rmse"):
                 else np.nan,
             }
         )
+    return out
+
+
+STALL_FACTOR = 5.0  # a run whose validation error is this many times its group's median
+
+
+def stalled_runs(runs, factor: float = STALL_FACTOR) -> list[dict]:
+    """Runs that did not train, judged on the validation split only (never a test split).
+
+    Within each (system, model variant, loss variant) group of at least 3 finished runs, a run
+    is flagged when its channel-mean normalized validation RMSE exceeds `factor` x the group's
+    median. The runs stay in every table; this list tells a reader which seeds drive a mean.
+    """
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") == "ok" and "val" in m["splits"]:
+            groups[(m["system"], m["model_variant"], m["loss_variant"])].append(m)
+    out = []
+    for key, ms in sorted(groups.items()):
+        if len(ms) < 3 or not all("rmse_norm" in m["splits"]["val"] for m in ms):
+            continue
+        val = np.array([np.mean(m["splits"]["val"].get("rmse_norm", 0.0)) for m in ms])
+        med = float(np.median(val))
+        for m, v in zip(ms, val, strict=True):
+            if v > factor * med:
+                out.append(
+                    {
+                        "system": key[0],
+                        "model_variant": key[1],
+                        "loss_variant": key[2],
+                        "seed": m["seed"],
+                        "val_rmse_norm": float(v),
+                        "group_median": med,
+                        "epochs_run": m.get("epochs_run"),
+                        "path": m.get("path"),
+                    }
+                )
     return out
 
 

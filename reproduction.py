@@ -56,8 +56,9 @@ def _verdict(passed: int, total: int, all_needed=True, frac=1.0):
 
 def _table(rows, value_label):
     lines = [
-        f"| system | model | seeds | MSE | MSE+LJB | {value_label} | 95% CI | p (paired t) |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| system | model | seeds | MSE | MSE+LJB | {value_label} | 95% CI | median {value_label} "
+        "| p (paired t) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
@@ -65,9 +66,49 @@ def _table(rows, value_label):
             f"{r['pairs']} | {report._fmt(r['mse_mean'])} | {report._fmt(r['ljb_mean'])} | "
             f"{r['ratio_mean']:.3f} | "
             f"[{report._fmt(r['ratio_lo'])}, {report._fmt(r['ratio_hi'])}] | "
-            f"{report._fmt(r['p_paired_t'])} |"
+            f"{r['ratio_median']:.3f} | {report._fmt(r['p_paired_t'])} |"
         )
     return "\n".join(lines)
+
+
+def _median_note(rows, passes) -> str:
+    """The same rule on the median of the per-seed ratios, when that changes the count."""
+    mean = sum(passes(r["ratio_mean"]) for r in rows)
+    median = sum(passes(r["ratio_median"]) for r in rows)
+    if mean == median:
+        return ""
+    return f" On the median per-seed ratio instead of the mean: {median} of {len(rows)}."
+
+
+def stalled_section(runs_by_system) -> list[str]:
+    stalled = [r for runs in runs_by_system.values() for r in report.stalled_runs(runs)]
+    L = [
+        "## Runs that did not train",
+        "",
+        f"A run is listed when its normalized validation RMSE exceeds {report.STALL_FACTOR:g}x "
+        "the median of the runs with the same system, model and loss (groups of 3 or more "
+        "seeds; validation split only). They stay in every table and ratio above; the median "
+        "ratio columns show how much they move a result.",
+        "",
+    ]
+    if not stalled:
+        return L + ["None.", ""]
+    L += [
+        "| system | model | loss | seed | val RMSE (norm.) | group median | epochs |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in stalled:
+        L.append(
+            f"| {r['system']} | {r['model_variant']} | {r['loss_variant']} | {r['seed']} | "
+            f"{report._fmt(r['val_rmse_norm'])} | {report._fmt(r['group_median'])} | "
+            f"{r['epochs_run']} |"
+        )
+    return L + [""]
+
+
+def seed_text_pairs(rows) -> str:
+    counts = sorted({r["pairs"] for r in rows}) or [0]
+    return f"{counts[0]} seeds" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds"
 
 
 def seed_text(rows) -> str:
@@ -242,7 +283,8 @@ def build(out: Path, command: str) -> Path:
         "",
         _table(sac, "ratio"),
         "",
-        f"Verdict: {_verdict(passed, len(sac))} ({passed} of {len(sac)} pairs at least 2x lower).",
+        f"Verdict: {_verdict(passed, len(sac))} ({passed} of {len(sac)} pairs at least 2x lower)."
+        + _median_note(sac, lambda x: x <= 0.5),
         "",
     ]
     L += [
@@ -276,7 +318,8 @@ def build(out: Path, command: str) -> Path:
         "",
         _table(interp, "ratio"),
         "",
-        f"Verdict: {_verdict(passed, len(interp))} ({passed} of {len(interp)} pairs within 20%).",
+        f"Verdict: {_verdict(passed, len(interp))} ({passed} of {len(interp)} pairs within 20%)."
+        + _median_note(interp, lambda x: x <= 1.2),
         "",
     ]
     passed = sum(r["ratio_mean"] < 0.95 for r in extrap)
@@ -302,7 +345,7 @@ def build(out: Path, command: str) -> Path:
         _table(extrap, "ratio"),
         "",
         f"Verdict: {v} ({passed} of {len(extrap)} pairs better by 5% or more, {worse} worse by "
-        "more than 5%).",
+        "more than 5%)." + _median_note(extrap, lambda x: x < 0.95),
         "",
     ]
     d = claim_d(runs.get("double_pendulum", [])) if "double_pendulum" in systems else None
@@ -437,15 +480,15 @@ def build(out: Path, command: str) -> Path:
             + f"Table `tables/{s}_ljb_weight.md`, figure `figures/{s}_ljb_weight.png`."
         )
     L += ["", "## Real DC motor/generator logs", ""] + dc_generator_section(runs["dc_generator"])
+    L += [""] + stalled_section(runs)
     L += [
         "",
         "## Not done here",
         "",
         "- The paper profile (1000 epochs, 10 seeds): needs a GPU or a long CPU run "
         "(`python train.py --system S --profile paper`).",
-        "- The CIFAR-10 autoencoder (paper Table 6) is a separate issue.",
-        "- With 2-3 seeds the paired p-values and intervals are wide; they are shown so that "
-        "nobody reads more into a ratio than the seeds allow.",
+        f"- With {seed_text_pairs(sac)} the paired p-values and intervals are wide; they are "
+        "shown so that nobody reads more into a ratio than the seeds allow.",
         "",
     ]
     path = out / "REPRODUCTION.md"

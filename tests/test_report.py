@@ -17,6 +17,7 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
         r, s = rmse[split] if isinstance(rmse, dict) else rmse, sumac
         splits[split] = {
             "rmse": [r, 2 * r],
+            "rmse_norm": [r, r],
             "sum_autocorr": [s, s],
             "free_run": {"rmse": [r, r]},
             "n_windows": 1000,
@@ -113,6 +114,24 @@ def test_reproduction_verdicts_follow_their_rules(results):
     assert "Verdict: **reproduced** (2 of 2" in section("(b) LJB costs")  # ratio ~1.09
     assert "**not reproduced**" in section("(c) LJB improves")  # LJB worse
     assert "Not measured" in section("(e) Dropout")
+
+
+def test_a_run_that_did_not_train_is_listed_and_the_median_ratio_shown(results):
+    w = report.default_ljb_variant("pendulum")
+    fake_run(results, "pendulum", "dense", "mse", 3, 1.0, 2.0)  # 10x the others on validation
+    fake_run(results, "pendulum", "dense", w, 3, 0.14, 0.5)
+    stalled = report.stalled_runs(report.load_runs(results, "pendulum"))
+    assert [(r["model_variant"], r["loss_variant"], r["seed"]) for r in stalled] == [
+        ("dense", "mse", 3)
+    ]
+    text = reproduction.build(results, "cmd").read_text()
+    listed = text.split("## Runs that did not train")[1]
+    assert "| pendulum | dense | mse | 3 |" in listed
+    # Dense interp RMSE ratio: seeds 0-2 ~1.09, seed 3 0.14: mean 0.85, median ~1.09.
+    b = text.split("(b) LJB costs")[1].split("\n## ")[0]
+    row = next(line for line in b.splitlines() if line.startswith("| pendulum | Dense |"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert float(cells[5]) < 0.9 and float(cells[7]) == pytest.approx(1.08, abs=0.02)
 
 
 def test_report_cli_without_runs_exits_2(tmp_path, capsys):
