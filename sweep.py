@@ -123,8 +123,11 @@ def plan(a) -> list[list[str]]:
                 f"--models {a.models} has no model for {system} (it takes {', '.join(valid)})"
             )
         runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
-    for argv in runs:  # validate every run now: a typo fails before anything starts
-        train.parse_args(argv)
+    for argv in runs:  # validate every run now: a typo or a clash fails before anything starts
+        cfg = train.parse_args(argv)
+        conflict = train.recipe_conflict(cfg, cfg.models[0], cfg.losses[-1], cfg.seeds[0])
+        if conflict:
+            raise train.UsageError(conflict)
     return runs
 
 

@@ -772,9 +772,66 @@ def _check_writable(out: Path):
         raise UsageError(f"--out {out}: not writable ({exc.strerror or exc})") from None
 
 
+RECIPE_KEYS = ("profile", "profile_settings", "learning_rate", "batch_size")
+RECIPE_FLAGS = ("es_patience", "lr_patience")  # None: the profile's value
+
+
+def recipe(cfg: Config) -> dict:
+    """What a run folder's name does not say but its numbers depend on: the profile (epochs,
+    patience, training-window stride), learning rate, batch size and patience overrides.
+    `--epochs` is left out on purpose: raising it resumes or extends a run."""
+    settings = {k: v for k, v in asdict(profile_of(cfg)).items() if k != "seeds"}
+    return {
+        "profile": cfg.profile,
+        "profile_settings": settings,
+        "learning_rate": cfg.learning_rate,
+        "batch_size": cfg.batch,
+        "es_patience": cfg.es_patience,
+        "lr_patience": cfg.lr_patience,
+    }
+
+
+def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None:
+    """A one-line reason when a finished or interrupted run in this run's folder was made with
+    another recipe (it would be skipped or resumed as if it were this one), else None."""
+    final = run_dir(cfg, model, loss, seed)
+    want = recipe(cfg)
+    for folder in (final, final.with_name(final.name + ".partial")):
+        path = folder / "config.json"
+        if not path.is_file():
+            continue
+        try:
+            stored = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            return f"{path}: not valid JSON; remove {folder}"
+        stored["profile_settings"] = {
+            k: v for k, v in stored.get("profile_settings", {}).items() if k != "seeds"
+        }
+        diff = [k for k in want if stored.get(k) != want[k]]
+        if diff:
+            was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
+            return (
+                f"{folder} was made with another recipe: {was}; "
+                "pass another --out or remove that folder"
+            )
+    return None
+
+
+def _short(v):
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}={x}" for k, x in sorted(v.items()) if x is not None) + "}"
+    return str(v)
+
+
 def run(cfg: Config) -> list:
     """Every (model, loss, seed) of the config, then the system's report."""
     _check_writable(Path(cfg.out))
+    for model, loss, seed in (
+        (m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds
+    ):
+        conflict = recipe_conflict(cfg, model, loss, seed)
+        if conflict:
+            raise UsageError(conflict)
     data = image_task(cfg) if cfg.image else prepare(cfg, ensure_data(cfg))
     results = []
     jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]

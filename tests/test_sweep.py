@@ -49,6 +49,9 @@ def test_local_sweep_runs_skips_and_reports(data_root, tmp_path, capsys):
     assert "pendulum_test_extrap.csv" in tables(out)
     assert sweep.main(args(data_root, out, "--no-report")) == 0
     assert "done 0, skipped 2, failed 0" in capsys.readouterr().out
+    # Another profile into the same folders: refused before anything runs.
+    assert sweep.main(args(data_root, out, "--no-report", "--profile", "quick")) == 2
+    assert "another recipe: profile smoke (now quick)" in capsys.readouterr().err
 
 
 def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys):

@@ -115,6 +115,14 @@ def test_rerun_skips_finished_runs(pendulum_dir, tmp_path, capsys):
     assert train.main(args) == 0
     assert "skip" in capsys.readouterr().out
     assert metrics.stat().st_mtime_ns == before
+    # The same folder with another recipe is neither skipped as if it matched nor overwritten.
+    assert train.main([*args, "--lr", "0.003"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "another recipe" in err and "learning_rate 0.01 (now 0.003)" in err
+    assert metrics.stat().st_mtime_ns == before
+    # Raising --epochs is not a new recipe: the finished run is still skipped.
+    assert train.main([*args, "--epochs", "3"]) == 0
+    assert "skip" in capsys.readouterr().out
 
 
 def test_same_seed_gives_the_same_metrics_on_cpu(pendulum_dir, tmp_path):
