@@ -7,8 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 S="python sweep.py --profile quick --workers ${WORKERS:-2} --no-report"
 
-# Paper Tables 1-5: four families x {MSE, MSE+LJB (lambda = 1e-3)}, seeds 0-1.
-$S --systems pendulum,dc_motor,double_pendulum
+# Paper Tables 1-5: four families x {MSE, MSE+LJB (lambda = 1e-3)}, seeds 0-4.
+$S --systems pendulum,dc_motor,double_pendulum --seeds 0-4
 # LJB-weight sweep for the LSTM (lambda = 0 is the MSE run), seeds 0-2, plus the MSE-scaled form.
 $S --systems pendulum --models lstm --ljb-weights 1e-4,1e-3,1e-2,1e-1 --seeds 0-2
 $S --systems pendulum --models lstm --losses mse+ljb-scaled --ljb-weights 1 --seeds 0-1
@@ -19,4 +19,6 @@ $S --systems dc_generator --models lstm,dense --seeds 0-2 \
 $S --systems dc_motor --models lstm --regularizers dropout,l2
 # The LSTM weight sweep on the other two systems, seeds 0-2.
 $S --systems double_pendulum,dc_motor --models lstm --ljb-weights 1e-4,1e-3,1e-2,1e-1 --seeds 0-2
+# The DC motor's interpolation RMSE never doubled up to 0.1: one decade more.
+$S --systems dc_motor --models lstm --ljb-weights 1 --seeds 0-2
 python -m report --out results
