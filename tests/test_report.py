@@ -137,3 +137,14 @@ def test_a_run_that_did_not_train_is_listed_and_the_median_ratio_shown(results):
 def test_report_cli_without_runs_exits_2(tmp_path, capsys):
     assert report.main(["--out", str(tmp_path)]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_paper_profile_runs_get_their_own_ratio_section(results):
+    text = reproduction.build(results, "cmd").read_text()
+    assert "after paper-length training" not in text  # no results/paper yet
+    w = report.default_ljb_variant("pendulum")
+    fake_run(results / "paper", "pendulum", "lstm", "mse", 0, 0.10, 2.0)
+    fake_run(results / "paper", "pendulum", "lstm", w, 0, 0.05, 1.0)
+    text = reproduction.build(results, "cmd").read_text()
+    section = text.split("after paper-length training")[1]
+    assert "| pendulum | LSTM | 1 | 0.500 | 0.500 | 0.500 |" in section
