@@ -826,15 +826,13 @@ def _short(v):
 def run(cfg: Config) -> list:
     """Every (model, loss, seed) of the config, then the system's report."""
     _check_writable(Path(cfg.out))
-    for model, loss, seed in (
-        (m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds
-    ):
-        conflict = recipe_conflict(cfg, model, loss, seed)
+    jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]
+    for job in jobs:  # before any data is loaded or folder made
+        conflict = recipe_conflict(cfg, *job)
         if conflict:
             raise UsageError(conflict)
     data = image_task(cfg) if cfg.image else prepare(cfg, ensure_data(cfg))
     results = []
-    jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seeds]
     for i, (model, loss, seed) in enumerate(jobs, 1):
         print(
             f"[{i}/{len(jobs)}] {cfg.system} {model} {loss_variant(cfg, loss)} seed {seed}",
