@@ -325,3 +325,53 @@ def test_spatial_loss_finite_on_constant_images():
     y = np.full((4, 8, 8, 3), 0.5, dtype="float32")
     value = losses.SpatialLjungBoxLoss(1.0)(y, np.zeros_like(y))
     assert np.isfinite(float(to_np(value)))
+
+
+@tf_only
+@pytest.mark.parametrize("estimator", ["pooled", "window"])
+def test_spatial_gradient_equals_float64_finite_differences(estimator):
+    import tensorflow as tf
+
+    rng = np.random.default_rng(16)
+    y_true = rng.standard_normal((2, 5, 6, 2))
+    y_pred0 = 0.5 * rng.standard_normal((2, 5, 6, 2))
+    loss = losses.SpatialLjungBoxLoss(ljb_weight=0.3, estimator=estimator, dtype="float64")
+
+    def f(p):
+        return float(loss(tf.constant(y_true), tf.constant(p)).numpy())
+
+    y_pred = tf.Variable(y_pred0)
+    with tf.GradientTape() as tape:
+        value = loss(tf.constant(y_true), y_pred)
+    grad = tape.gradient(value, y_pred).numpy()
+    h = 1e-6
+    fd = np.zeros_like(y_pred0)
+    for idx in np.ndindex(*y_pred0.shape):
+        up, dn = y_pred0.copy(), y_pred0.copy()
+        up[idx] += h
+        dn[idx] -= h
+        fd[idx] = (f(up) - f(dn)) / (2 * h)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+
+
+@tf_only
+@pytest.mark.parametrize("scale", [0.0, 1.0, 1e15, 1e-20], ids=["zero", "unit", "huge", "tiny"])
+def test_spatial_degenerate_residuals_give_finite_gradients(scale):
+    import tensorflow as tf
+
+    rng = np.random.default_rng(17)
+    y_true = tf.constant((scale * rng.standard_normal((4, 8, 8, 3))).astype("float32"))
+    y_pred = tf.Variable(tf.zeros_like(y_true))
+    with tf.GradientTape() as tape:
+        value = losses.SpatialLjungBoxLoss(1.0)(y_true, y_pred)
+    assert np.isfinite(float(value)) and np.all(np.isfinite(tape.gradient(value, y_pred).numpy()))
+
+
+def test_spatial_float32_agrees_with_float64():
+    rng = np.random.default_rng(18)
+    r = rng.standard_normal((64, 32, 32, 3))
+    r[:, 1:] += 0.5 * r[:, :-1]  # correlated, as a blurred reconstruction's residual
+    for estimator in ("pooled", "window"):
+        q64 = to_np(losses.spatial_ljung_box(r, 2, estimator))
+        q32 = to_np(losses.spatial_ljung_box(r.astype("float32"), 2, estimator))
+        np.testing.assert_allclose(q32, q64, rtol=5e-4)
