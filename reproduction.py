@@ -141,7 +141,9 @@ def longer_training_section(paper_out: Path) -> list[str]:
                 + " |"
             )
             n += 1
-    return L + ([""] if n else ["No paired paper-profile runs yet.", ""])
+    if not n:
+        return L[:4] + ["No paired paper-profile runs yet.", ""]
+    return L + [""]
 
 
 def profile_text(name: str) -> str:
@@ -546,8 +548,9 @@ def build(out: Path, command: str) -> Path:
         "",
         "## Not done here",
         "",
-        "- The paper profile (1000 epochs, 10 seeds): needs a GPU or a long CPU run "
-        "(`python train.py --system S --profile paper`).",
+        "- The full paper profile (1000 epochs, 10 seeds, every system and model): needs a GPU "
+        "or a long CPU run (`python sweep.py --profile paper --out results/paper ...`)"
+        + ("; only the subset above was run." if (out / "paper" / "runs").is_dir() else "."),
         f"- With {seed_text_pairs(sac)} the paired p-values and intervals are wide; they are "
         "shown so that nobody reads more into a ratio than the seeds allow.",
         "",
