@@ -321,3 +321,43 @@ def test_autoencoder_has_the_papers_layer_sequence():
     assert {lay.kernel_size for lay in convs} == {(3, 3)}
     assert convs[-1].activation.__name__ == "sigmoid"
     assert {lay.activation.__name__ for lay in convs[:-1]} == {"relu"}
+
+
+@pytest.mark.slow
+def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path):
+    """Kill -9 at random instants (start-up, mid-epoch, mid-checkpoint) until the run finishes."""
+    import random
+
+    args = smoke_args(
+        pendulum_dir,
+        tmp_path,
+        "--model",
+        "dense",
+        "--loss",
+        "mse",
+        "--no-report",
+        "--epochs",
+        "30",
+        "--es-patience",
+        "1000",
+    )
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    rng = random.Random(0)
+    for _ in range(60):
+        proc = subprocess.Popen(
+            [sys.executable, "train.py", *args],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+        try:
+            rc = proc.wait(timeout=rng.uniform(3, 9))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            continue
+        assert rc == 0, proc.stderr.read().decode()[-2000:]
+        break
+    m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
+    assert m["status"] == "ok" and m["epochs_run"] == 30 and m["resumed"] is True
