@@ -4,10 +4,12 @@
 # LSTM, one seed. They answer one question: does training as long as the paper change the verdicts
 # that the quick profile gives? The full paper profile is `--profile paper` on every system with
 # seeds 0-9 (README, "Sweeps").
-# The committed LSTM + LJB run was stopped by hand at epoch 214 and finished with `--epochs 216`
-# (its config.json holds that command): its learning rate had decayed to 3e-7 and its validation
-# loss was still falling by ~3e-8 per epoch, so EarlyStopping (min_delta 0) would not have fired
-# for hundreds of epochs. The other five runs stopped by EarlyStopping (116-314 epochs).
+# The committed LSTM + LJB run was stopped by budget: at epoch ~214 its learning rate had decayed
+# to 3e-7 and its validation loss still fell by ~3e-8 per epoch, so EarlyStopping (min_delta 0)
+# would not have fired for hundreds of epochs. The sweep was stopped there; its pool worker, not
+# stopped with it (fixed since: workers now exit with the driver), went on to epoch 238, and the
+# run was finished from that checkpoint with `--epochs 240` (the command in its config.json).
+# The other five runs stopped by EarlyStopping (116-314 epochs).
 set -euo pipefail
 cd "$(dirname "$0")"
 python sweep.py --profile paper --workers "${WORKERS:-2}" --no-report --out results/paper \

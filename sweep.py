@@ -207,7 +207,18 @@ def execute(argv) -> dict:
     }
 
 
-def _init_worker(threads: int):
+def _exit_with_parent(parent: int):
+    """A pool worker outlives a driver killed by SIGTERM/SIGKILL and would go on training (and
+    race a restarted sweep); this thread ends the worker within a second of the driver."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
+
+
+def _init_worker(threads: int, parent: int):
+    import threading
+
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
     os.environ["TF_NUM_INTRAOP_THREADS"] = str(threads)
     os.environ["TF_NUM_INTEROP_THREADS"] = "1"
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
@@ -221,7 +232,7 @@ def run_local(todo, workers, progress):
     threads = max(1, (os.cpu_count() or 1) // workers)
     ctx = get_context("spawn")  # TensorFlow does not survive fork
     with ProcessPoolExecutor(
-        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads, os.getpid())
     ) as pool:
         futures = [pool.submit(execute, argv) for argv in todo]
         for fut in as_completed(futures):

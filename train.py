@@ -647,14 +647,37 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> 
 
 
 def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, data) -> dict:
-    """Train, evaluate and save one run; returns its metrics (skips a finished run)."""
+    """Train, evaluate and save one run; returns its metrics (skips a finished run).
+
+    The run is locked (`seed<k>.lock`, an advisory flock beside the run folder) so that two
+    processes never train, resume or publish the same run at once; the second one gets a
+    one-line error (exit 2) instead of interleaving its checkpoints with the first one's.
+    """
+    import fcntl
+
+    final = run_dir(cfg, model_name, loss_name, seed)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = final.with_name(final.name + ".lock")
+    with open(lock_path, "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UsageError(
+                f"{final} is being trained by another process; wait for it or stop it"
+            ) from None
+        try:
+            return _train_one_locked(cfg, model_name, loss_name, seed, data, final)
+        finally:
+            lock_path.unlink(missing_ok=True)
+
+
+def _train_one_locked(cfg: Config, model_name, loss_name, seed, data, final: Path) -> dict:
     import keras
 
     import losses as losses_mod
     from checkpoint import RunCheckpoint
     from models import MODELS, ModelConfig
 
-    final = run_dir(cfg, model_name, loss_name, seed)
     if (final / "metrics.json").is_file():
         metrics = json.loads((final / "metrics.json").read_text())
         if metrics.get("status") == "ok":

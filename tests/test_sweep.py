@@ -134,3 +134,50 @@ def test_cifar10_runs_are_planned_per_system_and_run(data_root, tmp_path, capsys
     assert (runs / "mse/seed0/metrics.json").is_file()
     assert (runs / "mse+ljb-w1e-05/seed0/metrics.json").is_file()
     assert "Paper, Table 6" in (tmp_path / "out/tables/cifar10_test.md").read_text()
+
+
+def test_workers_exit_when_the_sweep_driver_is_killed(data_root, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "orphans"
+    base = args(data_root, out, "--losses", "mse", "--workers", "1", "--no-report")
+    proc = subprocess.Popen(
+        [sys.executable, "sweep.py", *base, "--train-args", "--epochs 400 --es-patience 1000"],
+        cwd=sweep.ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3"),
+    )
+    history = out / "runs/pendulum/dense/mse/seed0.partial/history.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and not history.exists():
+        time.sleep(0.2)
+    workers = []
+    for pid in os.listdir("/proc"):
+        try:
+            cmd = open(f"/proc/{pid}/cmdline", "rb").read().decode(errors="replace")
+            ppid = int(open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == proc.pid and "multiprocessing-fork" in cmd:
+            workers.append(int(pid))
+    assert workers, "no pool worker found"
+    proc.send_signal(signal.SIGKILL)  # the driver only, as `kill -9 <pid>` would
+    proc.wait()
+    deadline = time.time() + 15
+    alive = workers
+    while alive and time.time() < deadline:
+        time.sleep(0.5)
+        alive = [p for p in alive if os.path.exists(f"/proc/{p}") and _not_zombie(p)]
+    assert not alive, f"workers {alive} outlived the driver"
+
+
+def _not_zombie(pid):
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

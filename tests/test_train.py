@@ -361,3 +361,19 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         break
     m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
     assert m["status"] == "ok" and m["epochs_run"] == 30 and m["resumed"] is True
+
+
+def test_a_run_locked_by_another_process_is_refused(pendulum_dir, tmp_path, capsys):
+    import fcntl
+
+    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--no-report")
+    lock_path = tmp_path / "runs/pendulum/dense/mse/seed0.lock"
+    lock_path.parent.mkdir(parents=True)
+    with open(lock_path, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another trainer holds this run
+        assert train.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "being trained by another process" in err
+    assert not (tmp_path / "runs/pendulum/dense/mse/seed0").exists()
+    assert train.main(args) == 0  # once released, the run trains and its lock file is gone
+    assert not lock_path.exists()
