@@ -190,8 +190,8 @@ def spatial_autocorrelation(
     # All lags at once from the power spectrum (Wiener-Khinchin): zero-pad each image by the
     # largest lag so that the circular correlation does not wrap, then c = ifft2(|fft2(e)|^2).
     # The pooled estimator sums the spectra over the batch before the one inverse transform.
-    # Exact up to rounding (float32: ~1e-4 relative on Q) and ~10x cheaper than one shifted
-    # product per lag once gradients are counted.
+    # Exact up to rounding (float32: ~1e-4 relative on Q) and ~7x cheaper than one shifted
+    # product per lag once gradients are counted (benchmarks/bench_ljb_term.py).
     pad_y = max(dy for dy, _ in lags)
     pad_x = max(abs(dx) for _, dx in lags)
     x = ops.pad(ops.transpose(r, (0, 3, 1, 2)), [[0, 0], [0, 0], [0, pad_y], [0, pad_x]])

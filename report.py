@@ -253,7 +253,7 @@ def stalled_runs(runs, factor: float = STALL_FACTOR) -> list[dict]:
     for key, ms in sorted(groups.items()):
         if len(ms) < 3 or not all("rmse_norm" in m["splits"]["val"] for m in ms):
             continue
-        val = np.array([np.mean(m["splits"]["val"].get("rmse_norm", 0.0)) for m in ms])
+        val = np.array([np.mean(m["splits"]["val"]["rmse_norm"]) for m in ms])
         med = float(np.median(val))
         for m, v in zip(ms, val, strict=True):
             if v > factor * med:

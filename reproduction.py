@@ -161,18 +161,14 @@ def profile_text(name: str) -> str:
     return (
         f"Profile `{name}`: Adam, batch 512, at most {q.epochs} epochs, ReduceLROnPlateau "
         f"(x0.5, patience {q.lr_patience}), EarlyStopping (patience {q.es_patience}, best "
-        f"weights), {stride}."
+        f"weights), {stride}. Runs that override these (e.g. the DC generator's batch, epochs "
+        "and patience) carry their settings in config.json."
     )
 
 
-def seed_text_pairs(rows) -> str:
-    counts = sorted({r["pairs"] for r in rows}) or [0]
-    return f"{counts[0]} seeds" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds"
-
-
-def seed_text(rows) -> str:
-    counts = sorted({r["seeds"] for r in rows})
-    return f"{counts[0]} seeds each" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds"
+def seed_text(rows, key: str = "seeds", each: str = " each") -> str:
+    counts = sorted({r[key] for r in rows}) or [0]
+    return f"{counts[0]} seeds{each}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds"
 
 
 def _git_commit():
@@ -551,8 +547,8 @@ def build(out: Path, command: str) -> Path:
         "- The full paper profile (1000 epochs, 10 seeds, every system and model): needs a GPU "
         "or a long CPU run (`python sweep.py --profile paper --out results/paper ...`)"
         + ("; only the subset above was run." if (out / "paper" / "runs").is_dir() else "."),
-        f"- With {seed_text_pairs(sac)} the paired p-values and intervals are wide; they are "
-        "shown so that nobody reads more into a ratio than the seeds allow.",
+        f"- With {seed_text(sac, 'pairs', '')} the paired p-values and intervals are wide; "
+        "they are shown so that nobody reads more into a ratio than the seeds allow.",
         "",
     ]
     path = out / "REPRODUCTION.md"

@@ -30,10 +30,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import train
-from data_gen import SYSTEMS
 
 ROOT = Path(__file__).resolve().parent
-ALL_SYSTEMS = (*SYSTEMS, *train.IMAGE_SYSTEMS)
 REGULARIZERS = {
     "none": [],
     "dropout": ["--dropout", "0.1", "--recurrent-dropout", "0.25"],  # the paper's LSTM study
@@ -52,7 +50,9 @@ def build_parser():
         description=__doc__.split("\n")[0],
         formatter_class=train.HelpFormatter,
     )
-    p.add_argument("--systems", default="pendulum", help="comma list of " + ",".join(ALL_SYSTEMS))
+    p.add_argument(
+        "--systems", default="pendulum", help="comma list of " + ",".join(train.ALL_SYSTEMS)
+    )
     p.add_argument(
         "--models",
         default="all",
@@ -98,7 +98,7 @@ def build_parser():
 
 def plan(a) -> list[list[str]]:
     """The argv of every run (one model, one loss, one seed each)."""
-    systems = train._split_list(a.systems, list(ALL_SYSTEMS), "--systems")
+    systems = train._split_list(a.systems, list(train.ALL_SYSTEMS), "--systems")
     wanted = (
         None if a.models == "all" else train._split_list(a.models, train.MODEL_NAMES, "--models")
     )
@@ -112,11 +112,7 @@ def plan(a) -> list[list[str]]:
     weights = [None] if not a.ljb_weights else [float(w) for w in a.ljb_weights.split(",")]
     runs = []
     for system in systems:
-        image = system in train.IMAGE_SYSTEMS
-        valid = (
-            ("autoencoder",) if image else tuple(m for m in train.MODEL_NAMES if m != "autoencoder")
-        )
-        default = ("autoencoder",) if image else train.PAPER_MODELS
+        valid, default = train.system_models(system)
         models = default if wanted is None else tuple(m for m in wanted if m in valid)
         if not models:
             raise train.UsageError(
@@ -280,8 +276,9 @@ def sweep(a) -> dict:
     # Datasets first, in this process: two workers must not generate the same one at once.
     first = {}
     for argv in todo:
-        if train.parse_args(argv).system not in train.IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
-            first.setdefault(train.parse_args(argv).system, argv)
+        system = train.parse_args(argv).system
+        if system not in train.IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
+            first.setdefault(system, argv)
     for argv in first.values():
         train.ensure_data(train.parse_args(argv))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")

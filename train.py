@@ -370,16 +370,19 @@ def _split_list(text, allowed, flag):
     return items
 
 
+def system_models(system: str) -> tuple[tuple, tuple]:
+    """(the models a system takes, what `all` means for it)."""
+    if system in IMAGE_SYSTEMS:
+        return ("autoencoder",), ("autoencoder",)
+    return tuple(m for m in MODEL_NAMES if m != "autoencoder"), PAPER_MODELS
+
+
 def parse_args(argv=None) -> Config:
     argv = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(argv)
     image = a.system in IMAGE_SYSTEMS
-    if image:
-        allowed = ("autoencoder",)
-        models = allowed if a.model == "all" else _split_list(a.model, allowed, "--model")
-    else:
-        names = tuple(m for m in MODEL_NAMES if m != "autoencoder")
-        models = PAPER_MODELS if a.model == "all" else _split_list(a.model, names, "--model")
+    allowed, default = system_models(a.system)
+    models = default if a.model == "all" else _split_list(a.model, allowed, "--model")
     loss_list = _split_list(a.loss, LOSS_NAMES, "--loss")
     if not a.no_baseline and "mse" not in loss_list:
         loss_list = ("mse",) + loss_list
@@ -688,7 +691,6 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, data, final: Pat
     x, y = task.x, task.y
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    resumed = (partial / "backup" / "state.json").is_file()
     profile = profile_of(cfg)
     write_json(_run_config(cfg, model_name, loss_name, seed, len(x)), partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
@@ -735,7 +737,7 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, data, final: Pat
         "outputs": task.outputs,
         "train_seconds": round(seconds, 2),
         "epochs_run": int(len(losses_seen)),
-        "resumed": resumed,
+        "resumed": ckpt.resumed_from > 0,
     }
     if not np.all(np.isfinite(losses_seen)):
         metrics = {
@@ -795,18 +797,13 @@ def _check_writable(out: Path):
         raise UsageError(f"--out {out}: not writable ({exc.strerror or exc})") from None
 
 
-RECIPE_KEYS = ("profile", "profile_settings", "learning_rate", "batch_size")
-RECIPE_FLAGS = ("es_patience", "lr_patience")  # None: the profile's value
-
-
 def recipe(cfg: Config) -> dict:
     """What a run folder's name does not say but its numbers depend on: the profile (epochs,
     patience, training-window stride), learning rate, batch size and patience overrides.
     `--epochs` is left out on purpose: raising it resumes or extends a run."""
-    settings = {k: v for k, v in asdict(profile_of(cfg)).items() if k != "seeds"}
     return {
         "profile": cfg.profile,
-        "profile_settings": settings,
+        "profile_settings": _without_seeds(asdict(profile_of(cfg))),
         "learning_rate": cfg.learning_rate,
         "batch_size": cfg.batch,
         "es_patience": cfg.es_patience,
@@ -827,9 +824,7 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
             stored = json.loads(path.read_text())
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
-        stored["profile_settings"] = {
-            k: v for k, v in stored.get("profile_settings", {}).items() if k != "seeds"
-        }
+        stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
         diff = [k for k in want if stored.get(k) != want[k]]
         if diff:
             was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
@@ -838,6 +833,11 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
                 "pass another --out or remove that folder"
             )
     return None
+
+
+def _without_seeds(settings: dict) -> dict:
+    """Profile settings less the default seed list (which seeds run is not part of a recipe)."""
+    return {k: v for k, v in settings.items() if k != "seeds"}
 
 
 def _short(v):

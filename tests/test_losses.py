@@ -151,16 +151,9 @@ def test_degenerate_residuals_give_finite_gradients(scale, estimator):
     assert np.all(np.isfinite(grad))
 
 
-@tf_only
-@pytest.mark.parametrize("estimator", ["pooled", "window"])
-@pytest.mark.parametrize("form", ["paper", "scaled"])
-def test_gradient_equals_float64_finite_differences(estimator, form):
+def assert_gradient_matches_central_differences(loss, y_true, y_pred0, h=1e-6):
+    """TensorFlow's gradient of loss(y_true, y_pred) at y_pred0 vs float64 central differences."""
     import tensorflow as tf
-
-    rng = np.random.default_rng(8)
-    y_true = rng.standard_normal((4, 10, 2))
-    y_pred0 = 0.5 * rng.standard_normal((4, 10, 2))
-    loss = losses.LjungBoxLoss(ljb_weight=0.3, estimator=estimator, form=form, dtype="float64")
 
     def f(p):
         return float(loss(tf.constant(y_true), tf.constant(p)).numpy())
@@ -169,7 +162,6 @@ def test_gradient_equals_float64_finite_differences(estimator, form):
     with tf.GradientTape() as tape:
         value = loss(tf.constant(y_true), y_pred)
     grad = tape.gradient(value, y_pred).numpy()
-    h = 1e-6
     fd = np.zeros_like(y_pred0)
     for idx in np.ndindex(*y_pred0.shape):
         up, dn = y_pred0.copy(), y_pred0.copy()
@@ -177,6 +169,18 @@ def test_gradient_equals_float64_finite_differences(estimator, form):
         dn[idx] -= h
         fd[idx] = (f(up) - f(dn)) / (2 * h)
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+
+
+@tf_only
+@pytest.mark.parametrize("estimator", ["pooled", "window"])
+@pytest.mark.parametrize("form", ["paper", "scaled"])
+def test_gradient_equals_float64_finite_differences(estimator, form):
+    rng = np.random.default_rng(8)
+    y_true = rng.standard_normal((4, 10, 2))
+    y_pred0 = 0.5 * rng.standard_normal((4, 10, 2))
+    loss = losses.LjungBoxLoss(ljb_weight=0.3, estimator=estimator, form=form, dtype="float64")
+
+    assert_gradient_matches_central_differences(loss, y_true, y_pred0)
 
 
 def test_loss_value_is_mse_plus_weighted_mean_q():
@@ -330,28 +334,12 @@ def test_spatial_loss_finite_on_constant_images():
 @tf_only
 @pytest.mark.parametrize("estimator", ["pooled", "window"])
 def test_spatial_gradient_equals_float64_finite_differences(estimator):
-    import tensorflow as tf
-
     rng = np.random.default_rng(16)
     y_true = rng.standard_normal((2, 5, 6, 2))
     y_pred0 = 0.5 * rng.standard_normal((2, 5, 6, 2))
     loss = losses.SpatialLjungBoxLoss(ljb_weight=0.3, estimator=estimator, dtype="float64")
 
-    def f(p):
-        return float(loss(tf.constant(y_true), tf.constant(p)).numpy())
-
-    y_pred = tf.Variable(y_pred0)
-    with tf.GradientTape() as tape:
-        value = loss(tf.constant(y_true), y_pred)
-    grad = tape.gradient(value, y_pred).numpy()
-    h = 1e-6
-    fd = np.zeros_like(y_pred0)
-    for idx in np.ndindex(*y_pred0.shape):
-        up, dn = y_pred0.copy(), y_pred0.copy()
-        up[idx] += h
-        dn[idx] -= h
-        fd[idx] = (f(up) - f(dn)) / (2 * h)
-    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+    assert_gradient_matches_central_differences(loss, y_true, y_pred0)
 
 
 @tf_only

@@ -161,6 +161,13 @@ def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
     assert m["status"] == "failed" and "NaN" in m["reason"]
 
 
+def start_train(args, stderr=subprocess.DEVNULL):
+    """train.py in a child process, as a user would start it (to be killed by the test)."""
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    cmd = [sys.executable, "train.py", *args]
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=stderr)
+
+
 def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
     args = smoke_args(
         pendulum_dir,
@@ -175,14 +182,7 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
         "1000",
         "--no-report",
     )
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
-    proc = subprocess.Popen(
-        [sys.executable, "train.py", *args],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    proc = start_train(args)
     history = tmp_path / "runs/pendulum/dense/mse/seed0.partial/history.csv"
     deadline = time.time() + 120
     while time.time() < deadline:
@@ -341,16 +341,9 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         "--es-patience",
         "1000",
     )
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
     rng = random.Random(0)
     for _ in range(60):
-        proc = subprocess.Popen(
-            [sys.executable, "train.py", *args],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-        )
+        proc = start_train(args, stderr=subprocess.PIPE)
         try:
             rc = proc.wait(timeout=rng.uniform(3, 9))
         except subprocess.TimeoutExpired:
