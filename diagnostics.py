@@ -113,7 +113,7 @@ def pooled_acf(residuals, nlags: int):
     return np.stack(out)
 
 
-def plot_acf(series: dict, path, title: str = "", nlags: int | None = None, band=None):
+def plot_acf(series: dict, path, title: str = "", nlags: int | None = None):
     """Draw residual ACFs of several models side by side, one panel per model, and save a PNG.
 
     Args:

@@ -7,7 +7,7 @@ Shapes follow the project's conventions: time-series residuals are `(batch, n, c
 the look-forward length; image residuals are `(batch, height, width, channels)`. The residual is
 `e = y_true - y_pred`.
 
-Two estimators of the lag-k correlation `rho_k` (see `../shared/DOMAIN.md`, section 1):
+Two estimators of the lag-k correlation `rho_k`:
 
 - ``"pooled"`` (default; our reading of the paper's eq. 5, "time-averaged correlations"): the lag-k
   products are summed over every sample and every position and normalized by the lag-0 sum, giving

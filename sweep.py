@@ -4,7 +4,7 @@ and seeds, on a local process pool or on Ray, in the usual run layout, ending wi
     python sweep.py --profile smoke --executor local
     python sweep.py --systems pendulum,dc_motor --models lstm --losses mse,mse+ljb \\
         --ljb-weights 1e-4,1e-3,1e-2 --seeds 0-2 --executor ray [--address ray://head:10001]
-    python sweep.py --systems cifar10 --cifar-dir ../shared/data/cifar10-jpeg --noise 0,0.1
+    python sweep.py --systems cifar10 --cifar-dir PATH/TO/CIFAR10 --noise 0,0.1
 
 `--models` applies per system: time-series systems take dense, rnn, cnn, lstm, linear; cifar10
 takes the autoencoder (its only model, and what `all` means for it). `--noise` (the denoising
@@ -13,23 +13,40 @@ variant) applies to cifar10 runs only, `--regularizers` to time-series runs only
 Finished runs are skipped, a failed run is retried once, and killing the sweep loses only the runs
 in flight (they resume from their last epoch next time). With `--executor ray` and no `--address`
 a local Ray instance is started, so the same command works on a laptop and on a cluster; every
-node must see the repository, `--out` and `--data-root` at the same paths (a shared filesystem).
+node must see the repository and the driver's working folder at the same paths (a shared
+filesystem): each run changes to that folder, so relative `--out` and `--data-root` mean there what
+they mean to the user, and config.json records the paths as the user gave them.
 Each run asks Ray for one CPU, and one GPU where the cluster has GPUs.
 """
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
+import recipe
+import report
+import tasks
 import train
+from data_gen import DataError
+from recipe import (
+    ALL_SYSTEMS,
+    IMAGE_SYSTEMS,
+    LOSS_NAMES,
+    MODEL_NAMES,
+    PROFILES,
+    UsageError,
+    opt,
+    parse_seeds,
+    split_list,
+)
 
 ROOT = Path(__file__).resolve().parent
 REGULARIZERS = {
@@ -39,97 +56,74 @@ REGULARIZERS = {
 }
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise train.UsageError(message)
+@dataclass(frozen=True)
+class SweepConfig:
+    systems: str = opt("pendulum", "comma list of " + ",".join(ALL_SYSTEMS))
+    models: str = opt("all", "comma list, or all (dense,rnn,cnn,lstm; autoencoder for cifar10)")
+    losses: str = opt("mse,mse+ljb", "comma list of " + ",".join(LOSS_NAMES))
+    ljb_weights: str | None = opt(
+        None, "comma list of lambda for the LJB losses (default: each system's)", type=str
+    )
+    regularizers: str = opt("none", "comma list of " + ",".join(REGULARIZERS))
+    seeds: str | None = opt(None, "e.g. 0-9 or 0,3 (default: the profile's)", type=str)
+    profile: str = opt("quick", "train.py profile", choices=tuple(PROFILES))
+    out: str = opt("results", "results root (shared by all workers)")
+    data_root: str = opt("data", "folder holding <system>/ datasets")
+    cifar_dir: str | None = opt(
+        None,
+        "cifar10: the local CIFAR-10 copy (see train.py --help; default: train.py's)",
+        type=str,
+    )
+    noise: str = opt("0", "cifar10: comma list of input-noise sigmas (0.1: denoising)")
+    executor: str = opt("local", "where runs execute", choices=("local", "ray"))
+    workers: int | None = opt(None, "local: processes (default: CPUs // 2, at least 1)", type=int)
+    address: str | None = opt(None, "ray: address of an existing cluster", type=str)
+    train_args: str = opt("", "extra train.py flags for every run, quoted")
+    report: bool = opt(True, "skip the tables at the end", flag="--no-report")
+
+    def __post_init__(self):
+        if self.workers is not None and self.workers < 1:
+            raise UsageError("--workers must be >= 1")
 
 
-def build_parser():
-    p = _Parser(
-        prog="sweep.py",
-        description=__doc__.split("\n")[0],
-        formatter_class=train.HelpFormatter,
-    )
-    p.add_argument(
-        "--systems", default="pendulum", help="comma list of " + ",".join(train.ALL_SYSTEMS)
-    )
-    p.add_argument(
-        "--models",
-        default="all",
-        help="comma list, or all (dense,rnn,cnn,lstm; autoencoder for cifar10)",
-    )
-    p.add_argument(
-        "--losses", default="mse,mse+ljb", help="comma list of " + ",".join(train.LOSS_NAMES)
-    )
-    p.add_argument(
-        "--ljb-weights",
-        default=None,
-        help="comma list of lambda for the LJB losses (default: each system's)",
-    )
-    p.add_argument("--regularizers", default="none", help="comma list of " + ",".join(REGULARIZERS))
-    p.add_argument("--seeds", default=None, help="e.g. 0-9 or 0,3 (default: the profile's)")
-    p.add_argument(
-        "--profile", default="quick", choices=list(train.PROFILES), help="train.py profile"
-    )
-    p.add_argument("--out", default="results", help="results root (shared by all workers)")
-    p.add_argument("--data-root", default="data", help="folder holding <system>/ datasets")
-    p.add_argument(
-        "--cifar-dir",
-        default=None,
-        help="cifar10: the local CIFAR-10 copy (see train.py --help; default: train.py's)",
-    )
-    p.add_argument(
-        "--noise", default="0", help="cifar10: comma list of input-noise sigmas (0.1: denoising)"
-    )
-    p.add_argument(
-        "--executor", default="local", choices=["local", "ray"], help="where runs execute"
-    )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="local: processes (default: CPUs // 2, at least 1)",
-    )
-    p.add_argument("--address", default=None, help="ray: address of an existing cluster")
-    p.add_argument("--train-args", default="", help="extra train.py flags for every run, quoted")
-    p.add_argument("--no-report", action="store_true", help="skip the tables at the end")
-    return p
+def parse_args(argv=None) -> SweepConfig:
+    return recipe.from_argv(SweepConfig, argv, "sweep.py", __doc__.split("\n")[0])
 
 
 def plan(a) -> list[list[str]]:
     """The argv of every run (one model, one loss, one seed each)."""
-    systems = train._split_list(a.systems, list(train.ALL_SYSTEMS), "--systems")
-    wanted = (
-        None if a.models == "all" else train._split_list(a.models, train.MODEL_NAMES, "--models")
-    )
+    systems = split_list(a.systems, ALL_SYSTEMS, "--systems")
+    wanted = None if a.models == "all" else split_list(a.models, MODEL_NAMES, "--models")
     try:
         noises = [float(x) for x in a.noise.split(",")]
     except ValueError:
-        raise train.UsageError(f"--noise: not a comma list of numbers: {a.noise!r}") from None
-    loss_names = train._split_list(a.losses, train.LOSS_NAMES, "--losses")
-    regs = train._split_list(a.regularizers, list(REGULARIZERS), "--regularizers")
-    seeds = train.parse_seeds(a.seeds or train.PROFILES[a.profile].seeds)
-    weights = [None] if not a.ljb_weights else [float(w) for w in a.ljb_weights.split(",")]
+        raise UsageError(f"--noise: not a comma list of numbers: {a.noise!r}") from None
+    loss_names = split_list(a.losses, LOSS_NAMES, "--losses")
+    regs = split_list(a.regularizers, tuple(REGULARIZERS), "--regularizers")
+    seeds = parse_seeds(a.seeds or PROFILES[a.profile].seeds)
+    try:
+        weights = [None] if not a.ljb_weights else [float(w) for w in a.ljb_weights.split(",")]
+    except ValueError:
+        raise UsageError(f"--ljb-weights: not a comma list of numbers: {a.ljb_weights!r}") from None
     runs = []
     for system in systems:
-        valid, default = train.system_models(system)
+        valid, default = recipe.system_models(system)
         models = default if wanted is None else tuple(m for m in wanted if m in valid)
         if not models:
-            raise train.UsageError(
+            raise UsageError(
                 f"--models {a.models} has no model for {system} (it takes {', '.join(valid)})"
             )
         runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
     for argv in runs:  # validate every run now: a typo or a clash fails before anything starts
-        cfg = train.parse_args(argv)
-        conflict = train.recipe_conflict(cfg, cfg.models[0], cfg.losses[-1], cfg.seeds[0])
+        cfg = recipe.parse_args(argv)
+        conflict = recipe.recipe_conflict(cfg, cfg.models[0], cfg.losses[-1], cfg.seed_list[0])
         if conflict:
-            raise train.UsageError(conflict)
+            raise UsageError(conflict)
     return runs
 
 
 def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
-    image = system in train.IMAGE_SYSTEMS
-    out, data_root = str(Path(a.out).resolve()), Path(a.data_root).resolve()
+    image = system in IMAGE_SYSTEMS
     runs = []
     for model, loss, reg, seed, noise in itertools.product(
         models, loss_names, ["none"] if image else regs, seeds, noises if image else [0.0]
@@ -148,7 +142,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 "--profile",
                 a.profile,
                 "--out",
-                out,
+                a.out,
                 "--quiet",
                 "--no-report",
                 *REGULARIZERS[reg],
@@ -157,9 +151,9 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
             if image:
                 argv += ["--noise", repr(noise)]
                 if a.cifar_dir:
-                    argv += ["--cifar-dir", str(Path(a.cifar_dir).resolve())]
+                    argv += ["--cifar-dir", a.cifar_dir]
             elif system != "dc_generator":
-                argv += ["--data-dir", str(data_root / system)]
+                argv += ["--data-dir", str(Path(a.data_root) / system)]
             if w is not None:
                 argv += ["--ljb-weight", repr(w)]
             runs.append(argv)
@@ -167,8 +161,8 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
 
 
 def run_path(argv) -> Path:
-    cfg = train.parse_args(argv)
-    return train.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.seeds[0])
+    cfg = recipe.parse_args(argv)
+    return recipe.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.seed_list[0])
 
 
 def status(argv) -> str:
@@ -178,8 +172,13 @@ def status(argv) -> str:
     return json.loads(path.read_text()).get("status", "unknown")
 
 
-def execute(argv) -> dict:
-    """Run one training job in this process (a pool worker or a Ray task); retry once on failure."""
+def execute(argv, cwd: str | None = None) -> dict:
+    """Run one training job in this process (a pool worker or a Ray task); retry once on failure.
+
+    `cwd`: the driver's working folder, so that the paths of argv mean what the user typed (a Ray
+    worker starts elsewhere)."""
+    if cwd:
+        os.chdir(cwd)
     start = time.perf_counter()
     attempt = 0
     while attempt < 2:
@@ -248,7 +247,7 @@ def run_ray(todo, address, progress):
     try:
         gpus = 1 if ray.cluster_resources().get("GPU", 0) >= 1 else 0
         task = ray.remote(num_cpus=1, num_gpus=gpus, max_retries=0)(execute)
-        pending = [task.remote(argv) for argv in todo]
+        pending = [task.remote(argv, os.getcwd()) for argv in todo]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             yield progress(ray.get(done[0]))
@@ -276,11 +275,11 @@ def sweep(a) -> dict:
     # Datasets first, in this process: two workers must not generate the same one at once.
     first = {}
     for argv in todo:
-        system = train.parse_args(argv).system
-        if system not in train.IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
+        system = recipe.parse_args(argv).system
+        if system not in IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
             first.setdefault(system, argv)
     for argv in first.values():
-        train.ensure_data(train.parse_args(argv))
+        tasks.ensure_data(recipe.parse_args(argv))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")
 
     def progress(result):
@@ -307,24 +306,17 @@ def sweep(a) -> dict:
         f"sweep: done {summary['done']}, skipped {summary['skipped']}, failed {summary['failed']}",
         flush=True,
     )
-    if not a.no_report:
-        import report
-        import reproduction
-
-        systems = sorted({train.parse_args(argv).system for argv in runs})
-        for path in report.build(Path(a.out), systems):
+    if a.report:
+        systems = sorted({recipe.parse_args(argv).system for argv in runs})
+        for path in report.write(Path(a.out), systems):
             print(f"wrote {path}")
-        print(f"wrote {reproduction.build(Path(a.out), f'python -m report --out {a.out}')}")
     return summary
 
 
 def main(argv=None) -> int:
     try:
-        a = build_parser().parse_args(argv)
-        if a.workers is not None and a.workers < 1:
-            raise train.UsageError("--workers must be >= 1")
-        summary = sweep(a)
-    except (train.UsageError, train.DataError) as exc:
+        summary = sweep(parse_args(argv))
+    except (UsageError, DataError) as exc:
         print(f"sweep.py: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -4,7 +4,9 @@
 
 A run's wall time is the time from its config.json (written when it starts) to its metrics.json
 (written when it ends), training and evaluation included; the total is what one worker would
-need to make the runs one after the other.
+need to make the runs one after the other. File times survive only in the folder the runs were
+made in (a fresh clone gives every file the checkout time): there, only the fit minutes
+(`train_seconds` in metrics.json) mean something.
 """
 
 import argparse
@@ -15,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from report import default_ljb_variant  # noqa: E402
+from report.runs import default_ljb_variant  # noqa: E402
 
 
 def main():

@@ -1,15 +1,18 @@
-"""CIFAR-10 from a local copy, in either layout users have; nothing is downloaded.
+"""CIFAR-10 from a local copy, in either layout users have; a download only as the last resort.
 
 Where it looks, in order: the `path` argument (`--cifar-dir`), `$WHITEN_CIFAR10_DIR`, then Keras'
-cache `$KERAS_HOME/datasets` (default `~/.keras/datasets`). In that folder it accepts:
+cache `$KERAS_HOME/datasets` (default `~/.keras/datasets`). Without a `path`, when none of these
+holds CIFAR-10, it asks `keras.datasets.cifar10.load_data()`, which downloads the official archive
+where the network allows it; where it does not, one line says where to put the data. In a folder
+it accepts:
 
 - the official pickles: `cifar-10-batches-py/{data_batch_1..5,test_batch}` or the archive
   `cifar-10-python.tar.gz`. Pickle runs code when loaded, so every file is checked against the
   official MD5 first and an unknown file is refused unless `allow_unverified=True`
   (`--allow-unverified-pickle`);
 - an image folder: `train/<class>/*.png|jpg`, `test/<class>/*` (or a `.tar.gz` holding them), as in
-  the JPEG copy in `../shared/data/cifar10-jpeg/`. Those images are JPEG re-encodings: results
-  measured on them must say so (`source` in the returned dict does).
+  a JPEG re-encoding of CIFAR-10. Results measured on re-encoded images must say so (`source` in
+  the returned dict does).
 
 Images come back as uint8 `(N, 32, 32, 3)`, labels as int64 in CIFAR-10's class order.
 """
@@ -160,8 +163,32 @@ def load(path=None, allow_unverified: bool = False) -> dict:
             with tarfile.open(tgz) as tar:
                 data = _from_images(_image_entries_tar(tar), tgz)
             return {**data, "source": f"image-folder archive {tgz} (re-encoded images)"}
+    if path is None:
+        data = download()
+        if data is not None:
+            return data
     raise CifarError(
-        f"CIFAR-10 not found in {', '.join(searched)}: put cifar-10-batches-py/ (or "
+        f"CIFAR-10 not found in {', '.join(searched)}"
+        + ("" if path else " and not downloadable (no network?)")
+        + ": put cifar-10-batches-py/ (or "
         "cifar-10-python.tar.gz), or an image folder train/<class>/*.png and test/<class>/* (or a "
         f".tar.gz of it) there, or pass --cifar-dir / set ${ENV_VAR}"
     )
+
+
+def download() -> dict | None:
+    """The official CIFAR-10 through `keras.datasets.cifar10` (its cache, else a download), or None
+    when that fails (no network, a partial file)."""
+    try:
+        from keras.datasets import cifar10 as keras_cifar10
+
+        (x_train, y_train), (x_test, y_test) = keras_cifar10.load_data()
+    except Exception:  # no network or a broken cache: the caller says where to put the data
+        return None
+    return {
+        "x_train": x_train,
+        "y_train": y_train.reshape(-1).astype(np.int64),
+        "x_test": x_test,
+        "y_test": y_test.reshape(-1).astype(np.int64),
+        "source": "official CIFAR-10 via keras.datasets.cifar10",
+    }

@@ -1,9 +1,9 @@
 """A 12 V DC gearmotor with gear backlash and a quantizing encoder, driven by PWM with polarity.
 
 The paper's rig (a 3D-printed shaft with deliberate backlash) is not public, so this simulates a
-plausible one (`../shared/DOMAIN.md`, section 6). State x = (theta_m, omega_m, theta_l, omega_l):
-motor angle and speed, load angle and speed. The current is quasi-static, i = (V - Ke omega_m) / R,
-since L / R = 0.5 ms is much shorter than the 10 ms sample.
+plausible one (parameters in `PARAMS`, each with its unit). State x = (theta_m, omega_m, theta_l,
+omega_l): motor angle and speed, load angle and speed. The current is quasi-static,
+i = (V - Ke omega_m) / R, since L / R = 0.5 ms is much shorter than the 10 ms sample.
 
 Formula:
     V = d Vs                                   (duty d in [-1, 1], PWM averaged)
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from data_gen.system import System, episode_lengths, piecewise_constant
+from data_gen.system import System, episode_lengths, piecewise_constant, regime, rk4
 
 PARAMS = {
     "Vs": 12.0,  # supply, V
@@ -86,13 +86,9 @@ def simulate(duty, p=PARAMS, dt: float = DT, substeps: int = SUBSTEPS, state0=No
     h = dt / substeps
     for i in range(n):
         out[i] = state
-        d = duty[i]
+        f = lambda s, d=duty[i]: dsdt(s, d, p)  # noqa: E731
         for _ in range(substeps):
-            k1 = dsdt(state, d, p)
-            k2 = dsdt(state + 0.5 * h * k1, d, p)
-            k3 = dsdt(state + 0.5 * h * k2, d, p)
-            k4 = dsdt(state + h * k3, d, p)
-            state = state + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            state = rk4(f, state, h)
     return out
 
 
@@ -100,10 +96,6 @@ def encoder(theta_load, p=PARAMS):
     """Quantize a load angle to the encoder's 4 * PPR * N counts per output revolution."""
     step = 2 * np.pi / (4 * p["ppr"] * p["N"])
     return np.round(theta_load / step) * step
-
-
-def regime(split: str) -> str:
-    return "extrap" if split == "test_extrap" else "interp"
 
 
 def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:

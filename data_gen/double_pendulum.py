@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 from gymnasium import spaces
 
-from data_gen.system import System, episode_lengths
+from data_gen.system import System, episode_lengths, measurement_noise, regime, rk4
 
 G = 9.81
 PARAMS = {
@@ -41,22 +41,33 @@ def _coefficients(p):
     return c1, c2, 0.0, 0.0
 
 
-def accelerations(state, p=PARAMS):
-    """Angular accelerations (a1, a2) for states `(..., 4)` = (t1, t2, w1, w2).
+def mass_matrix(state, p=PARAMS):
+    """Entries (M11, M12, M22) of the symmetric mass matrix for states `(..., 4)`.
 
     Formula (angles from the downward vertical):
         M11 = m1 c1^2 + I1 + m2 l1^2   M12 = m2 l1 c2 cos(t1 - t2)   M22 = m2 c2^2 + I2
+    """
+    c1, c2, i1, i2 = _coefficients(p)
+    m1, m2, l1 = p["m1"], p["m2"], p["l1"]
+    m11 = m1 * c1**2 + i1 + m2 * l1**2
+    m12 = m2 * l1 * c2 * np.cos(state[..., 0] - state[..., 1])
+    m22 = m2 * c2**2 + i2
+    return m11, m12, m22
+
+
+def accelerations(state, p=PARAMS):
+    """Angular accelerations (a1, a2) for states `(..., 4)` = (t1, t2, w1, w2).
+
+    Formula (M from `mass_matrix`):
         f1 = -m2 l1 c2 sin(t1 - t2) w2^2 - (m1 c1 + m2 l1) g sin t1
         f2 =  m2 l1 c2 sin(t1 - t2) w1^2 - m2 c2 g sin t2
         [a1, a2] = M^-1 [f1, f2]
     """
-    c1, c2, i1, i2 = _coefficients(p)
+    c1, c2, _, _ = _coefficients(p)
     m1, m2, l1, g = p["m1"], p["m2"], p["l1"], p["g"]
     t1, t2, w1, w2 = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
     d = t1 - t2
-    m11 = m1 * c1**2 + i1 + m2 * l1**2
-    m12 = m2 * l1 * c2 * np.cos(d)
-    m22 = m2 * c2**2 + i2
+    m11, m12, m22 = mass_matrix(state, p)
     f1 = -m2 * l1 * c2 * np.sin(d) * w2**2 - (m1 * c1 + m2 * l1) * g * np.sin(t1)
     f2 = m2 * l1 * c2 * np.sin(d) * w1**2 - m2 * c2 * g * np.sin(t2)
     det = m11 * m22 - m12**2
@@ -70,23 +81,12 @@ def dsdt(state, p=PARAMS):
 
 def energy(state, p=PARAMS):
     """Total mechanical energy (J) of states `(..., 4)`; zero for both links horizontal at rest."""
-    c1, c2, i1, i2 = _coefficients(p)
+    c1, c2, _, _ = _coefficients(p)
     m1, m2, l1, g = p["m1"], p["m2"], p["l1"], p["g"]
     t1, t2, w1, w2 = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
-    m11 = m1 * c1**2 + i1 + m2 * l1**2
-    m12 = m2 * l1 * c2 * np.cos(t1 - t2)
-    m22 = m2 * c2**2 + i2
+    m11, m12, m22 = mass_matrix(state, p)
     kinetic = 0.5 * m11 * w1**2 + 0.5 * m22 * w2**2 + m12 * w1 * w2
     return kinetic - (m1 * c1 + m2 * l1) * g * np.cos(t1) - m2 * c2 * g * np.cos(t2)
-
-
-def rk4(f, y, h):
-    """One classical Runge-Kutta step of y' = f(y)."""
-    k1 = f(y)
-    k2 = f(y + 0.5 * h * k1)
-    k3 = f(y + 0.5 * h * k2)
-    k4 = f(y + h * k3)
-    return y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def simulate(state0, n: int, p=PARAMS, dt: float = DT, substeps: int = SUBSTEPS):
@@ -167,11 +167,7 @@ class DoublePendulumEnv(gym.Env):
         ds = dsdt(state, self.params)
         if u:
             # A torque on joint 1 enters the generalized forces as [u, 0].
-            p = self.params
-            c2, m2, l1 = p["l2"], p["m2"], p["l1"]
-            m11 = p["m1"] * p["l1"] ** 2 + m2 * l1**2
-            m12 = m2 * l1 * c2 * np.cos(state[0] - state[1])
-            m22 = m2 * c2**2
+            m11, m12, m22 = mass_matrix(state, self.params)
             det = m11 * m22 - m12**2
             ds = ds + np.array([0.0, 0.0, m22 * u / det, -m12 * u / det])
         return ds
@@ -202,10 +198,6 @@ gym.register(
 )
 
 
-def regime(split: str) -> str:
-    return "extrap" if split == "test_extrap" else "interp"
-
-
 def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
     """Release len(n / EPISODE) double pendulums from random angles and observe link 1."""
     lengths = episode_lengths(n, EPISODE)
@@ -220,8 +212,7 @@ def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -
     ]
     data = np.concatenate(parts)
     if noise:
-        sigma = np.array([NOISE_STD[c] for c in OUTPUTS])
-        data[:, 1:] += rng.normal(0.0, 1.0, (n, 3)) * sigma
+        data[:, 1:] += measurement_noise(rng, n, NOISE_STD, OUTPUTS)
     return pd.DataFrame(data, columns=COLUMNS)
 
 

@@ -14,7 +14,13 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from data_gen.system import System, episode_lengths, piecewise_constant
+from data_gen.system import (
+    System,
+    episode_lengths,
+    measurement_noise,
+    piecewise_constant,
+    regime,
+)
 
 DT = 0.05
 EPISODE = 500  # samples per episode (25 s)
@@ -23,10 +29,6 @@ HOLD = (1, 20)  # torque held for 1..20 samples (0.05..1 s)
 NOISE_STD = {"cos_theta": 0.01, "sin_theta": 0.01, "theta_dot": 0.01}
 COLUMNS = ("t", "u", "cos_theta", "sin_theta", "theta_dot")
 OUTPUTS = ("cos_theta", "sin_theta", "theta_dot")
-
-
-def regime(split: str) -> str:
-    return "extrap" if split == "test_extrap" else "interp"
 
 
 def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
@@ -47,8 +49,7 @@ def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -
     env.close()
     data = np.concatenate(rows)
     if noise:
-        sigma = np.array([NOISE_STD[c] for c in OUTPUTS])
-        data[:, 2:] += rng.normal(0.0, 1.0, (n, 3)) * sigma
+        data[:, 2:] += measurement_noise(rng, n, NOISE_STD, OUTPUTS)
     return pd.DataFrame(data, columns=COLUMNS)
 
 

@@ -1,4 +1,5 @@
-"""What every system module provides: a `System` record and the shared excitation helpers."""
+"""What every system module provides: a `System` record, and the numerics they share (one RK4
+step, the excitation, measurement noise, which regime a split belongs to)."""
 
 from __future__ import annotations
 
@@ -56,3 +57,28 @@ def episode_lengths(n: int, episode: int):
     if n % episode:
         lengths.append(n % episode)
     return lengths
+
+
+def regime(split: str) -> str:
+    """The excitation regime of a split: 'extrap' for test_extrap, 'interp' for the others."""
+    return "extrap" if split == "test_extrap" else "interp"
+
+
+def rk4(f, y, h):
+    """One classical Runge-Kutta step of y' = f(y).
+
+    Formula:
+        k1 = f(y), k2 = f(y + h k1 / 2), k3 = f(y + h k2 / 2), k4 = f(y + h k3)
+        y(t + h) = y + h (k1 + 2 k2 + 2 k3 + k4) / 6
+    """
+    k1 = f(y)
+    k2 = f(y + 0.5 * h * k1)
+    k3 = f(y + 0.5 * h * k2)
+    k4 = f(y + h * k3)
+    return y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def measurement_noise(rng, n: int, noise_std: dict, outputs) -> np.ndarray:
+    """Gaussian measurement noise `(n, len(outputs))`: column c has std `noise_std[outputs[c]]`."""
+    sigma = np.array([noise_std[c] for c in outputs])
+    return rng.normal(0.0, 1.0, (n, len(outputs))) * sigma

@@ -9,7 +9,7 @@ A window starting at sample t (the last observed sample) holds:
 - targets: y_{t+1..t+lf}, shape `(lf, n_outputs)`.
 
 `future_inputs=False` is the paper-literal reading (eq. 2: past states and past actuation only),
-where the unknown actuation over the horizon dominates multi-step errors (DOMAIN.md section 9).
+where the unknown actuation over the horizon dominates multi-step errors.
 Systems without inputs get lookback rows only either way.
 
 Outputs listed as `relative` (an encoder angle that drifts without bound) are expressed relative
@@ -70,12 +70,6 @@ class Normalizer:
 
     def to_dict(self) -> dict:
         return {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, d: dict):
-        return cls(
-            **{k: np.asarray(d[k], dtype=float) for k in ("y_mean", "y_std", "u_mean", "u_std")}
-        )
 
 
 @dataclass
@@ -151,14 +145,6 @@ def arrays(w: Windows, norm: Normalizer, spec: WindowSpec):
     return x, y
 
 
-def input_shape(n_outputs: int, n_inputs: int, spec: WindowSpec):
-    if n_inputs == 0:
-        return (spec.lb, n_outputs)
-    if not spec.future_inputs:
-        return (spec.lb, n_outputs + n_inputs)
-    return (spec.lb + spec.lf, n_outputs + n_inputs + 1)
-
-
 def free_run(predict, y0, u, norm: Normalizer, spec: WindowSpec, relative_mask, steps: int):
     """Simulate a model on its own predictions, lf samples per call.
 
@@ -189,7 +175,3 @@ def free_run(predict, y0, u, norm: Normalizer, spec: WindowSpec, relative_mask, 
         hist = np.concatenate([hist, y])[-lb:]
         pos += lf
     return np.array(out[:steps])
-
-
-def spec_dict(spec: WindowSpec) -> dict:
-    return asdict(spec)

@@ -16,10 +16,7 @@ MODELS = {
     "cnn": build_cnn,
     "lstm": build_lstm,
     "linear": build_linear,
-    "autoencoder": build_autoencoder,  # images (CIFAR-10); not a train.py --model choice yet
+    "autoencoder": build_autoencoder,  # images: --system cifar10 (its only model)
 }
-# The four families of the paper's tables, in table order; "linear" is the DC-motor baseline.
-PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")
-LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
 
-__all__ = ["MODELS", "PAPER_MODELS", "LABELS", "ModelConfig"]
+__all__ = ["MODELS", "ModelConfig"]

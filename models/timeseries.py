@@ -28,7 +28,6 @@ class ModelConfig:
     recurrent_dropout: float = 0.0  # recurrent layers only
     l2: float = 0.0  # L2 weight decay on every kernel (and recurrent kernel)
     hidden_layers: int = HIDDEN_LAYERS
-    width_scale: float = 1.0  # < 1 only for smoke tests
 
 
 def _reg(cfg):
@@ -36,7 +35,7 @@ def _reg(cfg):
 
 
 def _units(cfg, name):
-    return max(2, int(round(UNITS[name] * cfg.width_scale)))
+    return UNITS[name]
 
 
 def _head(x, cfg, output_shape):

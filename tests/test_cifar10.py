@@ -87,13 +87,27 @@ def test_image_folder_and_its_archive_give_the_same_arrays(tmp_path):
 def test_missing_data_says_where_to_put_it(tmp_path, monkeypatch):
     monkeypatch.delenv(cifar10.ENV_VAR, raising=False)
     monkeypatch.setenv("KERAS_HOME", str(tmp_path / "keras"))
+    monkeypatch.setattr(cifar10, "download", lambda: None)  # no network
     with pytest.raises(cifar10.CifarError) as info:
         cifar10.load()
     msg = str(info.value)
     assert "cifar-10-batches-py" in msg and "WHITEN_CIFAR10_DIR" in msg and "\n" not in msg
+    assert "not downloadable" in msg
     monkeypatch.setenv(cifar10.ENV_VAR, str(tmp_path / "env"))
     write_images(tmp_path / "env")
     assert cifar10.load()["x_test"].shape == (4, 32, 32, 3)
+
+
+def test_keras_download_is_the_last_resort(tmp_path, monkeypatch):
+    monkeypatch.delenv(cifar10.ENV_VAR, raising=False)
+    monkeypatch.setenv("KERAS_HOME", str(tmp_path / "keras"))
+    fake = {"x_train": np.zeros((2, 32, 32, 3), np.uint8), "source": "keras"}
+    monkeypatch.setattr(cifar10, "download", lambda: fake)
+    assert cifar10.load() is fake  # nothing local: keras.datasets
+    with pytest.raises(cifar10.CifarError):  # a folder the user named is never replaced by it
+        cifar10.load(tmp_path / "named")
+    write_images(tmp_path / "keras" / "datasets")
+    assert cifar10.load()["x_test"].shape == (4, 32, 32, 3)  # a local copy comes first
 
 
 def test_unverified_archive_is_refused(tmp_path):

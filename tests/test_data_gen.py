@@ -1,6 +1,10 @@
 """Datasets: physics, determinism, CSV round-trip, validation of bad files, windowing."""
 
+import json
+import math
+import os
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -331,3 +335,90 @@ def test_dc_generator_missing_files_say_where_to_put_them(tmp_path):
     with pytest.raises(DataError, match="x_cc.csv") as info:
         dc_generator.load(tmp_path / "nowhere")
     assert "WHITEN_DC_GENERATOR_DIR" in str(info.value)
+
+
+# The bytes every generator wrote before its numerics were shared (one RK4, one noise helper, one
+# regime helper, one mass matrix): any change to what a seed produces shows up here.
+GOLDEN_SIZES = {"train": 1200, "val": 600, "test_interp": 600, "test_extrap": 1100}
+GOLDEN_SHA256 = {
+    "pendulum": {
+        "train": "74afda426ea58bae91ff4ae7aa3d40a84f86949044e6bbbe5b5a3135c71764c1",
+        "test_extrap": "cbc6b1a010e07b125ddf1b57e6d03434328bb56e1ec6408a5d9e37a9c4e7ed8e",
+    },
+    "double_pendulum": {
+        "train": "b861af919731eabbf06c7dc486a5912b1bfa109c1d4e7156418adbbc849cfb0b",
+        "test_extrap": "4554a7f0a0a11bd03c93d5a2fe291e82b0a6feb9deba3eb3445cdb45951c9f81",
+    },
+    "dc_motor": {
+        "train": "19e34234b52540759bae1b0d133e2027f33bd5a29788f569ff7bbe3de23b766d",
+        "test_extrap": "f2399a53066f225f1b362afef8bb5deb9a12bcb11a980f2700ee3ada3083eeeb",
+    },
+}
+
+
+@pytest.mark.parametrize("system", sorted(GOLDEN_SHA256))
+def test_generators_write_the_same_bytes_as_before(system, tmp_path):
+    from data_gen import generate_dataset
+
+    generate_dataset(system, tmp_path / system, seed=3, sizes=GOLDEN_SIZES)
+    sha = json.loads((tmp_path / system / "meta.json").read_text())["sha256"]
+    assert {k: sha[k] for k in GOLDEN_SHA256[system]} == GOLDEN_SHA256[system]
+
+
+def test_one_rk4_integrates_exactly_like_the_closed_form():
+    from data_gen.system import rk4
+
+    # y' = A y with A = [[0, 1], [-1, 0]] (a harmonic oscillator): RK4's step is the 4th-order
+    # Taylor polynomial of exp(hA), and energy is conserved to O(h^5) per step.
+    a = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    h = 0.1
+    y = rk4(lambda s: s @ a.T, np.array([1.0, 0.0]), h)
+    taylor = sum(np.linalg.matrix_power(h * a, k) / math.factorial(k) for k in range(5))
+    np.testing.assert_allclose(y, taylor @ np.array([1.0, 0.0]), rtol=0, atol=1e-15)
+
+
+def test_mass_matrix_is_shared_by_the_dynamics_the_energy_and_the_env():
+    from data_gen import double_pendulum as dp
+
+    rng = np.random.default_rng(0)
+    state = rng.uniform(-2, 2, (5, 4))
+    m11, m12, m22 = dp.mass_matrix(state)
+    a1, a2 = dp.accelerations(state)
+    # M [a1, a2] = f: check the accelerations against a direct solve with the same matrix.
+    c2, m2, l1, g = dp.PARAMS["l2"], dp.PARAMS["m2"], dp.PARAMS["l1"], dp.PARAMS["g"]
+    d = state[:, 0] - state[:, 1]
+    f2 = m2 * l1 * c2 * np.sin(d) * state[:, 2] ** 2 - m2 * c2 * g * np.sin(state[:, 1])
+    np.testing.assert_allclose(m12 * a1 + m22 * a2, f2, rtol=1e-12, atol=1e-12)
+    # The env's torque term uses the same matrix: torque u on joint 1 gives M^-1 [u, 0].
+    env = dp.DoublePendulumEnv()
+    extra = env._dsdt(state[0], u=0.7) - env._dsdt(state[0], u=0.0)
+    det = m11 * m22 - m12[0] ** 2  # m11, m22 do not depend on the state
+    np.testing.assert_allclose(extra[2:], [m22 * 0.7 / det, -m12[0] * 0.7 / det], rtol=1e-12)
+
+
+def test_the_shipped_dc_generator_record_needs_nothing_else(monkeypatch):
+    from data_gen import dc_generator
+
+    monkeypatch.delenv(dc_generator.ENV_VAR, raising=False)
+    df = dc_generator.load()
+    assert len(df) == 1000 and list(df.columns) == ["t", "u", "y"]
+    assert set(np.unique(df["u"])) <= {0.0, 5.0} and df["y"].std() > 0
+    splits = dc_generator.splits()
+    assert [len(splits[s]) for s in ("train", "val", "test_interp")] == [400, 100, 500]
+    assert (dc_generator.RECORD.parent / "LICENSE.dc_generator").is_file()
+
+
+FULL_LOGS = os.environ.get("WHITEN_DC_GENERATOR_DIR", "")
+
+
+@pytest.mark.skipif(
+    not Path(FULL_LOGS, "x_cc.csv").is_file(),
+    reason="set WHITEN_DC_GENERATOR_DIR to the full sysidentpy-data logs to run this",
+)
+@pytest.mark.parametrize("decimate", [500, 1000])
+def test_the_shipped_record_equals_the_full_logs_decimated(decimate, monkeypatch):
+    from data_gen import dc_generator
+
+    full = dc_generator.load(FULL_LOGS, decimate)
+    monkeypatch.delenv(dc_generator.ENV_VAR)
+    pd.testing.assert_frame_equal(dc_generator.load(None, decimate), full)

@@ -363,3 +363,25 @@ def test_spatial_float32_agrees_with_float64():
         q64 = to_np(losses.spatial_ljung_box(r, 2, estimator))
         q32 = to_np(losses.spatial_ljung_box(r.astype("float32"), 2, estimator))
         np.testing.assert_allclose(q32, q64, rtol=5e-4)
+
+
+@pytest.mark.parametrize("form", ["paper", "scaled"])
+@pytest.mark.parametrize("estimator", ["pooled", "window"])
+def test_zero_residuals_give_exactly_the_mse(estimator, form):
+    y = np.random.default_rng(10).standard_normal((8, 10, 2)).astype("float32")
+    loss = losses.LjungBoxLoss(ljb_weight=5.0, estimator=estimator, form=form)
+    assert float(to_np(loss(y, y))) == 0.0
+
+
+@pytest.mark.parametrize("form", ["paper", "scaled"])
+def test_constant_residuals_give_exactly_the_mse_with_the_window_estimator(form):
+    """A constant residual is white once demeaned (window: Q = 0, loss = MSE = c^2); the pooled
+    estimator is not demeaned on purpose and penalizes the bias as a correlation (Q > 0)."""
+    y_pred = np.random.default_rng(11).standard_normal((8, 10, 2)).astype("float32")
+    y_true = y_pred + np.float32(0.5)
+    mse = float(to_np(losses.get_loss("mse")(y_true, y_pred)))
+    window = losses.LjungBoxLoss(ljb_weight=5.0, estimator="window", form=form)
+    assert float(to_np(window(y_true, y_pred))) == pytest.approx(mse, rel=1e-6, abs=0)
+    assert mse == pytest.approx(0.25, rel=1e-5)
+    pooled = losses.LjungBoxLoss(ljb_weight=5.0, estimator="pooled", form=form)
+    assert float(to_np(pooled(y_true, y_pred))) > 10 * mse

@@ -46,14 +46,14 @@ def fake_image_run(root, variant, loss_variant, rng):
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    import report
+    from report.runs import default_ljb_variant
 
     root = tmp_path_factory.mktemp("results")
     for w in (0.0, 1e-4, 1e-3, 1e-2):
         lv = "mse" if w == 0 else f"mse+ljb-w{w:g}"
         for seed in (0, 1):
             fake_run(root, "pendulum", "lstm", lv, seed, 0.1 + w, 2.0 - 100 * w)
-    assert report.default_ljb_variant("pendulum") in {f"mse+ljb-w{w:g}" for w in (1e-4, 1e-3, 1e-2)}
+    assert default_ljb_variant("pendulum") in {f"mse+ljb-w{w:g}" for w in (1e-4, 1e-3, 1e-2)}
     rng = np.random.default_rng(0)
     for variant in ("autoencoder", "autoencoder-noise0.1"):
         for lv in ("mse", "mse+ljb-w1e-05"):

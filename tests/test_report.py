@@ -4,8 +4,9 @@ import json
 
 import pytest
 
-import report
-import reproduction
+from report import reproduction, tables
+from report.__main__ import main as report_main
+from report.runs import default_ljb_variant, load_runs
 
 SPLITS = ("val", "test_interp", "test_extrap")
 
@@ -47,7 +48,7 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
 
 @pytest.fixture
 def results(tmp_path):
-    w = report.default_ljb_variant("pendulum")
+    w = default_ljb_variant("pendulum")
     for seed in (0, 1, 2):
         for model in ("dense", "lstm"):
             fake_run(tmp_path, "pendulum", model, "mse", seed, 0.10 + 0.01 * seed, 2.0)
@@ -56,7 +57,7 @@ def results(tmp_path):
 
 
 def test_tables_show_means_std_over_seeds_and_the_paper_side_by_side(results):
-    written = report.build(results, ["pendulum"], "cmd")
+    written = tables.build_tables(results, ["pendulum"], "cmd")
     md = (results / "tables" / "pendulum_test_interp.md").read_text()
     row = next(line for line in md.splitlines() if line.startswith("| LSTM (LJB) |"))
     cells = [c.strip() for c in row.split("|")[1:-1]]
@@ -67,13 +68,11 @@ def test_tables_show_means_std_over_seeds_and_the_paper_side_by_side(results):
 
 
 def test_paired_ratio_and_p_value(results):
-    runs = report.load_runs(results, "pendulum")
-    rows = report.paired(
-        runs, "test_extrap", report.default_ljb_variant("pendulum"), "sum_autocorr"
-    )
+    runs = load_runs(results, "pendulum")
+    rows = tables.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "sum_autocorr")
     lstm = next(r for r in rows if r["model_variant"] == "lstm")
     assert lstm["pairs"] == 3 and lstm["ratio_mean"] == pytest.approx(0.25)
-    rows = report.paired(runs, "test_extrap", report.default_ljb_variant("pendulum"), "rmse")
+    rows = tables.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "rmse")
     lstm = next(r for r in rows if r["model_variant"] == "lstm")
     assert lstm["p_paired_t"] < 1e-6  # LJB is 0.01 worse on every seed
 
@@ -99,16 +98,16 @@ def test_weight_rule_uses_validation_only(tmp_path):
                 {"val": val, "test_interp": val, "test_extrap": extrap},
                 sac,
             )
-    rows = report.sweep_rows(report.load_runs(tmp_path, "pendulum"))
+    rows = tables.sweep_rows(load_runs(tmp_path, "pendulum"))
     assert [r["weight"] for r in rows] == [0.0, 1e-3, 1e-2, 1e-1]
-    assert report.choose_weight(rows) == 1e-2
-    report.build(tmp_path, ["pendulum"], "cmd")
+    assert tables.choose_weight(rows) == 1e-2
+    tables.build_tables(tmp_path, ["pendulum"], "cmd")
     assert "λ = 0.01" in (tmp_path / "tables" / "pendulum_ljb_weight.md").read_text()
     assert (tmp_path / "figures" / "pendulum_ljb_weight.png").is_file()
 
 
 def test_reproduction_verdicts_follow_their_rules(results):
-    text = reproduction.build(results, "cmd").read_text()
+    text = reproduction.write(results, "cmd").read_text()
     section = lambda title: text.split(title)[1].split("\n## ")[0]  # noqa: E731
     assert "Verdict: **reproduced** (2 of 2" in section("(a) LJB lowers")  # ratio 0.25
     assert "Verdict: **reproduced** (2 of 2" in section("(b) LJB costs")  # ratio ~1.09
@@ -117,14 +116,14 @@ def test_reproduction_verdicts_follow_their_rules(results):
 
 
 def test_a_run_that_did_not_train_is_listed_and_the_median_ratio_shown(results):
-    w = report.default_ljb_variant("pendulum")
+    w = default_ljb_variant("pendulum")
     fake_run(results, "pendulum", "dense", "mse", 3, 1.0, 2.0)  # 10x the others on validation
     fake_run(results, "pendulum", "dense", w, 3, 0.14, 0.5)
-    stalled = report.stalled_runs(report.load_runs(results, "pendulum"))
+    stalled = tables.stalled_runs(load_runs(results, "pendulum"))
     assert [(r["model_variant"], r["loss_variant"], r["seed"]) for r in stalled] == [
         ("dense", "mse", 3)
     ]
-    text = reproduction.build(results, "cmd").read_text()
+    text = reproduction.write(results, "cmd").read_text()
     listed = text.split("## Runs that did not train")[1]
     assert "| pendulum | dense | mse | 3 |" in listed
     # Dense interp RMSE ratio: seeds 0-2 ~1.09, seed 3 0.14: mean 0.85, median ~1.09.
@@ -135,16 +134,16 @@ def test_a_run_that_did_not_train_is_listed_and_the_median_ratio_shown(results):
 
 
 def test_report_cli_without_runs_exits_2(tmp_path, capsys):
-    assert report.main(["--out", str(tmp_path)]) == 2
+    assert report_main(["--out", str(tmp_path)]) == 2
     assert "not found" in capsys.readouterr().err
 
 
 def test_paper_profile_runs_get_their_own_ratio_section(results):
-    text = reproduction.build(results, "cmd").read_text()
-    assert "after paper-length training" not in text  # no results/paper yet
-    w = report.default_ljb_variant("pendulum")
+    text = reproduction.write(results, "cmd").read_text()
+    assert "## The same ratios after paper-length training" not in text  # no results/paper yet
+    w = default_ljb_variant("pendulum")
     fake_run(results / "paper", "pendulum", "lstm", "mse", 0, 0.10, 2.0)
     fake_run(results / "paper", "pendulum", "lstm", w, 0, 0.05, 1.0)
-    text = reproduction.build(results, "cmd").read_text()
-    section = text.split("after paper-length training")[1]
+    text = reproduction.write(results, "cmd").read_text()
+    section = text.split("## The same ratios after paper-length training")[1]
     assert "| pendulum | LSTM | 1 | 0.500 | 0.500 | 0.500 |" in section

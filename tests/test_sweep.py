@@ -63,6 +63,21 @@ def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys):
     assert "failed" in (out / "tables" / "pendulum_failed.md").read_text()
 
 
+def test_a_failed_run_is_tried_exactly_twice_and_a_good_one_once(data_root, tmp_path, monkeypatch):
+    calls = []
+    real = sweep.train.main
+    monkeypatch.setattr(sweep.train, "main", lambda argv: calls.append(argv) or real(argv))
+    bad, good = (
+        sweep.plan(sweep.parse_args(args(data_root, tmp_path / n, "--losses", "mse", *extra)))[0]
+        for n, extra in (("bad", ["--train-args", "--lr 1e30 --epochs 2"]), ("good", []))
+    )
+    result = sweep.execute(bad)
+    assert result["status"] == "failed" and result["attempts"] == 2 and len(calls) == 2
+    calls.clear()
+    result = sweep.execute(good)
+    assert result["status"] == "ok" and result["attempts"] == 1 and len(calls) == 1
+
+
 def test_bad_sweep_exits_2_before_running(data_root, tmp_path, capsys):
     assert sweep.main(args(data_root, tmp_path, "--models", "gpt")) == 2
     assert "--models" in capsys.readouterr().err
@@ -116,7 +131,7 @@ def test_cifar10_runs_are_planned_per_system_and_run(data_root, tmp_path, capsys
     cifar = ["--cifar-dir", str(tmp_path / "cifar"), "--train-args=--allow-unverified-pickle"]
     mixed = args(data_root, tmp_path / "out", *cifar, "--noise", "0,0.1")
     mixed[1], mixed[3] = "pendulum,cifar10", "dense,autoencoder"  # --systems, --models
-    plan = sweep.plan(sweep.build_parser().parse_args(mixed))
+    plan = sweep.plan(sweep.parse_args(mixed))
     pairs = [(argv[argv.index("--system") + 1], argv[argv.index("--model") + 1]) for argv in plan]
     assert pairs.count(("pendulum", "dense")) == 2 and pairs.count(("cifar10", "autoencoder")) == 4
     assert {argv[argv.index("--noise") + 1] for argv in plan if "--noise" in argv} == {"0.0", "0.1"}

@@ -12,6 +12,7 @@ import keras
 import numpy as np
 import pytest
 
+import recipe
 import train
 from data_gen import generate_dataset
 from models import MODELS, ModelConfig
@@ -140,6 +141,10 @@ def test_same_seed_gives_the_same_metrics_on_cpu(pendulum_dir, tmp_path):
         assert train.main(args) == 0
     ma, mb = (json.loads(next((tmp_path / n).rglob("metrics.json")).read_text()) for n in "ab")
     assert ma["splits"] == mb["splits"]
+    args[args.index("--no-report")] = "--seeds=1"
+    assert train.main([*args, "--no-report"]) == 0
+    mc = json.loads(next((tmp_path / "b").rglob("seed1/metrics.json")).read_text())
+    assert mc["seed"] == 1 and mc["splits"]["val"]["rmse"] != ma["splits"]["val"]["rmse"]
 
 
 def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
@@ -191,7 +196,8 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    done_before = len(history.read_text().splitlines()) - 1
+    rows_before = history.read_text().splitlines()
+    done_before = len(rows_before) - 1
     assert done_before >= 3
     assert not (tmp_path / "runs/pendulum/dense/mse/seed0").exists()  # no half-written run
     # Resume with a short budget: it must pick up after the epochs already done.
@@ -200,10 +206,23 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
     run = tmp_path / "runs/pendulum/dense/mse/seed0"
     m = json.loads((run / "metrics.json").read_text())
     assert m["resumed"] is True
-    epochs = [
-        int(line.split(",")[0]) for line in (run / "history.csv").read_text().splitlines()[1:]
-    ]
-    assert epochs[0] == 0 and epochs == sorted(epochs) and len(set(epochs)) == len(epochs)
+    rows = (run / "history.csv").read_text().splitlines()
+    epochs = [int(line.split(",")[0]) for line in rows[1:]]
+    assert epochs == list(range(done_before + 2))  # continued, not restarted
+    assert rows[: len(rows_before)] == rows_before  # the pre-kill rows, unchanged
+    assert m["epochs_run"] == done_before + 2
+
+
+def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
+    args = smoke_args(pendulum_dir, tmp_path, "--model", "dense", "--loss", "mse", "--no-report")
+    args.remove("--quiet")
+    assert train.main(args) == 0  # stdout is captured: not a terminal
+    out = capsys.readouterr().out
+    assert "Epoch 1/2" in out and "Epoch 2/2" in out
+    assert "\r" not in out and "\x1b" not in out and "━" not in out  # no live progress bar
+    cfg = recipe.parse_args(args)
+    assert train._verbosity(cfg) == 2
+    assert train._verbosity(recipe.parse_args([*args, "--quiet"])) == 0
 
 
 @pytest.mark.parametrize(
@@ -257,8 +276,35 @@ def test_user_data_is_never_overwritten(pendulum_dir, tmp_path):
     assert {f.name: f.read_bytes() for f in pendulum_dir.iterdir()} == before
 
 
+def test_each_option_is_stated_once_in_the_config():
+    """The parser is built from Config's fields: same defaults, every field has a flag."""
+    import dataclasses
+
+    parser = recipe.build_parser(recipe.Config, "train.py", "")
+    defaults = vars(parser.parse_args([]))
+    fields = {f.name: f.default for f in dataclasses.fields(recipe.Config) if f.name != "argv"}
+    assert defaults == fields
+    cfg = recipe.parse_args([])
+    assert cfg == recipe.Config() and cfg.models == ("dense", "rnn", "cnn", "lstm")
+    assert cfg.losses == ("mse", "mse+ljb") and cfg.seed_list == (0, 1)
+    assert recipe.parse_args(["--loss", "mse+ljb", "--no-baseline"]).losses == ("mse+ljb",)
+    assert recipe.parse_args(["--loss", "mse+ljb"]).losses == ("mse", "mse+ljb")
+    with pytest.raises(recipe.UsageError, match="--lags"):
+        recipe.Config(lags=10)  # a Config built in code is validated too
+
+
+def test_config_json_records_paths_as_given(pendulum_dir, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rel = os.path.relpath(pendulum_dir, tmp_path)
+    args = ["--system", "pendulum", "--profile", "smoke", "--data-dir", rel, "--out", "o"]
+    assert train.main([*args, "--quiet", "--model", "dense", "--loss", "mse", "--no-report"]) == 0
+    cfg = json.loads((tmp_path / "o/runs/pendulum/dense/mse/seed0/config.json").read_text())
+    assert cfg["out"] == "o" and cfg["data_dir"] == rel
+    assert str(tmp_path) not in json.dumps(cfg)
+
+
 def test_help_documents_every_flag():
-    text = train.build_parser().format_help()
+    text = recipe.build_parser(recipe.Config, "train.py", "").format_help()
     for flag in (
         "--system",
         "--model",
@@ -274,7 +320,7 @@ def test_help_documents_every_flag():
         "--no-future-inputs",
     ):
         assert flag in text
-    assert train.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
+    assert recipe.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
 
 
 def test_autoencoder_has_the_papers_layer_sequence():

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The runs behind the committed results/ (quick profile, 2 CPU cores: 2 single-threaded workers).
+# The runs behind the committed results/ (quick profile; WORKERS single-threaded workers, default 2).
 # Finished runs are skipped, so this script can be rerun after an interruption; each run's exact
 # train.py command is in its config.json. The same runs can be made one at a time with train.py
 # (python train.py --system S --model M --loss L --ljb-weight W --seeds K ...).
 set -euo pipefail
-cd "$(dirname "$0")"
+cd "$(dirname "$0")/.."
 S="python sweep.py --profile quick --workers ${WORKERS:-2} --no-report"
 
 # Paper Tables 1-5: four families x {MSE, MSE+LJB (lambda = 1e-3)}, seeds 0-4.

@@ -1,7 +1,4 @@
-"""Tables and figures built only from `metrics.json` files (the training/reporting contract).
-
-    python -m report                      # every system under results/runs
-    python -m report --system pendulum --out results
+"""Tables built only from `metrics.json` files (the training/reporting contract).
 
 Writes, per system:
 - `tables/<system>_<split>.md|csv`: the paper's table shape (rows Dense, RNN, 1D-CNN, LSTM and
@@ -9,14 +6,15 @@ Writes, per system:
   from `paper_tables.csv`;
 - `tables/<system>_paired.md|csv`: MSE vs MSE+LJB paired across seeds (ratio, 95% interval, p);
 - `tables/dc_motor_regularizers_<split>.md` for the dropout / L2 study (paper Tables 7-8);
-- `figures/<system>_acf_lstm.png`: residual ACF of LSTM vs LSTM+LJB with the white-noise band.
+- `tables/<system>_ljb_weight.md|csv`: the LSTM's LJB-weight sweep and the validation-only rule;
+- `tables/cifar10_test.md|csv`: the autoencoder (paper Table 6);
+- `tables/<system>_failed.md`: runs whose loss became NaN;
+and the figures of `report.figures`.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
+import re
 import warnings
 from collections import defaultdict
 from pathlib import Path
@@ -25,10 +23,20 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from data_gen.io import atomic_write_text, save_figure
+from data_gen.io import atomic_write_text
+from report import figures
+from report.runs import (
+    default_ljb_variant,
+    finished,
+    fmt,
+    load_runs,
+    model_label,
+    model_rank,
+    noise_of,
+    row_label,
+    systems_with_runs,
+)
 
-LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
-MODEL_ORDER = ("linear", "dense", "rnn", "cnn", "lstm")
 PAPER_TABLES = {  # (system, split) -> paper table number
     ("pendulum", "test_interp"): 1,
     ("pendulum", "test_extrap"): 2,
@@ -42,37 +50,7 @@ SPLIT_TITLES = {
     "test_interp": "interpolating test",
     "test_extrap": "extrapolating test",
 }
-PAPER_CSV = Path(__file__).resolve().parent / "results" / "paper_tables.csv"
-
-
-def load_runs(out: Path, system: str | None = None) -> list[dict]:
-    """Every finished run's metrics.json (failed ones included, with status 'failed')."""
-    root = out / "runs"
-    pattern = f"{system}/*/*/seed*/metrics.json" if system else "*/*/*/seed*/metrics.json"
-    runs = []
-    for path in sorted(root.glob(pattern)):
-        m = json.loads(path.read_text())
-        m["path"] = str(path.parent)
-        runs.append(m)
-    return runs
-
-
-def default_ljb_variant(system: str) -> str:
-    from train import DEFAULT_LJB_WEIGHT
-
-    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT[system]:g}"
-
-
-def row_label(model_variant: str, loss_variant: str) -> str:
-    base, *opts = model_variant.split("-")
-    label = LABELS.get(base, base)
-    if opts:
-        label += " [" + "-".join(opts) + "]"
-    if loss_variant.startswith("mse+ljb-scaled"):
-        label += " (LJB-scaled, " + loss_variant.split("-w")[1] + ")"
-    elif loss_variant.startswith("mse+ljb"):
-        label += " (LJB)"
-    return label
+PAPER_CSV = Path(__file__).resolve().parents[1] / "results" / "paper_tables.csv"
 
 
 def summarize(runs, split):
@@ -88,6 +66,7 @@ def summarize(runs, split):
         fr = [m["splits"][split].get("free_run", {}) for m in ms]
         fr_rmse = [f["rmse"] for f in fr if f.get("rmse")]
         row = {
+            "key": ms[0]["key"],
             "model_variant": mv,
             "loss_variant": lv,
             "model": ms[0]["model"],
@@ -104,18 +83,11 @@ def summarize(runs, split):
     return rows
 
 
-def _fmt(x):
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "–"
-    return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.2e}"
-
-
 def _sort_key(row):
-    base = row["model_variant"].split("-")[0]
     return (
         row["loss"] != "mse",
         row["loss"],
-        MODEL_ORDER.index(base) if base in MODEL_ORDER else 9,
+        model_rank(row["key"]),
         row["model_variant"],
         row["loss_variant"],
     )
@@ -171,16 +143,12 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         vals = []
         for o in outputs:
             vals += [
-                _fmt(r[f"{o}_rmse"]),
-                _fmt(r[f"{o}_std"]),
-                _fmt(r[f"{o}_sumac"]),
-                _fmt(r[f"{o}_freerun"]),
+                fmt(r[f"{o}_rmse"]),
+                fmt(r[f"{o}_std"]),
+                fmt(r[f"{o}_sumac"]),
+                fmt(r[f"{o}_freerun"]),
             ]
-        lines.append(
-            f"| {row_label(r['model_variant'], r['loss_variant'])} | {r['seeds']} | "
-            + " | ".join(vals)
-            + " |"
-        )
+        lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(vals) + " |")
     lines.append("")
     if paper_table:
         lines.append(_paper_markdown(paper_table, len(outputs)))
@@ -277,57 +245,9 @@ def _write(path: Path, text: str, written: list):
     written.append(path)
 
 
-def acf_figure(runs, system, ljb_variant, path: Path, kind: str = "onestep"):
-    """LSTM vs LSTM+LJB residual ACF on test_interp (lowest seed of each).
-
-    kind "onestep": ACF over time of the 1-step-ahead residuals, lags 1-40, band 1.96/sqrt(N).
-    kind "lookforward": pooled ACF along the look-forward axis (what the LJB term acts on), lags
-    1..lf-1, band 1.96 sqrt(n-k) / (n sqrt(B)), exact only if the B windows were independent.
-    """
-    import diagnostics
-
-    pick = {}
-    for m in sorted(runs, key=lambda m: m["seed"]):
-        if (
-            m.get("status") == "ok"
-            and m["model_variant"] == "lstm"
-            and m["loss_variant"] in ("mse", ljb_variant)
-        ):
-            pick.setdefault(m["loss_variant"], m)
-    if len(pick) < 2:
-        return None
-    series = {}
-    for lv in ("mse", ljb_variant):
-        m = pick[lv]
-        split = m["splits"]["test_interp"]
-        name_loss = "MSE" if lv == "mse" else "MSE+LJB (λ = " + lv.split("-w")[1] + ")"
-        for c, name in enumerate(m["outputs"]):
-            if kind == "onestep":
-                one = split["onestep"]
-                rho = np.array(one["acf"][c])
-                band = np.full(rho.size, one["band"][c])
-                extra = f"Ljung-Box p = {one['lb_pvalue'][c]:.2g}"
-            else:
-                rho = np.array(split["acf_lookforward"])[:, c]
-                n, b = rho.size, split["n_windows"]
-                band = 1.959964 * np.sqrt(n - np.arange(n)) / (n * np.sqrt(b))
-                extra = f"ΣAutoCorr = {split['sum_autocorr'][c]:.3f}"
-            band[0] = 0
-            series[f"LSTM {name_loss} · {name} · {extra} (seed {m['seed']})"] = (rho, band)
-    title = {
-        "onestep": "1-step residual ACF over time",
-        "lookforward": "residual ACF along the look-forward axis (pooled)",
-    }[kind]
-    return diagnostics.plot_acf(series, path, title=f"{system}: {title}, interpolating test set")
-
-
 # ---- LJB weight sweep ---------------------------------------------------------------------------
 
 SWEEP_TOLERANCE = 1.10  # validation RMSE may grow at most 10% over lambda = 0
-
-
-def _weight_of(loss_variant: str) -> float:
-    return 0.0 if loss_variant == "mse" else float(loss_variant.split("-w")[1].split("-")[0])
 
 
 def sweep_rows(runs, model="lstm", loss="mse+ljb"):
@@ -337,7 +257,7 @@ def sweep_rows(runs, model="lstm", loss="mse+ljb"):
         if m.get("status") != "ok" or m["model_variant"] != model:
             continue
         if m["loss"] == "mse" or m["loss"] == loss:
-            groups[_weight_of(m["loss_variant"])].append(m)
+            groups[m["key"].weight].append(m)
     rows = []
     for w in sorted(groups):
         ms = groups[w]
@@ -365,55 +285,6 @@ def choose_weight(rows):
     return min(ok, key=lambda r: r["val_sum_autocorr"])["weight"]
 
 
-def sweep_figure(rows, rows_scaled, system, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ws = [r["weight"] for r in rows if r["weight"] > 0]
-    if not ws:
-        return None
-    zero_x = min(ws) / 10  # lambda = 0 drawn one decade left of the grid
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for ax, metric, ylabel in (
-        (axes[0], "rmse", "RMSE (channel mean)"),
-        (axes[1], "sum_autocorr", "ΣAutoCorr (channel mean)"),
-    ):
-        for split, color in (("val", "C2"), ("test_interp", "C0"), ("test_extrap", "C3")):
-            key = f"{split}_{metric}"
-            pts = [
-                (r["weight"] or zero_x, r[key], r.get(key + "_std", np.nan))
-                for r in rows
-                if key in r
-            ]
-            if not pts:
-                continue
-            x, y, e = map(np.array, zip(*pts, strict=True))
-            ax.errorbar(
-                x,
-                y,
-                yerr=np.nan_to_num(e),
-                marker="o",
-                color=color,
-                capsize=3,
-                label=f"{split} (MSE + λ·LJB)",
-            )
-            sc = [(r["weight"], r[key]) for r in rows_scaled if key in r]
-            if sc:
-                xs, ys = zip(*sc, strict=True)
-                ax.plot(
-                    xs, ys, "s", color=color, mfc="none", ms=8, label=f"{split} (MSE·(1+λ·LJB))"
-                )
-        ax.set_xscale("log")
-        ax.set_xlabel(f"λ (leftmost point: λ = 0, drawn at {zero_x:g})")
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7)
-    fig.suptitle(f"{system}: LSTM, LJB weight sweep (mean ± std over seeds)", fontsize=10)
-    return save_figure(fig, path, dpi=110)
-
-
 def sweep_markdown(rows, rows_scaled, system, command):
     chosen = choose_weight(rows)
     lines = [
@@ -438,7 +309,7 @@ def sweep_markdown(rows, rows_scaled, system, command):
             for split in ("val", "test_interp", "test_extrap"):
                 for metric in ("rmse", "sum_autocorr"):
                     k = f"{split}_{metric}"
-                    cells.append(f"{_fmt(r.get(k))} ± {_fmt(r.get(k + '_std'))}" if k in r else "–")
+                    cells.append(f"{fmt(r.get(k))} ± {fmt(r.get(k + '_std'))}" if k in r else "–")
             lines.append(f"| {form} | {r['weight']:g} | {r['seeds']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -458,8 +329,8 @@ def image_rows(runs, split="test"):
             "loss_variant": lv,
             "loss": ms[0]["loss"],
             "seeds": len(ms),
-            "noise": "yes" if "-noise" in mv else "no",
-            "data_source": ms[0]["splits"][split].get("data_source", ""),
+            "noise": "yes" if noise_of(ms[0]["key"]) else "no",
+            "data_source": _without_folders(ms[0]["splits"][split].get("data_source", "")),
         }
         for key in ("mse", "mse_255", "ljb_q2d", "ljb_q2d_window", "psnr", "ssim"):
             vals = [m["splits"][split][key] for m in ms]
@@ -467,6 +338,12 @@ def image_rows(runs, split="test"):
             row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
         rows.append(row)
     return rows
+
+
+def _without_folders(text: str) -> str:
+    """'image folder ../x/cifar10-jpeg (...)' -> 'image folder cifar10-jpeg (...)': the data
+    source without the folders of the machine that read it."""
+    return re.sub(r"\S*/(?=\S)", "", text)
 
 
 def image_table_markdown(rows, command):
@@ -494,8 +371,8 @@ def image_table_markdown(rows, command):
     for r in sorted(rows, key=lambda r: (r["loss"] != "mse", r["noise"])):
         method = "AutoEncoder" if r["loss"] == "mse" else f"AutoEncoder+LJB ({r['loss_variant']})"
         lines.append(
-            f"| {method} | {r['noise']} | {r['seeds']} | {_fmt(r['mse'])} | "
-            f"{_fmt(r['mse_255'])} | {_fmt(r['ljb_q2d'])} | {_fmt(r['ljb_q2d_window'])} | "
+            f"| {method} | {r['noise']} | {r['seeds']} | {fmt(r['mse'])} | "
+            f"{fmt(r['mse_255'])} | {fmt(r['ljb_q2d'])} | {fmt(r['ljb_q2d_window'])} | "
             f"{r['psnr']:.2f} | {r['ssim']:.4f} |"
         )
     paper = paper_rows(6)
@@ -514,187 +391,135 @@ def image_table_markdown(rows, command):
     return "\n".join(lines) + "\n"
 
 
-def reconstruction_figure(runs, path):
-    """Figure 4: clean, noisy input, MSE and MSE+LJB reconstructions of eight test images."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = [m for m in runs if m.get("status") == "ok"]
-    noisy = [m for m in ok if "-noise" in m["model_variant"]]
-    pool = noisy or ok
-    pick = {}
-    for m in sorted(pool, key=lambda m: m["seed"]):
-        pick.setdefault("mse" if m["loss"] == "mse" else "ljb", m)
-    if set(pick) != {"mse", "ljb"}:
-        return None
-    s_mse = np.load(Path(pick["mse"]["path"]) / "samples.npz")
-    s_ljb = np.load(Path(pick["ljb"]["path"]) / "samples.npz")
-    rows = [("clean", s_mse["clean"])]
-    if noisy:
-        rows.append(
-            (f"noisy input ({pick['mse']['model_variant'].split('-noise')[1]})", s_mse["input"])
-        )
-    rows += [("MSE", s_mse["reconstruction"]), ("MSE+LJB", s_ljb["reconstruction"])]
-    n = rows[0][1].shape[0]
-    fig, axes = plt.subplots(len(rows), n, figsize=(1.2 * n, 1.3 * len(rows)), squeeze=False)
-    for i, (label, imgs) in enumerate(rows):
-        for j in range(n):
-            ax = axes[i, j]
-            ax.imshow(np.clip(imgs[j], 0, 1), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
-        axes[i, 0].set_ylabel(label, fontsize=8)
-    fig.suptitle(f"cifar10 test images (seed {pick['mse']['seed']} runs)", fontsize=9)
-    return save_figure(fig, path, dpi=110)
-
-
-def build_images(out: Path, runs, command, written):
-    rows = image_rows(runs)
-    if not rows:
-        return
-    _write(out / "tables" / "cifar10_test.md", image_table_markdown(rows, command), written)
-    _write(out / "tables" / "cifar10_test.csv", pd.DataFrame(rows).to_csv(index=False), written)
-    fig = reconstruction_figure(runs, out / "figures" / "cifar10_reconstructions.png")
-    if fig:
-        written.append(fig)
-
-
-def build(out: Path, systems=None, command=None) -> list:
+def build_tables(out: Path, systems=None, command=None) -> list:
     """Write every table and figure for the given systems (default: all with runs)."""
     out = Path(out)
-    command = command or "python -m report --out " + str(out)
-    if systems is None:
-        systems = sorted(p.name for p in (out / "runs").glob("*") if p.is_dir())
+    command = command or f"python -m report --out {out}"
     written = []
-    for system in systems:
+    for system in systems_with_runs(out) if systems is None else systems:
         runs = load_runs(out, system)
-        ok = [m for m in runs if m.get("status") == "ok"]
-        failed = [m for m in runs if m.get("status") != "ok"]
-        if failed:
-            lines = [f"# {system}: failed runs", ""] + [
-                f"- {m['path']}: {m.get('reason')}" for m in failed
-            ]
-            _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
+        _failed_table(out, system, runs, written)
+        ok = finished(runs)
         if not ok:
             continue
         if system == "cifar10":
-            build_images(out, ok, command, written)
+            _image_tables(out, ok, command, written)
             continue
         ljb = default_ljb_variant(system)
         main_runs = [
             m for m in ok if m["loss_variant"] in ("mse", ljb) or m["loss"] == "mse+ljb-scaled"
         ]
-        plain = [m for m in main_runs if "-" not in m["model_variant"]]
-        outputs = ok[0]["outputs"]
-        all_pairs = []
+        plain = [m for m in main_runs if m["key"].plain]
+        pairs = []
         for split in ok[0]["splits"]:
-            rows = summarize(plain, split)
-            if not rows:
-                continue
-            table = PAPER_TABLES.get((system, split))
-            title = f"{system}: {SPLIT_TITLES.get(split, split)} set" + (
-                f" (paper Table {table})" if table else ""
-            )
-            stem = out / "tables" / f"{system}_{split}"
-            _write(
-                stem.with_suffix(".md"),
-                table_markdown(rows, outputs, title, command, table),
-                written,
-            )
-            _write(
-                stem.with_suffix(".csv"),
-                pd.DataFrame(rows).drop(columns="outputs").to_csv(index=False),
-                written,
-            )
-            for metric in ("rmse", "sum_autocorr"):
-                all_pairs += paired(plain, split, ljb, metric)
+            _split_table(out, system, split, plain, command, written)
+            pairs += [
+                p for metric in ("rmse", "sum_autocorr") for p in paired(plain, split, ljb, metric)
+            ]
             if system == "dc_motor" and split in REGULARIZER_TABLES:
-                reg = [
+                lstm = [
                     m for m in main_runs if m["model"] == "lstm" and m["loss"] != "mse+ljb-scaled"
                 ]
-                reg_rows = summarize(reg, split)
-                if any("-" in r["model_variant"] for r in reg_rows):
-                    t = REGULARIZER_TABLES[split]
-                    _write(
-                        out / "tables" / f"dc_motor_regularizers_{split}.md",
-                        table_markdown(
-                            reg_rows,
-                            outputs,
-                            f"dc_motor: LSTM with dropout / L2, "
-                            f"{SPLIT_TITLES[split]} set (paper Table {t})",
-                            command,
-                            t,
-                        ),
-                        written,
-                    )
-        if all_pairs:
-            df = pd.DataFrame(all_pairs)
-            _write(out / "tables" / f"{system}_paired.csv", df.to_csv(index=False), written)
-            lines = [
-                f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed",
-                "",
-                f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
-                "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
-                "signed-rank needs >= 6 pairs).",
-                "",
-                "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) "
-                "| p (Wilcoxon) |",
-                "|---|---|---|---|---|---|---|---|---|---|",
-            ]
-            for r in all_pairs:
-                name = LABELS.get(r["model_variant"], r["model_variant"])
-                lines.append(
-                    f"| {name} | {r['split']} | {r['metric']} | {r['pairs']} | "
-                    f"{_fmt(r['mse_mean'])} | {_fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
-                    f"[{_fmt(r['ratio_lo'])}, {_fmt(r['ratio_hi'])}] | {_fmt(r['p_paired_t'])} | "
-                    f"{_fmt(r['p_wilcoxon'])} |"
-                )
-            _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
-        rows_sweep = sweep_rows(ok)
-        if len(rows_sweep) > 2:
-            rows_scaled = [r for r in sweep_rows(ok, loss="mse+ljb-scaled") if r["weight"] > 0]
-            _write(
-                out / "tables" / f"{system}_ljb_weight.md",
-                sweep_markdown(rows_sweep, rows_scaled, system, command),
-                written,
-            )
-            _write(
-                out / "tables" / f"{system}_ljb_weight.csv",
-                pd.DataFrame(rows_sweep + rows_scaled).to_csv(index=False),
-                written,
-            )
-            fig = sweep_figure(
-                rows_sweep, rows_scaled, system, out / "figures" / f"{system}_ljb_weight.png"
-            )
-            if fig:
-                written.append(fig)
+                _regularizer_table(out, split, lstm, command, written)
+        if pairs:
+            _paired_tables(out, system, ljb, pairs, command, written)
+        _sweep_tables(out, system, ok, command, written)
         for kind, stem in (("onestep", "acf_lstm"), ("lookforward", "acf_lookforward_lstm")):
-            fig = acf_figure(ok, system, ljb, out / "figures" / f"{system}_{stem}.png", kind)
+            fig = figures.acf_figure(
+                ok, system, ljb, out / "figures" / f"{system}_{stem}.png", kind
+            )
             if fig:
                 written.append(fig)
     return written
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m report", description=__doc__.split("\n")[0])
-    p.add_argument("--out", default="results", help="results root holding runs/")
-    p.add_argument("--system", action="append", help="only this system (repeatable)")
-    a = p.parse_args(argv)
-    if not (Path(a.out) / "runs").is_dir():
-        print(
-            f"report: error: {a.out}/runs not found; train first (python train.py)", file=sys.stderr
+def _failed_table(out, system, runs, written):
+    failed = [m for m in runs if m.get("status") != "ok"]
+    if failed:
+        lines = [f"# {system}: failed runs", ""] + [
+            f"- {m['path']}: {m.get('reason')}" for m in failed
+        ]
+        _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
+
+
+def _split_table(out, system, split, runs, command, written):
+    """`<system>_<split>.md|csv`: the paper's table shape, next to the paper's numbers."""
+    rows = summarize(runs, split)
+    if not rows:
+        return
+    table = PAPER_TABLES.get((system, split))
+    title = f"{system}: {SPLIT_TITLES.get(split, split)} set" + (
+        f" (paper Table {table})" if table else ""
+    )
+    stem = out / "tables" / f"{system}_{split}"
+    outputs = rows[0]["outputs"]
+    _write(stem.with_suffix(".md"), table_markdown(rows, outputs, title, command, table), written)
+    _write(stem.with_suffix(".csv"), _csv(rows), written)
+
+
+def _regularizer_table(out, split, lstm_runs, command, written):
+    """dc_motor_regularizers_<split>.md: LSTM with dropout / L2 (paper Tables 7-8)."""
+    rows = summarize(lstm_runs, split)
+    if not any(not r["key"].plain for r in rows):
+        return
+    t = REGULARIZER_TABLES[split]
+    title = f"dc_motor: LSTM with dropout / L2, {SPLIT_TITLES[split]} set (paper Table {t})"
+    _write(
+        out / "tables" / f"dc_motor_regularizers_{split}.md",
+        table_markdown(rows, rows[0]["outputs"], title, command, t),
+        written,
+    )
+
+
+def _paired_tables(out, system, ljb, pairs, command, written):
+    """<system>_paired.md|csv: MSE vs MSE+LJB paired by seed."""
+    _write(
+        out / "tables" / f"{system}_paired.csv", pd.DataFrame(pairs).to_csv(index=False), written
+    )
+    lines = [
+        f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed",
+        "",
+        f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
+        "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
+        "signed-rank needs >= 6 pairs).",
+        "",
+        "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in pairs:
+        lines.append(
+            f"| {model_label(r['model_variant'])} | {r['split']} | {r['metric']} | {r['pairs']} | "
+            f"{fmt(r['mse_mean'])} | {fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
+            f"[{fmt(r['ratio_lo'])}, {fmt(r['ratio_hi'])}] | {fmt(r['p_paired_t'])} | "
+            f"{fmt(r['p_wilcoxon'])} |"
         )
-        return 2
-    cmd = "python -m report --out " + a.out + "".join(f" --system {s}" for s in a.system or [])
-    for path in build(Path(a.out), a.system, cmd):
-        print(f"wrote {path}")
-    import reproduction
-
-    print(f"wrote {reproduction.build(Path(a.out), 'python -m report --out ' + a.out)}")
-    return 0
+    _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _sweep_tables(out, system, ok, command, written):
+    """<system>_ljb_weight.md|csv and its figure, when the LSTM was run at more than one weight."""
+    rows = sweep_rows(ok)
+    if len(rows) <= 2:
+        return
+    scaled = [r for r in sweep_rows(ok, loss="mse+ljb-scaled") if r["weight"] > 0]
+    stem = out / "tables" / f"{system}_ljb_weight"
+    _write(stem.with_suffix(".md"), sweep_markdown(rows, scaled, system, command), written)
+    _write(stem.with_suffix(".csv"), pd.DataFrame(rows + scaled).to_csv(index=False), written)
+    fig = figures.sweep_figure(rows, scaled, system, out / "figures" / f"{system}_ljb_weight.png")
+    if fig:
+        written.append(fig)
+
+
+def _image_tables(out: Path, runs, command, written):
+    rows = image_rows(runs)
+    if not rows:
+        return
+    _write(out / "tables" / "cifar10_test.md", image_table_markdown(rows, command), written)
+    _write(out / "tables" / "cifar10_test.csv", _csv(rows), written)
+    fig = figures.reconstruction_figure(runs, out / "figures" / "cifar10_reconstructions.png")
+    if fig:
+        written.append(fig)
+
+
+def _csv(rows) -> str:
+    return pd.DataFrame(rows).drop(columns=["key", "outputs"], errors="ignore").to_csv(index=False)

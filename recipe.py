@@ -1,0 +1,566 @@
+"""What a run is: names, profiles, learning rates, default weights, the CLI and run-folder names.
+
+The one place that `train`, `sweep` and `report` agree on what a run is. It depends only on
+`data_gen`, so every later stage can import it and none of them has to import another.
+
+- `Config`: one frozen dataclass per entry point; each field states its CLI default and help once
+  (`opt`), `build_parser` makes the argparse parser from the fields, `parse_args` reads argv and
+  `Config.__post_init__` validates (the one place), so a Config built in code is checked too.
+- `Config` properties resolve every default that depends on the system or the profile (learning
+  rate, LJB weight, batch size, epochs, patience, seeds): nowhere else.
+- `model_variant` / `loss_variant` / `run_dir` name run folders; `RunKey.parse` reads the names back
+  (the report parses them once, when runs are loaded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from data_gen import SYSTEMS
+from data_gen.windows import WindowSpec
+
+LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
+MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "autoencoder")
+PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table order
+MODEL_ORDER = ("linear", "dense", "rnn", "cnn", "lstm")  # row order of our tables
+LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
+# Image systems: the paper's CIFAR-10 autoencoder experiment (Table 6), with the 2-D LJB term.
+IMAGE_SYSTEMS = ("cifar10",)
+ALL_SYSTEMS = (*SYSTEMS, *IMAGE_SYSTEMS)
+
+# The paper's learning rates: 0.01 for the simulated pendulums, 0.001 for the DC motor.
+LEARNING_RATE = {
+    "pendulum": 0.01,
+    "double_pendulum": 0.01,
+    "dc_motor": 0.001,
+    "dc_generator": 0.001,
+    "cifar10": 0.001,
+}
+# Default LJB weight lambda per system. Q is scale-free while the MSE of normalized targets is
+# small, so lambda decides everything. 1e-3 was fixed before any test number was seen, from the
+# scale of the MSE models' validation statistics (lambda * Q comparable to the normalized MSE).
+# The LSTM weight sweeps (results/tables/<system>_ljb_weight.md) show what other weights do and
+# which weight the validation-only rule `report.tables.choose_weight` would pick; the default is
+# not changed by them.
+DEFAULT_LJB_WEIGHT = {
+    "pendulum": 1e-3,
+    "double_pendulum": 1e-3,
+    "dc_motor": 1e-3,
+    "dc_generator": 1e-3,
+    # CIFAR-10: from training images only, lambda * Q2D ~ 2 x MSE for a blurred reconstruction
+    # (MSE 0.0037, pooled Q2D 665 over 128 images); see README.
+    "cifar10": 1e-5,
+}
+BATCH_SIZE = {"cifar10": 128}  # the paper does not say for images
+DEFAULT_BATCH_SIZE = 512  # the paper's, elsewhere
+NOISE_SEED = 1234  # CIFAR-10 denoising: the noisy inputs are the same for every run
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How long to train. `paper` is the paper's recipe; the others are shorter for CPUs."""
+
+    epochs: int
+    es_patience: int  # EarlyStopping patience (epochs), best weights restored
+    lr_patience: int  # ReduceLROnPlateau patience (epochs), factor 0.5
+    seeds: str
+    train_stride: int = 1  # use every k-th training window (1 = all)
+    max_train_windows: int | None = None  # images: training images
+    max_eval_windows: int | None = None  # images: validation images
+    free_run_steps: int = 500
+
+
+PROFILES = {
+    # Seconds, for tests: a few hundred windows, two epochs.
+    "smoke": Profile(
+        epochs=2,
+        es_patience=2,
+        lr_patience=1,
+        seeds="0",
+        max_train_windows=256,
+        max_eval_windows=256,
+        free_run_steps=40,
+    ),
+    # About 15-25 minutes per system on 2 CPU cores for 4 models x 2 losses x 2 seeds: every other
+    # training window, at most 15 epochs.
+    "quick": Profile(epochs=15, es_patience=5, lr_patience=3, seeds="0-1", train_stride=2),
+    # The paper: up to 1000 epochs, plateau halving after 10, early stopping after 30, 10 seeds.
+    "paper": Profile(epochs=1000, es_patience=30, lr_patience=10, seeds="0-9"),
+}
+IMAGE_PROFILES = {
+    "smoke": Profile(
+        epochs=2, es_patience=2, lr_patience=1, seeds="0", max_train_windows=64, max_eval_windows=32
+    ),
+    # Minutes on 2 CPU cores: 8,000 of the 40,000 training images, 2,000 validation images, the
+    # whole test set, at most 8 epochs.
+    "quick": Profile(
+        epochs=8,
+        es_patience=3,
+        lr_patience=2,
+        seeds="0",
+        max_train_windows=8000,
+        max_eval_windows=2000,
+    ),
+    # The paper: 40,000 / 10,000 split of the training set, up to 100 epochs, patience 15.
+    "paper": Profile(epochs=100, es_patience=15, lr_patience=10, seeds="0"),
+}
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported in one line, exit code 2."""
+
+
+def profile_for(system: str, name: str) -> Profile:
+    return (IMAGE_PROFILES if system in IMAGE_SYSTEMS else PROFILES)[name]
+
+
+def system_models(system: str) -> tuple[tuple, tuple]:
+    """(the models a system takes, what `all` means for it)."""
+    if system in IMAGE_SYSTEMS:
+        return ("autoencoder",), ("autoencoder",)
+    return tuple(m for m in MODEL_NAMES if m != "autoencoder"), PAPER_MODELS
+
+
+def parse_seeds(text: str) -> tuple:
+    """'0-9' -> (0..9), '0,3,5' -> (0, 3, 5), '2' -> (2,)."""
+    seeds = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                a, b = part.split("-")
+                seeds.extend(range(int(a), int(b) + 1))
+            else:
+                seeds.append(int(part))
+    except ValueError:
+        raise UsageError(f"--seeds: cannot read {text!r}; use e.g. 0-9 or 0,3,5") from None
+    if not seeds or min(seeds) < 0:
+        raise UsageError(f"--seeds: {text!r} gives no non-negative seed")
+    return tuple(dict.fromkeys(seeds))
+
+
+def split_list(text: str, allowed, flag: str) -> tuple:
+    """'a, b,a' -> ('a', 'b'), each checked against `allowed`."""
+    items = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
+    bad = [s for s in items if s not in allowed]
+    if bad or not items:
+        raise UsageError(
+            f"{flag}: unknown {bad[0] if bad else 'empty'!r}; choose from {', '.join(allowed)}"
+        )
+    return items
+
+
+# ---- the CLI, from dataclass fields ------------------------------------------------------------
+
+
+def opt(default, help: str, *, flag: str | None = None, type=None, choices=None):
+    """A dataclass field that is also a CLI option: its default and its help, stated once.
+
+    A bool field is a switch: `--name` when the default is False, `flag` (e.g. `--no-report`)
+    when the default is True. Other fields take a value of `type` (default: the default's type).
+    """
+    return field(
+        default=default, metadata={"help": help, "flag": flag, "type": type, "choices": choices}
+    )
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints the usage block otherwise)
+        raise UsageError(message)
+
+
+def build_parser(cls, prog: str, description: str) -> argparse.ArgumentParser:
+    """An argparse parser with one option per `opt` field of the dataclass `cls`."""
+    p = _Parser(prog=prog, description=description)
+    for f in dataclasses.fields(cls):
+        meta = f.metadata
+        if "help" not in meta:
+            continue
+        flag = meta["flag"] or "--" + f.name.replace("_", "-")
+        if isinstance(f.default, bool):
+            action = "store_false" if f.default else "store_true"
+            p.add_argument(flag, dest=f.name, action=action, default=f.default, help=meta["help"])
+            continue
+        shown = "" if f.default is None else f" (default: {f.default})"
+        p.add_argument(
+            flag,
+            dest=f.name,
+            default=f.default,
+            type=meta["type"] or type(f.default),
+            choices=meta["choices"],
+            help=meta["help"] + shown,
+        )
+    return p
+
+
+def from_argv(cls, argv, prog: str, description: str):
+    """Parse argv (default `sys.argv[1:]`) into `cls`; the dataclass validates itself."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ns = build_parser(cls, prog, description).parse_args(argv)
+    names = {f.name for f in dataclasses.fields(cls)}
+    extra = {"argv": tuple(argv)} if "argv" in names else {}
+    return cls(**vars(ns), **extra)
+
+
+def _check(ok: bool, message: str):
+    if not ok:
+        raise UsageError(message)
+
+
+@dataclass(frozen=True)
+class Config:
+    """One `train.py` invocation: every (model, loss, seed) of one system."""
+
+    system: str = opt(
+        "pendulum",
+        "dataset; simulated ones are generated into --data-dir on first use",
+        choices=ALL_SYSTEMS,
+    )
+    model: str = opt(
+        "all",
+        f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}; autoencoder for "
+        f"cifar10); one of {','.join(MODEL_NAMES)}",
+    )
+    loss: str = opt(
+        "mse,mse+ljb",
+        f"loss or comma list of {','.join(LOSS_NAMES)}. mse+ljb is the paper's MSE + "
+        "lambda*LJB; mse+ljb-scaled is MSE*(1 + lambda*LJB). An LJB loss given alone also "
+        "trains its MSE baseline (see --no-baseline)",
+    )
+    baseline: bool = opt(
+        True, "with an LJB loss, do not also train the MSE baseline", flag="--no-baseline"
+    )
+    ljb_weight: float | None = opt(
+        None,
+        f"lambda, the weight of the LJB term (default: per system, {DEFAULT_LJB_WEIGHT})",
+        type=float,
+    )
+    lags: int = opt(5, "Ljung-Box lags L (must be < --lf)")
+    estimator: str = opt(
+        "pooled",
+        "autocorrelation estimator of the LJB term (pooled: the paper's eq. 5)",
+        choices=("pooled", "window"),
+    )
+    dropout: float = opt(
+        0.0,
+        "input dropout (recurrent models) or Dropout rate after each hidden layer; the "
+        "paper's regularizer study uses 0.1",
+    )
+    recurrent_dropout: float = opt(0.0, "recurrent dropout of RNN/LSTM layers; the paper uses 0.25")
+    l2: float = opt(0.0, "L2 weight decay; the paper uses 0.001")
+    seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
+    profile: str = opt(
+        "quick",
+        "smoke: seconds, for tests; quick: minutes per run on a CPU; paper: the paper's "
+        "recipe (1000 epochs, patience 30/10, 10 seeds)",
+        choices=tuple(PROFILES),
+    )
+    data_dir: str | None = opt(
+        None,
+        "dataset folder (default data/<system>; for dc_generator a folder with the full "
+        "x_cc.csv and y_cc.csv logs, default: the decimated record shipped in data_gen/)",
+        type=str,
+    )
+    out: str = opt("results", "results root: runs/, tables/, figures/")
+    lb: int = opt(10, "lookback window (samples)")
+    lf: int = opt(10, "look-forward window (samples)")
+    future_inputs: bool = opt(
+        True,
+        "paper-literal inputs: past outputs and actuation only, not the actuation over the "
+        "look-forward horizon",
+        flag="--no-future-inputs",
+    )
+    lr: float | None = opt(
+        None, f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})", type=float
+    )
+    batch_size: int | None = opt(
+        None,
+        f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE})",
+        type=int,
+    )
+    epochs: int | None = opt(None, "maximum epochs (default: the profile's)", type=int)
+    es_patience: int | None = opt(
+        None, "EarlyStopping patience in epochs (default: the profile's; paper 30)", type=int
+    )
+    lr_patience: int | None = opt(
+        None, "ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)", type=int
+    )
+    jit_compile: bool = opt(
+        False, "XLA-compile the training step (slower on CPU here, see benchmarks/)"
+    )
+    noise: float = opt(
+        0.0, "cifar10: sigma of Gaussian noise on the inputs (denoising; the paper: 0.1)"
+    )
+    spatial_lag: int = opt(2, "cifar10: largest 2-D lag K of the LJB term (2K(K+1) lags)")
+    cifar_dir: str | None = opt(
+        None,
+        "cifar10: folder with cifar-10-batches-py/, cifar-10-python.tar.gz or an image folder "
+        "train/<class>/, test/<class>/ (or its .tar.gz); default $WHITEN_CIFAR10_DIR, then "
+        "$KERAS_HOME/datasets, then keras.datasets.cifar10 (downloads, where the network allows)",
+        type=str,
+    )
+    allow_unverified_pickle: bool = opt(
+        False, "cifar10: unpickle batches that do not match the official checksums"
+    )
+    report: bool = opt(True, "skip writing tables and plots", flag="--no-report")
+    quiet: bool = opt(False, "no per-epoch progress output")
+    argv: tuple = field(default=(), compare=False)
+
+    def __post_init__(self):
+        """Every check of the options, in one place (a bad value: UsageError, one line)."""
+        _check(self.system in ALL_SYSTEMS, f"--system: unknown {self.system!r}")
+        _check(self.profile in PROFILES, f"--profile: unknown {self.profile!r}")
+        self.models, self.losses, self.seed_list  # noqa: B018 (parsing validates them)
+        w = self.ljb_weight
+        _check(
+            w is None or (w >= 0 and w < float("inf")),
+            f"--ljb-weight must be a finite number >= 0, got {w}",
+        )
+        for name in ("lb", "lf", "spatial_lag", "batch_size", "epochs", "es_patience",
+                     "lr_patience"):  # fmt: skip
+            v = getattr(self, name)
+            _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
+        if not self.image:
+            _check(
+                1 <= self.lags < self.lf,
+                f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
+            )
+        for name in ("dropout", "recurrent_dropout", "noise"):
+            _check(0 <= getattr(self, name) < 1, f"--{name.replace('_', '-')} must be in [0, 1)")
+        _check(self.l2 >= 0, "--l2 must be >= 0")
+        _check(self.lr is None or self.lr > 0, "--lr must be > 0")
+
+    # ---- resolved values: every default that depends on the system or the profile ----
+
+    @property
+    def image(self) -> bool:
+        return self.system in IMAGE_SYSTEMS
+
+    @property
+    def models(self) -> tuple:
+        allowed, default = system_models(self.system)
+        return default if self.model == "all" else split_list(self.model, allowed, "--model")
+
+    @property
+    def losses(self) -> tuple:
+        names = split_list(self.loss, LOSS_NAMES, "--loss")
+        return names if not self.baseline or "mse" in names else ("mse", *names)
+
+    @property
+    def profile_settings(self) -> Profile:
+        return profile_for(self.system, self.profile)
+
+    @property
+    def seed_list(self) -> tuple:
+        return parse_seeds(self.seeds or self.profile_settings.seeds)
+
+    @property
+    def weight(self) -> float:
+        return DEFAULT_LJB_WEIGHT[self.system] if self.ljb_weight is None else self.ljb_weight
+
+    @property
+    def learning_rate(self) -> float:
+        return LEARNING_RATE[self.system] if self.lr is None else self.lr
+
+    @property
+    def batch(self) -> int:
+        return self.batch_size or BATCH_SIZE.get(self.system, DEFAULT_BATCH_SIZE)
+
+    @property
+    def max_epochs(self) -> int:
+        return self.epochs or self.profile_settings.epochs
+
+    @property
+    def early_stopping_patience(self) -> int:
+        return self.es_patience or self.profile_settings.es_patience
+
+    @property
+    def plateau_patience(self) -> int:
+        return self.lr_patience or self.profile_settings.lr_patience
+
+    @property
+    def spec(self) -> WindowSpec:
+        return WindowSpec(self.lb, self.lf, self.future_inputs)
+
+    @property
+    def data_path(self) -> Path | None:
+        if self.system == "dc_generator":
+            return Path(self.data_dir) if self.data_dir else None
+        return Path(self.data_dir or Path("data") / self.system)
+
+
+DESCRIPTION = (
+    "Train the paper's models with MSE and MSE+LJB on one system, evaluate them on the "
+    "interpolating and extrapolating test sets, and write the tables."
+)
+
+
+def parse_args(argv=None) -> Config:
+    return from_argv(Config, argv, "train.py", DESCRIPTION)
+
+
+# ---- run-folder names ---------------------------------------------------------------------------
+
+_NUM = r"[0-9.]+(?:e[-+]?[0-9]+)?"  # a float as `f"{x:g}"` writes it
+
+
+def model_variant(cfg: Config, model: str) -> str:
+    """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
+    name = model
+    if cfg.image:
+        return name + (f"-noise{cfg.noise:g}" if cfg.noise else "")
+    if cfg.dropout or cfg.recurrent_dropout:
+        name += f"-do{cfg.dropout:g}" + (
+            f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else ""
+        )
+    if cfg.l2:
+        name += f"-l2{cfg.l2:g}"
+    if (cfg.lb, cfg.lf) != (10, 10):
+        name += f"-lb{cfg.lb}-lf{cfg.lf}"
+    if not cfg.future_inputs and SYSTEMS[cfg.system].inputs:
+        name += "-pastinputs"
+    return name
+
+
+def loss_variant(cfg: Config, loss: str) -> str:
+    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001'."""
+    if loss == "mse":
+        return "mse"
+    name = f"{loss}-w{cfg.weight:g}"
+    if cfg.image:
+        return name + (f"-K{cfg.spatial_lag}" if cfg.spatial_lag != 2 else "")
+    if cfg.lags != 5:
+        name += f"-L{cfg.lags}"
+    if cfg.estimator != "pooled":
+        name += f"-{cfg.estimator}"
+    return name
+
+
+def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
+    return (
+        Path(cfg.out)
+        / "runs"
+        / cfg.system
+        / model_variant(cfg, model)
+        / loss_variant(cfg, loss)
+        / f"seed{seed}"
+    )
+
+
+@dataclass(frozen=True)
+class RunKey:
+    """A run's folder names read back: `lstm-do0.1-rd0.25` / `mse+ljb-w0.001-L3`."""
+
+    model_variant: str
+    loss_variant: str
+    model: str  # the family, e.g. "lstm"
+    options: tuple  # model options, e.g. ("do0.1", "rd0.25"), ("noise0.1",), ("pastinputs",)
+    loss: str  # one of LOSS_NAMES
+    weight: float  # lambda; 0 for MSE
+    loss_options: tuple  # e.g. ("L3",), ("window",), ("K3",)
+
+    @classmethod
+    def parse(cls, model_variant: str, loss_variant: str) -> RunKey:
+        model, *options = _tokens(model_variant)
+        if not re.fullmatch(r"[a-z]+", model):
+            raise ValueError(f"not a model variant: {model_variant!r}")
+        if loss_variant == "mse":
+            return cls(model_variant, loss_variant, model, tuple(options), "mse", 0.0, ())
+        m = re.fullmatch(r"(.+?)-w(" + _NUM + r")((?:-[A-Za-z0-9]+)*)", loss_variant)
+        if not m or m.group(1) not in LOSS_NAMES:
+            raise ValueError(f"not a loss variant: {loss_variant!r}")
+        loss_options = tuple(_tokens(m.group(3))[1:])
+        return cls(
+            model_variant,
+            loss_variant,
+            model,
+            tuple(options),
+            m.group(1),
+            float(m.group(2)),
+            loss_options,
+        )
+
+    @property
+    def plain(self) -> bool:
+        """The paper's default setting: no model option."""
+        return not self.options
+
+    @property
+    def regularizer(self) -> str | None:
+        """'none', 'dropout' or 'l2' (the paper's regularizer study), else None."""
+        kinds = {re.match(r"do|rd|l2|[a-z]+", o).group() for o in self.options}
+        if not kinds:
+            return "none"
+        if kinds <= {"do", "rd"}:
+            return "dropout"
+        return "l2" if kinds == {"l2"} else None
+
+
+def _tokens(name: str) -> list:
+    """'lstm-l21e-05-rd0.25' -> ['lstm', 'l21e-05', 'rd0.25']: a '-' before a digit belongs to an
+    exponent, not to the next option (options never start with a digit)."""
+    out = []
+    for part in name.split("-"):
+        if out and part[:1].isdigit():
+            out[-1] += "-" + part
+        else:
+            out.append(part)
+    return out
+
+
+# ---- the recipe of a finished run -------------------------------------------------------------
+
+
+def recipe(cfg: Config) -> dict:
+    """What a run folder's name does not say but its numbers depend on: the profile (epochs,
+    patience, training-window stride), learning rate, batch size and patience overrides.
+    `--epochs` is left out on purpose: raising it resumes or extends a run."""
+    return {
+        "profile": cfg.profile,
+        "profile_settings": _without_seeds(dataclasses.asdict(cfg.profile_settings)),
+        "learning_rate": cfg.learning_rate,
+        "batch_size": cfg.batch,
+        "es_patience": cfg.es_patience,
+        "lr_patience": cfg.lr_patience,
+    }
+
+
+def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None:
+    """A one-line reason when a finished or interrupted run in this run's folder was made with
+    another recipe (it would be skipped or resumed as if it were this one), else None."""
+    final = run_dir(cfg, model, loss, seed)
+    want = recipe(cfg)
+    for folder in (final, final.with_name(final.name + ".partial")):
+        path = folder / "config.json"
+        if not path.is_file():
+            continue
+        try:
+            stored = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            return f"{path}: not valid JSON; remove {folder}"
+        stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
+        diff = [k for k in want if stored.get(k) != want[k]]
+        if diff:
+            was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
+            return (
+                f"{folder} was made with another recipe: {was}; "
+                "pass another --out or remove that folder"
+            )
+    return None
+
+
+def _without_seeds(settings: dict) -> dict:
+    """Profile settings less the default seed list (which seeds run is not part of a recipe)."""
+    return {k: v for k, v in settings.items() if k != "seeds"}
+
+
+def _short(v):
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}={x}" for k, x in sorted(v.items()) if x is not None) + "}"
+    return str(v)

@@ -1,0 +1,97 @@
+"""Runs as the report sees them: every `metrics.json` under `<out>/runs/`, with its key parsed once.
+
+Also the small text helpers every table and sentence uses (number format, plurals, ordinals), so
+that generated sentences are tested in one place.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from recipe import DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, RunKey
+
+
+def load_runs(out: Path, system: str | None = None) -> list[dict]:
+    """Every finished run's metrics.json (failed ones included, with status 'failed').
+
+    Each gets `path` (its folder) and `key` (`recipe.RunKey`: model, options, loss, weight),
+    parsed here so that no table splits folder names again.
+    """
+    root = Path(out) / "runs"
+    pattern = f"{system}/*/*/seed*/metrics.json" if system else "*/*/*/seed*/metrics.json"
+    runs = []
+    for path in sorted(root.glob(pattern)):
+        m = json.loads(path.read_text())
+        m["path"] = str(path.parent)
+        m["key"] = RunKey.parse(m["model_variant"], m["loss_variant"])
+        runs.append(m)
+    return runs
+
+
+def finished(runs) -> list[dict]:
+    return [m for m in runs if m.get("status") == "ok"]
+
+
+def systems_with_runs(out: Path) -> list[str]:
+    return sorted(p.name for p in (Path(out) / "runs").glob("*") if p.is_dir())
+
+
+def default_ljb_variant(system: str) -> str:
+    """The loss folder of the main tables' LJB runs, e.g. 'mse+ljb-w0.001'."""
+    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT[system]:g}"
+
+
+def model_label(key: RunKey | str) -> str:
+    """'LSTM', 'LSTM [do0.1-rd0.25]' for a key or a model variant."""
+    if isinstance(key, str):
+        key = RunKey.parse(key, "mse")
+    label = LABELS.get(key.model, key.model)
+    return label + (" [" + "-".join(key.options) + "]" if key.options else "")
+
+
+def row_label(key: RunKey) -> str:
+    """A table row: the model label and the loss, e.g. 'LSTM (LJB)', 'LSTM (LJB-scaled, 1)'."""
+    label = model_label(key)
+    if key.loss == "mse+ljb-scaled":
+        label += f" (LJB-scaled, {weight_text(key)})"
+    elif key.loss == "mse+ljb":
+        label += " (LJB)"
+    return label
+
+
+def weight_text(key: RunKey) -> str:
+    """The weight as its folder name writes it, with any loss options: '0.001', '1-L3'."""
+    return "-".join([f"{key.weight:g}", *key.loss_options])
+
+
+def noise_of(key: RunKey) -> str | None:
+    """The input-noise sigma of an image run as its folder writes it ('0.1'), or None."""
+    return next((o[len("noise") :] for o in key.options if o.startswith("noise")), None)
+
+
+def model_rank(key: RunKey | str) -> int:
+    """Row order of a model family (a key or a model variant)."""
+    if isinstance(key, str):
+        key = RunKey.parse(key, "mse")
+    return MODEL_ORDER.index(key.model) if key.model in MODEL_ORDER else len(MODEL_ORDER)
+
+
+def fmt(x) -> str:
+    """Three significant digits; small numbers in exponent form; a dash for missing values."""
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "–"
+    return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.2e}"
+
+
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """'1 seed', '2 seeds', '0 seeds'."""
+    return f"{n} {word if n == 1 else words or word + 's'}"
+
+
+def ordinal(n: int) -> str:
+    """1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st, 22nd, 101st, 111th."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"

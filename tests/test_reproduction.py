@@ -1,0 +1,314 @@
+"""REPRODUCTION.md: every claim's rule just either side of its thresholds, the one verdict helper,
+the paired statistics against scipy, and the generated sentences (plurals, ordinals, conditions)."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from recipe import Profile
+from report import reproduction as rp
+from report import runs as rr
+from report.tables import paired
+from tests.test_report import fake_run
+
+LJB = rr.default_ljb_variant("pendulum")
+EPS = 1e-3  # relative step either side of a threshold
+
+
+def edit(root, system, model, loss_variant, seed, change):
+    path = root / "runs" / system / model / loss_variant / f"seed{seed}" / "metrics.json"
+    m = json.loads(path.read_text())
+    change(m)
+    path.write_text(json.dumps(m))
+
+
+def pairs_with(root, ratios, split, metric, system="pendulum"):
+    """One (MSE, MSE+LJB) pair per model, seeds 0-1, with the given LJB / MSE ratio of `metric`."""
+    models = ("dense", "rnn", "cnn", "lstm")[: len(ratios)]
+    ljb = rr.default_ljb_variant(system)
+    for model, ratio in zip(models, ratios, strict=True):
+        for seed in (0, 1):
+            rmse = {s: 0.1 for s in ("val", "test_interp", "test_extrap")}
+            if metric == "rmse":
+                fake_run(root, system, model, "mse", seed, rmse, 2.0)
+                fake_run(root, system, model, ljb, seed, {**rmse, split: 0.1 * ratio}, 2.0)
+            else:
+                fake_run(root, system, model, "mse", seed, rmse, 2.0)
+                fake_run(root, system, model, ljb, seed, rmse, 2.0 * ratio)
+    return rp.Results.load(root)
+
+
+# ---- the verdict helper ------------------------------------------------------------------------
+
+
+def test_verdict_rule():
+    assert rp.verdict(0, 0) == "not measured"
+    assert rp.verdict(3, 3) == "**reproduced**"
+    assert rp.verdict(2, 3) == "**partly reproduced**"
+    assert rp.verdict(0, 3) == "**not reproduced**"
+    assert rp.verdict(3, 4, share=0.75) == "**reproduced**"
+    assert rp.verdict(2, 4, share=0.75) == "**partly reproduced**"
+    assert rp.verdict(4, 4, share=0.75, worse=1) == "**partly reproduced**"
+    assert rp.verdict(1, 4, partial=0) == "**not reproduced**"  # only the partial check counts
+    assert rp.verdict(0, 4, partial=1) == "**partly reproduced**"
+
+
+# ---- (a)-(c): ratio rules --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "ratio, expected",
+    [(0.5, "**reproduced** (2 of 2"), (0.5 * (1 + EPS), "**not reproduced** (0 of 2")],
+)
+def test_claim_a_threshold(tmp_path, ratio, expected):
+    res = pairs_with(tmp_path, [ratio, ratio], "test_interp", "sum_autocorr")
+    assert expected in rp.claim_a(res).verdict
+
+
+def test_claim_a_partly_when_some_pairs_pass(tmp_path):
+    res = pairs_with(tmp_path, [0.5 * (1 - EPS), 0.5 * (1 + EPS)], "test_interp", "sum_autocorr")
+    assert "**partly reproduced** (1 of 2" in rp.claim_a(res).verdict
+
+
+@pytest.mark.parametrize(
+    "ratio, expected",
+    [(1.2 * (1 - EPS), "**reproduced** (2 of 2"), (1.2 * (1 + EPS), "**not reproduced** (0 of 2")],
+)
+def test_claim_b_threshold(tmp_path, ratio, expected):
+    res = pairs_with(tmp_path, [ratio, ratio], "test_interp", "rmse")
+    assert expected in rp.claim_b(res).verdict
+
+
+@pytest.mark.parametrize(
+    "ratios, expected",
+    [
+        ([0.95 * (1 - EPS)] * 3 + [1.0], "**reproduced** (3 of 4 pairs better by 5% or more, 0"),
+        ([0.95 * (1 - EPS)] * 2 + [0.95, 1.0], "**partly reproduced** (2 of 4"),  # 0.95 fails
+        (
+            [0.95 * (1 - EPS)] * 3 + [1.05 * (1 + EPS)],
+            "**partly reproduced** (3 of 4 pairs better by 5% or more, 1 worse",
+        ),  # fmt: skip
+        ([0.95 * (1 - EPS)] * 3 + [1.05 * (1 - EPS)], "**reproduced** (3 of 4"),
+        ([0.95 * (1 + EPS)] * 4, "**not reproduced** (0 of 4"),
+    ],
+)
+def test_claim_c_share_and_worse_rules(tmp_path, ratios, expected):
+    res = pairs_with(tmp_path, ratios, "test_extrap", "rmse")
+    assert expected in rp.claim_c(res).verdict
+
+
+# ---- (d) whiteness of the double pendulum's LSTM -----------------------------------------------
+
+
+def whiteness_runs(root, p_mse, p_ljb, inside_ljb):
+    """Double-pendulum LSTM runs with given Ljung-Box p (every state) and lags inside the band."""
+    ljb = rr.default_ljb_variant("double_pendulum")
+    for lv, p, inside in (("mse", p_mse, 0), (ljb, p_ljb, inside_ljb)):
+        fake_run(root, "double_pendulum", "lstm", lv, 0, 0.1, 1.0)
+
+        def change(m, p=p, inside=inside):
+            acf = [1.0] + [0.0] * inside + [0.5] * (40 - inside)
+            m["splits"]["test_interp"]["onestep"].update(
+                acf=[acf, acf], band=[0.02, 0.02], lb_pvalue=[p, p]
+            )
+
+        edit(root, "double_pendulum", "lstm", lv, 0, change)
+    return rp.Results.load(root)
+
+
+@pytest.mark.parametrize(
+    "p_mse, p_ljb, inside, expected",
+    [
+        (0.049, 0.051, 0, "**reproduced**"),  # LJB white, MSE not (p either side of 0.05)
+        (0.051, 0.051, 0, "**not reproduced**"),  # both white: no difference
+        (0.01, 0.05, 0, "**not reproduced**"),  # p = 0.05 is not above 0.05
+        (0.01, 0.01, 38, "**reproduced**"),  # 38 of 40 lags = 95% inside the band
+        (0.01, 0.01, 37, "**not reproduced**"),  # 92.5%
+    ],
+)
+def test_claim_d_rule(tmp_path, p_mse, p_ljb, inside, expected):
+    claim = rp.claim_d(whiteness_runs(tmp_path, p_mse, p_ljb, inside))
+    assert claim.verdict == f"Verdict: {expected}."
+
+
+def test_claim_d_not_measured_without_runs(tmp_path):
+    (tmp_path / "runs").mkdir()
+    claim = rp.claim_d(rp.Results.load(tmp_path))
+    assert claim.verdict is None and claim.rule.startswith("Not measured")
+
+
+# ---- (e) regularizers -----------------------------------------------------------------------
+
+
+def regularizer_runs(root, extrap: dict):
+    ljb = rr.default_ljb_variant("dc_motor")
+    variants = {"none": "lstm", "dropout": "lstm-do0.1-rd0.25", "l2": "lstm-l20.001"}
+    for (kind, with_ljb), rmse in extrap.items():
+        splits = {"val": 0.1, "test_interp": 0.1, "test_extrap": rmse}
+        fake_run(root, "dc_motor", variants[kind], ljb if with_ljb else "mse", 0, splits, 1.0)
+    return rp.Results.load(root)
+
+
+BASE_E = {
+    ("none", False): 1.0,
+    ("none", True): 1.0,
+    ("dropout", False): 1.0,
+    ("dropout", True): 0.9,
+    ("l2", False): 0.95,
+    ("l2", True): 0.95,
+}
+
+
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        ({}, "**reproduced**"),  # dropout + LJB lowest, L2 + LJB = L2 (not better)
+        ({("l2", True): 0.95 * (1 - EPS)}, "**partly reproduced**"),  # L2 + LJB a bit better
+        ({("none", False): 0.9 * (1 - EPS)}, "**partly reproduced**"),  # plain LSTM lowest
+        ({("none", False): 0.8, ("l2", True): 0.94}, "**not reproduced**"),
+    ],
+)
+def test_claim_e_rule(tmp_path, change, expected):
+    claim = rp.claim_e(regularizer_runs(tmp_path, {**BASE_E, **change}))
+    assert claim.verdict.startswith(f"Verdict: {expected}.")
+
+
+def test_claim_e_needs_all_six_variants(tmp_path):
+    res = regularizer_runs(tmp_path, {k: v for k, v in BASE_E.items() if k[0] != "l2"})
+    assert rp.claim_e(res).verdict is None
+
+
+# ---- (f) the autoencoder ----------------------------------------------------------------------
+
+
+def image_runs(root, values: dict):
+    """{(noise, with LJB): (mse, q2d)} -> CIFAR-10 runs."""
+    for (noise, with_ljb), (mse, q2d) in values.items():
+        variant = "autoencoder-noise0.1" if noise else "autoencoder"
+        lv = "mse+ljb-w1e-05" if with_ljb else "mse"
+        folder = root / "runs" / "cifar10" / variant / lv / "seed0"
+        folder.mkdir(parents=True)
+        split = dict(
+            mse=mse, mse_255=mse * 255**2, ljb_q2d=q2d, ljb_q2d_window=q2d, psnr=20.0, ssim=0.5
+        )
+        m = {
+            "status": "ok",
+            "system": "cifar10",
+            "model": "autoencoder",
+            "seed": 0,
+            "loss": "mse+ljb" if with_ljb else "mse",
+            "model_variant": variant,
+            "loss_variant": lv,
+            "outputs": ["rgb"],
+            "splits": {"test": {**split, "data_source": "image folder /some/where/cifar (x)"}},
+        }
+        (folder / "metrics.json").write_text(json.dumps(m))
+    return rp.Results.load(root)
+
+
+@pytest.mark.parametrize(
+    "ljb, expected",
+    [
+        ((0.0099, 99.0), "**reproduced** (Q2D lower with LJB in 2 of 2 settings, MSE lower in 2)"),
+        (
+            (0.0100, 99.0),
+            "**partly reproduced** (Q2D lower with LJB in 2 of 2 settings, MSE lower in 0)",
+        ),  # fmt: skip
+        (
+            (0.0099, 100.0),
+            "**not reproduced** (Q2D lower with LJB in 0 of 2 settings, MSE lower in 2)",
+        ),  # fmt: skip
+    ],
+)
+def test_claim_f_rule(tmp_path, ljb, expected):
+    values = {(n, False): (0.01, 100.0) for n in (False, True)}
+    values.update({(n, True): ljb for n in (False, True)})
+    claim = rp.claim_f(image_runs(tmp_path, values))
+    assert claim.verdict.startswith(f"Verdict: {expected}")
+    assert "/some/where" not in claim.rule  # the data source is named without its folders
+
+
+def test_claim_f_with_one_setting_is_at_most_partly(tmp_path):
+    claim = rp.claim_f(
+        image_runs(tmp_path, {(False, False): (0.01, 100), (False, True): (0.009, 90)})
+    )
+    assert "**partly reproduced** (Q2D lower with LJB in 1 of 1 setting," in claim.verdict
+
+
+# ---- paired statistics against scipy -----------------------------------------------------------
+
+
+def test_paired_interval_and_p_values_equal_scipy(tmp_path):
+    rng = np.random.default_rng(7)
+    a = 0.1 + 0.01 * rng.standard_normal(8)
+    b = a * (1.05 + 0.05 * rng.standard_normal(8))
+    for seed in range(8):
+        fake_run(tmp_path, "pendulum", "lstm", "mse", seed, float(a[seed]), 1.0)
+        fake_run(tmp_path, "pendulum", "lstm", LJB, seed, float(b[seed]), 1.0)
+    (row,) = paired(rr.load_runs(tmp_path, "pendulum"), "test_interp", LJB, "rmse")
+    # channel means: fake runs store [r, 2r], so each channel-mean is 1.5 r
+    ma, mb = 1.5 * a, 1.5 * b
+    ratio = mb / ma
+    lo, hi = stats.t.interval(0.95, 7, loc=ratio.mean(), scale=stats.sem(ratio))
+    assert row["pairs"] == 8
+    assert row["ratio_mean"] == pytest.approx(ratio.mean(), rel=1e-12)
+    assert row["ratio_median"] == pytest.approx(np.median(ratio), rel=1e-12)
+    assert (row["ratio_lo"], row["ratio_hi"]) == pytest.approx((lo, hi), rel=1e-10)
+    assert row["p_paired_t"] == pytest.approx(stats.ttest_rel(mb, ma).pvalue, rel=1e-10)
+    assert row["p_wilcoxon"] == pytest.approx(stats.wilcoxon(mb, ma).pvalue, rel=1e-10)
+    assert 0 < row["p_paired_t"] < 1
+
+
+# ---- generated sentences -------------------------------------------------------------------------
+
+
+def test_plurals_and_ordinals():
+    assert [rr.plural(n, "seed") for n in (0, 1, 2)] == ["0 seeds", "1 seed", "2 seeds"]
+    assert rr.plural(1, "setting") == "1 setting"
+    words = "1st 2nd 3rd 4th 11th 12th 13th 21st 22nd 23rd 101st 111th 112th".split()
+    assert [rr.ordinal(int(w[:-2])) for w in words] == words
+
+
+def test_seed_text():
+    assert rp.seed_text([{"seeds": 1}]) == "1 seed each"
+    assert rp.seed_text([{"seeds": 5}, {"seeds": 5}]) == "5 seeds each"
+    assert rp.seed_text([{"seeds": 2}, {"seeds": 5}]) == "2-5 seeds"
+    assert rp.seed_text([{"pairs": 1}], "pairs", "") == "1 seed"
+
+
+def test_seed_caveat():
+    assert "no paired interval" in rp.seed_caveat([{"pairs": 1}])
+    assert rp.seed_caveat([{"pairs": 5}]).startswith("With 5 seeds the paired p-values")
+
+
+def test_profile_text_ordinals(monkeypatch):
+    for stride, words in ((1, "every training window"), (2, "every 2nd"), (3, "every 3rd")):
+        monkeypatch.setitem(rp.PROFILES, "x", Profile(9, 3, 2, "0", train_stride=stride))
+        assert words in rp.profile_text("x")
+    assert "at most 9 epochs" in rp.profile_text("x")
+
+
+def test_paper_profile_sentence_follows_the_runs(tmp_path):
+    fake_run(tmp_path, "pendulum", "lstm", "mse", 0, 0.1, 1.0)
+    text = lambda: rp.build(tmp_path, "cmd")  # noqa: E731
+    assert "**No paper-profile run is included**" in text()
+    assert "## The same ratios after paper-length training" not in text()
+    fake_run(tmp_path / "paper", "pendulum", "lstm", "mse", 0, 0.1, 1.0)
+    t = text()
+    assert "**No paper-profile run" not in t and "a paper-profile subset is under" in t
+    assert "## The same ratios after paper-length training" in t
+    # runs of the paper profile in this report itself
+    edit(tmp_path, "pendulum", "lstm", "mse", 0, lambda m: m.update(profile="paper"))
+    assert "The paper-profile runs here cover pendulum with 1 seed" in text()
+
+
+def test_sections_of_missing_runs_say_not_measured(tmp_path):
+    fake_run(tmp_path, "pendulum", "lstm", "mse", 0, 0.1, 1.0)
+    t = rp.build(tmp_path, "cmd")
+    assert "Not measured (no double-pendulum LSTM runs)." in t
+    assert "Not measured (the dropout / L2 runs are missing)." in t
+    assert "Not measured (no CIFAR-10 runs with both losses)." in t
+    assert "## Real DC motor/generator logs\n\nNot run." in t
+    assert "Verdict: not measured (0 of 0" in t

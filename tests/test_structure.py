@@ -1,0 +1,118 @@
+"""The import graph: arrows point one way (no cycle, function-level imports included), and each
+stage imports only the stages before it (DESIGN: data_gen -> recipe -> ... -> train -> sweep)."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SKIP = {".venv", ".venv-ci", "tests", "notebooks", "benchmarks", "scripts", "data", "results"}
+
+
+def project_modules() -> dict[str, Path]:
+    """Dotted module name -> file, for every project module outside tests and scripts."""
+    out = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT)
+        if rel.parts[0] in SKIP or rel.parts[0].startswith("."):
+            continue
+        parts = list(rel.with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+def imports_of(name: str, path: Path, modules: dict) -> set[str]:
+    """Project modules that `name` imports anywhere in its file (module or function level)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            # `from pkg import sub` imports the module pkg.sub; `from mod import name` imports mod
+            targets = [
+                f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names
+            ]
+        else:
+            continue
+        for target in targets:
+            while target and target not in modules:  # keras.ops -> not ours; data_gen.io -> ours
+                target = target.rpartition(".")[0]
+            if target and target != name:
+                found.add(target)
+    return found
+
+
+@pytest.fixture(scope="module")
+def graph():
+    modules = project_modules()
+    return {name: imports_of(name, path, modules) for name, path in modules.items()}
+
+
+def test_the_graph_sees_function_level_imports(graph):
+    # train imports `keras`, `losses`, `models` and `checkpoint` inside `fit`.
+    assert {"losses", "models", "checkpoint", "recipe", "report", "tasks"} <= graph["train"]
+    assert "report.tables" in graph["report.reproduction"]
+
+
+def find_cycle(graph) -> list | None:
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt) :] + [nxt]
+            if nxt not in state:
+                cycle = visit(nxt)
+                if cycle:
+                    return cycle
+        state[node] = "done"
+        stack.pop()
+        return None
+
+    for node in sorted(graph):
+        if node not in state:
+            cycle = visit(node)
+            if cycle:
+                return cycle
+    return None
+
+
+def test_no_import_cycle(graph):
+    assert find_cycle(graph) is None, " -> ".join(find_cycle(graph))
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def closure(graph, name) -> set:
+    seen, todo = set(), [name]
+    while todo:
+        for nxt in graph.get(todo.pop(), ()):
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return seen
+
+
+def test_each_stage_imports_only_earlier_stages(graph):
+    assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen"}
+    assert not {m for m in closure(graph, "data_gen") if not m.startswith("data_gen")}
+    for lower in ("losses", "models", "models.timeseries"):
+        assert not {m for m in closure(graph, lower) if not m.startswith("models")}, lower
+    report_side = closure(graph, "report")
+    assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
+    importers = {name for name, deps in graph.items() if "train" in deps}
+    assert importers <= {"sweep"}, importers
+    assert "sweep" not in {d for deps in graph.values() for d in deps}
