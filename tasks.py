@@ -33,6 +33,7 @@ class Task:
     outputs: list
     normalization: dict
     evaluate: Callable  # evaluate(model, folder) -> {split: metrics}; may write files into folder
+    series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
 
 
 def ensure_data(cfg: Config, progress: bool = True) -> dict:
@@ -95,7 +96,8 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
             if split != "train"
         }
 
-    return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), evaluate_all)
+    series = {"frames": frames, "system": system, "norm": norm}
+    return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), evaluate_all, series)
 
 
 def image_task(cfg: Config) -> Task:
