@@ -28,8 +28,18 @@ from data_gen.windows import WindowSpec
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
 MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "autoencoder")
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table order
-MODEL_ORDER = ("linear", "dense", "rnn", "cnn", "lstm")  # row order of our tables
-LABELS = {"dense": "Dense", "rnn": "RNN", "cnn": "1D-CNN", "lstm": "LSTM", "linear": "Linear"}
+# Classical peers, fitted beside the networks on every time-series system (peers.py).
+PEERS = ("arx", "narx")
+MODEL_ORDER = ("arx", "narx", "linear", "dense", "rnn", "cnn", "lstm")  # row order of our tables
+LABELS = {
+    "arx": "ARX",
+    "narx": "NARX (SysIdentPy)",
+    "dense": "Dense",
+    "rnn": "RNN",
+    "cnn": "1D-CNN",
+    "lstm": "LSTM",
+    "linear": "Linear",
+}
 # Image systems: the paper's CIFAR-10 autoencoder experiment (Table 6), with the 2-D LJB term.
 IMAGE_SYSTEMS = ("cifar10",)
 ALL_SYSTEMS = (*SYSTEMS, *IMAGE_SYSTEMS)
@@ -308,6 +318,12 @@ class Config:
     allow_unverified_pickle: bool = opt(
         False, "cifar10: unpickle batches that do not match the official checksums"
     )
+    peers: bool = opt(
+        True,
+        "time series: do not fit the classical peers (least-squares ARX, SysIdentPy NARX) "
+        "beside the networks",
+        flag="--no-peers",
+    )
     report: bool = opt(True, "skip writing tables and plots", flag="--no-report")
     quiet: bool = opt(False, "no per-epoch progress output")
     argv: tuple = field(default=(), compare=False)
@@ -440,6 +456,12 @@ def loss_variant(cfg: Config, loss: str) -> str:
     if cfg.estimator != "pooled":
         name += f"-{cfg.estimator}"
     return name
+
+
+def peer_dir(cfg: Config, peer: str) -> Path:
+    """A peer's run folder: it depends on the window formulation, not on network options."""
+    plain = dataclasses.replace(cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0)
+    return run_dir(plain, peer, "mse", 0)
 
 
 def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:

@@ -33,11 +33,13 @@ import report  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
 from recipe import (  # noqa: E402
+    PEERS,
     Config,
     UsageError,
     loss_variant,
     model_variant,
     parse_args,
+    peer_dir,
     recipe_conflict,
     run_dir,
 )
@@ -60,6 +62,8 @@ def run(cfg: Config) -> list:
             flush=True,
         )
         results.append(train_one(cfg, model, loss, seed, task))
+    if cfg.peers and not cfg.image:
+        results += run_peers(cfg, task)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system]):
             print(f"wrote  {path}")
@@ -90,11 +94,11 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, task: Tas
 
 
 def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, final: Path) -> dict:
-    if (final / "metrics.json").is_file():
-        metrics = json.loads((final / "metrics.json").read_text())
-        if metrics.get("status") == "ok":
-            print(f"skip   {final} (finished)", flush=True)
-            return metrics
+    done = _finished(final)
+    if done:
+        print(f"skip   {final} (finished)", flush=True)
+        return done
+    if final.exists():
         shutil.rmtree(final)  # a failed run is retried
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
@@ -136,6 +140,103 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
     if metrics["status"] == "ok":
         _summary(final, metrics)
     return metrics
+
+
+def run_peers(cfg: Config, task: Task) -> list:
+    """The system's classical peers (`recipe.PEERS`), fitted and evaluated like a network.
+
+    Their orders are chosen on the validation windows only (`peers.fit_best`); their metrics come
+    from the same `task.evaluate` as a network's. A peer is deterministic and takes seconds: a
+    finished one made with the same profile settings is kept, any other is fitted again.
+    """
+    import peers
+
+    system, settings = task.series["system"], asdict(cfg.profile_settings)
+    layout = peers.Layout(
+        cfg.lb,
+        cfg.lf,
+        len(system.outputs),
+        len(system.inputs),
+        tuple(o in system.relative for o in system.outputs),
+    )
+    episodes, results = None, []
+    for name in PEERS:
+        final = peer_dir(cfg, name)
+        done = _finished(final)
+        if done and _stored(final).get("profile_settings") == settings:
+            print(f"skip   {final} (finished)", flush=True)
+            results.append(done)
+            continue
+        print(f"[peer] {cfg.system} {name}", flush=True)
+        if episodes is None:
+            episodes = peers.training_series(
+                task.series["frames"], "train", system, task.series["norm"]
+            )
+        start = time.perf_counter()
+        peer, tried = peers.fit_best(name, episodes, layout, task.xv, task.yv)
+        seconds = time.perf_counter() - start
+        partial = final.with_name(final.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        argv = [a for a in cfg.argv if a != "--no-peers"]
+        config = {
+            "system": cfg.system,
+            "model": name,
+            "peer": True,
+            "chosen": peer.settings,
+            "selection": tried,
+            "selected_on": "validation windows: normalized RMSE over the horizon, output mean",
+            "terms": peers.describe(peer, system.outputs, system.inputs),
+            "lb": cfg.lb,
+            "lf": cfg.lf,
+            "future_inputs": cfg.future_inputs,
+            "profile": cfg.profile,
+            "profile_settings": settings,
+            "data_dir": cfg.data_dir,
+            "out": cfg.out,
+            "command": "python train.py " + " ".join(argv),
+        }
+        write_json(config, partial / "config.json")
+        write_json(task.normalization, partial / "normalization.json")
+        metrics = {
+            "system": cfg.system,
+            "model": name,
+            "loss": "mse",
+            "seed": 0,
+            "model_variant": final.parent.parent.name,
+            "loss_variant": "mse",
+            "ljb_weight": 0.0,
+            "profile": cfg.profile,
+            "outputs": task.outputs,
+            "train_seconds": round(seconds, 2),
+            "epochs_run": 0,
+            "resumed": False,
+            "status": "ok",
+            "best_epoch": None,
+            "n_params": peer.count_params(),
+            "splits": task.evaluate(peer, partial),
+        }
+        write_json(metrics, partial / "metrics.json")
+        _publish(partial, final)
+        _summary(final, metrics)
+        results.append(metrics)
+    return results
+
+
+def _finished(folder: Path) -> dict | None:
+    path = folder / "metrics.json"
+    if path.is_file():
+        metrics = json.loads(path.read_text())
+        if metrics.get("status") == "ok":
+            return metrics
+    return None
+
+
+def _stored(folder: Path) -> dict:
+    try:
+        return json.loads((folder / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
 
 
 def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, folder: Path):

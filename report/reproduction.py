@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from data_gen.io import atomic_write_text
-from recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PROFILES
+from recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PEERS, PROFILES
 from report.runs import (
     default_ljb_variant,
     finished,
@@ -511,47 +511,125 @@ def _relative(row, base) -> str:
     )
 
 
+def group_mean(ms, split, key, sub=None) -> float:
+    """Mean over runs of the channel-mean metric (nan when a run lacks it)."""
+    vals = []
+    for m in ms:
+        v = m["splits"].get(split, {}).get(key)
+        v = v.get(sub) if sub and v is not None else v
+        if v is None:
+            return float("nan")
+        vals.append(np.mean(v))
+    return float(np.mean(vals))
+
+
+def groups_of(runs) -> dict:
+    """Finished runs by key (model variant, loss variant), seeds together."""
+    groups = {}
+    for m in runs:
+        groups.setdefault(m["key"], []).append(m)
+    return groups
+
+
+def best_peer(groups: dict):
+    """The peer with the lowest validation RMSE (channel mean), or None."""
+    peers = [k for k in groups if k.model in PEERS]
+    return min(peers, key=lambda k: group_mean(groups[k], "val", "rmse")) if peers else None
+
+
 def dc_generator_section(res: Results) -> list[str]:
     lines = ["## Real DC motor/generator logs", ""]
     ok = res.ok("dc_generator")
     if not ok:
         return lines + ["Not run.", ""]
-    groups = {}
-    for m in ok:
-        groups.setdefault(m["key"], []).append(m)
-
-    def mean(ms, split, key, sub=None):
-        vals = []
-        for m in ms:
-            v = m["splits"][split][key]
-            v = v.get(sub) if sub else v
-            if v is None:
-                return float("nan")
-            vals.append(np.mean(v))
-        return float(np.mean(vals))
-
-    best = min(groups, key=lambda k: mean(groups[k], "val", "rmse"))
+    groups = groups_of(ok)
+    nets = [k for k in groups if k.model not in PEERS]
+    best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse")) if nets else None
+    peer = best_peer(groups)
+    picks = [f"network **{row_label(best)}** ({plural(len(groups[best]), 'seed')})"] if best else []
+    picks += [f"peer **{row_label(peer)}**"] if peer else []
     lines += [
-        f"Best by validation RMSE: **{row_label(best)}** ({plural(len(groups[best]), 'seed')}). "
-        "RRSE on the peers' validation half (test_interp):",
+        f"Best by validation RMSE: {' and '.join(picks)}. RRSE on the peers' validation half "
+        "(test_interp):",
         "",
         "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE |",
         "|---|---|---|---|---|---|",
     ]
-    for key in sorted(groups, key=lambda k: (k.model_variant, k.loss_variant)):
+    order = sorted(groups, key=lambda k: (model_rank(k), k.model_variant, k.loss_variant))
+    for key in order:
         ms = groups[key]
         lines.append(
-            f"| {row_label(key)}{' (best)' if key == best else ''} | {len(ms)} | "
-            f"{fmt(mean(ms, 'val', 'rmse'))} | {fmt(mean(ms, 'test_interp', 'rrse_1step'))} | "
-            f"{fmt(mean(ms, 'test_interp', 'rrse_lf'))} | "
-            f"{fmt(mean(ms, 'test_interp', 'free_run', 'rrse'))} |"
+            f"| {row_label(key)}{' (best)' if key in (best, peer) else ''} | {len(ms)} | "
+            f"{fmt(group_mean(ms, 'val', 'rmse'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'rrse_1step'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'rrse_lf'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'free_run', 'rrse'))} |"
         )
-    return lines + [
+    lines += [
         "",
-        "The 10-step RRSE is the 10th output of a direct 10-step model. Classical peers (a "
-        "least-squares ARX, SysIdentPy's polynomial NARX) are not measured in this report yet.",
-        "",
+        "The networks' 10-step RRSE is the 10th output of a direct 10-step model; the peers' "
+        "iterates their one-step model over the same windows with the known input. "
+        + (PEER_TEXT if peer else "No classical peer was fitted here (`--no-peers`)."),
     ]
+    if best and peer:
+        a, b = (group_mean(groups[k], "test_interp", "free_run", "rrse") for k in (best, peer))
+        lines.append(
+            f"Free-run RRSE, best network / best peer: {fmt(a)} / {fmt(b)} = {a / b:.2f}: the "
+            + ("network is better." if a < b else "peer is better.")
+        )
+    return lines + [""]
+
+
+PEER_TEXT = (
+    "Peers: a least-squares ARX and SysIdentPy's polynomial NARX (FROLS, BIC), one model per "
+    "output, orders chosen on the validation windows only (`peers.py`), evaluated by the same "
+    "code as the networks."
+)
+
+
+def peer_section(res: Results) -> list[str]:
+    """Every network's RMSE relative to the best classical peer of its system."""
+    lines = [
+        "## How far from the classical peers",
+        "",
+        "RMSE / RMSE of the best peer (ARX or NARX, the one with the lower validation RMSE), per "
+        "output and then averaged over the outputs; RMSE is the mean over seeds of the "
+        "look-forward RMSE, as in the tables. Below 1: the network is better than the peer. "
+        + PEER_TEXT,
+        "",
+        "| system | best peer | model | loss | seeds | interp RMSE / peer | extrap RMSE / peer |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    n = 0
+    for s in (*res.simulated, "dc_generator"):
+        groups = groups_of([m for m in res.ok(s) if m["key"].plain])
+        peer = best_peer(groups)
+        if peer is None:
+            continue
+        ljb = default_ljb_variant(s)
+        nets = [k for k in groups if k.model not in PEERS and k.loss_variant in ("mse", ljb)]
+        for key in sorted(nets, key=lambda k: (k.loss != "mse", model_rank(k))):
+            cells = [_peer_ratio(groups[key], groups[peer], split) for split in SPLITS_TEST]
+            loss = "MSE" if key.loss == "mse" else "MSE+LJB"
+            lines.append(
+                f"| {s} | {row_label(peer)} | {model_label(key)} | {loss} | "
+                f"{len(groups[key])} | " + " | ".join(cells) + " |"
+            )
+            n += 1
+    if not n:
+        return lines[:2] + ["No peer runs yet.", ""]
+    return lines + [""]
+
+
+SPLITS_TEST = ("test_interp", "test_extrap")
+
+
+def _peer_ratio(ms, peer_ms, split) -> str:
+    if any(split not in m["splits"] for m in (*ms, *peer_ms)):
+        return "–"
+    net = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
+    peer = np.mean([m["splits"][split]["rmse"] for m in peer_ms], axis=0)
+    return f"{float(np.mean(net / peer)):.2f}"
 
 
 def stalled_section(res: Results) -> list[str]:
@@ -649,6 +727,7 @@ def build(out: Path, command: str) -> str:
     for claim in CLAIMS:
         lines += claim(res).lines()
     lines += weight_section(res)
+    lines += peer_section(res)
     lines += dc_generator_section(res)
     lines += stalled_section(res)
     lines += longer_training_section(res.out)

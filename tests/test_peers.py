@@ -1,0 +1,110 @@
+"""Classical peers: ARX recovers a simulated ARX system, SysIdentPy's NARX finds a planted term,
+the window prediction is a plain recursion, and peers go through the networks' metric code."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import peers
+import train
+from data_gen.system import System
+from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
+from tests.test_train import smoke_args
+
+
+def simulate_arx(n, rng, a=(0.5, -0.2), b=(0.8, 0.3), c=0.05, cross=0.0):
+    u = rng.uniform(-1, 1, n)
+    y = np.zeros(n)
+    for k in range(2, n):
+        y[k] = a[0] * y[k - 1] + a[1] * y[k - 2] + b[0] * u[k - 1] + b[1] * u[k - 2] + c
+        y[k] += cross * y[k - 1] * u[k - 1]
+    return y, u
+
+
+LAYOUT = peers.Layout(lb=10, lf=10, n_out=1, n_u=1, relative=(False,))
+
+
+def test_arx_recovers_the_coefficients_of_an_arx_system():
+    rng = np.random.default_rng(0)
+    episodes = [(y[:, None], u[:, None]) for y, u in (simulate_arx(400, rng) for _ in range(3))]
+    peer = peers.fit_arx(episodes, LAYOUT, lag=2)
+    coef = dict(zip(peer.codes[0][:, 0].tolist(), peer.theta[0], strict=True))
+    expected = {0: 0.05, 1001: 0.5, 1002: -0.2, 2001: 0.8, 2002: 0.3}
+    assert coef == pytest.approx(expected, abs=1e-9)
+
+
+def test_narx_finds_the_planted_polynomial_term():
+    rng = np.random.default_rng(1)
+    y, u = simulate_arx(3000, rng, cross=0.1)
+    peer = peers.fit_narx([(y[:, None], u[:, None])], LAYOUT, lag=2, degree=2)
+    terms = {
+        tuple(sorted(row)): t for row, t in zip(peer.codes[0].tolist(), peer.theta[0], strict=True)
+    }
+    assert terms[(1001, 2001)] == pytest.approx(0.1, abs=1e-6)  # y(k-1) * u(k-1)
+    assert terms[(0, 2001)] == pytest.approx(0.8, abs=1e-6) and len(terms) == 6
+
+
+def test_window_prediction_is_the_recursion_with_the_known_future_input():
+    rng = np.random.default_rng(2)
+    y, u = simulate_arx(300, rng)
+    peer = peers.fit_arx([(y[:, None], u[:, None])], LAYOUT, lag=2)
+    t = 150  # the window's last observed sample
+    spec = WindowSpec(10, 10, True)
+    norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))
+    x = model_inputs(y[None, t - 9 : t + 1, None], u[None, t - 9 : t + 1, None],
+                     u[None, t : t + 10, None], norm, spec)  # fmt: skip
+    by_hand = list(y[: t + 1])
+    for k in range(t + 1, t + 11):
+        by_hand.append(0.5 * by_hand[k - 1] - 0.2 * by_hand[k - 2] + 0.8 * u[k - 1]
+                       + 0.3 * u[k - 2] + 0.05)  # fmt: skip
+    np.testing.assert_allclose(peer(x)[0, :, 0], by_hand[t + 1 :], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(by_hand[t + 1 :], y[t + 1 : t + 11], atol=1e-9)  # exact system
+
+
+def test_drifting_outputs_are_modelled_by_their_increments():
+    """An integrator y(k) = y(k-1) + 0.1 u(k-1) far from 0: windows see y relative to y_t."""
+    rng = np.random.default_rng(3)
+    u = rng.uniform(-1, 1, 2000)
+    y = 1000.0 + np.concatenate([[0.0], np.cumsum(0.1 * u[:-1])])
+    df = pd.DataFrame({"t": np.arange(2000.0), "u": u, "y": y})
+    system = System("int", ("t", "u", "y"), ("u",), ("y",), 1.0, None, None, relative=("y",))
+    spec = WindowSpec(10, 10, True)
+    w = make_windows(df, ("u",), ("y",), 1.0, spec, relative=("y",))
+    norm = Normalizer.fit(w.y_next, u[:, None])
+    episodes = peers.training_series({"train": df}, "train", system, norm)
+    layout = peers.Layout(10, 10, 1, 1, (True,))
+    peer = peers.fit_arx(episodes, layout, lag=1)
+    x, y_norm = arrays(w, norm, spec)
+    np.testing.assert_allclose(peer(x), y_norm, atol=1e-4)
+
+
+@pytest.fixture(scope="module")
+def peer_run(tmp_path_factory):
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    root = tmp_path_factory.mktemp("peers")
+    data = generate_dataset("pendulum", root / "data", 0, SIZES)
+    args = [a for a in smoke_args(data, root / "out", "--model", "dense", "--loss", "mse")
+            if a != "--no-peers"]  # fmt: skip
+    assert train.main([*args, "--no-report"]) == 0
+    return root / "out" / "runs" / "pendulum", args
+
+
+def test_peers_are_runs_with_the_networks_metrics(peer_run, capsys):
+    runs, args = peer_run
+    net = json.loads((runs / "dense/mse/seed0/metrics.json").read_text())
+    for name in ("arx", "narx"):
+        m = json.loads((runs / name / "mse/seed0/metrics.json").read_text())
+        cfg = json.loads((runs / name / "mse/seed0/config.json").read_text())
+        assert m["status"] == "ok" and m["model"] == name and m["n_params"] > 0
+        for split in ("val", "test_interp", "test_extrap"):
+            assert set(m["splits"][split]) == set(net["splits"][split])  # one metric code
+            assert m["splits"][split]["n_windows"] == net["splits"][split]["n_windows"]
+        chosen = min(cfg["selection"], key=lambda r: r["val_rmse_norm"])
+        assert {k: chosen[k] for k in cfg["chosen"]} == cfg["chosen"]  # picked on validation
+    capsys.readouterr()
+    assert train.main([*args, "--no-report"]) == 0  # again: the peers are kept, not refitted
+    assert "skip   " + str(runs / "narx/mse/seed0") in capsys.readouterr().out
