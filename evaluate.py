@@ -24,7 +24,7 @@ import numpy as np
 
 import diagnostics
 import losses
-from data_gen.windows import arrays, free_run
+from data_gen.windows import arrays, free_run, segments
 
 ACF_LAGS = 40
 LB_LAGS = 5
@@ -53,14 +53,36 @@ def evaluate_split(
     max_windows=None,
     batch_size=2048,
 ):
-    """Metrics dict for one split (see the module docstring)."""
-    if max_windows is not None and len(w.start) > max_windows:
-        keep = slice(0, max_windows)
-        w = type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
-    x, y_norm = arrays(w, norm, spec)
+    """Metrics dict for one split (see the module docstring): a model's window predictions and
+    its free run, through `window_metrics` and `free_run_scores` (the same for every model)."""
+    w = first_windows(w, max_windows)
+    x, _ = arrays(w, norm, spec)
     pred_norm = model.predict(x, batch_size=batch_size, verbose=0)
+    out = window_metrics(w, pred_norm, norm, lags)
+    segment = free_run_segment(df, spec, inputs, outputs, relative, free_run_steps)
+    if segment is None:
+        out["free_run"] = {"steps": 0}
+    else:
+        _, y, u, rel, steps = segment
+        predict = lambda x: model(x, training=False)  # noqa: E731
+        sim = free_run(predict, y[: spec.lb], u, norm, spec, rel, steps)
+        out["free_run"] = free_run_scores(sim, y[spec.lb :])
+    return out
+
+
+def first_windows(w, max_windows=None):
+    """The first `max_windows` windows (all when None)."""
+    if max_windows is None or len(w.start) <= max_windows:
+        return w
+    keep = slice(0, max_windows)
+    return type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
+
+
+def window_metrics(w, pred_norm, norm, lags) -> dict:
+    """Every window metric of the module docstring from normalized predictions `(N, lf, C)`."""
+    y_norm = ((w.y_next - norm.y_mean) / norm.y_std).astype(np.float32)  # as `arrays` gives it
     truth = w.y_next
-    pred = pred_norm * norm.y_std + norm.y_mean
+    pred = np.asarray(pred_norm, dtype=float) * norm.y_std + norm.y_mean
     err = truth - pred  # (N, lf, C), physical units
     per_step = np.sqrt(np.mean(err**2, axis=0))  # (lf, C)
     out = {
@@ -86,42 +108,44 @@ def evaluate_split(
         onestep["band"].append(float(band[1]))
         onestep["lb_q"].append(round(q, 6))
         onestep["lb_pvalue"].append(float(p))
-    if inputs:
+    if w.u_hist.shape[-1]:
         u_now = w.u_hist[:, -1, 0]
         onestep["ccf_u"] = [
             _list(diagnostics.ccf(e1[:, c], u_now, nlags)[0]) for c in range(e1.shape[1])
         ]
     out["onestep"] = onestep
-    out["free_run"] = _free_run_metrics(
-        model, df, norm, spec, inputs, outputs, relative, free_run_steps
-    )
     return out
 
 
-def _free_run_metrics(model, df, norm, spec, inputs, outputs, relative, steps):
-    """Simulate from the first lb samples of the split's first episode."""
-    from data_gen.windows import segments
+def free_run_segment(df, spec, inputs, outputs, relative, steps):
+    """The free-run segment of a split: its longest episode, from its first sample.
 
+    Returns `(first row, y (lb + steps, C), u (lb + steps, U), relative mask, steps)`, or None
+    when the episode is shorter than lb + lf.
+    """
     dt = float(df["t"].iloc[1] - df["t"].iloc[0])
     a, b = max(segments(df["t"].to_numpy(), dt), key=lambda s: s[1] - s[0])
     steps = int(min(steps, b - a - spec.lb))
     if steps < spec.lf:
-        return {"steps": 0}
+        return None
     y = df[list(outputs)].to_numpy(dtype=float)[a : a + spec.lb + steps]
     u = (
         df[list(inputs)].to_numpy(dtype=float)[a : a + spec.lb + steps]
         if inputs
         else np.zeros((spec.lb + steps, 0))
     )
-    rel = np.array([c in relative for c in outputs])
-    sim = free_run(lambda x: model(x, training=False), y[: spec.lb], u, norm, spec, rel, steps)
-    err = y[spec.lb :] - sim
+    return a, y, u, np.array([c in relative for c in outputs]), steps
+
+
+def free_run_scores(sim, truth) -> dict:
+    """RMSE and RRSE of a simulated segment `(steps, C)` against the measured one."""
+    err = truth - sim
     finite = bool(np.all(np.isfinite(sim)))
     return {
-        "steps": steps,
+        "steps": int(len(truth)),
         "finite": finite,
         "rmse": _list(np.sqrt(np.mean(err**2, axis=0))) if finite else None,
-        "rrse": _list(_rrse(err, y[spec.lb :])) if finite else None,
+        "rrse": _list(_rrse(err, truth)) if finite else None,
     }
 
 

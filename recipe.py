@@ -28,10 +28,16 @@ from data_gen.windows import WindowSpec
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
 MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "autoencoder")
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table order
-# Classical peers, fitted beside the networks on every time-series system (peers.py).
+# Classical peers, fitted beside the networks on every time-series system (peers.py), and the
+# oracle rows of the simulated systems (oracle.py). References are not trained: their folders
+# carry the loss "mse" (the peers' least-squares fit) or "none" (the oracle).
 PEERS = ("arx", "narx")
-MODEL_ORDER = ("arx", "narx", "linear", "dense", "rnn", "cnn", "lstm")  # row order of our tables
+ORACLES = ("oracle_true", "oracle_est")
+REFERENCES = (*ORACLES, *PEERS)
+MODEL_ORDER = ("oracle_true", "oracle_est", "arx", "narx", "linear", "dense", "rnn", "cnn", "lstm")
 LABELS = {
+    "oracle_true": "Oracle (true state)",
+    "oracle_est": "Oracle (estimated state)",
     "arx": "ARX",
     "narx": "NARX (SysIdentPy)",
     "dense": "Dense",
@@ -318,11 +324,11 @@ class Config:
     allow_unverified_pickle: bool = opt(
         False, "cifar10: unpickle batches that do not match the official checksums"
     )
-    peers: bool = opt(
+    references: bool = opt(
         True,
-        "time series: do not fit the classical peers (least-squares ARX, SysIdentPy NARX) "
-        "beside the networks",
-        flag="--no-peers",
+        "time series: do not fit the classical peers (least-squares ARX, SysIdentPy NARX) nor "
+        "run the oracle (simulated systems) beside the networks",
+        flag="--no-references",
     )
     report: bool = opt(True, "skip writing tables and plots", flag="--no-report")
     quiet: bool = opt(False, "no per-epoch progress output")
@@ -445,9 +451,9 @@ def model_variant(cfg: Config, model: str) -> str:
 
 
 def loss_variant(cfg: Config, loss: str) -> str:
-    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001'."""
-    if loss == "mse":
-        return "mse"
+    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001' ('none': an oracle)."""
+    if loss in ("mse", "none"):
+        return loss
     name = f"{loss}-w{cfg.weight:g}"
     if cfg.image:
         return name + (f"-K{cfg.spatial_lag}" if cfg.spatial_lag != 2 else "")
@@ -458,10 +464,11 @@ def loss_variant(cfg: Config, loss: str) -> str:
     return name
 
 
-def peer_dir(cfg: Config, peer: str) -> Path:
-    """A peer's run folder: it depends on the window formulation, not on network options."""
+def reference_dir(cfg: Config, name: str) -> Path:
+    """A peer's or an oracle's run folder: it depends on the window formulation, not on the
+    networks' options."""
     plain = dataclasses.replace(cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0)
-    return run_dir(plain, peer, "mse", 0)
+    return run_dir(plain, name, "none" if name in ORACLES else "mse", 0)
 
 
 def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
@@ -483,17 +490,17 @@ class RunKey:
     loss_variant: str
     model: str  # the family, e.g. "lstm"
     options: tuple  # model options, e.g. ("do0.1", "rd0.25"), ("noise0.1",), ("pastinputs",)
-    loss: str  # one of LOSS_NAMES
+    loss: str  # one of LOSS_NAMES, or "none" (an oracle)
     weight: float  # lambda; 0 for MSE
     loss_options: tuple  # e.g. ("L3",), ("window",), ("K3",)
 
     @classmethod
     def parse(cls, model_variant: str, loss_variant: str) -> RunKey:
         model, *options = _tokens(model_variant)
-        if not re.fullmatch(r"[a-z]+", model):
+        if not re.fullmatch(r"[a-z][a-z_]*", model):
             raise ValueError(f"not a model variant: {model_variant!r}")
-        if loss_variant == "mse":
-            return cls(model_variant, loss_variant, model, tuple(options), "mse", 0.0, ())
+        if loss_variant in ("mse", "none"):
+            return cls(model_variant, loss_variant, model, tuple(options), loss_variant, 0.0, ())
         m = re.fullmatch(r"(.+?)-w(" + _NUM + r")((?:-[A-Za-z0-9]+)*)", loss_variant)
         if not m or m.group(1) not in LOSS_NAMES:
             raise ValueError(f"not a loss variant: {loss_variant!r}")
@@ -507,6 +514,11 @@ class RunKey:
             float(m.group(2)),
             loss_options,
         )
+
+    @property
+    def network(self) -> bool:
+        """A trained network (not a peer, not an oracle)."""
+        return self.model not in REFERENCES
 
     @property
     def plain(self) -> bool:

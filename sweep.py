@@ -10,14 +10,14 @@ and seeds, on a local process pool or on Ray, in the usual run layout, ending wi
 takes the autoencoder (its only model, and what `all` means for it). `--noise` (the denoising
 variant) applies to cifar10 runs only, `--regularizers` to time-series runs only.
 
-The classical peers (least-squares ARX, SysIdentPy NARX) are fitted once per system, in the
-driver, after the runs. Finished runs are skipped, a failed run is retried once, and killing the
-sweep loses only the runs in flight (they resume from their last epoch next time). With
-`--executor ray` and no `--address` a local Ray instance is started, so the same command works on
-a laptop and on a cluster; every node must see the repository and the driver's working folder at
-the same paths (a shared filesystem): each run changes to that folder, so relative `--out` and
-`--data-root` mean there what they mean to the user, and config.json records the paths as the
-user gave them. Each run asks Ray for one CPU, and one GPU where the cluster has GPUs.
+The classical peers (least-squares ARX, SysIdentPy NARX) and the oracle rows are made once per
+system, in the driver, after the runs. Finished runs are skipped, a failed run is retried once,
+and killing the sweep loses only the runs in flight (they resume from their last epoch next time).
+With `--executor ray` and no `--address` a local Ray instance is started, so the same command
+works on a laptop and on a cluster; every node must see the repository and the driver's working
+folder at the same paths (a shared filesystem): each run changes to that folder, so relative
+`--out` and `--data-root` mean there what they mean to the user, and config.json records the
+paths as the user gave them. Each run asks Ray for one CPU, and one GPU where the cluster has GPUs.
 """
 
 from __future__ import annotations
@@ -146,7 +146,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 a.out,
                 "--quiet",
                 "--no-report",
-                "--no-peers",
+                "--no-references",
                 *REGULARIZERS[reg],
                 *a.train_args.split(),
             ]
@@ -257,15 +257,15 @@ def run_ray(todo, address, progress):
         ray.shutdown()
 
 
-def run_peers(runs):
-    """The classical peers, once per system and window formulation, in this process."""
+def run_references(runs):
+    """The peers and the oracle, once per system and window formulation, in this process."""
     first = {}
     for argv in runs:
         cfg = recipe.parse_args(argv)
         if not cfg.image:
-            first.setdefault(recipe.peer_dir(cfg, "arx").parent.parent, cfg)
+            first.setdefault(recipe.reference_dir(cfg, "arx").parent.parent, cfg)
     for cfg in first.values():
-        train.run_peers(cfg, tasks.make_task(cfg))
+        train.run_references(cfg, tasks.make_task(cfg))
 
 
 def sweep(a) -> dict:
@@ -315,7 +315,7 @@ def sweep(a) -> dict:
         results = []
     bar.close()
     summary["seconds"] = round(sum(r["seconds"] for r in results), 1)
-    run_peers(runs)
+    run_references(runs)
     print(
         f"sweep: done {summary['done']}, skipped {summary['skipped']}, failed {summary['failed']}",
         flush=True,

@@ -96,7 +96,7 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
             if split != "train"
         }
 
-    series = {"frames": frames, "system": system, "norm": norm}
+    series = {"frames": frames, "system": system, "norm": norm, "windows": windows, "cfg": cfg}
     return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), evaluate_all, series)
 
 

@@ -33,14 +33,15 @@ import report  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
 from recipe import (  # noqa: E402
+    ORACLES,
     PEERS,
     Config,
     UsageError,
     loss_variant,
     model_variant,
     parse_args,
-    peer_dir,
     recipe_conflict,
+    reference_dir,
     run_dir,
 )
 from tasks import Task, make_task  # noqa: E402
@@ -62,8 +63,8 @@ def run(cfg: Config) -> list:
             flush=True,
         )
         results.append(train_one(cfg, model, loss, seed, task))
-    if cfg.peers and not cfg.image:
-        results += run_peers(cfg, task)
+    if cfg.references and not cfg.image:
+        results += run_references(cfg, task)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system]):
             print(f"wrote  {path}")
@@ -142,16 +143,16 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
     return metrics
 
 
-def run_peers(cfg: Config, task: Task) -> list:
-    """The system's classical peers (`recipe.PEERS`), fitted and evaluated like a network.
-
-    Their orders are chosen on the validation windows only (`peers.fit_best`); their metrics come
-    from the same `task.evaluate` as a network's. A peer is deterministic and takes seconds: a
-    finished one made with the same profile settings is kept, any other is fitted again.
-    """
+def run_references(cfg: Config, task: Task) -> list:
+    """The rows every network is measured against, on the same windows and by the same metric
+    code: the classical peers (`recipe.PEERS`, orders chosen on the validation windows only) and,
+    for simulated systems, the oracle (`recipe.ORACLES`). Both are deterministic and take seconds
+    to minutes: a finished one made with the same profile settings is kept, any other is made
+    again."""
+    import oracle
     import peers
 
-    system, settings = task.series["system"], asdict(cfg.profile_settings)
+    system = task.series["system"]
     layout = peers.Layout(
         cfg.lb,
         cfg.lf,
@@ -159,68 +160,93 @@ def run_peers(cfg: Config, task: Task) -> list:
         len(system.inputs),
         tuple(o in system.relative for o in system.outputs),
     )
-    episodes, results = None, []
-    for name in PEERS:
-        final = peer_dir(cfg, name)
-        done = _finished(final)
-        if done and _stored(final).get("profile_settings") == settings:
-            print(f"skip   {final} (finished)", flush=True)
-            results.append(done)
-            continue
-        print(f"[peer] {cfg.system} {name}", flush=True)
-        if episodes is None:
-            episodes = peers.training_series(
-                task.series["frames"], "train", system, task.series["norm"]
+    episodes, results = [], []
+
+    def fit_peer(name):
+        if not episodes:
+            episodes.extend(
+                peers.training_series(task.series["frames"], "train", system, task.series["norm"])
             )
-        start = time.perf_counter()
         peer, tried = peers.fit_best(name, episodes, layout, task.xv, task.yv)
-        seconds = time.perf_counter() - start
-        partial = final.with_name(final.name + ".partial")
-        shutil.rmtree(partial, ignore_errors=True)
-        partial.mkdir(parents=True)
-        argv = [a for a in cfg.argv if a != "--no-peers"]
-        config = {
-            "system": cfg.system,
-            "model": name,
-            "peer": True,
+        about = {
             "chosen": peer.settings,
             "selection": tried,
             "selected_on": "validation windows: normalized RMSE over the horizon, output mean",
             "terms": peers.describe(peer, system.outputs, system.inputs),
-            "lb": cfg.lb,
-            "lf": cfg.lf,
-            "future_inputs": cfg.future_inputs,
-            "profile": cfg.profile,
-            "profile_settings": settings,
-            "data_dir": cfg.data_dir,
-            "out": cfg.out,
-            "command": "python train.py " + " ".join(argv),
         }
-        write_json(config, partial / "config.json")
-        write_json(task.normalization, partial / "normalization.json")
-        metrics = {
-            "system": cfg.system,
-            "model": name,
-            "loss": "mse",
-            "seed": 0,
-            "model_variant": final.parent.parent.name,
-            "loss_variant": "mse",
-            "ljb_weight": 0.0,
-            "profile": cfg.profile,
-            "outputs": task.outputs,
-            "train_seconds": round(seconds, 2),
-            "epochs_run": 0,
-            "resumed": False,
-            "status": "ok",
-            "best_epoch": None,
-            "n_params": peer.count_params(),
-            "splits": task.evaluate(peer, partial),
-        }
-        write_json(metrics, partial / "metrics.json")
-        _publish(partial, final)
-        _summary(final, metrics)
-        results.append(metrics)
+        return about, peer.count_params(), lambda folder: task.evaluate(peer, folder)
+
+    def run_oracle(name):
+        kind = oracle.ORACLES[name]
+        how = (
+            "true states re-simulated from the dataset's seed (hidden states included)"
+            if kind == "true"
+            else system.oracle.estimate_how
+        )
+        return {"oracle": kind, "state": how}, 0, lambda folder: oracle.evaluate_all(kind, task)
+
+    jobs = [(name, fit_peer) for name in PEERS]
+    if system.oracle is not None:
+        jobs += [(name, run_oracle) for name in ORACLES]
+    for name, make in jobs:
+        results.append(_reference(cfg, task, name, make))
     return results
+
+
+def _reference(cfg: Config, task: Task, name: str, make) -> dict:
+    """Make (or keep) one reference run: `make(name) -> (about, n_params, evaluate(folder))`."""
+    final = reference_dir(cfg, name)
+    settings = asdict(cfg.profile_settings)
+    done = _finished(final)
+    if done and _stored(final).get("profile_settings") == settings:
+        print(f"skip   {final} (finished)", flush=True)
+        return done
+    print(f"[ref]  {cfg.system} {name}", flush=True)
+    partial = final.with_name(final.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    start = time.perf_counter()
+    about, n_params, evaluate = make(name)
+    splits = evaluate(partial)
+    argv = [a for a in cfg.argv if a != "--no-references"]
+    config = {
+        "system": cfg.system,
+        "model": name,
+        "reference": True,
+        **about,
+        "lb": cfg.lb,
+        "lf": cfg.lf,
+        "future_inputs": cfg.future_inputs,
+        "profile": cfg.profile,
+        "profile_settings": settings,
+        "data_dir": cfg.data_dir,
+        "out": cfg.out,
+        "command": "python train.py " + " ".join(argv),
+    }
+    metrics = {
+        "system": cfg.system,
+        "model": name,
+        "loss": final.parent.name,
+        "seed": 0,
+        "model_variant": final.parent.parent.name,
+        "loss_variant": final.parent.name,
+        "ljb_weight": 0.0,
+        "profile": cfg.profile,
+        "outputs": task.outputs,
+        "train_seconds": round(time.perf_counter() - start, 2),
+        "epochs_run": 0,
+        "resumed": False,
+        "status": "ok",
+        "best_epoch": None,
+        "n_params": n_params,
+        "splits": splits,
+    }
+    write_json(config, partial / "config.json")
+    write_json(task.normalization, partial / "normalization.json")
+    write_json(metrics, partial / "metrics.json")
+    _publish(partial, final)
+    _summary(final, metrics)
+    return metrics
 
 
 def _finished(folder: Path) -> dict | None:

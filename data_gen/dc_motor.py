@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from data_gen.system import System, episode_lengths, piecewise_constant, regime, rk4
+from data_gen.system import Oracle, System, episode_lengths, piecewise_constant, regime, rk4
 
 PARAMS = {
     "Vs": 12.0,  # supply, V
@@ -98,24 +98,69 @@ def encoder(theta_load, p=PARAMS):
     return np.round(theta_load / step) * step
 
 
-def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
-    """Simulate n samples as parallel 5 s episodes; `noise=False` turns off the quantization."""
+def _rollout(split: str, n: int, rng: np.random.Generator):
+    """Simulate n samples as parallel 5 s episodes: rows (t, duty) and states (n, 4) per row."""
     lengths = episode_lengths(n, EPISODE)
     hold = HOLD[regime(split)]
     duty = np.zeros((max(lengths), len(lengths)))
     for e, length in enumerate(lengths):
         duty[:length, e] = piecewise_constant(rng, length, 1.0, *hold)
     states = simulate(duty)
-    parts = []
-    for e, length in enumerate(lengths):
-        theta = states[:length, e, 2]
-        if noise:
-            theta = encoder(theta)
-            speed = np.concatenate([[0.0], np.diff(theta) / DT])
-        else:
-            speed = states[:length, e, 3]
-        parts.append(np.column_stack([DT * np.arange(length), duty[:length, e], theta, speed]))
-    return pd.DataFrame(np.concatenate(parts), columns=COLUMNS)
+    rows = [np.column_stack([DT * np.arange(k), duty[:k, e]]) for e, k in enumerate(lengths)]
+    kept = [states[:k, e] for e, k in enumerate(lengths)]
+    return np.concatenate(rows), np.concatenate(kept), lengths
+
+
+def measure(states, noise: bool, theta_before=None):
+    """The measured (theta, theta_dot) of consecutive states `(..., k, 4)`: with `noise`, the
+    encoder angle and its backward difference (`theta_before`: the measured angle one sample
+    before the first state; 0 speed at the first sample without it), else the true load angle
+    and speed."""
+    theta = states[..., 2]
+    if not noise:
+        return np.stack([theta, states[..., 3]], axis=-1)
+    theta = encoder(theta)
+    before = theta[..., :1] if theta_before is None else theta_before[..., None]
+    speed = np.diff(np.concatenate([before, theta], axis=-1), axis=-1) / DT
+    return np.stack([theta, speed], axis=-1)
+
+
+def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
+    """Simulate n samples as parallel 5 s episodes; `noise=False` turns off the quantization."""
+    rows, states, lengths = _rollout(split, n, rng)
+    parts, start = [], 0
+    for length in lengths:
+        parts.append(measure(states[start : start + length], noise))
+        start += length
+    return pd.DataFrame(np.column_stack([rows, np.concatenate(parts)]), columns=COLUMNS)
+
+
+# ---- the oracle: the same simulator ---------------------------------------------------------
+
+
+def true_states(split: str, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(theta_m, omega_m, theta_l, omega_l) behind every row, the gear's play included."""
+    return _rollout(split, n, rng)[1]
+
+
+def predict(state, u_future, y_last=None, noise=True):
+    """The measured outputs of the next k samples from states `(N, 4)` and duties `(N, k, 1)`.
+
+    The encoder's quantization is a function of the state, so from the true state this is exact;
+    the speed of the first sample differences against the last measured angle `y_last[:, 0]`.
+    """
+    duty = np.concatenate([u_future[:, :, 0].T, np.zeros((1, len(state)))])
+    states = np.moveaxis(simulate(duty, state0=state)[1:], 0, 1)  # (N, k, 4)
+    return measure(states, noise, None if y_last is None else y_last[:, 0])
+
+
+def estimate(y_hist, u_hist=None, noise=True):
+    """From the last observation: the load at the measured angle and speed, the motor at the
+    same speed with the gear in contact on the side the load moves to."""
+    theta, speed = y_hist[:, -1, 0], y_hist[:, -1, 1]
+    side = np.sign(speed)
+    n = PARAMS["N"]
+    return np.stack([n * (theta + PARAMS["a"] * side), n * speed, theta, speed], axis=-1)
 
 
 def describe() -> dict:
@@ -132,6 +177,8 @@ def describe() -> dict:
         },
         "noise": "encoder quantization of theta (4*ppr*N counts/rev); theta_dot = diff(theta)/dt",
         "relative": ["theta"],
+        "oracle": "true states, gear play included, re-simulated from the seed "
+        "(data_gen.dc_motor.true_states)",
     }
 
 
@@ -144,4 +191,10 @@ SYSTEM = System(
     generate=generate,
     describe=describe,
     relative=("theta",),
+    oracle=Oracle(
+        true_states,
+        predict,
+        estimate,
+        "from the last observation (load angle and speed measured, gear assumed in contact)",
+    ),
 )

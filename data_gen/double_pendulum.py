@@ -11,7 +11,15 @@ import numpy as np
 import pandas as pd
 from gymnasium import spaces
 
-from data_gen.system import System, episode_lengths, measurement_noise, regime, rk4
+from data_gen.system import (
+    Oracle,
+    System,
+    episode_lengths,
+    fit_initial_state,
+    measurement_noise,
+    regime,
+    rk4,
+)
 
 G = 9.81
 PARAMS = {
@@ -198,22 +206,70 @@ gym.register(
 )
 
 
-def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
-    """Release len(n / EPISODE) double pendulums from random angles and observe link 1."""
+def _rollout(split: str, n: int, rng: np.random.Generator):
+    """Release the split's pendulums: rows (t, link-1 observation), states (t1, t2, w1, w2)."""
     lengths = episode_lengths(n, EPISODE)
     lo, hi = INIT_DEG[regime(split)]
     t1 = rng.uniform(lo, hi, len(lengths))
     t2 = t1 + rng.uniform(-INIT_SPREAD_DEG, INIT_SPREAD_DEG, len(lengths))
     state0 = np.column_stack([np.deg2rad(t1), np.deg2rad(t2), np.zeros((len(lengths), 2))])
-    obs = observe(simulate(state0, max(lengths)))  # (steps, E, 3)
-    parts = [
+    states = simulate(state0, max(lengths))  # (steps, E, 4)
+    obs = observe(states)
+    rows = [
         np.column_stack([DT * np.arange(length), obs[:length, e]])
         for e, length in enumerate(lengths)
     ]
-    data = np.concatenate(parts)
+    kept = [states[:length, e] for e, length in enumerate(lengths)]
+    return np.concatenate(rows), np.concatenate(kept)
+
+
+def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
+    """Release len(n / EPISODE) double pendulums from random angles and observe link 1."""
+    data, _ = _rollout(split, n, rng)
     if noise:
         data[:, 1:] += measurement_noise(rng, n, NOISE_STD, OUTPUTS)
     return pd.DataFrame(data, columns=COLUMNS)
+
+
+# ---- the oracle: the same RK4 simulator -----------------------------------------------------
+
+
+def true_states(split: str, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(t1, t2, w1, w2) behind every row, the hidden small pendulum included."""
+    return _rollout(split, n, rng)[1]
+
+
+def predict(state, u_future, y_last=None, noise=True):
+    """Noise-free observations of link 1 over the next k samples from states `(N, 4)`."""
+    k = u_future.shape[1]
+    return np.moveaxis(observe(simulate(state, k + 1)[1:]), 0, 1)
+
+
+ESTIMATE_STARTS_DEG = (-20.0, 0.0, 20.0)  # theta2 - theta1 guesses for the hidden link
+
+
+def estimate(y_hist, u_hist=None, noise=True):
+    """Least squares through the simulator: the four initial states of the look-back (the hidden
+    link included) that best explain the observed link 1, from a few guesses of the hidden angle
+    (the best fit wins), then simulated to the last look-back sample."""
+    lb = y_hist.shape[1]
+    sigma = np.array([NOISE_STD[c] for c in OUTPUTS])
+
+    def lookback(z):
+        return np.moveaxis(observe(simulate(z, lb)), 0, 1)
+
+    best, best_cost = None, None
+    for offset in ESTIMATE_STARTS_DEG:
+        t1, w1 = y_hist[:, 0, 0], y_hist[:, 0, 1]
+        z0 = np.stack([t1, t1 + np.deg2rad(offset), w1, w1], axis=-1)
+        z = fit_initial_state(lookback, z0, y_hist, sigma, iters=6)
+        cost = np.sum(((lookback(z) - y_hist) / sigma) ** 2, axis=(1, 2))
+        if best is None:
+            best, best_cost = z, cost
+        else:
+            better = cost < best_cost
+            best[better], best_cost[better] = z[better], cost[better]
+    return simulate(best, lb)[-1]
 
 
 def describe() -> dict:
@@ -230,6 +286,8 @@ def describe() -> dict:
         },
         "observed": "large pendulum only: theta, theta_dot, theta_ddot",
         "noise_std": NOISE_STD,
+        "oracle": "true states, hidden link included, re-simulated from the seed "
+        "(data_gen.double_pendulum.true_states)",
     }
 
 
@@ -241,4 +299,11 @@ SYSTEM = System(
     dt=DT,
     generate=generate,
     describe=describe,
+    oracle=Oracle(
+        true_states,
+        predict,
+        estimate,
+        "least-squares fit of the look-back's initial state (hidden link included) through the "
+        "simulator, from three guesses of the hidden angle",
+    ),
 )

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from data_gen.io import atomic_write_text
-from recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PEERS, PROFILES
+from recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PEERS, PROFILES, RunKey
 from report.runs import (
     default_ljb_variant,
     finished,
@@ -537,13 +537,151 @@ def best_peer(groups: dict):
     return min(peers, key=lambda k: group_mean(groups[k], "val", "rmse")) if peers else None
 
 
+ORACLE_TEXT = (
+    "The oracle is the system's own simulator, started at each window's last observed instant "
+    "and driven by the window's known future actuation (`oracle.py`): with the **true state** "
+    "(noise-free, hidden states included) its errors are the targets' measurement noise alone; "
+    "with the **estimated state** it starts from a state estimated from the window's noisy "
+    "look-back only: what perfect physics reaches from what a model sees."
+)
+
+
+def _output_ratio(ms, ref_ms, split, metric="rmse") -> float:
+    """Mean over outputs of (mean over seeds of the metric) / (the reference's)."""
+    if any(split not in m["splits"] for m in (*ms, *ref_ms)):
+        return float("nan")
+    a = np.mean([m["splits"][split][metric] for m in ms], axis=0)
+    b = np.mean([m["splits"][split][metric] for m in ref_ms], axis=0)
+    return float(np.mean(a / b))
+
+
+def oracle_groups(res: Results, system: str):
+    groups = groups_of([m for m in res.ok(system) if m["key"].plain])
+    true = next((k for k in groups if k.model == "oracle_true"), None)
+    est = next((k for k in groups if k.model == "oracle_est"), None)
+    return groups, true, est
+
+
+def oracle_section(res: Results) -> list[str]:
+    """Each model's distance from the best possible, and claim (c) against the oracle."""
+    lines = ["## How close to the best possible", "", ORACLE_TEXT, ""]
+    systems = [s for s in res.simulated if oracle_groups(res, s)[2] is not None]
+    if not systems:
+        return lines + ["No oracle runs yet.", ""]
+    lines += [
+        "The oracles themselves (mean over outputs; ΣAutoCorr of their 10-step residuals along "
+        "the look-forward axis, as for the models):",
+        "",
+        "| system | oracle | interp RMSE / true-state oracle | interp ΣAutoCorr "
+        "| extrap ΣAutoCorr |",
+        "|---|---|---|---|---|",
+    ]
+    for s in systems:
+        groups, true, est = oracle_groups(res, s)
+        for key in (true, est):
+            if key is None:
+                continue
+            ms = groups[key]
+            floor = _output_ratio(ms, groups[true], "test_interp") if true else float("nan")
+            lines.append(
+                f"| {s} | {row_label(key)} | {fmt(floor)} | "
+                f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
+                f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
+            )
+    lines += [
+        "",
+        "Every model's RMSE / RMSE of the estimated-state oracle (per output, then the mean over "
+        "outputs; 1 is the best a predictor from the look-back can do, up to the estimate), and "
+        "its ΣAutoCorr next to the oracle's:",
+        "",
+        "| system | model | loss | seeds | interp RMSE / oracle | extrap RMSE / oracle | interp "
+        "ΣAutoCorr | oracle interp ΣAutoCorr |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    whiter = []
+    for s in systems:
+        groups, _, est = oracle_groups(res, s)
+        oracle_sac = group_mean(groups[est], "test_interp", "sum_autocorr")
+        ljb = default_ljb_variant(s)
+        keys = [k for k in groups if k.model not in ORACLE_NAMES and k.loss_variant in ("mse", ljb)]
+        for key in sorted(keys, key=lambda k: (k.network, k.loss != "mse", model_rank(k))):
+            ms = groups[key]
+            sac = group_mean(ms, "test_interp", "sum_autocorr")
+            if key.loss != "mse":
+                whiter.append(sac < oracle_sac)
+            lines.append(
+                f"| {s} | {model_label(key)} | {_loss_name(key)} | {len(ms)} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_interp'))} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_extrap'))} | {fmt(sac)} | "
+                f"{fmt(oracle_sac)} |"
+            )
+    lines += [
+        "",
+        "What the oracle's ΣAutoCorr means: it is the autocorrelation that the best possible "
+        "predictor leaves. With the true state it is the white measurement noise's; with the "
+        "estimated state the estimate's error propagates along the horizon, so even perfect "
+        "physics leaves correlated 10-step residuals. A model whose residuals are whiter than "
+        "the estimated-state oracle's is not closer to the best possible predictor for it: it "
+        "differs from that predictor. "
+        f"{sum(whiter)} of {plural(len(whiter), 'MSE+LJB model')} here are whiter than the "
+        "estimated-state oracle on the interpolating set.",
+        "",
+    ]
+    return lines + claim_c_oracle(res, systems).lines()
+
+
+ORACLE_NAMES = ("oracle_true", "oracle_est")
+
+
+def _loss_name(key: RunKey) -> str:
+    if not key.network:
+        return "least squares" if key.loss == "mse" else "–"
+    return "MSE" if key.loss == "mse" else "MSE+LJB"
+
+
+def claim_c_oracle(res: Results, systems) -> Claim:
+    """(c) restated: does MSE+LJB bring a model closer to the oracle on extrapolation?"""
+    table = [
+        "| system | model | seeds | MSE excess | MSE+LJB excess | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    ratios = []
+    for s in systems:
+        groups, _, est = oracle_groups(res, s)
+        ljb = default_ljb_variant(s)
+        for key in sorted((k for k in groups if k.network and k.loss == "mse"), key=model_rank):
+            other = RunKey.parse(key.model_variant, ljb)
+            if other not in groups or "test_extrap" not in groups[est][0]["splits"]:
+                continue
+            a = _output_ratio(groups[key], groups[est], "test_extrap") - 1
+            b = _output_ratio(groups[other], groups[est], "test_extrap") - 1
+            ratios.append(b / a)
+            table.append(
+                f"| {s} | {model_label(key)} | {len(groups[key])} | {fmt(a)} | {fmt(b)} | "
+                f"{b / a:.3f} |"
+            )
+    passed = sum(r < EXTRAP_RATIO_BETTER for r in ratios)
+    worse = sum(r > EXTRAP_RATIO_WORSE for r in ratios)
+    v = verdict(passed, len(ratios), share=EXTRAP_SHARE, worse=worse)
+    return Claim(
+        "(c) against the oracle: does LJB bring extrapolation closer to the best possible?",
+        "Excess = RMSE / RMSE of the estimated-state oracle - 1 on the extrapolating set (mean "
+        "over outputs, means over seeds); ratio = excess(MSE+LJB) / excess(MSE). Same rule as "
+        f"(c): ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% of pairs and "
+        f"none above {EXTRAP_RATIO_WORSE:g}.",
+        table if ratios else [],
+        f"Verdict: {v} ({passed} of {len(ratios)} pairs closer by 5% or more, {worse} farther "
+        "by more than 5%).",
+    )
+
+
 def dc_generator_section(res: Results) -> list[str]:
     lines = ["## Real DC motor/generator logs", ""]
     ok = res.ok("dc_generator")
     if not ok:
         return lines + ["Not run.", ""]
     groups = groups_of(ok)
-    nets = [k for k in groups if k.model not in PEERS]
+    nets = [k for k in groups if k.network]
     best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse")) if nets else None
     peer = best_peer(groups)
     picks = [f"network **{row_label(best)}** ({plural(len(groups[best]), 'seed')})"] if best else []
@@ -607,7 +745,7 @@ def peer_section(res: Results) -> list[str]:
         if peer is None:
             continue
         ljb = default_ljb_variant(s)
-        nets = [k for k in groups if k.model not in PEERS and k.loss_variant in ("mse", ljb)]
+        nets = [k for k in groups if k.network and k.loss_variant in ("mse", ljb)]
         for key in sorted(nets, key=lambda k: (k.loss != "mse", model_rank(k))):
             cells = [_peer_ratio(groups[key], groups[peer], split) for split in SPLITS_TEST]
             loss = "MSE" if key.loss == "mse" else "MSE+LJB"
@@ -727,6 +865,7 @@ def build(out: Path, command: str) -> str:
     for claim in CLAIMS:
         lines += claim(res).lines()
     lines += weight_section(res)
+    lines += oracle_section(res)
     lines += peer_section(res)
     lines += dc_generator_section(res)
     lines += stalled_section(res)

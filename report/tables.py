@@ -84,9 +84,11 @@ def summarize(runs, split):
 
 
 def _sort_key(row):
+    network = row["key"].network  # the oracle and the peers first, in MODEL_ORDER
     return (
-        row["loss"] != "mse",
-        row["loss"],
+        network,
+        row["loss"] not in ("mse", "none"),
+        row["loss"] if network else "",
         model_rank(row["key"]),
         row["model_variant"],
         row["loss_variant"],
@@ -122,6 +124,14 @@ def _paper_markdown(table: int, n_states: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+REFERENCE_TEXT = (
+    " Oracle rows: the system's own simulator from the true state (the measurement-noise floor) "
+    "or from a state estimated from the look-back (`oracle.py`); ARX and NARX: classical peers "
+    "(`peers.py`), one-step models iterated over the horizon with the known input, orders chosen "
+    "on validation. Every row is evaluated by the same code on the same windows."
+)
+
+
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
     lines = [
         f"# {title}",
@@ -130,7 +140,8 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
         "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
         "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
-        "free-run: RMSE of the model simulated on its own predictions.",
+        "free-run: RMSE of the model simulated on its own predictions."
+        + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else ""),
         "",
     ]
     header = (
@@ -407,7 +418,9 @@ def build_tables(out: Path, systems=None, command=None) -> list:
             continue
         ljb = default_ljb_variant(system)
         main_runs = [
-            m for m in ok if m["loss_variant"] in ("mse", ljb) or m["loss"] == "mse+ljb-scaled"
+            m
+            for m in ok
+            if m["loss_variant"] in ("none", "mse", ljb) or m["loss"] == "mse+ljb-scaled"
         ]
         plain = [m for m in main_runs if m["key"].plain]
         pairs = []

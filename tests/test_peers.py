@@ -88,7 +88,7 @@ def peer_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("peers")
     data = generate_dataset("pendulum", root / "data", 0, SIZES)
     args = [a for a in smoke_args(data, root / "out", "--model", "dense", "--loss", "mse")
-            if a != "--no-peers"]  # fmt: skip
+            if a != "--no-references"]  # fmt: skip
     assert train.main([*args, "--no-report"]) == 0
     return root / "out" / "runs" / "pendulum", args
 

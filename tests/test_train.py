@@ -37,7 +37,7 @@ def smoke_args(data_dir, out, *extra):
         "--out",
         str(out),
         "--quiet",
-        "--no-peers",  # the peers have their own tests (tests/test_peers.py)
+        "--no-references",  # the peers have their own tests (tests/test_peers.py)
         *extra,
     ]
 

@@ -1,0 +1,112 @@
+"""The oracle: the true-state simulator reproduces the generator's clean rows exactly, its RMSE on
+noise-free data is 0, the estimated state beats the last observation, and its metrics come from
+the networks' metric code."""
+
+import json
+
+import numpy as np
+import pytest
+
+import oracle
+import recipe
+import tasks
+from data_gen import SYSTEMS, generate_dataset, split_rng
+
+SIZES = {"train": 1000, "val": 500, "test_interp": 500, "test_extrap": 1000}
+
+
+@pytest.mark.parametrize("name", ["pendulum", "double_pendulum", "dc_motor"])
+@pytest.mark.parametrize("noise", [True, False], ids=["measured", "noise-free"])
+def test_true_state_oracle_reproduces_the_clean_rows_exactly(name, noise):
+    system = SYSTEMS[name]
+    n = 1000
+    clean = system.generate("test_extrap", n, split_rng(0, "test_extrap"), noise=False)
+    measured = system.generate("test_extrap", n, split_rng(0, "test_extrap"), noise=noise)
+    states = system.oracle.true_states("test_extrap", n, split_rng(0, "test_extrap"))
+    y_clean = clean[list(system.outputs)].to_numpy()
+    y_meas = measured[list(system.outputs)].to_numpy()
+    u = measured[list(system.inputs)].to_numpy() if system.inputs else np.zeros((n, 0))
+    rows = np.arange(20, 400, 13)  # inside the first episode of every system
+    u_future = np.stack([u[t : t + 10] for t in rows])
+    pred = system.oracle.predict(states[rows], u_future, y_meas[rows], noise)
+    # Noise-free outputs are what the oracle predicts; the DC motor's encoder is a function of
+    # the state, so its measured (quantized) outputs are predicted exactly too.
+    target = y_meas if name == "dc_motor" else y_clean
+    np.testing.assert_array_equal(pred, np.stack([target[t + 1 : t + 11] for t in rows]))
+
+
+@pytest.fixture(scope="module", params=["pendulum", "double_pendulum", "dc_motor"])
+def noise_free_task(request, tmp_path_factory):
+    root = tmp_path_factory.mktemp(request.param)
+    generate_dataset(request.param, root / "data", 0, SIZES, noise=False)
+    cfg = recipe.parse_args(
+        ["--system", request.param, "--profile", "smoke", "--data-dir", str(root / "data")]
+    )
+    return tasks.make_task(cfg)
+
+
+def test_true_state_oracle_has_zero_error_on_noise_free_data(noise_free_task):
+    """Zero up to the CSV files' 9 significant digits."""
+    metrics = oracle.evaluate_all("true", noise_free_task)
+    for split, m in metrics.items():
+        scale = np.max(np.abs(noise_free_task.series["frames"][split].to_numpy()))
+        assert np.max(m["rmse"]) < 1e-8 * scale, split
+        assert m["free_run"]["steps"] > 0, split
+        assert np.max(m["free_run"]["rmse"]) < 1e-8 * scale, split
+
+
+def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
+    """A perfect look-back pins the state down where the system allows it: exactly for the
+    pendulum (fully observed), almost for the double pendulum (hidden link); the DC motor's
+    last-observation estimate guesses the gear's state, so it is only bounded."""
+    name = noise_free_task.series["system"].name
+    m = oracle.evaluate_all("estimated", noise_free_task)["test_interp"]
+    truth_std = np.std(noise_free_task.series["windows"]["test_interp"].y_next, axis=(0, 1))
+    ratio = np.array(m["rmse"]) / truth_std
+    bound = {"pendulum": 1e-4, "double_pendulum": 0.05, "dc_motor": 0.5}[name]
+    assert np.all(ratio < bound), ratio
+
+
+def test_estimated_state_beats_the_last_observation_on_the_noisy_pendulum(tmp_path):
+    from data_gen import pendulum
+
+    n = 1000
+    df = pendulum.generate("val", n, split_rng(1, "val"))
+    states = pendulum.true_states("val", n, split_rng(1, "val"))
+    y = df[list(pendulum.OUTPUTS)].to_numpy()
+    u = df[["u"]].to_numpy()
+    rows = np.arange(10, 490)
+    z = pendulum.estimate(np.stack([y[t - 9 : t + 1] for t in rows]),
+                          np.stack([u[t - 9 : t + 1] for t in rows]))  # fmt: skip
+    wrap = lambda a: np.angle(np.exp(1j * a))  # noqa: E731
+    fit = np.sqrt(np.mean(wrap(z[:, 0] - states[rows, 0]) ** 2))
+    last = np.sqrt(np.mean(wrap(np.arctan2(y[rows, 1], y[rows, 0]) - states[rows, 0]) ** 2))
+    assert fit < 0.5 * last
+
+
+def test_oracle_runs_are_written_like_any_run(tmp_path):
+    import train
+
+    generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = ["--system", "pendulum", "--profile", "smoke", "--data-dir", str(tmp_path / "data")]
+    args += ["--out", str(tmp_path / "out"), "--model", "dense", "--loss", "mse", "--quiet"]
+    assert train.main(args) == 0
+    runs = tmp_path / "out/runs/pendulum"
+    net = json.loads((runs / "dense/mse/seed0/metrics.json").read_text())
+    for name in ("oracle_true", "oracle_est"):
+        m = json.loads((runs / name / "none/seed0/metrics.json").read_text())
+        assert m["status"] == "ok" and m["loss"] == "none"
+        assert set(m["splits"]["test_interp"]) == set(net["splits"]["test_interp"])
+        # the true-state oracle's error is the measurement noise (0.01 per state)
+        if name == "oracle_true":
+            assert np.allclose(m["splits"]["test_interp"]["rmse"], 0.01, rtol=0.15)
+    table = (tmp_path / "out/tables/pendulum_test_interp.md").read_text()
+    rows = [line.split("|")[1].strip() for line in table.splitlines() if line.startswith("| ")]
+    assert rows[1:5] == [
+        "Oracle (true state)",
+        "Oracle (estimated state)",
+        "ARX",
+        "NARX (SysIdentPy)",
+    ]
+    text = (tmp_path / "out/REPRODUCTION.md").read_text()
+    assert "## How close to the best possible" in text and "| pendulum | Dense | MSE | 1 |" in text
