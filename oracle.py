@@ -10,7 +10,9 @@ driven by the window's known future actuation, predicts the look-forward horizon
   state through the simulator): what perfect physics reaches from what a model sees.
 
 With the paper-literal inputs (`--no-future-inputs`) the oracle knows only the past, as a model
-does: it holds the last actuation over the horizon. Both variants go through
+does: it holds the last actuation over the horizon. With process noise (`--process-noise`) it
+does not know the disturbance torque either: the true state carries the disturbances so far, the
+prediction none of those to come. Both variants go through
 `evaluate.window_metrics` and `evaluate.free_run_scores`, the networks' metric code.
 """
 
@@ -28,7 +30,8 @@ ORACLES = {"oracle_true": "true", "oracle_est": "estimated"}
 def split_states(system, meta: dict, split: str) -> np.ndarray:
     """The true state of every row of a split, re-simulated from the dataset's seed."""
     n = meta["sizes"][split]
-    return system.oracle.true_states(split, n, split_rng(meta["seed"], split))
+    options = {"process_noise": meta["process_noise"]} if meta.get("process_noise") else {}
+    return system.oracle.true_states(split, n, split_rng(meta["seed"], split), **options)
 
 
 def start_states(kind: str, system, y_hist, u_hist, rows, states, noise: bool) -> np.ndarray:

@@ -26,7 +26,7 @@ from data_gen import SYSTEMS
 from data_gen.windows import WindowSpec
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
-MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "autoencoder")
+MODEL_NAMES = ("dense", "rnn", "cnn", "lstm", "linear", "mlp", "autoencoder")
 PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table order
 # Classical peers, fitted beside the networks on every time-series system (peers.py), and the
 # oracle rows of the simulated systems (oracle.py). References are not trained: their folders
@@ -34,7 +34,18 @@ PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table o
 PEERS = ("arx", "narx")
 ORACLES = ("oracle_true", "oracle_est")
 REFERENCES = (*ORACLES, *PEERS)
-MODEL_ORDER = ("oracle_true", "oracle_est", "arx", "narx", "linear", "dense", "rnn", "cnn", "lstm")
+MODEL_ORDER = (
+    "oracle_true",
+    "oracle_est",
+    "arx",
+    "narx",
+    "linear",
+    "mlp",
+    "dense",
+    "rnn",
+    "cnn",
+    "lstm",
+)
 LABELS = {
     "oracle_true": "Oracle (true state)",
     "oracle_est": "Oracle (estimated state)",
@@ -45,6 +56,7 @@ LABELS = {
     "cnn": "1D-CNN",
     "lstm": "LSTM",
     "linear": "Linear",
+    "mlp": "MLP",
 }
 # Image systems: the paper's CIFAR-10 autoencoder experiment (Table 6), with the 2-D LJB term.
 IMAGE_SYSTEMS = ("cifar10",)
@@ -292,6 +304,23 @@ class Config:
         "look-forward horizon",
         flag="--no-future-inputs",
     )
+    formulation: str = opt(
+        "window",
+        "window: the paper's direct lf-step forecast from a window; onestep: a one-step model "
+        "run recursively over the horizon, trained on sequences of lf consecutive teacher-forced "
+        "one-step predictions (LJB then acts on consecutive one-step residuals in time)",
+        choices=("window", "onestep"),
+    )
+    process_noise: float = opt(
+        0.0,
+        "pendulum: std (N m) of a random disturbance torque added at every step and not "
+        "recorded (the oracle does not know it either); its data go to data/pendulum-pn<SIGMA>",
+    )
+    delta: bool = opt(
+        False,
+        "predict every output as its change from the last observation (outputs that drift, "
+        "such as the DC motor's angle, always are)",
+    )
     lr: float | None = opt(
         None, f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})", type=float
     )
@@ -353,6 +382,14 @@ class Config:
                 1 <= self.lags < self.lf,
                 f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
             )
+        _check(self.process_noise >= 0, "--process-noise must be >= 0")
+        _check(
+            self.formulation == "window" or not self.image, "--formulation onestep: time series"
+        )
+        _check(
+            not self.process_noise or self.system == "pendulum",
+            "--process-noise is a pendulum option",
+        )
         for name in ("dropout", "recurrent_dropout", "noise"):
             _check(0 <= getattr(self, name) < 1, f"--{name.replace('_', '-')} must be in [0, 1)")
         _check(self.l2 >= 0, "--l2 must be >= 0")
@@ -410,11 +447,16 @@ class Config:
     def spec(self) -> WindowSpec:
         return WindowSpec(self.lb, self.lf, self.future_inputs)
 
+    def relative(self, system) -> tuple:
+        """The outputs windows express relative to the last observation."""
+        return tuple(system.outputs) if self.delta else tuple(system.relative)
+
     @property
     def data_path(self) -> Path | None:
         if self.system == "dc_generator":
             return Path(self.data_dir) if self.data_dir else None
-        return Path(self.data_dir or Path("data") / self.system)
+        pn = f"-pn{self.process_noise:g}" if self.process_noise else ""
+        return Path(self.data_dir or Path("data") / f"{self.system}{pn}")
 
 
 DESCRIPTION = (
@@ -447,6 +489,12 @@ def model_variant(cfg: Config, model: str) -> str:
         name += f"-lb{cfg.lb}-lf{cfg.lf}"
     if not cfg.future_inputs and SYSTEMS[cfg.system].inputs:
         name += "-pastinputs"
+    if cfg.formulation == "onestep":
+        name += "-onestep"
+    if cfg.process_noise:
+        name += f"-pn{cfg.process_noise:g}"
+    if cfg.delta:
+        name += "-delta"
     return name
 
 
@@ -467,7 +515,9 @@ def loss_variant(cfg: Config, loss: str) -> str:
 def reference_dir(cfg: Config, name: str) -> Path:
     """A peer's or an oracle's run folder: it depends on the window formulation, not on the
     networks' options."""
-    plain = dataclasses.replace(cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0)
+    plain = dataclasses.replace(
+        cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0, delta=False, formulation="window"
+    )
     return run_dir(plain, name, "none" if name in ORACLES else "mse", 0)
 
 

@@ -22,6 +22,7 @@ paths as the user gave them. Each run asks Ray for one CPU, and one GPU where th
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import os
@@ -154,8 +155,9 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 argv += ["--noise", repr(noise)]
                 if a.cifar_dir:
                     argv += ["--cifar-dir", a.cifar_dir]
-            elif system != "dc_generator":
-                argv += ["--data-dir", str(Path(a.data_root) / system)]
+            elif system != "dc_generator":  # data/<system>, or data/pendulum-pn<SIGMA>
+                name = recipe.parse_args(argv).data_path.name
+                argv += ["--data-dir", str(Path(a.data_root) / name)]
             if w is not None:
                 argv += ["--ljb-weight", repr(w)]
             runs.append(argv)
@@ -263,7 +265,8 @@ def run_references(runs):
     for argv in runs:
         cfg = recipe.parse_args(argv)
         if not cfg.image:
-            first.setdefault(recipe.reference_dir(cfg, "arx").parent.parent, cfg)
+            plain = dataclasses.replace(cfg, delta=False, formulation="window")
+            first.setdefault(recipe.reference_dir(cfg, "arx").parent.parent, plain)
     for cfg in first.values():
         train.run_references(cfg, tasks.make_task(cfg))
 

@@ -34,6 +34,16 @@ class Task:
     normalization: dict
     evaluate: Callable  # evaluate(model, folder) -> {split: metrics}; may write files into folder
     series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
+    build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
+    wrap: Callable | None = None  # wrap(trained model) -> what `evaluate` scores; None: itself
+
+    def model(self, builder, model_cfg):
+        if self.build:
+            return self.build(builder, model_cfg)
+        return builder(model_cfg, self.x.shape[1:], self.y.shape[1:])
+
+    def scored(self, model):
+        return self.wrap(model) if self.wrap else model
 
 
 def ensure_data(cfg: Config, progress: bool = True) -> dict:
@@ -43,12 +53,58 @@ def ensure_data(cfg: Config, progress: bool = True) -> dict:
         print(
             f"generating {path}/ (first use; python -m data_gen --system {cfg.system})", flush=True
         )
-        generate_dataset(cfg.system, path, seed=0, progress=progress)
-    return load_splits(cfg.system, path)
+        generate_dataset(
+            cfg.system, path, seed=0, progress=progress, process_noise=cfg.process_noise
+        )
+    if cfg.system not in SIMULATED:
+        return load_splits(cfg.system, path)
+    return load_splits(cfg.system, path, process_noise=cfg.process_noise)
 
 
 def make_task(cfg: Config) -> Task:
-    return image_task(cfg) if cfg.image else time_series_task(cfg, ensure_data(cfg, not cfg.quiet))
+    if cfg.image:
+        return image_task(cfg)
+    frames = ensure_data(cfg, not cfg.quiet)
+    if cfg.formulation == "onestep":
+        return one_step_task(cfg, frames)
+    return time_series_task(cfg, frames)
+
+
+def one_step_task(cfg: Config, frames: dict) -> Task:
+    """The one-step formulation (`onestep.py`): sequences of lf teacher-forced one-step samples
+    for training; evaluated on the windows of `time_series_task`, run recursively."""
+    import onestep
+
+    base = time_series_task(cfg, frames)
+    system, profile = base.series["system"], cfg.profile_settings
+    rel = cfg.relative(system)
+    try:
+        xr, yr = onestep.sequences(frames["train"], system, rel, cfg.lb, cfg.lf)
+        xvr, yvr = onestep.sequences(frames["val"], system, rel, cfg.lb, cfg.lf)
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
+    xr, yr = xr[:: profile.train_stride], yr[:: profile.train_stride]
+    if profile.max_train_windows:
+        xr, yr = xr[: profile.max_train_windows], yr[: profile.max_train_windows]
+    if profile.max_eval_windows:
+        xvr, yvr = xvr[: profile.max_eval_windows], yvr[: profile.max_eval_windows]
+    scaler = onestep.OneStepScaler.fit(xr, yr, len(system.outputs))
+    mask = np.array([o in rel for o in system.outputs])
+
+    def build(builder, model_cfg):
+        core = builder(model_cfg, xr.shape[2:], (1, yr.shape[-1]))
+        return onestep.sequence_model(core, cfg.lf)
+
+    def wrap(model):
+        core = onestep.core_of(model)
+        return onestep.OneStepPredictor(core, scaler, base.series["norm"], cfg.lb, cfg.lf, mask)
+
+    normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
+    x, y = scaler.inputs(xr), scaler.targets(yr)
+    xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
+    return Task(
+        x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap
+    )
 
 
 def time_series_task(cfg: Config, frames: dict) -> Task:
@@ -60,7 +116,7 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
     for split, df in frames.items():
         try:
             windows[split] = make_windows(
-                df, system.inputs, system.outputs, system.dt, spec, system.relative
+                df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system)
             )
         except ValueError as exc:
             raise DataError(f"{split}: {exc}") from None
@@ -87,7 +143,7 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
                 spec,
                 system.inputs,
                 system.outputs,
-                system.relative,
+                cfg.relative(system),
                 cfg.lags,
                 profile.free_run_steps,
                 profile.max_eval_windows,

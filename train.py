@@ -16,6 +16,7 @@ This is the one place that joins systems, models and losses (through `SYSTEMS`, 
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import json
 import os
@@ -64,7 +65,8 @@ def run(cfg: Config) -> list:
         )
         results.append(train_one(cfg, model, loss, seed, task))
     if cfg.references and not cfg.image:
-        results += run_references(cfg, task)
+        plain = dataclasses.replace(cfg, delta=False, formulation="window")  # the plain windows
+        results += run_references(plain, task if plain == cfg else make_task(plain))
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system]):
             print(f"wrote  {path}")
@@ -132,7 +134,7 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
             status="ok",
             best_epoch=int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
             n_params=int(model.count_params()),
-            splits=task.evaluate(model, partial),
+            splits=task.evaluate(task.scored(model), partial),
         )
         model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
@@ -279,7 +281,7 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
 
     _set_seed(seed)
     mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
-    model = MODELS[model_name](mcfg, task.x.shape[1:], task.y.shape[1:])
+    model = task.model(MODELS[model_name], mcfg)
     lags = cfg.spatial_lag if cfg.image else cfg.lags
     loss = losses.get_loss(loss_name, cfg.weight, lags, cfg.estimator, spatial=cfg.image)
     model.compile(

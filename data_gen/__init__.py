@@ -38,6 +38,7 @@ def generate_dataset(
     sizes: dict | None = None,
     noise: bool = True,
     progress: bool = False,
+    process_noise: float = 0.0,
 ) -> Path:
     """Simulate every split of `system` and write it to `out` (a folder that must not exist yet).
 
@@ -49,6 +50,11 @@ def generate_dataset(
             f"unknown simulated system {system!r}; choose one of {', '.join(SIMULATED)}"
         )
     spec = SYSTEMS[system]
+    if process_noise and system != "pendulum":
+        raise ValueError(f"process noise is a pendulum option, not one of {system}")
+    if process_noise < 0:
+        raise ValueError(f"process noise must be >= 0, got {process_noise}")
+    options = {"process_noise": float(process_noise)} if process_noise else {}
     sizes = {**DEFAULT_SIZES, **(sizes or {})}
     for split, n in sizes.items():
         if split not in SPLITS:
@@ -68,7 +74,9 @@ def generate_dataset(
 
             splits = tqdm(SPLITS, desc=f"{system}", unit="split")
         for split in splits:
-            df = spec.generate(split, int(sizes[split]), split_rng(seed, split), noise=noise)
+            df = spec.generate(
+                split, int(sizes[split]), split_rng(seed, split), noise=noise, **options
+            )
             path = write_csv(df, tmp / f"{split}.csv")
             digests[split] = hashlib.sha256(path.read_bytes()).hexdigest()
         write_json(
@@ -78,6 +86,7 @@ def generate_dataset(
                 "seed": seed,
                 "sizes": {s: int(sizes[s]) for s in SPLITS},
                 "noise": noise,
+                "process_noise": float(process_noise),
                 "dt": spec.dt,
                 "columns": list(spec.columns),
                 "inputs": list(spec.inputs),
@@ -95,11 +104,12 @@ def generate_dataset(
     return out
 
 
-def load_splits(system: str, data_dir=None, min_rows: int = 1) -> dict:
+def load_splits(system: str, data_dir=None, min_rows: int = 1, process_noise=None) -> dict:
     """Read and check every split of `system`: `{split: DataFrame}`.
 
     Simulated systems read `data_dir/<split>.csv` (checked against `meta.json`: columns, length);
-    `dc_generator` reads the real logs from `data_dir` (or its default location).
+    `dc_generator` reads the real logs from `data_dir` (or its default location). With
+    `process_noise` given, the dataset must have been made with that disturbance.
 
     Raises:
         DataError: one line naming the file and the problem.
@@ -112,6 +122,12 @@ def load_splits(system: str, data_dir=None, min_rows: int = 1) -> dict:
     if meta.get("system") != system:
         raise DataError(
             f"{data_dir / 'meta.json'}: holds system {meta.get('system')!r}, not {system!r}"
+        )
+    made = float(meta.get("process_noise", 0.0))
+    if process_noise is not None and made != process_noise:
+        raise DataError(
+            f"{data_dir / 'meta.json'}: made with process noise {made:g}, not {process_noise:g}; "
+            "pass another --data-dir"
         )
     frames = {}
     for split in spec.splits:

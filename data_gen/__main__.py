@@ -30,6 +30,13 @@ def parse_args(argv=None):
             help=f"samples in {split}.csv (default {DEFAULT_SIZES[split]})",
         )
     p.add_argument("--no-noise", action="store_true", help="turn measurement noise off")
+    p.add_argument(
+        "--process-noise",
+        type=float,
+        default=0.0,
+        metavar="SIGMA",
+        help="pendulum: std (N m) of a random disturbance torque at every step, not recorded",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing output folder")
     return p.parse_args(argv)
 
@@ -54,7 +61,18 @@ def main(argv=None) -> int:
         shutil.rmtree(tmp_old, ignore_errors=True)
         out.rename(tmp_old)
     try:
-        generate_dataset(args.system, out, args.seed, sizes, noise=not args.no_noise, progress=True)
+        generate_dataset(
+            args.system,
+            out,
+            args.seed,
+            sizes,
+            noise=not args.no_noise,
+            progress=True,
+            process_noise=args.process_noise,
+        )
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     except OSError as exc:
         if tmp_old is not None and not out.exists():
             tmp_old.rename(out)

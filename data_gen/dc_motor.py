@@ -23,7 +23,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from data_gen.system import Oracle, System, episode_lengths, piecewise_constant, regime, rk4
+from data_gen.system import (
+    Oracle,
+    System,
+    episode_lengths,
+    fit_initial_state,
+    piecewise_constant,
+    regime,
+    rk4,
+)
 
 PARAMS = {
     "Vs": 12.0,  # supply, V
@@ -154,13 +162,25 @@ def predict(state, u_future, y_last=None, noise=True):
     return measure(states, noise, None if y_last is None else y_last[:, 0])
 
 
-def estimate(y_hist, u_hist=None, noise=True):
-    """From the last observation: the load at the measured angle and speed, the motor at the
-    same speed with the gear in contact on the side the load moves to."""
-    theta, speed = y_hist[:, -1, 0], y_hist[:, -1, 1]
-    side = np.sign(speed)
+def estimate(y_hist, u_hist, noise=True):
+    """Least squares through the simulator: the four initial states of the look-back (motor
+    angle and speed included, so the gear's play) whose load angle and speed best explain the
+    measured ones (weights: the encoder's quantization noise), then simulated to the last
+    look-back sample. Starts from the first observation with the gear in contact on the side the
+    load moves to."""
     n = PARAMS["N"]
-    return np.stack([n * (theta + PARAMS["a"] * side), n * speed, theta, speed], axis=-1)
+    step = 2 * np.pi / (4 * PARAMS["ppr"] * n)
+    sigma = np.array([step / np.sqrt(12), step / DT / np.sqrt(6)])  # uniform quantization
+    duty = np.concatenate([u_hist[:, :-1, 0].T, np.zeros((1, len(y_hist)))])
+
+    def lookback(z):
+        states = np.moveaxis(simulate(duty, state0=z), 0, 1)
+        return states[..., 2:4]
+
+    theta, speed = y_hist[:, 0, 0], y_hist[:, 0, 1]
+    z0 = np.stack([n * (theta + PARAMS["a"] * np.sign(speed)), n * speed, theta, speed], axis=-1)
+    z = fit_initial_state(lookback, z0, y_hist, sigma, iters=10)
+    return simulate(duty, state0=z)[-1]
 
 
 def describe() -> dict:
@@ -195,6 +215,7 @@ SYSTEM = System(
         true_states,
         predict,
         estimate,
-        "from the last observation (load angle and speed measured, gear assumed in contact)",
+        "least-squares fit of the look-back's initial state (gear play included) through the "
+        "simulator",
     ),
 )

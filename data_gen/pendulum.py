@@ -35,9 +35,16 @@ COLUMNS = ("t", "u", "cos_theta", "sin_theta", "theta_dot")
 OUTPUTS = ("cos_theta", "sin_theta", "theta_dot")
 
 
-def _rollout(split: str, n: int, rng: np.random.Generator):
-    """Pendulum-v1 for n samples of the split's excitation: rows (t, u, obs), states (th, thdot)."""
+def _rollout(split: str, n: int, rng: np.random.Generator, process_noise: float = 0.0):
+    """Pendulum-v1 for n samples of the split's excitation: rows (t, u, obs), states (th, thdot).
+
+    `process_noise` > 0 adds a disturbance torque w ~ N(0, process_noise^2) N m to the actuation
+    at every step (clipped with it to Pendulum-v1's +-2 N m); the CSV records u only, so no model
+    and no oracle knows w. Its draws come from a stream spawned from `rng` (which draws nothing
+    from `rng` itself), so the releases and torques are those of the same seed without it.
+    """
     amplitude = AMPLITUDE[regime(split)]
+    disturbance = rng.spawn(1)[0] if process_noise else None
     env = gym.make("Pendulum-v1", max_episode_steps=EPISODE, g=G)
     rows, states = [], []
     for length in episode_lengths(n, EPISODE):
@@ -47,7 +54,8 @@ def _rollout(split: str, n: int, rng: np.random.Generator):
         for i in range(length):
             ep[i], st[i] = obs, env.unwrapped.state
             if i + 1 < length:
-                obs, *_ = env.step(np.array([u[i]], dtype=np.float32))
+                w = disturbance.normal(0.0, process_noise) if disturbance else 0.0
+                obs, *_ = env.step(np.array([u[i] + w], dtype=np.float32))
         t = DT * np.arange(length)
         rows.append(np.column_stack([t, u.astype(np.float32), ep]))
         states.append(st)
@@ -55,9 +63,11 @@ def _rollout(split: str, n: int, rng: np.random.Generator):
     return np.concatenate(rows), np.concatenate(states)
 
 
-def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -> pd.DataFrame:
-    """Roll out Pendulum-v1 for n samples under the split's excitation."""
-    data, _ = _rollout(split, n, rng)
+def generate(
+    split: str, n: int, rng: np.random.Generator, noise: bool = True, process_noise: float = 0.0
+) -> pd.DataFrame:
+    """Roll out Pendulum-v1 for n samples under the split's excitation (see `_rollout`)."""
+    data, _ = _rollout(split, n, rng, process_noise)
     if noise:
         data[:, 2:] += measurement_noise(rng, n, NOISE_STD, OUTPUTS)
     return pd.DataFrame(data, columns=COLUMNS)
@@ -66,9 +76,12 @@ def generate(split: str, n: int, rng: np.random.Generator, noise: bool = True) -
 # ---- the oracle: Pendulum-v1's own step, vectorized ---------------------------------------------
 
 
-def true_states(split: str, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(theta, theta_dot) behind every row, exactly as `generate` simulated them."""
-    return _rollout(split, n, rng)[1]
+def true_states(
+    split: str, n: int, rng: np.random.Generator, process_noise: float = 0.0
+) -> np.ndarray:
+    """(theta, theta_dot) behind every row, exactly as `generate` simulated them (with the
+    disturbance, when there was one: the true state has it; the oracle's prediction does not)."""
+    return _rollout(split, n, rng, process_noise)[1]
 
 
 def step(state, u):

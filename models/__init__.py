@@ -7,6 +7,7 @@ from models.timeseries import (
     build_dense,
     build_linear,
     build_lstm,
+    build_mlp,
     build_rnn,
 )
 
@@ -16,6 +17,7 @@ MODELS = {
     "cnn": build_cnn,
     "lstm": build_lstm,
     "linear": build_linear,
+    "mlp": build_mlp,  # not the paper's: a small one-step network for small records
     "autoencoder": build_autoencoder,  # images: --system cifar10 (its only model)
 }
 

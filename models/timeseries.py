@@ -64,6 +64,22 @@ def build_dense(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     return keras.Model(inputs, _head(x, cfg, output_shape), name="dense")
 
 
+MLP_UNITS = 64  # a small network for small records (the DC generator's 400 training samples)
+MLP_LAYERS = 2
+
+
+def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
+    """Not the paper's: two tanh layers of 64 units, no BatchNorm (a one-step model for small
+    records, where the paper's five layers of 256 with BatchNorm do not train)."""
+    inputs = keras.Input(input_shape)
+    x = layers.Flatten()(inputs)
+    for i in range(MLP_LAYERS):
+        x = layers.Dense(MLP_UNITS, "tanh", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
+        if cfg.dropout > 0:
+            x = layers.Dropout(cfg.dropout)(x)
+    return keras.Model(inputs, _head(x, cfg, output_shape), name="mlp")
+
+
 def build_cnn(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     inputs = keras.Input(input_shape)
     x = inputs

@@ -675,6 +675,82 @@ def claim_c_oracle(res: Results, systems) -> Claim:
     )
 
 
+SETTING_WORDS = {
+    "pn": "process noise: a disturbance torque of std {} N m per step, unknown to the models "
+    "and to the oracle",
+    "pastinputs": "paper-literal inputs: the future torque is unknown (the oracle holds the "
+    "last one)",
+}
+
+
+def _setting(key: RunKey) -> str | None:
+    """The pendulum settings where the best predictor is not white: 'pn0.3', 'pastinputs'."""
+    if len(key.options) == 1 and (
+        key.options[0] == "pastinputs" or key.options[0].startswith("pn")
+    ):
+        return key.options[0]
+    return None
+
+
+def not_white_section(res: Results) -> list[str]:
+    """LSTM MSE vs MSE+LJB where even the oracle's 10-step residuals are correlated."""
+    ok = [m for m in res.ok("pendulum") if _setting(m["key"])]
+    if not ok:
+        return []
+    lines = [
+        "## Where the best predictor is not white",
+        "",
+        "With white measurement noise and the future torque known, the true-state oracle's "
+        "residuals are white. With a disturbance nobody knows, or with the future torque "
+        "unknown, even the best predictor's 10-step errors are correlated along the horizon "
+        "(the h-step errors of an optimal forecast are a moving average of order h-1). RMSE / "
+        "RMSE of the estimated-state oracle of the same data (mean over outputs) and ΣAutoCorr, "
+        "pendulum, mean over seeds:",
+        "",
+        "| setting | model | seeds | interp RMSE / oracle | interp ΣAutoCorr | extrap RMSE / "
+        "oracle | extrap ΣAutoCorr |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for setting in sorted({_setting(m["key"]) for m in ok}):
+        groups = groups_of([m for m in ok if _setting(m["key"]) == setting])
+        est = next((k for k in groups if k.model == "oracle_est"), None)
+        true = next((k for k in groups if k.model == "oracle_true"), None)
+        words = SETTING_WORDS["pn" if setting.startswith("pn") else setting]
+        label = words.format(setting[2:]) if setting.startswith("pn") else words
+        order = sorted(groups, key=lambda k: (k.network, k.loss != "mse", model_rank(k)))
+        for key in order:
+            if est is None:
+                continue
+            ms = groups[key]
+            lines.append(
+                f"| {label} | {row_label(key)} | {len(ms)} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_interp'))} | "
+                f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_extrap'))} | "
+                f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
+            )
+        mse = next((k for k in groups if k.model == "lstm" and k.loss == "mse"), None)
+        ljb = next((k for k in groups if k.model == "lstm" and k.loss == "mse+ljb"), None)
+        if mse and ljb and true:
+            r = [
+                group_mean(groups[ljb], split, metric) / group_mean(groups[mse], split, metric)
+                for split, metric in (
+                    ("test_interp", "rmse"),
+                    ("test_extrap", "rmse"),
+                    ("test_interp", "sum_autocorr"),
+                )
+            ]
+            floor = group_mean(groups[true], "test_interp", "sum_autocorr")
+            notes.append(
+                f"- {label}: MSE+LJB / MSE = {r[0]:.2f} (interp RMSE), {r[1]:.2f} (extrap RMSE), "
+                f"{r[2]:.2f} (interp ΣAutoCorr); the true-state oracle's interp ΣAutoCorr is "
+                f"{fmt(floor)}, the LSTM+LJB's "
+                f"{fmt(group_mean(groups[ljb], 'test_interp', 'sum_autocorr'))}."
+            )
+    return lines + [""] + notes + ([""] if notes else [])
+
+
 def dc_generator_section(res: Results) -> list[str]:
     lines = ["## Real DC motor/generator logs", ""]
     ok = res.ok("dc_generator")
@@ -866,6 +942,7 @@ def build(out: Path, command: str) -> str:
         lines += claim(res).lines()
     lines += weight_section(res)
     lines += oracle_section(res)
+    lines += not_white_section(res)
     lines += peer_section(res)
     lines += dc_generator_section(res)
     lines += stalled_section(res)

@@ -21,4 +21,9 @@ $S --systems dc_motor --models lstm --regularizers dropout,l2
 $S --systems double_pendulum,dc_motor --models lstm --ljb-weights 1e-4,1e-3,1e-2,1e-1 --seeds 0-2
 # The DC motor's interpolation RMSE never doubled up to 0.1: one decade more.
 $S --systems dc_motor --models lstm --ljb-weights 1 --seeds 0-2
+# Where the best predictor is not white: the LSTM with a random disturbance torque on the pendulum
+# (std 0.3 N m per step, unknown to every model and to the oracle), and with the paper-literal
+# inputs (the future torque unknown), seeds 0-4.
+$S --systems pendulum --models lstm --seeds 0-4 --train-args "--process-noise 0.3"
+$S --systems pendulum --models lstm --seeds 0-4 --train-args "--no-future-inputs"
 python -m report --out results

@@ -57,13 +57,13 @@ def test_true_state_oracle_has_zero_error_on_noise_free_data(noise_free_task):
 
 def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
     """A perfect look-back pins the state down where the system allows it: exactly for the
-    pendulum (fully observed), almost for the double pendulum (hidden link); the DC motor's
-    last-observation estimate guesses the gear's state, so it is only bounded."""
+    pendulum (fully observed), almost for the double pendulum (hidden link) and the DC motor
+    (the gear's play is seen only through the load's motion)."""
     name = noise_free_task.series["system"].name
     m = oracle.evaluate_all("estimated", noise_free_task)["test_interp"]
     truth_std = np.std(noise_free_task.series["windows"]["test_interp"].y_next, axis=(0, 1))
     ratio = np.array(m["rmse"]) / truth_std
-    bound = {"pendulum": 1e-4, "double_pendulum": 0.05, "dc_motor": 0.5}[name]
+    bound = {"pendulum": 1e-4, "double_pendulum": 0.05, "dc_motor": 0.05}[name]
     assert np.all(ratio < bound), ratio
 
 

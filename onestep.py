@@ -1,0 +1,154 @@
+"""The one-step formulation: a network predicts the next sample from a short look-back; k-step
+predictions and free runs come from running it recursively, as for the classical peers.
+
+    python train.py --system dc_generator --formulation onestep --model dense ...
+
+Training samples are sequences of S = lf consecutive one-step predictions, teacher-forced (each
+step sees the measured look-back), so a sample's residuals e_{k+1}, ..., e_{k+S} run along time:
+the LJB term of MSE+LJB then acts on consecutive one-step residuals, the axis of the classical
+whiteness test (the window formulation's LJB acts along the look-forward horizon instead).
+
+A one-step input at time k is the look-back y_{k-lb+1..k} and u_{k-lb+1..k} (u_k drives y_{k+1}),
+shape `(lb, n_outputs + n_inputs)`; its target is y_{k+1}. Outputs listed as relative (and every
+output with `--delta`) are expressed relative to y_k in both. Inputs and targets are standardized
+with statistics of the training split only (`OneStepScaler`, saved in normalization.json).
+For evaluation, `OneStepPredictor` takes the window input of `data_gen.windows` and returns the
+recursive lf-step forecast, so `evaluate.evaluate_split` scores it like any window model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from data_gen.windows import segments
+
+
+@dataclass
+class OneStepScaler:
+    """Standardization of one-step inputs and targets (training statistics; std 1 if constant)."""
+
+    hist_mean: np.ndarray  # (C,) look-back outputs (relative ones relative to y_k)
+    hist_std: np.ndarray
+    u_mean: np.ndarray  # (U,)
+    u_std: np.ndarray
+    target_mean: np.ndarray  # (C,) y_{k+1} (relative ones minus y_k)
+    target_std: np.ndarray
+
+    @classmethod
+    def fit(cls, x_raw: np.ndarray, y_raw: np.ndarray, n_out: int) -> OneStepScaler:
+        def stats(a):
+            a = a.reshape(-1, a.shape[-1])
+            std = a.std(axis=0)
+            return a.mean(axis=0), np.where(std > 0, std, 1.0)
+
+        hm, hs = stats(x_raw[..., :n_out])
+        um, us = stats(x_raw[..., n_out:]) if x_raw.shape[-1] > n_out else (np.zeros(0),) * 2
+        tm, ts = stats(y_raw)
+        return cls(hm, hs, um, us, tm, ts)
+
+    def inputs(self, x_raw):
+        c = self.hist_mean.size
+        y = (x_raw[..., :c] - self.hist_mean) / self.hist_std
+        u = (x_raw[..., c:] - self.u_mean) / self.u_std
+        return np.concatenate([y, u], axis=-1).astype(np.float32)
+
+    def targets(self, y_raw):
+        return ((y_raw - self.target_mean) / self.target_std).astype(np.float32)
+
+    def to_dict(self) -> dict:
+        return {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(self).items()}
+
+
+def one_step_samples(y, u, rel, lb):
+    """All one-step (input, target) pairs of one episode, raw: `(n, lb, C + U)`, `(n, C)`."""
+    k = np.arange(lb - 1, len(y) - 1)
+    hist = k[:, None] + np.arange(-lb + 1, 1)[None, :]
+    offset = np.where(rel, y[k], 0.0)
+    x = np.concatenate([y[hist] - offset[:, None, :], u[hist]], axis=-1)
+    return x, y[k + 1] - offset
+
+
+def sequences(df, system, relative, lb: int, length: int, stride: int = 1):
+    """Sequences of `length` consecutive one-step samples inside each episode, raw:
+    `(N, length, lb, C + U)` and `(N, length, C)`."""
+    y = df[list(system.outputs)].to_numpy(float)
+    u = df[list(system.inputs)].to_numpy(float) if system.inputs else np.zeros((len(df), 0))
+    rel = np.array([o in relative for o in system.outputs])
+    xs, ys = [], []
+    for a, b in segments(df["t"].to_numpy(), system.dt):
+        if b - a < lb + length:
+            continue
+        x, t = one_step_samples(y[a:b], u[a:b], rel, lb)
+        starts = np.arange(0, len(x) - length + 1, stride)
+        idx = starts[:, None] + np.arange(length)[None, :]
+        xs.append(x[idx])
+        ys.append(t[idx])
+    if not xs:
+        raise ValueError(f"no episode is longer than lb + lf = {lb + length} samples")
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+def sequence_model(core, length: int):
+    """The training model: the one-step `core` applied at every step of a sequence,
+    `(length, lb, F) -> (length, C)`."""
+    import keras
+    from keras import layers
+
+    lb, f = core.input_shape[1:]
+    inputs = keras.Input((length, lb, f))
+    x = layers.TimeDistributed(core, name="one_step")(inputs)  # (length, 1, C)
+    outputs = layers.Reshape((length, core.output_shape[-1]), name="sequence")(x)
+    return keras.Model(inputs, outputs, name=f"{core.name}_onestep")
+
+
+def core_of(model):
+    """The one-step network inside a `sequence_model`."""
+    return model.get_layer("one_step").layer
+
+
+@dataclass
+class OneStepPredictor:
+    """A one-step network run recursively over each window (the interface of a window model)."""
+
+    core: object  # keras.Model (lb, C + U) -> (1, C)
+    scaler: OneStepScaler
+    window_norm: object  # data_gen.windows.Normalizer of the window inputs and targets
+    lb: int
+    lf: int
+    relative: np.ndarray  # (C,) booleans: outputs expressed relative to y_k
+    batch_size: int = 4096
+
+    def predict(self, x, batch_size=None, verbose=0):
+        return self(x)
+
+    def __call__(self, x, training=False):
+        """Normalized recursive forecasts `(N, lf, C)` for normalized window inputs."""
+        x = np.asarray(x, dtype=float)
+        wn, c = self.window_norm, self.relative.size
+        u_dim = wn.u_mean.size
+        y = x[:, : self.lb, :c] * wn.y_std + wn.y_mean  # window coordinates
+        u_hist = x[:, : self.lb, c : c + u_dim] * wn.u_std + wn.u_mean
+        if x.shape[1] == self.lb + self.lf:  # row j of the future holds u_{t+j-1}
+            u_next = x[:, self.lb + 1 :, c : c + u_dim] * wn.u_std + wn.u_mean
+        else:  # paper-literal inputs: hold the last actuation
+            u_next = np.repeat(u_hist[:, -1:], self.lf - 1, axis=1)
+        u = np.concatenate([u_hist, u_next], axis=1)  # u_{t-lb+1} .. u_{t+lf-1}
+        out = []
+        for j in range(self.lf):
+            hist = y[:, -self.lb :]
+            last = hist[:, -1]
+            offset = np.where(self.relative, last, 0.0)
+            raw = np.concatenate([hist - offset[:, None], u[:, j : j + self.lb]], axis=-1)
+            pred = self._core(self.scaler.inputs(raw))[:, 0]
+            y_next = pred * self.scaler.target_std + self.scaler.target_mean + offset
+            out.append(y_next)
+            y = np.concatenate([y, y_next[:, None]], axis=1)
+        forecast = np.stack(out, axis=1)
+        return ((forecast - wn.y_mean) / wn.y_std).astype(np.float32)
+
+    def _core(self, x):
+        if len(x) > 64:
+            return np.asarray(self.core.predict(x, batch_size=self.batch_size, verbose=0))
+        return np.asarray(self.core(x, training=False))
