@@ -76,8 +76,12 @@ class PolynomialPeer:
 
     def __call__(self, x, training=False) -> np.ndarray:
         """Normalized predictions `(N, lf, n_out)` for normalized window inputs `(N, T_in, F)`."""
+        with np.errstate(all="ignore"):  # a diverging peer gives inf/nan, scored as such
+            return self._forecast(np.asarray(x))
+
+    def _forecast(self, x) -> np.ndarray:
         lay = self.layout
-        y_hist, u = lay.split(np.asarray(x))
+        y_hist, u = lay.split(x)
         n, lb = y_hist.shape[0], lay.lb
         rel = np.array(lay.relative)
         s = np.full((n, lb + lay.lf, lay.n_out), np.nan)

@@ -576,6 +576,12 @@ class RunKey:
         return not self.options
 
     @property
+    def formulation_only(self) -> bool:
+        """Only options of the formulation (onestep, delta, look-back / look-forward), on the
+        system's own data and inputs: such runs share the main tables with the plain ones."""
+        return all(re.fullmatch(r"onestep|delta|lb[0-9]+|lf[0-9]+", o) for o in self.options)
+
+    @property
     def regularizer(self) -> str | None:
         """'none', 'dropout' or 'l2' (the paper's regularizer study), else None."""
         kinds = {re.match(r"do|rd|l2|[a-z]+", o).group() for o in self.options}

@@ -467,6 +467,10 @@ def header(res: Results, command: str) -> list[str]:
         "any test number was seen from the scale of the MSE models' validation statistics "
         "(λ·Q comparable to the normalized MSE). The LSTM sweep below shows what other weights "
         "do, and which weight the validation-only rule picks.",
+        "- Beside the networks, every time-series table has the oracle (simulated systems: the "
+        "system's own simulator from the true or an estimated state) and the classical peers "
+        "(least-squares ARX, SysIdentPy's polynomial NARX), evaluated by the same code; see "
+        '"How close to the best possible" and "How far from the classical peers".',
         "- ΣAutoCorr = sum over lags 1-5 of |pooled autocorrelation| of the residuals along "
         "the look-forward axis; RMSE = mean over the 10 look-forward steps of the per-step RMSE, "
         "physical units; Std in tables = standard deviation over seeds.",
@@ -627,7 +631,47 @@ def oracle_section(res: Results) -> list[str]:
         "estimated-state oracle on the interpolating set.",
         "",
     ]
+    lines += best_against_oracle(res, systems)
     return lines + claim_c_oracle(res, systems).lines()
+
+
+def best_against_oracle(res: Results, systems) -> list[str]:
+    """Per system: the best network by validation (any formulation or option on the system's own
+    data and inputs), per state against the estimated-state oracle and the best peer."""
+    lines = [
+        "The best network of each system, picked by its normalized validation RMSE (mean over "
+        "outputs and seeds) among every formulation and option run on the system's own data, "
+        "and the best peer; per state, RMSE / RMSE of the estimated-state oracle on the "
+        "interpolating set:",
+        "",
+        "| system | best network | seeds | per state: RMSE / oracle | best peer | per state: "
+        "RMSE / oracle |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in systems:
+        groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
+        est = next(k for k in groups if k.model == "oracle_est")
+        nets = [k for k in groups if k.network]
+        peer = best_peer(groups)
+        if not nets:
+            continue
+        best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        lines.append(
+            f"| {s} | {row_label(best)} | {len(groups[best])} | "
+            f"{_per_state(groups[best], groups[est])} | "
+            + (
+                f"{row_label(peer)} | {_per_state(groups[peer], groups[est])} |"
+                if peer
+                else "– | – |"
+            )
+        )
+    return lines + [""]
+
+
+def _per_state(ms, ref_ms, split="test_interp") -> str:
+    a = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
+    b = np.mean([m["splits"][split]["rmse"] for m in ref_ms], axis=0)
+    return ", ".join(f"{v:.2f}" for v in a / b)
 
 
 ORACLE_NAMES = ("oracle_true", "oracle_est")
@@ -676,11 +720,21 @@ def claim_c_oracle(res: Results, systems) -> Claim:
 
 
 SETTING_WORDS = {
-    "pn": "process noise: a disturbance torque of std {} N m per step, unknown to the models "
-    "and to the oracle",
-    "pastinputs": "paper-literal inputs: the future torque is unknown (the oracle holds the "
-    "last one)",
+    "pn": (
+        "process noise {} N m",
+        "a disturbance torque of std {} N m at every step, unknown to the models and to the oracle",
+    ),  # fmt: skip
+    "pastinputs": (
+        "future torque unknown",
+        "the paper-literal inputs: past outputs and torques only; the oracle holds the last torque",
+    ),  # fmt: skip
 }
+
+
+def _setting_words(setting: str) -> tuple[str, str]:
+    short, long = SETTING_WORDS["pn" if setting.startswith("pn") else setting]
+    value = setting[2:] if setting.startswith("pn") else ""
+    return short.format(value), long.format(value)
 
 
 def _setting(key: RunKey) -> str | None:
@@ -705,7 +759,12 @@ def not_white_section(res: Results) -> list[str]:
         "unknown, even the best predictor's 10-step errors are correlated along the horizon "
         "(the h-step errors of an optimal forecast are a moving average of order h-1). RMSE / "
         "RMSE of the estimated-state oracle of the same data (mean over outputs) and ΣAutoCorr, "
-        "pendulum, mean over seeds:",
+        "pendulum, mean over seeds. Settings: "
+        + "; ".join(
+            "**{}**: {}".format(*_setting_words(x))
+            for x in sorted({_setting(m["key"]) for m in ok})
+        )
+        + ".",
         "",
         "| setting | model | seeds | interp RMSE / oracle | interp ΣAutoCorr | extrap RMSE / "
         "oracle | extrap ΣAutoCorr |",
@@ -716,9 +775,10 @@ def not_white_section(res: Results) -> list[str]:
         groups = groups_of([m for m in ok if _setting(m["key"]) == setting])
         est = next((k for k in groups if k.model == "oracle_est"), None)
         true = next((k for k in groups if k.model == "oracle_true"), None)
-        words = SETTING_WORDS["pn" if setting.startswith("pn") else setting]
-        label = words.format(setting[2:]) if setting.startswith("pn") else words
-        order = sorted(groups, key=lambda k: (k.network, k.loss != "mse", model_rank(k)))
+        label = _setting_words(setting)[0]
+        order = sorted(
+            groups, key=lambda k: (k.network, k.loss != "mse" and k.network, model_rank(k))
+        )
         for key in order:
             if est is None:
                 continue
@@ -781,8 +841,9 @@ def dc_generator_section(res: Results) -> list[str]:
         )
     lines += [
         "",
-        "The networks' 10-step RRSE is the 10th output of a direct 10-step model; the peers' "
-        "iterates their one-step model over the same windows with the known input. "
+        "A window network's 10-step RRSE is the 10th output of its direct 10-step forecast; "
+        "one-step networks (`onestep`) and the peers iterate their one-step model over the same "
+        "windows with the known input. "
         + (PEER_TEXT if peer else "No classical peer was fitted here (`--no-peers`)."),
     ]
     if best and peer:

@@ -132,6 +132,13 @@ REFERENCE_TEXT = (
 )
 
 
+ONESTEP_TEXT = (
+    " Rows [onestep]: one-step networks (`onestep.py`) run recursively over the horizon with the "
+    "known input; their LJB term acts on consecutive one-step residuals in time (the axis of the "
+    "classical whiteness test), the window models' along the look-forward horizon."
+)
+
+
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
     lines = [
         f"# {title}",
@@ -141,7 +148,8 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
         "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
         "free-run: RMSE of the model simulated on its own predictions."
-        + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else ""),
+        + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else "")
+        + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else ""),
         "",
     ]
     header = (
@@ -423,9 +431,10 @@ def build_tables(out: Path, systems=None, command=None) -> list:
             if m["loss_variant"] in ("none", "mse", ljb) or m["loss"] == "mse+ljb-scaled"
         ]
         plain = [m for m in main_runs if m["key"].plain]
+        tabled = [m for m in main_runs if m["key"].formulation_only]
         pairs = []
         for split in ok[0]["splits"]:
-            _split_table(out, system, split, plain, command, written)
+            _split_table(out, system, split, tabled, command, written)
             pairs += [
                 p for metric in ("rmse", "sum_autocorr") for p in paired(plain, split, ljb, metric)
             ]

@@ -15,6 +15,16 @@ $S --systems pendulum --models lstm --losses mse+ljb-scaled --ljb-weights 1 --se
 # Real DC motor/generator logs (1,000 samples after decimation: small batches, more epochs).
 $S --systems dc_generator --models lstm,dense --seeds 0-2 \
    --train-args "--batch-size 32 --epochs 150 --es-patience 15 --lr-patience 5"
+# The same record with the one-step formulation and a small MLP (not the paper's; look-backs 2-4,
+# the best is picked on validation in REPRODUCTION.md): what 400 training samples need.
+for LB in 2 3 4; do
+  $S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation onestep \
+     --lb $LB --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003"
+done
+# The pendulum with the one-step formulation and the small MLP (not the paper's), trained long
+# enough for its updates: batch 64, up to 100 epochs, seeds 0-2.
+$S --systems pendulum --models mlp --seeds 0-2 --train-args "--formulation onestep \
+   --batch-size 64 --epochs 100 --es-patience 10 --lr-patience 5"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.
 $S --systems dc_motor --models lstm --regularizers dropout,l2
 # The LSTM weight sweep on the other two systems, seeds 0-2.
@@ -25,5 +35,5 @@ $S --systems dc_motor --models lstm --ljb-weights 1 --seeds 0-2
 # (std 0.3 N m per step, unknown to every model and to the oracle), and with the paper-literal
 # inputs (the future torque unknown), seeds 0-4.
 $S --systems pendulum --models lstm --seeds 0-4 --train-args "--process-noise 0.3"
-$S --systems pendulum --models lstm --seeds 0-4 --train-args "--no-future-inputs"
+$S --systems pendulum --models lstm --seeds 0-4 --train-args=--no-future-inputs
 python -m report --out results

@@ -312,3 +312,25 @@ def test_sections_of_missing_runs_say_not_measured(tmp_path):
     assert "Not measured (no CIFAR-10 runs with both losses)." in t
     assert "## Real DC motor/generator logs\n\nNot run." in t
     assert "Verdict: not measured (0 of 0" in t
+
+
+def test_oracle_and_not_white_sections_follow_their_runs(tmp_path):
+    fake_run(tmp_path, "pendulum", "lstm", "mse", 0, 0.1, 1.0)
+    fake_run(tmp_path, "pendulum", "lstm", LJB, 0, 0.12, 0.5)
+    t = rp.build(tmp_path, "cmd")
+    assert "## How close to the best possible\n\n" in t and "No oracle runs yet." in t
+    assert "## Where the best predictor is not white" not in t
+    fake_run(tmp_path, "pendulum", "oracle_est", "none", 0, 0.05, 2.0)
+    fake_run(tmp_path, "pendulum", "oracle_true", "none", 0, 0.04, 0.1)
+    t = rp.build(tmp_path, "cmd")
+    assert "| pendulum | LSTM | MSE+LJB | 1 | 2.4 |" in t  # RMSE 0.12 / 0.05
+    assert "1 of 1 MSE+LJB model here are whiter" in t  # 0.5 < 2.0
+    for model, lv, r, sac in (("lstm-pn0.3", "mse", 0.1, 2.0), ("lstm-pn0.3", LJB, 0.2, 0.5),
+                              ("oracle_est-pn0.3", "none", 0.05, 2.5),
+                              ("oracle_true-pn0.3", "none", 0.04, 1.9)):  # fmt: skip
+        fake_run(tmp_path, "pendulum", model, lv, 0, r, sac)
+    t = rp.build(tmp_path, "cmd")
+    section = t.split("## Where the best predictor is not white")[1].split("\n## ")[0]
+    assert "| process noise 0.3 N m | LSTM [pn0.3] (LJB) | 1 | 4 | 0.5 |" in section
+    assert "MSE+LJB / MSE = 2.00 (interp RMSE)" in section
+    assert "the true-state oracle's interp ΣAutoCorr is 1.9" in section

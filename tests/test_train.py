@@ -49,7 +49,7 @@ def test_models_build_with_paper_sizes_and_map_shapes(name):
     x = np.random.default_rng(0).standard_normal((4, 20, 5)).astype("float32")
     assert model(x).shape == (4, 10, 3)
     bns = [lay for lay in model.layers if isinstance(lay, keras.layers.BatchNormalization)]
-    assert len(bns) == (0 if name == "linear" else 5)
+    assert len(bns) == (0 if name in ("linear", "mlp") else 5)  # mlp: ours, not the paper's
     hidden = {
         "dense": keras.layers.Dense,
         "rnn": keras.layers.SimpleRNN,
@@ -236,6 +236,10 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--lags", "10"], "--lags"),
         (["--seeds", "a-b"], "--seeds"),
         (["--dropout", "1.5"], "--dropout"),
+        (["--formulation", "twostep"], "invalid choice"),
+        (["--process-noise", "-0.1"], "--process-noise"),
+        (["--process-noise", "0.3"], "made with process noise 0, not 0.3"),  # the data's own
+        (["--system", "dc_motor", "--process-noise", "0.1"], "pendulum option"),
     ],
 )
 def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, extra, match):

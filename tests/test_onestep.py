@@ -1,0 +1,89 @@
+"""The one-step formulation: teacher-forced sequences line up with the series, the recursive
+k-step forecast equals a hand-rolled recursion, and a run trains and is scored like any other."""
+
+import json
+
+import numpy as np
+import pandas as pd
+
+import onestep
+import train
+from data_gen.system import System
+from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
+from tests.test_train import smoke_args
+
+SYSTEM = System("toy", ("t", "u", "y"), ("u",), ("y",), 1.0, None, None)
+LB, LF = 3, 4
+
+
+def toy(n=60, seed=0):
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(-1, 1, n)
+    y = np.zeros(n)
+    for k in range(n - 1):
+        y[k + 1] = 0.9 * y[k] + 0.5 * u[k]
+    return pd.DataFrame({"t": np.arange(n, dtype=float), "u": u, "y": y})
+
+
+def test_sequences_are_consecutive_teacher_forced_one_step_samples():
+    df = toy()
+    x, y = onestep.sequences(df, SYSTEM, (), LB, LF, stride=5)
+    assert x.shape == (len(range(0, 60 - LB - LF + 1, 5)), LF, LB, 2) and y.shape[1:] == (LF, 1)
+    s, i = 2, 3  # sequence 2 starts at one-step sample 10, i.e. at time k = 10 + LB - 1
+    k = 5 * s + i + LB - 1
+    np.testing.assert_array_equal(x[s, i, :, 0], df.y[k - LB + 1 : k + 1])  # measured history
+    np.testing.assert_array_equal(x[s, i, :, 1], df.u[k - LB + 1 : k + 1])  # u_k drives y_k+1
+    assert y[s, i, 0] == df.y[k + 1]
+    xr, yr = onestep.sequences(df, SYSTEM, ("y",), LB, LF)  # relative: minus y_k
+    np.testing.assert_allclose(yr[0, 0, 0], df.y[LB] - df.y[LB - 1])
+    assert xr[0, 0, -1, 0] == 0.0
+
+
+class ExactCore:
+    """The toy's one-step map y_k+1 = 0.9 y_k + 0.5 u_k, on scaled inputs and targets."""
+
+    def __init__(self, scaler):
+        self.s = scaler
+
+    def __call__(self, x, training=False):
+        y_k = x[:, -1, 0] * self.s.hist_std[0] + self.s.hist_mean[0]
+        u_k = x[:, -1, 1] * self.s.u_std[0] + self.s.u_mean[0]
+        return ((0.9 * y_k + 0.5 * u_k - self.s.target_mean[0]) / self.s.target_std[0])[
+            :, None, None
+        ]
+
+    predict = __call__
+
+
+def test_recursive_forecast_equals_a_hand_rolled_recursion():
+    df = toy()
+    xr, yr = onestep.sequences(df, SYSTEM, (), LB, LF)
+    scaler = onestep.OneStepScaler.fit(xr, yr, 1)
+    spec = WindowSpec(LB, LF, True)
+    w = make_windows(df, ("u",), ("y",), 1.0, spec)
+    norm = Normalizer.fit(w.y_next, df[["u"]].to_numpy())
+    x, _ = arrays(w, norm, spec)
+    predictor = onestep.OneStepPredictor(ExactCore(scaler), scaler, norm, LB, LF, np.array([False]))
+    got = predictor(x) * norm.y_std + norm.y_mean
+    for n, t in enumerate(w.start):
+        y_hat = df.y[t]
+        for j in range(LF):  # feed each prediction back, with the known u_{t+j}
+            y_hat = 0.9 * y_hat + 0.5 * df.u[t + j]
+            np.testing.assert_allclose(got[n, j, 0], y_hat, rtol=1e-5, atol=1e-6)
+
+
+def test_a_one_step_run_is_trained_and_scored(tmp_path):
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
+    assert train.main([*args, "--loss", "mse+ljb", "--no-report"]) == 0
+    runs = tmp_path / "out/runs/pendulum/mlp-onestep"
+    for loss in ("mse", "mse+ljb-w0.001"):
+        m = json.loads((runs / loss / "seed0/metrics.json").read_text())
+        assert m["status"] == "ok" and m["splits"]["test_interp"]["n_windows"] > 0
+        assert len(m["splits"]["test_interp"]["rmse_per_step"]) == 10
+        assert m["splits"]["val"]["free_run"]["steps"] > 0
+    norm = json.loads((runs / "mse/seed0/normalization.json").read_text())
+    assert set(norm) == {"windows", "one_step"}
