@@ -6,7 +6,8 @@
 `write(out, systems)` is the one writer that `train.py`, `sweep.py` and the CLI call: the tables and
 figures of the given systems (`report.tables`, `report.figures`), then `REPRODUCTION.md` from every
 run under `out` (`report.reproduction`). Modules: `runs` (loading, run keys, text helpers) ->
-`figures` -> `tables` -> `reproduction`.
+`figures` -> `tables` -> `claims` (one function per claim, one verdict rule) -> `references`
+(the oracle, the peers, the DC generator) -> `reproduction` (the document).
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ import pytest
 from scipy import stats
 
 from recipe import Profile
+from report import claims as cl
 from report import reproduction as rp
 from report import runs as rr
 from report.tables import paired
@@ -37,22 +38,22 @@ def pairs_with(root, ratios, split, metric, system="pendulum"):
             else:
                 fake_run(root, system, model, "mse", seed, rmse, 2.0)
                 fake_run(root, system, model, ljb, seed, rmse, 2.0 * ratio)
-    return rp.Results.load(root)
+    return cl.Results.load(root)
 
 
 # ---- the verdict helper ------------------------------------------------------------------------
 
 
 def test_verdict_rule():
-    assert rp.verdict(0, 0) == "not measured"
-    assert rp.verdict(3, 3) == "**reproduced**"
-    assert rp.verdict(2, 3) == "**partly reproduced**"
-    assert rp.verdict(0, 3) == "**not reproduced**"
-    assert rp.verdict(3, 4, share=0.75) == "**reproduced**"
-    assert rp.verdict(2, 4, share=0.75) == "**partly reproduced**"
-    assert rp.verdict(4, 4, share=0.75, worse=1) == "**partly reproduced**"
-    assert rp.verdict(1, 4, partial=0) == "**not reproduced**"  # only the partial check counts
-    assert rp.verdict(0, 4, partial=1) == "**partly reproduced**"
+    assert cl.verdict(0, 0) == "not measured"
+    assert cl.verdict(3, 3) == "**reproduced**"
+    assert cl.verdict(2, 3) == "**partly reproduced**"
+    assert cl.verdict(0, 3) == "**not reproduced**"
+    assert cl.verdict(3, 4, share=0.75) == "**reproduced**"
+    assert cl.verdict(2, 4, share=0.75) == "**partly reproduced**"
+    assert cl.verdict(4, 4, share=0.75, worse=1) == "**partly reproduced**"
+    assert cl.verdict(1, 4, partial=0) == "**not reproduced**"  # only the partial check counts
+    assert cl.verdict(0, 4, partial=1) == "**partly reproduced**"
 
 
 # ---- (a)-(c): ratio rules --------------------------------------------------------------------
@@ -64,12 +65,12 @@ def test_verdict_rule():
 )
 def test_claim_a_threshold(tmp_path, ratio, expected):
     res = pairs_with(tmp_path, [ratio, ratio], "test_interp", "sum_autocorr")
-    assert expected in rp.claim_a(res).verdict
+    assert expected in cl.claim_a(res).verdict
 
 
 def test_claim_a_partly_when_some_pairs_pass(tmp_path):
     res = pairs_with(tmp_path, [0.5 * (1 - EPS), 0.5 * (1 + EPS)], "test_interp", "sum_autocorr")
-    assert "**partly reproduced** (1 of 2" in rp.claim_a(res).verdict
+    assert "**partly reproduced** (1 of 2" in cl.claim_a(res).verdict
 
 
 @pytest.mark.parametrize(
@@ -78,7 +79,7 @@ def test_claim_a_partly_when_some_pairs_pass(tmp_path):
 )
 def test_claim_b_threshold(tmp_path, ratio, expected):
     res = pairs_with(tmp_path, [ratio, ratio], "test_interp", "rmse")
-    assert expected in rp.claim_b(res).verdict
+    assert expected in cl.claim_b(res).verdict
 
 
 @pytest.mark.parametrize(
@@ -96,7 +97,7 @@ def test_claim_b_threshold(tmp_path, ratio, expected):
 )
 def test_claim_c_share_and_worse_rules(tmp_path, ratios, expected):
     res = pairs_with(tmp_path, ratios, "test_extrap", "rmse")
-    assert expected in rp.claim_c(res).verdict
+    assert expected in cl.claim_c(res).verdict
 
 
 # ---- (d) whiteness of the double pendulum's LSTM -----------------------------------------------
@@ -115,7 +116,7 @@ def whiteness_runs(root, p_mse, p_ljb, inside_ljb):
             )
 
         edit(root, "double_pendulum", "lstm", lv, 0, change)
-    return rp.Results.load(root)
+    return cl.Results.load(root)
 
 
 @pytest.mark.parametrize(
@@ -129,13 +130,13 @@ def whiteness_runs(root, p_mse, p_ljb, inside_ljb):
     ],
 )
 def test_claim_d_rule(tmp_path, p_mse, p_ljb, inside, expected):
-    claim = rp.claim_d(whiteness_runs(tmp_path, p_mse, p_ljb, inside))
+    claim = cl.claim_d(whiteness_runs(tmp_path, p_mse, p_ljb, inside))
     assert claim.verdict == f"Verdict: {expected}."
 
 
 def test_claim_d_not_measured_without_runs(tmp_path):
     (tmp_path / "runs").mkdir()
-    claim = rp.claim_d(rp.Results.load(tmp_path))
+    claim = cl.claim_d(cl.Results.load(tmp_path))
     assert claim.verdict is None and claim.rule.startswith("Not measured")
 
 
@@ -148,7 +149,7 @@ def regularizer_runs(root, extrap: dict):
     for (kind, with_ljb), rmse in extrap.items():
         splits = {"val": 0.1, "test_interp": 0.1, "test_extrap": rmse}
         fake_run(root, "dc_motor", variants[kind], ljb if with_ljb else "mse", 0, splits, 1.0)
-    return rp.Results.load(root)
+    return cl.Results.load(root)
 
 
 BASE_E = {
@@ -171,13 +172,13 @@ BASE_E = {
     ],
 )
 def test_claim_e_rule(tmp_path, change, expected):
-    claim = rp.claim_e(regularizer_runs(tmp_path, {**BASE_E, **change}))
+    claim = cl.claim_e(regularizer_runs(tmp_path, {**BASE_E, **change}))
     assert claim.verdict.startswith(f"Verdict: {expected}.")
 
 
 def test_claim_e_needs_all_six_variants(tmp_path):
     res = regularizer_runs(tmp_path, {k: v for k, v in BASE_E.items() if k[0] != "l2"})
-    assert rp.claim_e(res).verdict is None
+    assert cl.claim_e(res).verdict is None
 
 
 # ---- (f) the autoencoder ----------------------------------------------------------------------
@@ -205,7 +206,7 @@ def image_runs(root, values: dict):
             "splits": {"test": {**split, "data_source": "image folder /some/where/cifar (x)"}},
         }
         (folder / "metrics.json").write_text(json.dumps(m))
-    return rp.Results.load(root)
+    return cl.Results.load(root)
 
 
 @pytest.mark.parametrize(
@@ -225,13 +226,13 @@ def image_runs(root, values: dict):
 def test_claim_f_rule(tmp_path, ljb, expected):
     values = {(n, False): (0.01, 100.0) for n in (False, True)}
     values.update({(n, True): ljb for n in (False, True)})
-    claim = rp.claim_f(image_runs(tmp_path, values))
+    claim = cl.claim_f(image_runs(tmp_path, values))
     assert claim.verdict.startswith(f"Verdict: {expected}")
     assert "/some/where" not in claim.rule  # the data source is named without its folders
 
 
 def test_claim_f_with_one_setting_is_at_most_partly(tmp_path):
-    claim = rp.claim_f(
+    claim = cl.claim_f(
         image_runs(tmp_path, {(False, False): (0.01, 100), (False, True): (0.009, 90)})
     )
     assert "**partly reproduced** (Q2D lower with LJB in 1 of 1 setting," in claim.verdict

@@ -1,0 +1,411 @@
+"""The rows every network is measured against: the oracle (simulated systems) and the classical
+peers, and the DC generator's RRSE table. Sections of REPRODUCTION.md built from their runs,
+including claim (c) restated against the oracle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from recipe import PEERS, RunKey
+from report.claims import (
+    EXTRAP_RATIO_BETTER,
+    EXTRAP_RATIO_WORSE,
+    EXTRAP_SHARE,
+    Claim,
+    Results,
+    verdict,
+)
+from report.runs import default_ljb_variant, fmt, model_label, model_rank, plural, row_label
+
+
+def group_mean(ms, split, key, sub=None) -> float:
+    """Mean over runs of the channel-mean metric (nan when a run lacks it)."""
+    vals = []
+    for m in ms:
+        v = m["splits"].get(split, {}).get(key)
+        v = v.get(sub) if sub and v is not None else v
+        if v is None:
+            return float("nan")
+        vals.append(np.mean(v))
+    return float(np.mean(vals))
+
+
+def groups_of(runs) -> dict:
+    """Finished runs by key (model variant, loss variant), seeds together."""
+    groups = {}
+    for m in runs:
+        groups.setdefault(m["key"], []).append(m)
+    return groups
+
+
+def best_peer(groups: dict):
+    """The peer with the lowest validation RMSE (channel mean), or None."""
+    peers = [k for k in groups if k.model in PEERS]
+    return min(peers, key=lambda k: group_mean(groups[k], "val", "rmse")) if peers else None
+
+
+ORACLE_TEXT = (
+    "The oracle is the system's own simulator, started at each window's last observed instant "
+    "and driven by the window's known future actuation (`oracle.py`): with the **true state** "
+    "(noise-free, hidden states included) its errors are the targets' measurement noise alone; "
+    "with the **estimated state** it starts from a state estimated from the window's noisy "
+    "look-back only: what perfect physics reaches from what a model sees."
+)
+
+
+def _output_ratio(ms, ref_ms, split, metric="rmse") -> float:
+    """Mean over outputs of (mean over seeds of the metric) / (the reference's)."""
+    if any(split not in m["splits"] for m in (*ms, *ref_ms)):
+        return float("nan")
+    a = np.mean([m["splits"][split][metric] for m in ms], axis=0)
+    b = np.mean([m["splits"][split][metric] for m in ref_ms], axis=0)
+    return float(np.mean(a / b))
+
+
+def oracle_groups(res: Results, system: str):
+    groups = groups_of([m for m in res.ok(system) if m["key"].plain])
+    true = next((k for k in groups if k.model == "oracle_true"), None)
+    est = next((k for k in groups if k.model == "oracle_est"), None)
+    return groups, true, est
+
+
+def oracle_section(res: Results) -> list[str]:
+    """Each model's distance from the best possible, and claim (c) against the oracle."""
+    lines = ["## How close to the best possible", "", ORACLE_TEXT, ""]
+    systems = [s for s in res.simulated if oracle_groups(res, s)[2] is not None]
+    if not systems:
+        return lines + ["No oracle runs yet.", ""]
+    lines += [
+        "The oracles themselves (mean over outputs; ΣAutoCorr of their 10-step residuals along "
+        "the look-forward axis, as for the models):",
+        "",
+        "| system | oracle | interp RMSE / true-state oracle | interp ΣAutoCorr "
+        "| extrap ΣAutoCorr |",
+        "|---|---|---|---|---|",
+    ]
+    for s in systems:
+        groups, true, est = oracle_groups(res, s)
+        for key in (true, est):
+            if key is None:
+                continue
+            ms = groups[key]
+            floor = _output_ratio(ms, groups[true], "test_interp") if true else float("nan")
+            lines.append(
+                f"| {s} | {row_label(key)} | {fmt(floor)} | "
+                f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
+                f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
+            )
+    lines += [
+        "",
+        "Every model's RMSE / RMSE of the estimated-state oracle (per output, then the mean over "
+        "outputs; 1 is the best a predictor from the look-back can do, up to the estimate), and "
+        "its ΣAutoCorr next to the oracle's:",
+        "",
+        "| system | model | loss | seeds | interp RMSE / oracle | extrap RMSE / oracle | interp "
+        "ΣAutoCorr | oracle interp ΣAutoCorr |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    whiter = []
+    for s in systems:
+        groups, _, est = oracle_groups(res, s)
+        oracle_sac = group_mean(groups[est], "test_interp", "sum_autocorr")
+        ljb = default_ljb_variant(s)
+        keys = [k for k in groups if k.model not in ORACLE_NAMES and k.loss_variant in ("mse", ljb)]
+        for key in sorted(keys, key=lambda k: (k.network, k.loss != "mse", model_rank(k))):
+            ms = groups[key]
+            sac = group_mean(ms, "test_interp", "sum_autocorr")
+            if key.loss != "mse":
+                whiter.append(sac < oracle_sac)
+            lines.append(
+                f"| {s} | {model_label(key)} | {_loss_name(key)} | {len(ms)} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_interp'))} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_extrap'))} | {fmt(sac)} | "
+                f"{fmt(oracle_sac)} |"
+            )
+    lines += [
+        "",
+        "What the oracle's ΣAutoCorr means: it is the autocorrelation that the best possible "
+        "predictor leaves. With the true state it is the white measurement noise's; with the "
+        "estimated state the estimate's error propagates along the horizon, so even perfect "
+        "physics leaves correlated 10-step residuals. A model whose residuals are whiter than "
+        "the estimated-state oracle's is not closer to the best possible predictor for it: it "
+        "differs from that predictor. "
+        f"{sum(whiter)} of {plural(len(whiter), 'MSE+LJB model')} here are whiter than the "
+        "estimated-state oracle on the interpolating set.",
+        "",
+    ]
+    lines += best_against_oracle(res, systems)
+    return lines + claim_c_oracle(res, systems).lines()
+
+
+def best_against_oracle(res: Results, systems) -> list[str]:
+    """Per system: the best network by validation (any formulation or option on the system's own
+    data and inputs), per state against the estimated-state oracle and the best peer."""
+    lines = [
+        "The best network of each system, picked by its normalized validation RMSE (mean over "
+        "outputs and seeds) among every formulation and option run on the system's own data, "
+        "and the best peer; per state, RMSE / RMSE of the estimated-state oracle on the "
+        "interpolating set:",
+        "",
+        "| system | best network | seeds | per state: RMSE / oracle | best peer | per state: "
+        "RMSE / oracle |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in systems:
+        groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
+        est = next(k for k in groups if k.model == "oracle_est")
+        nets = [k for k in groups if k.network]
+        peer = best_peer(groups)
+        if not nets:
+            continue
+        best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        lines.append(
+            f"| {s} | {row_label(best)} | {len(groups[best])} | "
+            f"{_per_state(groups[best], groups[est])} | "
+            + (
+                f"{row_label(peer)} | {_per_state(groups[peer], groups[est])} |"
+                if peer
+                else "– | – |"
+            )
+        )
+    return lines + [""]
+
+
+def _per_state(ms, ref_ms, split="test_interp") -> str:
+    a = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
+    b = np.mean([m["splits"][split]["rmse"] for m in ref_ms], axis=0)
+    return ", ".join(f"{v:.2f}" for v in a / b)
+
+
+ORACLE_NAMES = ("oracle_true", "oracle_est")
+
+
+def _loss_name(key: RunKey) -> str:
+    if not key.network:
+        return "least squares" if key.loss == "mse" else "–"
+    return "MSE" if key.loss == "mse" else "MSE+LJB"
+
+
+def claim_c_oracle(res: Results, systems) -> Claim:
+    """(c) restated: does MSE+LJB bring a model closer to the oracle on extrapolation?"""
+    table = [
+        "| system | model | seeds | MSE excess | MSE+LJB excess | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    ratios = []
+    for s in systems:
+        groups, _, est = oracle_groups(res, s)
+        ljb = default_ljb_variant(s)
+        for key in sorted((k for k in groups if k.network and k.loss == "mse"), key=model_rank):
+            other = RunKey.parse(key.model_variant, ljb)
+            if other not in groups or "test_extrap" not in groups[est][0]["splits"]:
+                continue
+            a = _output_ratio(groups[key], groups[est], "test_extrap") - 1
+            b = _output_ratio(groups[other], groups[est], "test_extrap") - 1
+            ratios.append(b / a)
+            table.append(
+                f"| {s} | {model_label(key)} | {len(groups[key])} | {fmt(a)} | {fmt(b)} | "
+                f"{b / a:.3f} |"
+            )
+    passed = sum(r < EXTRAP_RATIO_BETTER for r in ratios)
+    worse = sum(r > EXTRAP_RATIO_WORSE for r in ratios)
+    v = verdict(passed, len(ratios), share=EXTRAP_SHARE, worse=worse)
+    return Claim(
+        "(c) against the oracle: does LJB bring extrapolation closer to the best possible?",
+        "Excess = RMSE / RMSE of the estimated-state oracle - 1 on the extrapolating set (mean "
+        "over outputs, means over seeds); ratio = excess(MSE+LJB) / excess(MSE). Same rule as "
+        f"(c): ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% of pairs and "
+        f"none above {EXTRAP_RATIO_WORSE:g}.",
+        table if ratios else [],
+        f"Verdict: {v} ({passed} of {len(ratios)} pairs closer by 5% or more, {worse} farther "
+        "by more than 5%).",
+    )
+
+
+SETTING_WORDS = {
+    "pn": (
+        "process noise {} N m",
+        "a disturbance torque of std {} N m at every step, unknown to the models and to the oracle",
+    ),  # fmt: skip
+    "pastinputs": (
+        "future torque unknown",
+        "the paper-literal inputs: past outputs and torques only; the oracle holds the last torque",
+    ),  # fmt: skip
+}
+
+
+def _setting_words(setting: str) -> tuple[str, str]:
+    short, long = SETTING_WORDS["pn" if setting.startswith("pn") else setting]
+    value = setting[2:] if setting.startswith("pn") else ""
+    return short.format(value), long.format(value)
+
+
+def _setting(key: RunKey) -> str | None:
+    """The pendulum settings where the best predictor is not white: 'pn0.3', 'pastinputs'."""
+    if len(key.options) == 1 and (
+        key.options[0] == "pastinputs" or key.options[0].startswith("pn")
+    ):
+        return key.options[0]
+    return None
+
+
+def not_white_section(res: Results) -> list[str]:
+    """LSTM MSE vs MSE+LJB where even the oracle's 10-step residuals are correlated."""
+    ok = [m for m in res.ok("pendulum") if _setting(m["key"])]
+    if not ok:
+        return []
+    lines = [
+        "## Where the best predictor is not white",
+        "",
+        "With white measurement noise and the future torque known, the true-state oracle's "
+        "residuals are white. With a disturbance nobody knows, or with the future torque "
+        "unknown, even the best predictor's 10-step errors are correlated along the horizon "
+        "(the h-step errors of an optimal forecast are a moving average of order h-1). RMSE / "
+        "RMSE of the estimated-state oracle of the same data (mean over outputs) and ΣAutoCorr, "
+        "pendulum, mean over seeds. Settings: "
+        + "; ".join(
+            "**{}**: {}".format(*_setting_words(x))
+            for x in sorted({_setting(m["key"]) for m in ok})
+        )
+        + ".",
+        "",
+        "| setting | model | seeds | interp RMSE / oracle | interp ΣAutoCorr | extrap RMSE / "
+        "oracle | extrap ΣAutoCorr |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for setting in sorted({_setting(m["key"]) for m in ok}):
+        groups = groups_of([m for m in ok if _setting(m["key"]) == setting])
+        est = next((k for k in groups if k.model == "oracle_est"), None)
+        true = next((k for k in groups if k.model == "oracle_true"), None)
+        label = _setting_words(setting)[0]
+        order = sorted(
+            groups, key=lambda k: (k.network, k.loss != "mse" and k.network, model_rank(k))
+        )
+        for key in order:
+            if est is None:
+                continue
+            ms = groups[key]
+            lines.append(
+                f"| {label} | {row_label(key)} | {len(ms)} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_interp'))} | "
+                f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
+                f"{fmt(_output_ratio(ms, groups[est], 'test_extrap'))} | "
+                f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
+            )
+        mse = next((k for k in groups if k.model == "lstm" and k.loss == "mse"), None)
+        ljb = next((k for k in groups if k.model == "lstm" and k.loss == "mse+ljb"), None)
+        if mse and ljb and true:
+            r = [
+                group_mean(groups[ljb], split, metric) / group_mean(groups[mse], split, metric)
+                for split, metric in (
+                    ("test_interp", "rmse"),
+                    ("test_extrap", "rmse"),
+                    ("test_interp", "sum_autocorr"),
+                )
+            ]
+            floor = group_mean(groups[true], "test_interp", "sum_autocorr")
+            notes.append(
+                f"- {label}: MSE+LJB / MSE = {r[0]:.2f} (interp RMSE), {r[1]:.2f} (extrap RMSE), "
+                f"{r[2]:.2f} (interp ΣAutoCorr); the true-state oracle's interp ΣAutoCorr is "
+                f"{fmt(floor)}, the LSTM+LJB's "
+                f"{fmt(group_mean(groups[ljb], 'test_interp', 'sum_autocorr'))}."
+            )
+    return lines + [""] + notes + ([""] if notes else [])
+
+
+def dc_generator_section(res: Results) -> list[str]:
+    lines = ["## Real DC motor/generator logs", ""]
+    ok = res.ok("dc_generator")
+    if not ok:
+        return lines + ["Not run.", ""]
+    groups = groups_of(ok)
+    nets = [k for k in groups if k.network]
+    best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse")) if nets else None
+    peer = best_peer(groups)
+    picks = [f"network **{row_label(best)}** ({plural(len(groups[best]), 'seed')})"] if best else []
+    picks += [f"peer **{row_label(peer)}**"] if peer else []
+    lines += [
+        f"Best by validation RMSE: {' and '.join(picks)}. RRSE on the peers' validation half "
+        "(test_interp):",
+        "",
+        "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE |",
+        "|---|---|---|---|---|---|",
+    ]
+    order = sorted(groups, key=lambda k: (model_rank(k), k.model_variant, k.loss_variant))
+    for key in order:
+        ms = groups[key]
+        lines.append(
+            f"| {row_label(key)}{' (best)' if key in (best, peer) else ''} | {len(ms)} | "
+            f"{fmt(group_mean(ms, 'val', 'rmse'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'rrse_1step'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'rrse_lf'))} | "
+            f"{fmt(group_mean(ms, 'test_interp', 'free_run', 'rrse'))} |"
+        )
+    lines += [
+        "",
+        "A window network's 10-step RRSE is the 10th output of its direct 10-step forecast; "
+        "one-step networks (`onestep`) and the peers iterate their one-step model over the same "
+        "windows with the known input. "
+        + (PEER_TEXT if peer else "No classical peer was fitted here (`--no-peers`)."),
+    ]
+    if best and peer:
+        a, b = (group_mean(groups[k], "test_interp", "free_run", "rrse") for k in (best, peer))
+        lines.append(
+            f"Free-run RRSE, best network / best peer: {fmt(a)} / {fmt(b)} = {a / b:.2f}: the "
+            + ("network is better." if a < b else "peer is better.")
+        )
+    return lines + [""]
+
+
+PEER_TEXT = (
+    "Peers: a least-squares ARX and SysIdentPy's polynomial NARX (FROLS, BIC), one model per "
+    "output, orders chosen on the validation windows only (`peers.py`), evaluated by the same "
+    "code as the networks."
+)
+
+
+def peer_section(res: Results) -> list[str]:
+    """Every network's RMSE relative to the best classical peer of its system."""
+    lines = [
+        "## How far from the classical peers",
+        "",
+        "RMSE / RMSE of the best peer (ARX or NARX, the one with the lower validation RMSE), per "
+        "output and then averaged over the outputs; RMSE is the mean over seeds of the "
+        "look-forward RMSE, as in the tables. Below 1: the network is better than the peer. "
+        + PEER_TEXT,
+        "",
+        "| system | best peer | model | loss | seeds | interp RMSE / peer | extrap RMSE / peer |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    n = 0
+    for s in (*res.simulated, "dc_generator"):
+        groups = groups_of([m for m in res.ok(s) if m["key"].plain])
+        peer = best_peer(groups)
+        if peer is None:
+            continue
+        ljb = default_ljb_variant(s)
+        nets = [k for k in groups if k.network and k.loss_variant in ("mse", ljb)]
+        for key in sorted(nets, key=lambda k: (k.loss != "mse", model_rank(k))):
+            cells = [_peer_ratio(groups[key], groups[peer], split) for split in SPLITS_TEST]
+            loss = "MSE" if key.loss == "mse" else "MSE+LJB"
+            lines.append(
+                f"| {s} | {row_label(peer)} | {model_label(key)} | {loss} | "
+                f"{len(groups[key])} | " + " | ".join(cells) + " |"
+            )
+            n += 1
+    if not n:
+        return lines[:2] + ["No peer runs yet.", ""]
+    return lines + [""]
+
+
+SPLITS_TEST = ("test_interp", "test_extrap")
+
+
+def _peer_ratio(ms, peer_ms, split) -> str:
+    if any(split not in m["splits"] for m in (*ms, *peer_ms)):
+        return "–"
+    net = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
+    peer = np.mean([m["splits"][split]["rmse"] for m in peer_ms], axis=0)
+    return f"{float(np.mean(net / peer)):.2f}"
