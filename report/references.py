@@ -84,18 +84,31 @@ def oracle_section(res: Results) -> list[str]:
         "| extrap ΣAutoCorr |",
         "|---|---|---|---|---|",
     ]
+    zero = []
     for s in systems:
         groups, true, est = oracle_groups(res, s)
         for key in (true, est):
             if key is None:
                 continue
             ms = groups[key]
-            floor = _output_ratio(ms, groups[true], "test_interp") if true else float("nan")
+            exact = true is not None and group_mean(groups[true], "test_interp", "rmse") < 1e-6
+            floor = float("nan")
+            if true is not None and not exact:
+                floor = _output_ratio(ms, groups[true], "test_interp")
+            if exact and key == true:
+                zero.append(s)
             lines.append(
                 f"| {s} | {row_label(key)} | {fmt(floor)} | "
                 f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
                 f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
             )
+    if zero:
+        lines += [
+            "",
+            f"The true-state oracle of {', '.join(zero)} has no error at all: its measured "
+            "outputs (the encoder's quantized angle and its difference) are a function of the "
+            "state, so there the floor is 0 and no ratio to it is shown.",
+        ]
     lines += [
         "",
         "Every model's RMSE / RMSE of the estimated-state oracle (per output, then the mean over "
