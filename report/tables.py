@@ -477,6 +477,64 @@ def _split_table(out, system, split, runs, command, written):
     outputs = rows[0]["outputs"]
     _write(stem.with_suffix(".md"), table_markdown(rows, outputs, title, command, table), written)
     _write(stem.with_suffix(".csv"), _csv(rows), written)
+    steps = step_rows(runs, split)
+    steps_stem = out / "tables" / f"{system}_{split}_steps"
+    _write(steps_stem.with_suffix(".md"), steps_markdown(steps, outputs, title, command), written)
+    _write(steps_stem.with_suffix(".csv"), _csv(steps), written)
+
+
+def step_rows(runs, split) -> list[dict]:
+    """Per model: RMSE at every look-forward step and the 1-step residuals' Ljung-Box p, per
+    output (mean over seeds; p: the lowest and highest seed)."""
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") == "ok" and split in m["splits"]:
+            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    rows = []
+    for (mv, lv), ms in groups.items():
+        steps = np.mean([m["splits"][split]["rmse_per_step"] for m in ms], axis=0)  # (lf, C)
+        p = np.array([m["splits"][split]["onestep"]["lb_pvalue"] for m in ms])  # (seeds, C)
+        row = {"key": ms[0]["key"], "model_variant": mv, "loss_variant": lv}
+        row.update(loss=ms[0]["loss"], seeds=len(ms), outputs=ms[0]["outputs"])
+        for c, name in enumerate(ms[0]["outputs"]):
+            for j in range(steps.shape[0]):
+                row[f"{name}_rmse_step{j + 1}"] = float(steps[j, c])
+            row[f"{name}_lb_p_min"], row[f"{name}_lb_p_max"] = (
+                float(p[:, c].min()),
+                float(p[:, c].max()),
+            )
+        rows.append(row)
+    return rows
+
+
+def steps_markdown(rows, outputs, title, command) -> str:
+    lines = [
+        f"# {title}: RMSE per look-forward step",
+        "",
+        f"Built by `{command}` from the runs' metrics.json files. RMSE at each step j of the "
+        "look-forward horizon (physical units, mean over seeds), and the Ljung-Box p-value "
+        "(statsmodels, 5 lags) of the 1-step residuals over time (lowest - highest seed; above "
+        "0.05: white at the 5% level).",
+        "",
+    ]
+    n_steps = sum(1 for k in rows[0] if k.startswith(f"{outputs[0]}_rmse_step"))
+    for o in outputs:
+        lines += [
+            f"## {o}",
+            "",
+            "| Model | seeds | "
+            + " | ".join(f"step {j}" for j in range(1, n_steps + 1))
+            + " | Ljung-Box p |",
+            "|" + "---|" * (n_steps + 3),
+        ]
+        for r in sorted(rows, key=_sort_key):
+            cells = [fmt(r[f"{o}_rmse_step{j}"]) for j in range(1, n_steps + 1)]
+            p = f"{r[f'{o}_lb_p_min']:.2g} - {r[f'{o}_lb_p_max']:.2g}"
+            lines.append(
+                f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(cells) + f" | {p} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _regularizer_table(out, split, lstm_runs, command, written):

@@ -65,6 +65,11 @@ def test_tables_show_means_std_over_seeds_and_the_paper_side_by_side(results):
     assert float(cells[3]) == pytest.approx(0.01, rel=1e-6)  # std over seeds 0.11, 0.12, 0.13
     assert "Paper, Table 1" in md and "| LSTM (LJB) | 0.017 |" in md
     assert results / "tables" / "pendulum_paired.md" in written
+    steps = (results / "tables" / "pendulum_test_interp_steps.md").read_text()
+    lstm = next(line for line in steps.split("## b")[1].splitlines() if line.startswith("| LSTM |"))
+    cells = [c.strip() for c in lstm.split("|")[1:-1]]
+    assert cells[1] == "3" and float(cells[2]) == pytest.approx(0.22)  # 2 x mean(0.10, .11, .12)
+    assert cells[-1] == "0.5 - 0.5" and len(cells) == 2 + 10 + 1
 
 
 def test_paired_ratio_and_p_value(results):
