@@ -87,11 +87,6 @@ def ljung_box_test(e, lags: int = 5):
     return float(out["lb_stat"].iloc[0]), float(out["lb_pvalue"].iloc[0])
 
 
-def chi2_pvalue(q, dof: int):
-    """Upper-tail chi-square p-value, e.g. for a Q computed elsewhere (scipy)."""
-    return stats.chi2.sf(q, dof)
-
-
 def pooled_acf(residuals, nlags: int):
     """Pooled lag-k correlation across windows (NumPy twin of `losses.autocorrelation`).
 

@@ -22,9 +22,10 @@ for LB in 2 3 4; do
      --lb $LB --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003"
 done
 # The pendulum with the one-step formulation and the small MLP (not the paper's), trained long
-# enough for its updates: batch 64, up to 100 epochs, seeds 0-2.
+# enough for its updates: batch 64, up to 300 epochs (at 100 its validation loss still fell at the
+# last epoch), seeds 0-2.
 $S --systems pendulum --models mlp --seeds 0-2 --train-args "--formulation onestep \
-   --batch-size 64 --epochs 100 --es-patience 10 --lr-patience 5"
+   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.
 $S --systems dc_motor --models lstm --regularizers dropout,l2
 # The LSTM weight sweep on the other two systems, seeds 0-2.

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy import stats
 from statsmodels.tsa.stattools import acf as sm_acf
 
 import diagnostics
@@ -33,7 +34,7 @@ def test_ljung_box_p_value_separates_white_from_correlated():
     q_w, p_w = diagnostics.ljung_box_test(rng.standard_normal(3000), 5)
     q_a, p_a = diagnostics.ljung_box_test(ar1(3000, 0.3, rng), 5)
     assert p_w > 0.01 and p_a < 1e-10 and q_a > q_w
-    assert diagnostics.chi2_pvalue(q_a, 5) == p_a
+    assert stats.chi2.sf(q_a, 5) == pytest.approx(p_a, rel=1e-12)  # p = P(chi2_5 > Q)
 
 
 def test_ccf_finds_the_lag_at_which_the_input_drives_the_residual():

@@ -59,8 +59,14 @@ def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
     """A perfect look-back pins the state down where the system allows it: exactly for the
     pendulum (fully observed), almost for the double pendulum (hidden link) and the DC motor
     (the gear's play is seen only through the load's motion)."""
-    name = noise_free_task.series["system"].name
-    m = oracle.evaluate_all("estimated", noise_free_task)["test_interp"]
+    series = noise_free_task.series
+    name, split = series["system"].name, "test_interp"
+    meta = json.loads((series["cfg"].data_path / "meta.json").read_text())
+    w = series["windows"][split]
+    m = oracle.evaluate_split(
+        "estimated", series["cfg"], series["system"], meta, split, w, series["frames"][split],
+        series["norm"],
+    )  # fmt: skip
     truth_std = np.std(noise_free_task.series["windows"]["test_interp"].y_next, axis=(0, 1))
     ratio = np.array(m["rmse"]) / truth_std
     bound = {"pendulum": 1e-4, "double_pendulum": 0.05, "dc_motor": 0.05}[name]
