@@ -17,6 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from recipe import RunKey  # noqa: E402
 from report.runs import default_ljb_variant  # noqa: E402
 
 
@@ -30,13 +31,20 @@ def main():
     for metrics in Path(a.out).glob("runs/*/*/*/seed*/metrics.json"):
         m = json.loads(metrics.read_text())
         cfg = metrics.parent / "config.json"
-        plain = "-" not in m["model_variant"] or m["model_variant"] == "autoencoder-noise0.1"
-        main = plain and m["loss_variant"] in ("mse", default_ljb_variant(m["system"]))
-        key = (m["system"], m["profile"], "main" if main else "other")
-        total[key] += metrics.stat().st_mtime - cfg.stat().st_mtime
+        key_ = RunKey.parse(m["model_variant"], m["loss_variant"])
+        plain = key_.plain or m["model_variant"] == "autoencoder-noise0.1"
+        kind = "ref" if not key_.network else "main" if plain else "other"
+        if kind == "main" and m["loss_variant"] not in ("mse", default_ljb_variant(m["system"])):
+            kind = "other"
+        key = (m["system"], m["profile"], kind)
+        wall = metrics.stat().st_mtime - cfg.stat().st_mtime
+        total[key] += wall if wall >= 0 else float("nan")  # nan: file times were rewritten
         train[key] += m.get("train_seconds", 0.0)
         count[key] += 1
-    print("main: the default models and losses (the paper's tables); other: sweeps, regularizers")
+    print(
+        "main: the default models and losses (the paper's tables); other: sweeps, regularizers, "
+        "formulations; ref: the oracle and the peers (their 'fit' is all their work)"
+    )
     print(f"{'system':16s} {'profile':7s} {'runs':5s} {'n':>4s} {'wall min':>9s} {'fit min':>8s}")
     for key in sorted(total):
         print(
