@@ -87,3 +87,22 @@ def test_a_one_step_run_is_trained_and_scored(tmp_path):
         assert m["splits"]["val"]["free_run"]["steps"] > 0
     norm = json.loads((runs / "mse/seed0/normalization.json").read_text())
     assert set(norm) == {"windows", "one_step"}
+
+
+def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_path):
+    import recipe
+    import tasks
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    cfg = recipe.parse_args(["--profile", "smoke", "--data-dir", str(data), "--delta"])
+    w = tasks.make_task(cfg).series["windows"]["val"]
+    np.testing.assert_array_equal(w.y_hist[:, -1], 0.0)  # every output relative to y_t
+    args = [a for a in smoke_args(data, tmp_path / "out", "--model", "dense", "--loss", "mse")
+            if a != "--no-references"]  # fmt: skip
+    assert train.main([*args, "--delta", "--no-report"]) == 0
+    runs = tmp_path / "out/runs/pendulum"
+    assert (runs / "dense-delta/mse/seed0/metrics.json").is_file()
+    assert (runs / "oracle_est/none/seed0/metrics.json").is_file()  # not oracle_est-delta
+    assert not list(runs.glob("*-delta")) == [] and not list(runs.glob("oracle*-delta"))
