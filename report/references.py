@@ -76,7 +76,14 @@ def oracle_section(res: Results) -> list[str]:
     systems = [s for s in res.simulated if oracle_groups(res, s)[2] is not None]
     if not systems:
         return lines + ["No oracle runs yet.", ""]
-    lines += [
+    lines += oracle_table(res, systems) + models_against_oracle(res, systems)
+    lines += best_against_oracle(res, systems)
+    return lines + claim_c_oracle(res, systems).lines()
+
+
+def oracle_table(res: Results, systems) -> list[str]:
+    """The oracles themselves: the estimated state against the true one, their ΣAutoCorr."""
+    lines = [
         "The oracles themselves (mean over outputs; ΣAutoCorr of their 10-step residuals along "
         "the look-forward axis, as for the models):",
         "",
@@ -87,16 +94,14 @@ def oracle_section(res: Results) -> list[str]:
     zero = []
     for s in systems:
         groups, true, est = oracle_groups(res, s)
-        for key in (true, est):
-            if key is None:
-                continue
+        exact = true is not None and group_mean(groups[true], "test_interp", "rmse") < 1e-6
+        if exact:
+            zero.append(s)
+        for key in (k for k in (true, est) if k is not None):
             ms = groups[key]
-            exact = true is not None and group_mean(groups[true], "test_interp", "rmse") < 1e-6
             floor = float("nan")
             if true is not None and not exact:
                 floor = _output_ratio(ms, groups[true], "test_interp")
-            if exact and key == true:
-                zero.append(s)
             lines.append(
                 f"| {s} | {row_label(key)} | {fmt(floor)} | "
                 f"{fmt(group_mean(ms, 'test_interp', 'sum_autocorr'))} | "
@@ -109,8 +114,12 @@ def oracle_section(res: Results) -> list[str]:
             "outputs (the encoder's quantized angle and its difference) are a function of the "
             "state, so there the floor is 0 and no ratio to it is shown.",
         ]
-    lines += [
-        "",
+    return lines + [""]
+
+
+def models_against_oracle(res: Results, systems) -> list[str]:
+    """Every model's RMSE / estimated-state oracle, its ΣAutoCorr next to the oracle's."""
+    lines = [
         "Every model's RMSE / RMSE of the estimated-state oracle (per output, then the mean over "
         "outputs; 1 is the best a predictor from the look-back can do, up to the estimate), and "
         "its ΣAutoCorr next to the oracle's:",
@@ -136,7 +145,7 @@ def oracle_section(res: Results) -> list[str]:
                 f"{fmt(_output_ratio(ms, groups[est], 'test_extrap'))} | {fmt(sac)} | "
                 f"{fmt(oracle_sac)} |"
             )
-    lines += [
+    return lines + [
         "",
         "What the oracle's ΣAutoCorr means: it is the autocorrelation that the best possible "
         "predictor leaves. With the true state it is the white measurement noise's; with the "
@@ -148,8 +157,6 @@ def oracle_section(res: Results) -> list[str]:
         "estimated-state oracle on the interpolating set.",
         "",
     ]
-    lines += best_against_oracle(res, systems)
-    return lines + claim_c_oracle(res, systems).lines()
 
 
 def best_against_oracle(res: Results, systems) -> list[str]:
