@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
+import recipe
 from data_gen import split_rng
 from data_gen.io import read_json
 from evaluate import first_windows, free_run_scores, free_run_segment, window_metrics
 
-ORACLES = {"oracle_true": "true", "oracle_est": "estimated"}
+ORACLES = dict(zip(recipe.ORACLES, ("true", "estimated"), strict=True))  # name -> state kind
 
 
 def split_states(system, meta: dict, split: str) -> np.ndarray:

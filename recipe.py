@@ -383,9 +383,7 @@ class Config:
                 f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
             )
         _check(self.process_noise >= 0, "--process-noise must be >= 0")
-        _check(
-            self.formulation == "window" or not self.image, "--formulation onestep: time series"
-        )
+        _check(self.formulation == "window" or not self.image, "--formulation onestep: time series")
         _check(
             not self.process_noise or self.system == "pendulum",
             "--process-noise is a pendulum option",

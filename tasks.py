@@ -102,9 +102,7 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
     x, y = scaler.inputs(xr), scaler.targets(yr)
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
-    return Task(
-        x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap
-    )
+    return Task(x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap)
 
 
 def time_series_task(cfg: Config, frames: dict) -> Task:

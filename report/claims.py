@@ -64,17 +64,14 @@ class Results:
 
     out: Path
     runs: dict  # system -> every run (failed included)
+    simulated: list  # the simulated systems with a runs/ folder, in SIMULATED_SYSTEMS order
 
     @classmethod
     def load(cls, out: Path) -> Results:
         out = Path(out)
         systems = [s for s in SIMULATED_SYSTEMS if (out / "runs" / s).is_dir()]
         runs = {s: load_runs(out, s) for s in (*systems, "dc_generator", "cifar10")}
-        return cls(out, runs)
-
-    @property
-    def simulated(self) -> list[str]:
-        return [s for s in SIMULATED_SYSTEMS if (self.out / "runs" / s).is_dir()]
+        return cls(out, runs, systems)
 
     def ok(self, system: str) -> list[dict]:
         return finished(self.runs.get(system, []))

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from recipe import PEERS, RunKey
+from recipe import ORACLES, PEERS, RunKey
 from report.claims import (
     EXTRAP_RATIO_BETTER,
     EXTRAP_RATIO_WORSE,
@@ -133,7 +133,7 @@ def models_against_oracle(res: Results, systems) -> list[str]:
         groups, _, est = oracle_groups(res, s)
         oracle_sac = group_mean(groups[est], "test_interp", "sum_autocorr")
         ljb = default_ljb_variant(s)
-        keys = [k for k in groups if k.model not in ORACLE_NAMES and k.loss_variant in ("mse", ljb)]
+        keys = [k for k in groups if k.model not in ORACLES and k.loss_variant in ("mse", ljb)]
         for key in sorted(keys, key=lambda k: (k.network, k.loss != "mse", model_rank(k))):
             ms = groups[key]
             sac = group_mean(ms, "test_interp", "sum_autocorr")
@@ -196,9 +196,6 @@ def _per_state(ms, ref_ms, split="test_interp") -> str:
     a = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
     b = np.mean([m["splits"][split]["rmse"] for m in ref_ms], axis=0)
     return ", ".join(f"{v:.2f}" for v in a / b)
-
-
-ORACLE_NAMES = ("oracle_true", "oracle_est")
 
 
 def _loss_name(key: RunKey) -> str:

@@ -53,12 +53,18 @@ SPLIT_TITLES = {
 PAPER_CSV = Path(__file__).resolve().parents[1] / "results" / "paper_tables.csv"
 
 
-def summarize(runs, split):
-    """Aggregate ok runs by (model_variant, loss_variant): mean/std over seeds, per state."""
+def by_variant(runs, split) -> dict:
+    """Finished runs that have `split`, by (model_variant, loss_variant): the seeds of a row."""
     groups = defaultdict(list)
     for m in runs:
         if m.get("status") == "ok" and split in m["splits"]:
             groups[(m["model_variant"], m["loss_variant"])].append(m)
+    return groups
+
+
+def summarize(runs, split):
+    """Aggregate ok runs by (model_variant, loss_variant): mean/std over seeds, per state."""
+    groups = by_variant(runs, split)
     rows = []
     for (mv, lv), ms in groups.items():
         rmse = np.array([m["splits"][split]["rmse"] for m in ms])
@@ -337,10 +343,7 @@ def sweep_markdown(rows, rows_scaled, system, command):
 
 
 def image_rows(runs, split="test"):
-    groups = defaultdict(list)
-    for m in runs:
-        if m.get("status") == "ok" and split in m["splits"]:
-            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    groups = by_variant(runs, split)
     rows = []
     for (mv, lv), ms in sorted(groups.items()):
         row = {
@@ -486,10 +489,7 @@ def _split_table(out, system, split, runs, command, written):
 def step_rows(runs, split) -> list[dict]:
     """Per model: RMSE at every look-forward step and the 1-step residuals' Ljung-Box p, per
     output (mean over seeds; p: the lowest and highest seed)."""
-    groups = defaultdict(list)
-    for m in runs:
-        if m.get("status") == "ok" and split in m["splits"]:
-            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    groups = by_variant(runs, split)
     rows = []
     for (mv, lv), ms in groups.items():
         steps = np.mean([m["splits"][split]["rmse_per_step"] for m in ms], axis=0)  # (lf, C)

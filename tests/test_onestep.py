@@ -105,4 +105,4 @@ def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_pat
     runs = tmp_path / "out/runs/pendulum"
     assert (runs / "dense-delta/mse/seed0/metrics.json").is_file()
     assert (runs / "oracle_est/none/seed0/metrics.json").is_file()  # not oracle_est-delta
-    assert not list(runs.glob("*-delta")) == [] and not list(runs.glob("oracle*-delta"))
+    assert [p.name for p in runs.glob("*-delta")] == ["dense-delta"]  # no reference in delta
