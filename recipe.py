@@ -22,7 +22,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from data_gen import SYSTEMS
+from data_gen import SYSTEMS, csv_log
+from data_gen.io import DataError
 from data_gen.windows import WindowSpec
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
@@ -60,7 +61,10 @@ LABELS = {
 }
 # Image systems: the paper's CIFAR-10 autoencoder experiment (Table 6), with the 2-D LJB term.
 IMAGE_SYSTEMS = ("cifar10",)
-ALL_SYSTEMS = (*SYSTEMS, *IMAGE_SYSTEMS)
+# Your own system: `--system csv --data LOG.csv --inputs ... --outputs ...` (data_gen/csv_log.py);
+# its runs, tables and report are named after the log (`--name`, default the file's stem).
+CSV = "csv"
+ALL_SYSTEMS = (*SYSTEMS, CSV, *IMAGE_SYSTEMS)
 
 # The paper's learning rates: 0.01 for the simulated pendulums, 0.001 for the DC motor.
 LEARNING_RATE = {
@@ -68,6 +72,7 @@ LEARNING_RATE = {
     "double_pendulum": 0.01,
     "dc_motor": 0.001,
     "dc_generator": 0.001,
+    "csv": 0.001,  # Adam's default, as for the measured DC motor
     "cifar10": 0.001,
 }
 # Default LJB weight lambda per system. Q is scale-free while the MSE of normalized targets is
@@ -81,6 +86,7 @@ DEFAULT_LJB_WEIGHT = {
     "double_pendulum": 1e-3,
     "dc_motor": 1e-3,
     "dc_generator": 1e-3,
+    "csv": 1e-3,
     # CIFAR-10: from training images only, lambda * Q2D ~ 2 x MSE for a blurred reconstruction
     # (MSE 0.0037, pooled Q2D 665 over 128 images); see README.
     "cifar10": 1e-5,
@@ -247,8 +253,44 @@ class Config:
 
     system: str = opt(
         "pendulum",
-        "dataset; simulated ones are generated into --data-dir on first use",
+        "dataset; simulated ones are generated into --data-dir on first use; csv: your own log "
+        "(--data, --inputs, --outputs)",
         choices=ALL_SYSTEMS,
+    )
+    data: str | None = opt(
+        None,
+        "csv: the log (training file); alone, it is split in time order by --split",
+        type=str,
+    )
+    val: str | None = opt(
+        None, "csv: validation file (default: taken from --data, see --split)", type=str
+    )
+    test: str | None = opt(
+        None,
+        "csv: test file (default: taken from --data); with --test and no --val, validation is "
+        "the last 20%% of the training file",
+        type=str,
+    )
+    test_extrap: str | None = opt(
+        None, "csv: an extrapolating test file (another regime), reported as test_extrap", type=str
+    )
+    inputs: str | None = opt(
+        None, "csv: comma list of the input (actuation) columns, e.g. u or u1,u2", type=str
+    )
+    outputs: str | None = opt(
+        None, "csv: comma list of the measured output columns, e.g. y or y1,y2", type=str
+    )
+    name: str | None = opt(
+        None,
+        "csv: the system's name in runs/, tables/ and figures/ (default: the --data file's stem)",
+        type=str,
+    )
+    decimate: int = opt(1, "csv: keep every K-th sample of every file")
+    split: str | None = opt(
+        None,
+        "csv: train,validation,test fractions of --data in time order, summing to 1 "
+        f"(default: {','.join(f'{x:g}' for x in csv_log.DEFAULT_SPLIT)})",
+        type=str,
     )
     model: str = opt(
         "all",
@@ -392,12 +434,75 @@ class Config:
             _check(0 <= getattr(self, name) < 1, f"--{name.replace('_', '-')} must be in [0, 1)")
         _check(self.l2 >= 0, "--l2 must be >= 0")
         _check(self.lr is None or self.lr > 0, "--lr must be > 0")
+        self._check_log()
+
+    def _check_log(self):
+        given = [n for n in _LOG_OPTIONS if getattr(self, n) is not None] + (
+            ["decimate"] if self.decimate != 1 else []
+        )
+        if self.system != CSV:
+            _check(
+                not given,
+                f"--{given[0].replace('_', '-') if given else ''} is an option of --system csv",
+            )
+            return
+        for name in ("data", "inputs", "outputs"):
+            _check(getattr(self, name), f"--system csv needs --{name}")
+        _check(self.decimate >= 1, "--decimate must be >= 1")
+        _check(
+            not (self.split and self.val and self.test),
+            "--split: with --val and --test every part has its own file; leave --split out",
+        )
+        spec = self.log_spec
+        _check(
+            re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.]*", spec.name) is not None,
+            f"--name {spec.name!r}: use letters, digits, '_' and '.' (it names folders)",
+        )
+        _check(
+            spec.name not in ALL_SYSTEMS,
+            f"--name {spec.name}: a built-in system has that name; pass another --name",
+        )
+        both = set(spec.inputs) & set(spec.outputs)
+        _check(not both, f"--inputs and --outputs share {', '.join(sorted(both))}")
+        for kind, cols in (("--inputs", spec.inputs), ("--outputs", spec.outputs)):
+            _check("t" not in cols, f"{kind}: 't' is the time column")
+            _check(len(set(cols)) == len(cols), f"{kind}: a column is named twice")
 
     # ---- resolved values: every default that depends on the system or the profile ----
 
     @property
     def image(self) -> bool:
         return self.system in IMAGE_SYSTEMS
+
+    @property
+    def system_name(self) -> str:
+        """The name of the system's runs, tables and figures (a CSV log's `--name`)."""
+        return self.log_spec.name if self.system == CSV else self.system
+
+    @property
+    def log_spec(self) -> csv_log.LogSpec | None:
+        """A CSV log's files and columns (None for a built-in system)."""
+        if self.system != CSV:
+            return None
+        try:
+            split = csv_log.parse_split(self.split) if self.split else csv_log.DEFAULT_SPLIT
+        except DataError as exc:
+            raise UsageError(str(exc)) from None
+        return csv_log.LogSpec(
+            name=self.name or Path(self.data).stem,
+            data=self.data,
+            inputs=_columns(self.inputs),
+            outputs=_columns(self.outputs),
+            val=self.val,
+            test=self.test,
+            test_extrap=self.test_extrap,
+            decimate=self.decimate,
+            split=split,
+        )
+
+    @property
+    def inputs_of_system(self) -> tuple:
+        return self.log_spec.inputs if self.system == CSV else SYSTEMS[self.system].inputs
 
     @property
     def models(self) -> tuple:
@@ -442,6 +547,13 @@ class Config:
         return self.lr_patience or self.profile_settings.lr_patience
 
     @property
+    def free_run_steps(self) -> int:
+        """Samples of the free-run simulation: a CSV log's whole test file (its longest episode;
+        the smoke profile's few samples in tests), else the profile's."""
+        steps = self.profile_settings.free_run_steps
+        return 10**12 if self.system == CSV and self.profile != "smoke" else steps
+
+    @property
     def spec(self) -> WindowSpec:
         return WindowSpec(self.lb, self.lf, self.future_inputs)
 
@@ -451,6 +563,8 @@ class Config:
 
     @property
     def data_path(self) -> Path | None:
+        if self.system == CSV:
+            return Path(self.data)
         if self.system == "dc_generator":
             return Path(self.data_dir) if self.data_dir else None
         pn = f"-pn{self.process_noise:g}" if self.process_noise else ""
@@ -485,7 +599,7 @@ def model_variant(cfg: Config, model: str) -> str:
         name += f"-l2{cfg.l2:g}"
     if (cfg.lb, cfg.lf) != (10, 10):
         name += f"-lb{cfg.lb}-lf{cfg.lf}"
-    if not cfg.future_inputs and SYSTEMS[cfg.system].inputs:
+    if not cfg.future_inputs and cfg.inputs_of_system:
         name += "-pastinputs"
     if cfg.formulation == "onestep":
         name += "-onestep"
@@ -523,7 +637,7 @@ def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
     return (
         Path(cfg.out)
         / "runs"
-        / cfg.system
+        / cfg.system_name
         / model_variant(cfg, model)
         / loss_variant(cfg, loss)
         / f"seed{seed}"
@@ -616,6 +730,7 @@ def recipe(cfg: Config) -> dict:
         "batch_size": cfg.batch,
         "es_patience": cfg.es_patience,
         "lr_patience": cfg.lr_patience,
+        **({"log": _log_recipe(cfg.log_spec)} if cfg.system == CSV else {}),
     }
 
 
@@ -641,6 +756,34 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
                 "pass another --out or remove that folder"
             )
     return None
+
+
+_LOG_OPTIONS = ("data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split")
+
+
+def _columns(text: str) -> tuple:
+    return tuple(c.strip() for c in text.split(",") if c.strip())
+
+
+def _log_recipe(spec: csv_log.LogSpec) -> dict:
+    """What a CSV log's runs depend on: its files (paths as given, and their contents), columns,
+    decimation and split."""
+    return {
+        "files": {role: [path, _digest(path)] for role, path in spec.files.items()},
+        "inputs": list(spec.inputs),
+        "outputs": list(spec.outputs),
+        "decimate": spec.decimate,
+        "split": list(spec.split),
+    }
+
+
+def _digest(path: str) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    except OSError:
+        return None
 
 
 def _without_seeds(settings: dict) -> dict:

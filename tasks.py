@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import evaluate
-from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, generate_dataset, load_splits
+from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, csv_log, generate_dataset, load_splits
 from data_gen.windows import Normalizer, arrays, make_windows
-from recipe import NOISE_SEED, Config
+from recipe import CSV, NOISE_SEED, Config
 
 
 @dataclass
@@ -48,6 +48,8 @@ class Task:
 
 def ensure_data(cfg: Config, progress: bool = True) -> dict:
     """Load the system's splits, generating a simulated dataset on first use (never overwriting)."""
+    if cfg.system == CSV:
+        return load_log(cfg)[1]
     path = cfg.data_path
     if cfg.system in SIMULATED and not path.exists():
         print(
@@ -59,6 +61,21 @@ def ensure_data(cfg: Config, progress: bool = True) -> dict:
     if cfg.system not in SIMULATED:
         return load_splits(cfg.system, path)
     return load_splits(cfg.system, path, process_noise=cfg.process_noise)
+
+
+def load_log(cfg: Config):
+    """A CSV log's (System, {split: DataFrame}), checked for one window per split."""
+    system, frames = csv_log.load(cfg.log_spec)
+    csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
+    return system, frames
+
+
+def system_of(cfg: Config, frames: dict):
+    """The `System` record of the config's system (a CSV log's is made from its frames)."""
+    if cfg.system != CSV:
+        return SYSTEMS[cfg.system]
+    spec = cfg.log_spec
+    return csv_log.system(spec, csv_log.sampling_time(frames["train"]), tuple(frames))
 
 
 def make_task(cfg: Config) -> Task:
@@ -107,7 +124,7 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
 
 def time_series_task(cfg: Config, frames: dict) -> Task:
     """Windows per split, the normalizer (training data only), Keras arrays."""
-    system = SYSTEMS[cfg.system]
+    system = system_of(cfg, frames)
     profile = cfg.profile_settings
     spec = cfg.spec
     windows = {}
@@ -143,7 +160,7 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
                 system.outputs,
                 cfg.relative(system),
                 cfg.lags,
-                profile.free_run_steps,
+                cfg.free_run_steps,
                 profile.max_eval_windows,
             )
             for split, w in windows.items()

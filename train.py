@@ -34,6 +34,7 @@ import report  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
 from recipe import (  # noqa: E402
+    CSV,
     ORACLES,
     PEERS,
     Config,
@@ -41,6 +42,7 @@ from recipe import (  # noqa: E402
     loss_variant,
     model_variant,
     parse_args,
+    recipe,
     recipe_conflict,
     reference_dir,
     run_dir,
@@ -49,7 +51,10 @@ from tasks import Task, make_task  # noqa: E402
 
 
 def run(cfg: Config) -> list:
-    """Every (model, loss, seed) of the config, then the tables and REPRODUCTION.md."""
+    """Every (model, loss, seed) of the config, then the tables and REPRODUCTION.md.
+
+    Bad input (an option, a log, an unwritable --out, a clash with a finished run) is found
+    before anything is written."""
     _check_writable(Path(cfg.out))
     jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seed_list]
     for job in jobs:  # before any data is loaded or folder made
@@ -60,7 +65,7 @@ def run(cfg: Config) -> list:
     results = []
     for i, (model, loss, seed) in enumerate(jobs, 1):
         print(
-            f"[{i}/{len(jobs)}] {cfg.system} {model} {loss_variant(cfg, loss)} seed {seed}",
+            f"[{i}/{len(jobs)}] {cfg.system_name} {model} {loss_variant(cfg, loss)} seed {seed}",
             flush=True,
         )
         results.append(train_one(cfg, model, loss, seed, task))
@@ -68,7 +73,7 @@ def run(cfg: Config) -> list:
         plain = dataclasses.replace(cfg, delta=False, formulation="window")  # the plain windows
         results += run_references(plain, task if plain == cfg else make_task(plain))
     if cfg.report:
-        for path in report.write(Path(cfg.out), [cfg.system]):
+        for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
     return results
 
@@ -105,14 +110,15 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
         shutil.rmtree(final)  # a failed run is retried
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    write_json(_run_config(cfg, model_name, loss_name, seed, len(task.x)), partial / "config.json")
+    config = _run_config(cfg, model_name, loss_name, seed, len(task.y), task)
+    write_json(config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
 
     model, ckpt, seconds = fit(cfg, model_name, loss_name, seed, task, partial)
 
     losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
     metrics = {
-        "system": cfg.system,
+        "system": cfg.system_name,
         "model": model_name,
         "loss": loss_name,
         "seed": seed,
@@ -203,7 +209,7 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     if done and _stored(final).get("profile_settings") == settings:
         print(f"skip   {final} (finished)", flush=True)
         return done
-    print(f"[ref]  {cfg.system} {name}", flush=True)
+    print(f"[ref]  {cfg.system_name} {name}", flush=True)
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
@@ -212,9 +218,10 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     splits = evaluate(partial)
     argv = [a for a in cfg.argv if a != "--no-references"]
     config = {
-        "system": cfg.system,
+        "system": cfg.system_name,
         "model": name,
         "reference": True,
+        **_log_config(cfg, task),
         **about,
         "lb": cfg.lb,
         "lf": cfg.lf,
@@ -226,7 +233,7 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
         "command": "python train.py " + " ".join(argv),
     }
     metrics = {
-        "system": cfg.system,
+        "system": cfg.system_name,
         "model": name,
         "loss": final.parent.name,
         "seed": 0,
@@ -327,7 +334,7 @@ def _set_seed(seed: int):
         tf.get_logger().setLevel("ERROR")  # no retracing chatter from evaluation
 
 
-def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> dict:
+def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int, task: Task) -> dict:
     """config.json: the options as given (paths as the user wrote them) and what they resolve to."""
     d = asdict(cfg)
     d.update(
@@ -344,8 +351,21 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int) -> 
         loss_variant=loss_variant(cfg, loss),
         n_train_windows=n_train,
         command="python train.py " + " ".join(cfg.argv),
+        **_log_config(cfg, task),
     )
     return d
+
+
+def _log_config(cfg: Config, task: Task) -> dict:
+    """A CSV log's recipe (files and digests, columns, decimation, split) and what it resolved
+    to (the sampling time, the samples of each split): what `predict.py` checks a new log
+    against."""
+    if cfg.system != CSV:
+        return {}
+    system, frames = task.series["system"], task.series["frames"]
+    log = recipe(cfg)["log"]
+    log.update(dt=system.dt, samples={split: len(df) for split, df in frames.items()})
+    return {"log": log}
 
 
 def _publish(partial: Path, final: Path):
@@ -369,13 +389,13 @@ def _summary(final: Path, m: dict):
 
 
 def _check_writable(out: Path):
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".write-test-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"--out {out}: not writable ({exc.strerror or exc})") from None
+    """--out (or the folder it will be made in) must be writable; nothing is created here."""
+    folder = out
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        why = "not a folder" if folder.exists() and not folder.is_dir() else "permission denied"
+        raise UsageError(f"--out {out}: not writable ({folder}: {why})")
 
 
 def main(argv=None) -> int:

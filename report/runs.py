@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from recipe import DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, RunKey
+from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, RunKey
 
 
 def load_runs(out: Path, system: str | None = None) -> list[dict]:
@@ -40,8 +40,9 @@ def systems_with_runs(out: Path) -> list[str]:
 
 
 def default_ljb_variant(system: str) -> str:
-    """The loss folder of the main tables' LJB runs, e.g. 'mse+ljb-w0.001'."""
-    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT[system]:g}"
+    """The loss folder of the main tables' LJB runs, e.g. 'mse+ljb-w0.001' (a CSV log's name:
+    the csv default)."""
+    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT.get(system, DEFAULT_LJB_WEIGHT[CSV]):g}"
 
 
 def model_label(key: RunKey | str) -> str:

@@ -1,0 +1,245 @@
+"""Your own system: a CSV log (or one file per split) read into the splits every system has.
+
+    python train.py --system csv --data log.csv --inputs u --outputs y [--split 0.6,0.2,0.2]
+    python train.py --system csv --data train.csv --test test.csv --inputs u1,u2 --outputs y1,y2
+
+Columns are picked by name (any others are ignored). A `t` column, if present, must increase; its
+most common step is the sampling time `dt`, and a larger step starts a new episode (windows never
+straddle one). Without `t` the rows are consecutive samples, `dt` = 1. `--decimate K` keeps every
+K-th row (and multiplies `dt` by K).
+
+Splits, all in time order:
+- `--data` alone: train / validation / test by `--split` fractions (default 0.6, 0.2, 0.2);
+- `--data` and `--test` (no `--val`): validation is the last 20% of the training file;
+- `--data` and `--val` (no `--test`): the training file is split into train and test by the
+  first and last `--split` fractions;
+- `--data`, `--val` and `--test`: one file each (`--split` then has nothing to split).
+`--test-extrap` adds an extrapolating test file (the `test_extrap` split) in every case.
+
+Every problem with a log is a `DataError` with one line naming the file: missing or unreadable
+file, an absent column (the present ones listed), a non-numeric or non-finite value (column and
+first bad row), a non-increasing `t`, a constant input or output column in the training part,
+another sampling time or other columns in the `--val` / `--test` files than in the training file,
+or a split too short for one window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from data_gen.io import DataError
+from data_gen.system import System
+
+DEFAULT_SPLIT = (0.6, 0.2, 0.2)
+VAL_FRACTION = 0.2  # of the training file, when --test is given without --val
+EPISODE_GAP = 1.5  # a step in t of more than this many dt starts a new episode
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    """Which files and columns make the system (the train.py options, parsed)."""
+
+    name: str
+    data: str
+    inputs: tuple
+    outputs: tuple
+    val: str | None = None
+    test: str | None = None
+    test_extrap: str | None = None
+    decimate: int = 1
+    split: tuple = DEFAULT_SPLIT
+
+    @property
+    def files(self) -> dict:
+        """{role: path as given} of the files that were given."""
+        named = {"data": self.data, "val": self.val, "test": self.test}
+        named["test_extrap"] = self.test_extrap
+        return {k: v for k, v in named.items() if v}
+
+
+def parse_split(text: str) -> tuple:
+    """'0.6,0.2,0.2' -> (0.6, 0.2, 0.2): three fractions, each > 0, summing to 1."""
+    try:
+        parts = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise DataError(f"--split: not a comma list of numbers: {text!r}") from None
+    if len(parts) != 3:
+        raise DataError(f"--split: three fractions (train, validation, test), got {text!r}")
+    if min(parts) <= 0:
+        raise DataError(f"--split: every part must be > 0 (none may be empty), got {text!r}")
+    if abs(sum(parts) - 1) > 1e-6:
+        raise DataError(f"--split: fractions must sum to 1, got {text!r} (sum {sum(parts):g})")
+    return parts
+
+
+def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
+    """One log file: columns `t`, inputs, outputs (float), checked, decimated.
+
+    Raises:
+        DataError: one line naming the file and the problem.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: file not found")
+    try:
+        raw = pd.read_csv(path, low_memory=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DataError(f"{path}: not a readable CSV ({first})") from None
+    raw.columns = [str(c).strip() for c in raw.columns]
+    wanted = [*inputs, *outputs]
+    missing = [c for c in wanted if c not in raw.columns]
+    if missing:
+        raise DataError(
+            f"{path}: no column {', '.join(repr(c) for c in missing)}; "
+            f"the file has {', '.join(raw.columns)}"
+        )
+    columns = (["t"] if "t" in raw.columns else []) + wanted
+    frame = {}
+    for c in columns:
+        values = pd.to_numeric(raw[c], errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(np.isnan(values) & raw[c].notna().to_numpy())
+        if bad.size:
+            raise DataError(
+                f"{path}: non-numeric value {str(raw[c].iloc[bad[0]])!r} in column {c!r} "
+                f"at data row {bad[0] + 1}"
+            )
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise DataError(f"{path}: NaN or inf in column {c!r} at data row {bad[0] + 1}")
+        frame[c] = values
+    if "t" in frame:
+        steps = np.diff(frame["t"])
+        bad = np.flatnonzero(steps <= 0)
+        if bad.size:
+            raise DataError(
+                f"{path}: column 't' does not increase at data row {bad[0] + 2} "
+                f"({frame['t'][bad[0]]:g} then {frame['t'][bad[0] + 1]:g})"
+            )
+    else:
+        frame["t"] = np.arange(len(raw), dtype=float)
+    df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]})
+    return df.iloc[::decimate].reset_index(drop=True)
+
+
+def sampling_time(df: pd.DataFrame) -> float:
+    """The most common step of `t` (1 for a single row)."""
+    steps = np.diff(df["t"].to_numpy())
+    if steps.size == 0:
+        return 1.0
+    values, counts = np.unique(np.round(steps, 12), return_counts=True)
+    return float(values[np.argmax(counts)])
+
+
+def regular(df: pd.DataFrame, dt: float) -> pd.DataFrame:
+    """`t` on the grid of `dt` inside each episode, so that `windows.segments` cuts the episodes
+    where the log has a gap (a step larger than `EPISODE_GAP` dt) and nowhere else."""
+    t = df["t"].to_numpy()
+    steps = np.diff(t)
+    gap = np.concatenate([[False], steps > EPISODE_GAP * dt])
+    # each episode's rows get t0 + k dt; a gap adds one more dt so that it stays a break
+    k = np.arange(len(t), dtype=float) + np.cumsum(gap)
+    out = df.copy()
+    out["t"] = t[0] + k * dt
+    return out
+
+
+def _cut(df, fractions):
+    """Consecutive parts of `df` by fractions (rounded at each cumulative edge)."""
+    edges = np.round(np.cumsum([0.0, *fractions]) * len(df)).astype(int)
+    edges[-1] = len(df)
+    return [df.iloc[a:b].reset_index(drop=True) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def load(spec: LogSpec) -> tuple[System, dict]:
+    """(the log's `System`, {split: DataFrame}) for a `LogSpec` (see the module docstring)."""
+    read = {
+        role: read_log(path, spec.inputs, spec.outputs, spec.decimate)
+        for role, path in spec.files.items()
+    }
+    train_file = read["data"]
+    columns = _columns(spec.data)
+    for role in ("val", "test", "test_extrap"):
+        if role in read and set(_columns(spec.files[role])) != set(columns):
+            raise DataError(
+                f"{spec.files[role]}: columns {_columns(spec.files[role])} differ from the "
+                f"training file's {columns}"
+            )
+    dt = sampling_time(train_file)
+    for role, df in read.items():
+        if role != "data" and len(df) > 1 and not np.isclose(sampling_time(df), dt, rtol=1e-6):
+            raise DataError(
+                f"{spec.files[role]}: sampled every {sampling_time(df):g}, the training file "
+                f"every {dt:g}"
+            )
+    a, b, c = spec.split
+    if "val" not in read and "test" not in read:
+        frames = dict(
+            zip(("train", "val", "test_interp"), _cut(train_file, spec.split), strict=True)
+        )
+    elif "val" not in read:
+        train, val = _cut(train_file, (1 - VAL_FRACTION, VAL_FRACTION))
+        frames = {"train": train, "val": val, "test_interp": read["test"]}
+    elif "test" not in read:
+        train, test = _cut(train_file, (a / (a + c), c / (a + c)))
+        frames = {"train": train, "val": read["val"], "test_interp": test}
+    else:
+        frames = {"train": train_file, "val": read["val"], "test_interp": read["test"]}
+    if "test_extrap" in read:
+        frames["test_extrap"] = read["test_extrap"]
+    frames = {split: regular(df, dt) for split, df in frames.items()}
+    for c in (*spec.inputs, *spec.outputs):
+        if np.ptp(frames["train"][c].to_numpy()) == 0:
+            kind = "input" if c in spec.inputs else "output"
+            raise DataError(
+                f"{spec.data}: {kind} column {c!r} is constant in the training part "
+                f"({frames['train'][c].iloc[0]:g}); nothing can be learned from it"
+            )
+    return system(spec, dt, tuple(frames)), frames
+
+
+def check_length(spec: LogSpec, frames: dict, need: int):
+    """Every split must hold one full window (`need` = lb + lf samples) in one episode."""
+    for split, df in frames.items():
+        if len(df) < need:
+            raise DataError(
+                f"{spec.name}: the {split} part has {len(df)} samples after decimation and "
+                f"splitting, fewer than one window (lb + lf = {need})"
+            )
+
+
+def system(spec: LogSpec, dt: float, splits: tuple) -> System:
+    """The `System` record of a log, so that it travels the path of the built-in systems."""
+
+    def describe():
+        return {
+            "source": "CSV log",
+            "files": spec.files,
+            "decimate": spec.decimate,
+            "split": list(spec.split),
+            "dt": dt,
+        }
+
+    return System(
+        name=spec.name,
+        columns=("t", *spec.inputs, *spec.outputs),
+        inputs=tuple(spec.inputs),
+        outputs=tuple(spec.outputs),
+        dt=dt,
+        generate=_measured,
+        describe=describe,
+        splits=splits,
+    )
+
+
+def _measured(split, n, rng, noise=True):
+    raise NotImplementedError("a CSV log is measured data: read it with data_gen.csv_log.load()")
+
+
+def _columns(path) -> list:
+    """The header of a CSV file, stripped, in file order (the file is known to be readable)."""
+    return [str(c).strip() for c in pd.read_csv(path, nrows=0).columns]
