@@ -108,7 +108,14 @@ def pooled_acf(residuals, nlags: int):
     return np.stack(out)
 
 
-def plot_acf(series: dict, path, title: str = "", nlags: int | None = None):
+def plot_acf(
+    series: dict,
+    path,
+    title: str = "",
+    nlags: int | None = None,
+    lag0: bool = False,
+    ylabel: str = "ACF",
+):
     """Draw residual ACFs of several models side by side, one panel per model, and save a PNG.
 
     Args:
@@ -117,6 +124,8 @@ def plot_acf(series: dict, path, title: str = "", nlags: int | None = None):
         path: where the PNG goes (parent folders are made; written atomically).
         title: figure title.
         nlags: draw lags 0..nlags only.
+        lag0: draw lag 0 too (a cross-correlation, where lag 0 is not 1 by definition).
+        ylabel: the y-axis label ("CCF" for a cross-correlation).
     """
     import matplotlib
 
@@ -133,18 +142,19 @@ def plot_acf(series: dict, path, title: str = "", nlags: int | None = None):
         if nlags is not None:
             rho, width = rho[: nlags + 1], width[: nlags + 1]
         lags = np.arange(rho.size)
-        ax.vlines(lags[1:], 0, rho[1:], color="C0", lw=2)
-        ax.plot(lags[1:], rho[1:], "o", color="C0", ms=3)
+        first = 0 if lag0 else 1
+        ax.vlines(lags[first:], 0, rho[first:], color="C0", lw=2)
+        ax.plot(lags[first:], rho[first:], "o", color="C0", ms=3)
         ax.fill_between(lags, -width, width, color="C1", alpha=0.25, step="mid", label="95% band")
         ax.axhline(0, color="k", lw=0.6)
-        ax.set_ylabel("ACF")
+        ax.set_ylabel(ylabel)
         ax.set_title(label, fontsize=9, loc="left")
-        finite = np.abs(rho[1:])[np.isfinite(rho[1:])]
+        finite = np.abs(rho[first:])[np.isfinite(rho[first:])]
         ymax = max(ymax, float(finite.max()) if finite.size else 0.0, float(np.nanmax(width)))
     for ax in axes[:, 0]:
         ax.set_ylim(-1.15 * ymax - 1e-3, 1.15 * ymax + 1e-3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("lag (samples); lag 0 suppressed")
+    axes[-1, 0].set_xlabel("lag (samples)" + ("" if lag0 else "; lag 0 suppressed"))
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, path, dpi=110)

@@ -12,7 +12,8 @@ Everything here is in physical units (targets de-normalized). Per output channel
 - `acf_lookforward`: pooled rho_0..rho_{lf-1} along the look-forward axis.
 - `onestep`: the 1-step-ahead residual series over time (windows in time order): its ACF up to
   `ACF_LAGS` with the white-noise band, Ljung-Box Q and p-value (statsmodels, 5 lags) and the
-  cross-correlation with the first input.
+  cross-correlation with the first input (`ccf_u`, lags 0..ACF_LAGS, u leading; with several
+  inputs also `ccf_inputs`: per output, per input).
 - `rrse_1step`, `rrse_lf`: root relative squared error of the 1-step and lf-step predictions,
   sqrt(sum e^2 / sum (y - mean y)^2), as SysIdentPy reports it.
 - `free_run`: the model simulated on its own predictions over a long segment (RMSE and RRSE).
@@ -109,10 +110,14 @@ def window_metrics(w, pred_norm, norm, lags) -> dict:
         onestep["lb_q"].append(round(q, 6))
         onestep["lb_pvalue"].append(float(p))
     if w.u_hist.shape[-1]:
-        u_now = w.u_hist[:, -1, 0]
-        onestep["ccf_u"] = [
-            _list(diagnostics.ccf(e1[:, c], u_now, nlags)[0]) for c in range(e1.shape[1])
+        u_now = w.u_hist[:, -1, :]
+        ccf = [
+            [_list(diagnostics.ccf(e1[:, c], u_now[:, i], nlags)[0]) for i in range(u_now.shape[1])]
+            for c in range(e1.shape[1])
         ]
+        onestep["ccf_u"] = [per_input[0] for per_input in ccf]
+        if u_now.shape[1] > 1:
+            onestep["ccf_inputs"] = ccf
     out["onestep"] = onestep
     return out
 

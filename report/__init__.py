@@ -7,22 +7,29 @@
 figures of the given systems (`report.tables`, `report.figures`), then `REPRODUCTION.md` from every
 run under `out` (`report.reproduction`). Modules: `runs` (loading, run keys, text helpers) ->
 `figures` -> `tables` -> `claims` (one function per claim, one verdict rule) -> `references`
-(the oracle, the peers, the DC generator) -> `reproduction` (the document).
+(the oracle, the peers, the DC generator) -> `reproduction` (the document); `log_report` (after
+`tables`) writes the REPORT.md of a CSV log.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from report import reproduction, tables
+from recipe import ALL_SYSTEMS
+from report import log_report, reproduction, tables
+from report.runs import systems_with_runs
 
 
 def write(out, systems=None, command: str | None = None) -> list[Path]:
     """Write the tables and figures of `systems` (default: every system with runs) under `out`,
-    then `out/REPRODUCTION.md`; returns the paths written."""
+    a `reports/<name>/REPORT.md` for each CSV log among them, then `out/REPRODUCTION.md`;
+    returns the paths written."""
     out = Path(out)
     command = command or f"python -m report --out {out}"
     written = tables.build_tables(out, systems, command)
+    for system in systems_with_runs(out) if systems is None else systems:
+        if system not in ALL_SYSTEMS:  # a CSV log (`train.py --system csv`)
+            written += log_report.write(out, system, command)
     written.append(reproduction.write(out, f"python -m report --out {out}"))
     return written
 

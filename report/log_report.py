@@ -1,0 +1,384 @@
+"""`reports/<name>/REPORT.md` for a system of your own (a CSV log), from its runs' metrics.json.
+
+What a controls engineer asks of a model of a log, answered from the test split only after every
+choice was made on the validation split:
+- how accurate: RMSE over the look-forward horizon, RRSE of 1-step and lf-step predictions and of
+  the free run over the whole test file, for every network and the classical peers;
+- which model to use: the one with the lowest validation error, network and peer;
+- does MSE+LJB beat MSE: the two paired by seed;
+- residual analysis (Ljung, *System Identification*, ch. 16): are the 1-step prediction errors
+  white (Ljung-Box test) and independent of past inputs (cross-correlation test)?
+and two figures of the same, `figures/<name>_residual_acf.png` and `figures/<name>_input_ccf.png`.
+
+The cross-correlation test: S = N sum_{k=0..M} r_eu(k)^2, compared with chi^2(M + 1). It is
+exact when the input is white and the errors independent of it; with a coloured input it is a
+guide, as MATLAB's `resid` plot is.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+import diagnostics
+from data_gen.io import atomic_write_text
+from recipe import LABELS
+from report.runs import default_ljb_variant, finished, fmt, load_runs, plural, row_label
+from report.tables import _sort_key, by_variant, paired
+
+ALPHA = 0.05
+SPLIT = "test_interp"
+
+
+def report_path(out: Path, system: str) -> Path:
+    return Path(out) / "reports" / system / "REPORT.md"
+
+
+def write(out: Path, system: str, command: str) -> list[Path]:
+    """Write the log's REPORT.md and its two figures; returns the paths (none without runs)."""
+    out = Path(out)
+    ok = [m for m in finished(load_runs(out, system)) if SPLIT in m["splits"]]
+    if not ok:
+        return []
+    written = []
+    figures = {
+        "acf": residual_figure(ok, system, out / "figures" / f"{system}_residual_acf.png"),
+        "ccf": input_figure(ok, system, out / "figures" / f"{system}_input_ccf.png"),
+    }
+    written += [p for p in figures.values() if p]
+    path = report_path(out, system)
+    atomic_write_text(path, document(ok, system, command, figures, path.parent))
+    return [*written, path]
+
+
+# ---- what the document is made of ------------------------------------------------------------
+
+
+def rows(ok, split=SPLIT) -> list[dict]:
+    """One row per model and loss: test metrics averaged over seeds, per output; validation
+    error (normalized RMSE, output mean) for the choice of a model; residual tests."""
+    out = []
+    val = by_variant(ok, "val")
+    for key, ms in by_variant(ok, split).items():
+        s = [m["splits"][split] for m in ms]
+        fr = [x.get("free_run", {}) for x in s]
+        row = {
+            "key": ms[0]["key"],
+            "model_variant": key[0],
+            "loss_variant": key[1],
+            "loss": ms[0]["loss"],
+            "seeds": len(ms),
+            "outputs": ms[0]["outputs"],
+            "val_rmse_norm": float(np.mean([m["splits"]["val"]["rmse_norm"] for m in val[key]]))
+            if key in val
+            else np.nan,
+            "rmse": np.mean([x["rmse"] for x in s], axis=0),
+            "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
+            "rrse_lf": np.mean([x["rrse_lf"] for x in s], axis=0),
+            "sum_autocorr": np.mean([x["sum_autocorr"] for x in s], axis=0),
+            "free_run_rrse": np.mean([f["rrse"] for f in fr], axis=0)
+            if all(f.get("rrse") for f in fr)
+            else None,
+            "free_run_steps": fr[0].get("steps", 0),
+            "lb_p_min": np.min([x["onestep"]["lb_pvalue"] for x in s], axis=0),
+            "ccf_p_min": np.min([ccf_pvalues(x["onestep"]) for x in s], axis=0),
+        }
+        out.append(row)
+    return sorted(out, key=_sort_key)
+
+
+def ccf_pvalues(onestep: dict) -> np.ndarray:
+    """Per output: the cross-correlation test's p-value, the lowest over the inputs (1 with no
+    input)."""
+    per_output = onestep.get("ccf_inputs") or [[r] for r in onestep.get("ccf_u", [])]
+    if not per_output:
+        return np.ones(len(onestep["lb_pvalue"]))
+    n = onestep["n"]
+    out = []
+    for per_input in per_output:
+        ps = [float(stats.chi2.sf(n * np.sum(np.square(r)), len(r))) for r in per_input]
+        out.append(min(ps))
+    return np.array(out)
+
+
+def best(rows_, network: bool):
+    """The row with the lowest validation error among networks (or among references)."""
+    pool = [r for r in rows_ if r["key"].network == network and np.isfinite(r["val_rmse_norm"])]
+    return min(pool, key=lambda r: r["val_rmse_norm"]) if pool else None
+
+
+def _mean(a) -> float:
+    return float(np.mean(a)) if a is not None else np.nan
+
+
+# ---- the document -------------------------------------------------------------------------------
+
+
+def document(ok, system: str, command: str, figures: dict, folder: Path) -> str:
+    table = rows(ok)
+    outputs = table[0]["outputs"]
+    log = _log_config(ok)
+    lines = [f"# {system}: your log, MSE vs MSE+LJB, networks vs classical peers", ""]
+    lines += [f"Built by `{command}` from the runs' metrics.json files.", ""]
+    lines += _data_section(log, ok)
+    lines += _accuracy_section(table, outputs)
+    lines += _choice_section(table)
+    lines += _ljb_section(ok, system)
+    lines += _whiteness_section(table, outputs, figures, folder)
+    lines += _independence_section(table, outputs, figures, folder)
+    lines += [
+        "## Tables",
+        "",
+        f"Every table of this system is in `tables/{system}_*.md` (and `.csv`): "
+        f"`{system}_<split>.md` (RMSE, Std over seeds, ΣAutoCorr, free run per output), "
+        f"`{system}_<split>_steps.md` (RMSE at every look-forward step, Ljung-Box p) and "
+        f"`{system}_paired.md` (MSE vs MSE+LJB by seed).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _log_config(ok) -> dict:
+    for m in ok:
+        path = Path(m["path"]) / "config.json"
+        if path.is_file():
+            log = json.loads(path.read_text()).get("log")
+            if log:
+                return log
+    return {}
+
+
+def _data_section(log: dict, ok) -> list[str]:
+    lines = ["## The data", ""]
+    if log:
+        files = ", ".join(f"{role} `{path}`" for role, (path, _) in log["files"].items())
+        order = ("train", "val", "test_interp", "test_extrap")
+        samples = ", ".join(f"{s} {log['samples'][s]:,}" for s in order if s in log["samples"])
+        lines += [
+            f"- files: {files}",
+            f"- inputs: {', '.join(log['inputs'])}; outputs: {', '.join(log['outputs'])}",
+            f"- sampling time: {log.get('dt', float('nan')):g} (time unit of `t`, or samples), "
+            f"decimated by {log['decimate']}",
+            f"- samples per split: {samples} (split in time order; normalization from the "
+            "training part only)",
+        ]
+    seeds = sorted({m["seed"] for m in ok if m["key"].network})
+    profiles = sorted({m["profile"] for m in ok})
+    lines += [
+        f"- profile: {', '.join(profiles)}; network seeds: {', '.join(map(str, seeds)) or '–'}",
+        "",
+    ]
+    return lines
+
+
+def _accuracy_section(table, outputs) -> list[str]:
+    steps = max(r["free_run_steps"] for r in table)
+    lines = [
+        "## Accuracy on the test set",
+        "",
+        "Per output: RMSE (physical units, mean over the look-forward steps), RRSE of the "
+        "1-step and of the last-step predictions, RRSE of the free run (the model simulated on "
+        f"its own outputs over {steps:,} test samples, from the true first window only), and "
+        "ΣAutoCorr (sum of |ACF| at lags 1-5 along the horizon, what LJB minimizes). RRSE = "
+        "sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. Means over seeds.",
+        "",
+    ]
+    cols = ["RMSE", "RRSE 1-step", "RRSE last step", "RRSE free run", "ΣAC"]
+    header = "| Model | seeds | " + " | ".join(f"{o} {c}" for o in outputs for c in cols) + " |"
+    lines += [header, "|" + "---|" * (2 + len(cols) * len(outputs))]
+    for r in table:
+        cells = []
+        for c in range(len(outputs)):
+            fr = r["free_run_rrse"][c] if r["free_run_rrse"] is not None else None
+            cells += [
+                fmt(r["rmse"][c]),
+                fmt(r["rrse_1step"][c]),
+                fmt(r["rrse_lf"][c]),
+                fmt(fr) if fr is not None else "diverged",
+                fmt(r["sum_autocorr"][c]),
+            ]
+        lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def _choice_section(table) -> list[str]:
+    net, peer = best(table, True), best(table, False)
+    lines = ["## Which model to use", ""]
+    if not net or not peer:
+        return [*lines, "Needs at least one network and one peer.", ""]
+    lines.append(
+        "Chosen on the validation split only (normalized RMSE over the horizon, mean over "
+        f"outputs): the best network is **{row_label(net['key'])}** "
+        f"({fmt(net['val_rmse_norm'])}), the best classical peer **{row_label(peer['key'])}** "
+        f"({fmt(peer['val_rmse_norm'])})."
+    )
+    lines.append("")
+    for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
+        a, b = _mean(net[key]), _mean(peer[key])
+        if not (np.isfinite(a) and np.isfinite(b)) or b == 0:
+            continue
+        verdict = "better" if a < b else "worse"
+        lines.append(
+            f"- test {what}: network {fmt(a)}, peer {fmt(b)}: the network is "
+            f"{max(a, b) / min(a, b):.2f}x {verdict}."
+        )
+    return [*lines, ""]
+
+
+def _ljb_section(ok, system) -> list[str]:
+    ljb = default_ljb_variant(system)
+    pairs = [p for metric in ("rmse", "sum_autocorr") for p in paired(ok, SPLIT, ljb, metric)]
+    lines = ["## Does MSE+LJB beat MSE?", ""]
+    if not pairs:
+        return [*lines, f"No network was trained with both MSE and MSE+LJB ({ljb}).", ""]
+    lines += [
+        f"Each network trained with MSE and with MSE + λ·LJB ({ljb}), the same seeds; ratio = "
+        "LJB / MSE of the test metric (below 1: LJB lower), 95% t-interval over seeds, paired "
+        "t-test p.",
+        "",
+        "| Model | metric | seeds | MSE | MSE+LJB | ratio | 95% CI | p |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for p in pairs:
+        name = LABELS.get(p["model_variant"].split("-")[0], p["model_variant"])
+        lines.append(
+            f"| {name} [{p['model_variant']}] | {p['metric']} | {p['pairs']} | "
+            f"{fmt(p['mse_mean'])} | {fmt(p['ljb_mean'])} | {p['ratio_mean']:.3f} | "
+            f"[{fmt(p['ratio_lo'])}, {fmt(p['ratio_hi'])}] | {fmt(p['p_paired_t'])} |"
+        )
+    rmse = [p for p in pairs if p["metric"] == "rmse"]
+    better = sum(p["ratio_mean"] < 1 and p["ratio_hi"] < 1 for p in rmse)
+    worse = sum(p["ratio_mean"] > 1 and p["ratio_lo"] > 1 for p in rmse)
+    lines += [
+        "",
+        f"On test RMSE, LJB is lower with a 95% interval below 1 for {better} of "
+        f"{plural(len(rmse), 'network')}, higher with an interval above 1 for {worse}; the rest "
+        "are within what the seeds allow (with a single seed there is no interval).",
+        "",
+    ]
+    return lines
+
+
+def _figure(figures, name, folder) -> list[str]:
+    path = figures.get(name)
+    if not path:
+        return []
+    rel = Path("..") / ".." / "figures" / Path(path).name
+    return [f"![{name}]({rel.as_posix()})", ""]
+
+
+def _whiteness_section(table, outputs, figures, folder) -> list[str]:
+    lines = [
+        "## Are the prediction errors white?",
+        "",
+        "A model that has captured everything predictable in the output leaves 1-step-ahead "
+        "prediction errors that are white: uncorrelated with their own past. The Ljung-Box test "
+        "(statsmodels, 5 lags) on the 1-step errors over the test file says whether what is "
+        f"left is distinguishable from white noise: p below {ALPHA} means it is not white (the "
+        "model misses dynamics, or the noise is coloured and a noise model is missing). The "
+        "lowest p over seeds.",
+        "",
+        "| Model | " + " | ".join(f"{o} Ljung-Box p" for o in outputs) + " | verdict |",
+        "|---|" + "---|" * (len(outputs) + 1),
+    ]
+    for r in table:
+        p = r["lb_p_min"]
+        white = bool(np.all(p >= ALPHA))
+        verdict = "white" if white else "not white"
+        cells = " | ".join(f"{x:.2g}" for x in p)
+        lines.append(f"| {row_label(r['key'])} | {cells} | {verdict} |")
+    n_white = sum(bool(np.all(r["lb_p_min"] >= ALPHA)) for r in table)
+    lines += ["", f"White 1-step errors: {n_white} of {plural(len(table), 'model')}.", ""]
+    return lines + _figure(figures, "acf", folder)
+
+
+def _independence_section(table, outputs, figures, folder) -> list[str]:
+    lines = [
+        "## Are the prediction errors independent of the input?",
+        "",
+        "Errors correlated with past inputs mean input-output dynamics the model has not "
+        "captured, whatever the noise. Cross-correlation of the 1-step errors with each input "
+        "at lags 0-40 (input leading), tested with S = N Σ r²(k) against χ²(41); the lowest p "
+        f"over inputs and seeds; p below {ALPHA}: dependent. The test assumes a white input; "
+        "with a slowly varying input read it with the figure.",
+        "",
+        "| Model | " + " | ".join(f"{o} p" for o in outputs) + " | verdict |",
+        "|---|" + "---|" * (len(outputs) + 1),
+    ]
+    for r in table:
+        p = r["ccf_p_min"]
+        verdict = "independent" if np.all(p >= ALPHA) else "input left in the errors"
+        lines.append(
+            f"| {row_label(r['key'])} | " + " | ".join(f"{x:.2g}" for x in p) + f" | {verdict} |"
+        )
+    return [*lines, "", *_figure(figures, "ccf", folder)]
+
+
+# ---- figures --------------------------------------------------------------------------------
+
+
+def _shown(ok):
+    """The best peer, the best network (by validation) and that network with the other loss."""
+    table = rows(ok)
+    picks = [r for r in (best(table, False), best(table, True)) if r]
+    net = best(table, True)
+    if net:
+        twin = [
+            r
+            for r in table
+            if r["key"].model_variant == net["key"].model_variant
+            and r["key"].loss_variant != net["key"].loss_variant
+            and r["key"].network
+        ]
+        picks += twin[:1]
+    shown = []
+    for r in picks:
+        runs = [
+            m
+            for m in ok
+            if m["key"].model_variant == r["key"].model_variant
+            and m["key"].loss_variant == r["key"].loss_variant
+        ]
+        shown.append((r, min(runs, key=lambda m: m["seed"])))
+    return shown
+
+
+def residual_figure(ok, system, path):
+    series = {}
+    for r, m in _shown(ok):
+        one = m["splits"][SPLIT]["onestep"]
+        for c, name in enumerate(m["outputs"]):
+            rho = np.array(one["acf"][c])
+            band = np.full(rho.size, one["band"][c])
+            band[0] = 0
+            label = (
+                f"{row_label(r['key'])} · {name} · Ljung-Box p = {one['lb_pvalue'][c]:.2g} "
+                f"(seed {m['seed']})"
+            )
+            series[label] = (rho, band)
+    if not series:
+        return None
+    title = f"{system}: ACF of the 1-step prediction errors, test set, with the 95% band"
+    return diagnostics.plot_acf(series, path, title=title)
+
+
+def input_figure(ok, system, path):
+    log = _log_config(ok)
+    inputs = log.get("inputs") or ["u"]
+    series = {}
+    for r, m in _shown(ok):
+        one = m["splits"][SPLIT]["onestep"]
+        per_output = one.get("ccf_inputs") or [[x] for x in one.get("ccf_u", [])]
+        for c, name in enumerate(m["outputs"][: len(per_output)]):
+            for i, rho in enumerate(per_output[c]):
+                rho = np.array(rho)
+                band = np.full(rho.size, one["band"][c])
+                label = f"{row_label(r['key'])} · e({name}) vs {inputs[i]} (seed {m['seed']})"
+                series[label] = (rho, band)
+    if not series:
+        return None
+    title = f"{system}: cross-correlation of the 1-step errors with past inputs, test set"
+    return diagnostics.plot_acf(series, path, title=title, lag0=True, ylabel="CCF")
