@@ -116,3 +116,5 @@ def test_each_stage_imports_only_earlier_stages(graph):
     importers = {name for name, deps in graph.items() if "train" in deps}
     assert importers <= {"sweep"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}
+    assert "predict" not in {d for deps in graph.values() for d in deps}  # an entry point
+    assert not closure(graph, "predict") & {"train", "sweep", "tasks", "report"}

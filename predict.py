@@ -1,0 +1,229 @@
+"""Use a trained run on a new log: the same metrics, residual figures and a CSV of predictions.
+
+    python predict.py --run results/runs/mylog/lstm/mse/seed0 --data new_log.csv
+    python predict.py --run results/runs/dc_generator/mlp-onestep/mse/seed0 --data log.csv \\
+        --out evaluations/dcg
+
+Nothing is retrained: the run's `model.keras` and `normalization.json` (training statistics) are
+applied to the new file, which must have the run's input and output columns (others are ignored)
+and its sampling time after the run's `--decimate`; otherwise the command stops with one line
+(exit code 2) and writes nothing. The whole file is one test split. Written, into `--out`
+(default `<run>/on_<file stem>/`, built in a temporary folder and renamed when complete):
+
+- `metrics.json`: the metrics of `evaluate.evaluate_split` (RMSE per step, ΣAutoCorr, Ljung-Box,
+  RRSE, free run over the file's longest episode), as a run's metrics.json holds per split;
+- `predictions_kstep.csv`: per sample t, the measured outputs and `<y>_pred_<j>`, the prediction
+  of that sample made j steps earlier (j = 1..lf), empty where no window ends j steps before;
+- `predictions_free_run.csv`: t, the measured outputs and `<y>_sim`, the model simulated on its
+  own outputs from the first window of the longest episode;
+- `residual_acf.png`, `input_ccf.png`, `free_run.png`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import diagnostics  # noqa: E402
+import evaluate  # noqa: E402
+from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
+from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
+from data_gen.windows import Normalizer, arrays, free_run, make_windows  # noqa: E402
+from recipe import CSV, Config, UsageError, from_argv, opt  # noqa: E402
+
+
+@dataclass(frozen=True)
+class PredictConfig:
+    run: str = opt("", "a finished network run folder (holds model.keras, config.json)")
+    data: str = opt("", "the new log (CSV with the run's input and output columns)")
+    out: str | None = opt(None, "output folder (default: <run>/on_<file stem>)", type=str)
+
+    def __post_init__(self):
+        if not self.run or not self.data:
+            raise UsageError("--run and --data are required")
+
+
+def load_run(folder: Path):
+    """(Config, metrics.json, normalization.json) of a finished network run."""
+    for name in ("config.json", "metrics.json", "normalization.json"):
+        if not (folder / name).is_file():
+            raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
+    stored = json.loads((folder / "config.json").read_text())
+    metrics = json.loads((folder / "metrics.json").read_text())
+    if stored.get("reference") or not (folder / "model.keras").is_file():
+        raise UsageError(
+            f"{folder}: not a trained network (peers and oracles are refitted by train.py)"
+        )
+    if metrics.get("status") != "ok":
+        raise UsageError(f"{folder}: the run failed ({metrics.get('reason')}); nothing to use")
+    names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
+    cfg = Config(**{k: v for k, v in stored.items() if k in names and k not in ("model", "loss")})
+    if cfg.image:
+        raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
+    return cfg, stored, json.loads((folder / "normalization.json").read_text())
+
+
+def read_new_log(cfg: Config, stored: dict, path: str):
+    """The new file as the run's system sees it: (System, DataFrame), or a DataError."""
+    if cfg.system == CSV:
+        inputs, outputs = cfg.log_spec.inputs, cfg.log_spec.outputs
+        decimate, dt = cfg.decimate, stored["log"]["dt"]
+    else:
+        system = SYSTEMS[cfg.system]
+        inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
+    df = csv_log.read_log(path, inputs, outputs, decimate)
+    got = csv_log.sampling_time(df)
+    if len(df) > 1 and not np.isclose(got, dt, rtol=1e-6):
+        raise DataError(
+            f"{path}: sampled every {got:g} after decimation by {decimate}; the run was trained "
+            f"on samples every {dt:g}"
+        )
+    if len(df) < cfg.lb + cfg.lf:
+        raise DataError(f"{path}: {len(df)} samples, fewer than one window ({cfg.lb + cfg.lf})")
+    spec = dataclasses.replace(
+        cfg.log_spec or csv_log.LogSpec(cfg.system, path, inputs, outputs), name=cfg.system_name
+    )
+    return csv_log.system(spec, dt, ("test",)), csv_log.regular(df, dt)
+
+
+def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
+    """The run's model as `evaluate` scores it: a window model, or a one-step network run
+    recursively (with the run's own scaler)."""
+    import keras
+
+    import onestep
+
+    model = keras.models.load_model(folder / "model.keras", compile=False)
+    if cfg.formulation != "onestep":
+        return model, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
+    norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json["windows"].items()})
+    scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in norm_json["one_step"].items()})
+    mask = np.array([o in cfg.relative(system) for o in system.outputs])
+    core = onestep.core_of(model)
+    return onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask), norm
+
+
+def predict(a: PredictConfig) -> Path:
+    folder = Path(a.run)
+    cfg, stored, norm_json = load_run(folder)
+    system, df = read_new_log(cfg, stored, a.data)
+    out = Path(a.out) if a.out else folder / f"on_{Path(a.data).stem}"
+    if out.exists():
+        raise UsageError(f"{out} exists; remove it or pass another --out")
+    model, norm = scored_model(folder, cfg, norm_json, system)
+    rel = cfg.relative(system)
+    w = make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
+    metrics = evaluate.evaluate_split(
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12
+    )
+    x, _ = arrays(w, norm, cfg.spec)
+    pred = np.asarray(model.predict(x, batch_size=2048, verbose=0)) * norm.y_std + norm.y_mean
+    pred = pred + w.offset[:, None, :]
+    segment = evaluate.free_run_segment(df, cfg.spec, system.inputs, system.outputs, rel, 10**12)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        about = {
+            "run": a.run,
+            "data": a.data,
+            "samples": len(df),
+            "model": stored["model"],
+            "loss": stored["loss"],
+            "seed": stored["seed"],
+            "outputs": list(system.outputs),
+            "command": "python predict.py " + " ".join(sys.argv[1:]),
+        }
+        write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
+        write_csv(kstep_frame(df, w, pred, system.outputs), tmp / "predictions_kstep.csv")
+        if segment is not None:
+            start, y, u, mask, steps = segment
+            sim = free_run(lambda x: model(x, training=False), y[: cfg.lb], u, norm, cfg.spec,
+                           mask, steps)  # fmt: skip
+            frame = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]]
+            frame = frame.reset_index(drop=True)
+            for c, name in enumerate(system.outputs):
+                frame[f"{name}_sim"] = sim[:, c]
+            write_csv(frame, tmp / "predictions_free_run.csv")
+            free_run_figure(frame, system.outputs, tmp / "free_run.png", a.data)
+        figures(metrics, system, tmp, a.data)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def kstep_frame(df, w, pred, outputs) -> pd.DataFrame:
+    """Per sample: the measured outputs and the predictions of it made j = 1..lf steps before."""
+    n, lf = len(df), pred.shape[1]
+    frame = df[["t", *outputs]].copy()
+    for c, name in enumerate(outputs):
+        for j in range(1, lf + 1):
+            col = np.full(n, np.nan)
+            col[w.start + j] = pred[:, j - 1, c]
+            frame[f"{name}_pred_{j}"] = col
+    return frame
+
+
+def figures(metrics, system, folder: Path, data: str):
+    one = metrics["onestep"]
+    acf, ccf = {}, {}
+    for c, name in enumerate(system.outputs):
+        rho = np.array(one["acf"][c])
+        band = np.full(rho.size, one["band"][c])
+        band[0] = 0
+        acf[f"{name} · Ljung-Box p = {one['lb_pvalue'][c]:.2g}"] = (rho, band)
+        per_input = (one.get("ccf_inputs") or [[r] for r in one.get("ccf_u", [])] or [[]])[c]
+        for i, r in enumerate(per_input):
+            ccf[f"e({name}) vs {system.inputs[i]}"] = (np.array(r), np.full(len(r), one["band"][c]))
+    stem = Path(data).name
+    diagnostics.plot_acf(acf, folder / "residual_acf.png", title=f"{stem}: 1-step error ACF")
+    if ccf:
+        diagnostics.plot_acf(
+            ccf, folder / "input_ccf.png", title=f"{stem}: errors vs past inputs", lag0=True,
+            ylabel="CCF",
+        )  # fmt: skip
+
+
+def free_run_figure(frame, outputs, path, data):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(outputs), 1, figsize=(8, 2.4 * len(outputs)), squeeze=False)
+    for ax, name in zip(axes[:, 0], outputs, strict=True):
+        ax.plot(frame["t"], frame[name], color="k", lw=1, label="measured")
+        ax.plot(frame["t"], frame[f"{name}_sim"], color="C0", lw=1, label="free run")
+        ax.set_ylabel(name)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t")
+    fig.suptitle(f"{Path(data).name}: free-run simulation", fontsize=10)
+    save_figure(fig, path)
+
+
+def main(argv=None) -> int:
+    try:
+        a = from_argv(PredictConfig, argv, "predict.py", __doc__.split("\n")[0])
+        out = predict(a)
+    except (UsageError, DataError) as exc:
+        print(f"predict.py: error: {exc}", file=sys.stderr)
+        return 2
+    for name in sorted(p.name for p in out.iterdir()):
+        print(f"wrote {out / name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
