@@ -91,6 +91,9 @@ DEFAULT_LJB_WEIGHT = {
     # (MSE 0.0037, pooled Q2D 665 over 128 images); see README.
     "cifar10": 1e-5,
 }
+# Training parts longer than this (samples) train from batches cut on the fly (`--stream auto`);
+# every built-in system's is shorter (25,000), so their runs hold their windows in memory.
+STREAM_ABOVE = 50_000
 BATCH_SIZE = {"cifar10": 128}  # the paper does not say for images
 DEFAULT_BATCH_SIZE = 512  # the paper's, elsewhere
 NOISE_SEED = 1234  # CIFAR-10 denoising: the noisy inputs are the same for every run
@@ -377,6 +380,13 @@ class Config:
     )
     lr_patience: int | None = opt(
         None, "ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)", type=int
+    )
+    stream: str = opt(
+        "auto",
+        "time series, window formulation: cut each training batch from the series instead of "
+        f"holding every window in memory (auto: for a training part of more than {STREAM_ABOVE:,} "
+        "samples); the two paths shuffle differently, each reproducibly",
+        choices=("auto", "on", "off"),
     )
     jit_compile: bool = opt(
         False, "XLA-compile the training step (slower on CPU here, see benchmarks/)"
@@ -731,6 +741,7 @@ def recipe(cfg: Config) -> dict:
         "es_patience": cfg.es_patience,
         "lr_patience": cfg.lr_patience,
         **({"log": _log_recipe(cfg.log_spec)} if cfg.system == CSV else {}),
+        **({"stream": cfg.stream} if cfg.stream != "auto" else {}),
     }
 
 

@@ -1,11 +1,13 @@
 """From a system's data to what one training run needs: Keras arrays and an evaluation function.
 
     task = time_series_task(cfg, ensure_data(cfg))   # or image_task(cfg) for cifar10
-    model.fit(task.x, task.y, validation_data=(task.xv, task.yv))
+    model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
     metrics = task.evaluate(model, run_folder)        # {split: metrics}, as in metrics.json
 
 Time series: windows per split (`data_gen.windows`), the normalizer fitted on training data only,
-every `train_stride`-th training window (the profile's). Images: the paper's 80/20 split of the
+every `train_stride`-th training window (the profile's); a log with more training windows than
+`STREAM_ABOVE` (or `--stream on`) trains from `streaming.WindowBatches`, which cuts each batch
+from the series instead of holding every window. Images: the paper's 80/20 split of the
 CIFAR-10 training images, with fixed input noise for the denoising variant.
 """
 
@@ -18,16 +20,16 @@ import numpy as np
 
 import evaluate
 from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, csv_log, generate_dataset, load_splits
-from data_gen.windows import Normalizer, arrays, make_windows
-from recipe import CSV, NOISE_SEED, Config
+from data_gen.windows import Normalizer, arrays, make_windows, series_of, window_starts
+from recipe import CSV, NOISE_SEED, STREAM_ABOVE, Config
 
 
 @dataclass
 class Task:
     """What one run needs from its data: Keras arrays, and how to evaluate a trained model."""
 
-    x: np.ndarray
-    y: np.ndarray
+    x: np.ndarray | None  # training inputs; None when they are streamed
+    y: np.ndarray | None
     xv: np.ndarray
     yv: np.ndarray
     outputs: list
@@ -36,11 +38,28 @@ class Task:
     series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
     build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
     wrap: Callable | None = None  # wrap(trained model) -> what `evaluate` scores; None: itself
+    stream: object | None = None  # streaming.WindowBatches of the training windows, or None
+
+    @property
+    def n_train(self) -> int:
+        return len(self.y) if self.stream is None else int(self.stream.start.size)
 
     def model(self, builder, model_cfg):
         if self.build:
             return self.build(builder, model_cfg)
-        return builder(model_cfg, self.x.shape[1:], self.y.shape[1:])
+        shapes = self.stream.shapes if self.stream else (self.x.shape[1:], self.y.shape[1:])
+        return builder(model_cfg, *shapes)
+
+    def fit_data(self, seed: int, batch_size: int) -> dict:
+        """The training part of `model.fit`'s arguments for one run (`callbacks` to add)."""
+        if self.stream is None:
+            return {"x": self.x, "y": self.y, "batch_size": batch_size, "shuffle": True,
+                    "callbacks": []}  # fmt: skip
+        import streaming
+
+        self.stream.batch_size = batch_size
+        order = streaming.EpochOrder(self.stream, seed)
+        return {"x": self.stream, "shuffle": False, "callbacks": [order]}
 
     def scored(self, model):
         return self.wrap(model) if self.wrap else model
@@ -127,23 +146,39 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
     system = system_of(cfg, frames)
     profile = cfg.profile_settings
     spec = cfg.spec
-    windows = {}
+    windows, stream = {}, None
     for split, df in frames.items():
         try:
+            if split == "train" and streamed(cfg, df):  # only the start rows
+                start, _ = window_starts(df["t"].to_numpy(), system.dt, spec)
+                continue
             windows[split] = make_windows(
                 df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system)
             )
         except ValueError as exc:
             raise DataError(f"{split}: {exc}") from None
-    train = windows["train"]
-    u_train = (
-        frames["train"][list(system.inputs)].to_numpy(float) if system.inputs else np.zeros((1, 0))
-    )
-    norm = Normalizer.fit(train.y_next, u_train)
-    x, y = arrays(train, norm, spec)
-    x, y = x[:: profile.train_stride], y[:: profile.train_stride]
-    if profile.max_train_windows:
-        x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
+    if "train" not in windows:
+        import streaming
+
+        y_s, u_s, rel = series_of(
+            frames["train"], system.inputs, system.outputs, cfg.relative(system)
+        )
+        norm = streaming.fit_normalizer(y_s, u_s, start, spec, rel)
+        start = start[:: profile.train_stride][: profile.max_train_windows]
+        stream = streaming.WindowBatches(y_s, u_s, start, rel, norm, spec, cfg.batch)
+        x = y = None
+    else:
+        train = windows["train"]
+        u_train = (
+            frames["train"][list(system.inputs)].to_numpy(float)
+            if system.inputs
+            else np.zeros((1, 0))
+        )
+        norm = Normalizer.fit(train.y_next, u_train)
+        x, y = arrays(train, norm, spec)
+        x, y = x[:: profile.train_stride], y[:: profile.train_stride]
+        if profile.max_train_windows:
+            x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
     xv, yv = arrays(windows["val"], norm, spec)
     if profile.max_eval_windows:
         xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
@@ -168,7 +203,17 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
         }
 
     series = {"frames": frames, "system": system, "norm": norm, "windows": windows, "cfg": cfg}
-    return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), evaluate_all, series)
+    return Task(
+        x, y, xv, yv, list(system.outputs), norm.to_dict(), evaluate_all, series, stream=stream
+    )
+
+
+def streamed(cfg: Config, train) -> bool:
+    """Whether the training windows are streamed (`--stream`; auto: a training part of more
+    than `STREAM_ABOVE` samples)."""
+    if cfg.stream == "auto":
+        return len(train) > STREAM_ABOVE
+    return cfg.stream == "on"
 
 
 def image_task(cfg: Config) -> Task:

@@ -110,7 +110,7 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
         shutil.rmtree(final)  # a failed run is retried
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    config = _run_config(cfg, model_name, loss_name, seed, len(task.y), task)
+    config = _run_config(cfg, model_name, loss_name, seed, task.n_train, task)
     write_json(config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
 
@@ -301,17 +301,15 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
         "val_loss", patience=cfg.early_stopping_patience, restore_best_weights=True
     )
     ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
-    callbacks = [plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]  # ckpt last: see its doc
-    start = time.perf_counter()
+    data = task.fit_data(seed, cfg.batch)
+    callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
+    start = time.perf_counter()  # ckpt last: see its doc
     model.fit(
-        task.x,
-        task.y,
+        **data,
         validation_data=(task.xv, task.yv),
-        batch_size=cfg.batch,
         epochs=cfg.max_epochs,
         callbacks=callbacks,
         verbose=_verbosity(cfg),
-        shuffle=True,
     )
     return model, ckpt, time.perf_counter() - start
 

@@ -85,40 +85,52 @@ class Windows:
     segment: np.ndarray  # (N,) episode number
 
 
+def window_starts(t, dt, spec: WindowSpec, stride: int = 1):
+    """`(start, segment)`: the row of the last observed sample of every full window, in time
+    order, and its episode number (see the module docstring)."""
+    starts, segs = [], []
+    for seg, (a, b) in enumerate(segments(t, dt)):
+        s = np.arange(a + spec.lb - 1, b - spec.lf, stride)
+        starts.append(s)
+        segs.append(np.full(s.size, seg))
+    start = np.concatenate(starts) if starts else np.zeros(0, dtype=int)
+    if start.size == 0:
+        raise ValueError(f"no episode is longer than lb + lf = {spec.lb + spec.lf} samples")
+    return start.astype(int), np.concatenate(segs)
+
+
+def cut_windows(y, u, start, segment, spec: WindowSpec, rel) -> Windows:
+    """The windows ending at rows `start` of the series y `(T, C)`, u `(T, U)`; `rel` is the
+    `(C,)` mask of relative outputs. Only these windows are copied."""
+    hist = start[:, None] + np.arange(-spec.lb + 1, 1)[None, :]
+    fut = start[:, None] + np.arange(1, spec.lf + 1)[None, :]
+    y_hist, y_next = y[hist], y[fut]
+    offset = np.where(rel[None, :], y_hist[:, -1, :], 0.0)
+    return Windows(
+        y_hist=y_hist - offset[:, None, :],
+        u_hist=u[hist],
+        u_future=u[fut - 1],
+        y_next=y_next - offset[:, None, :],
+        offset=offset,
+        start=start,
+        segment=segment,
+    )
+
+
+def series_of(df, inputs, outputs, relative=()):
+    """`(y (T, C), u (T, U), rel (C,))` float arrays of a split and the relative-output mask."""
+    y = df[list(outputs)].to_numpy(dtype=float)
+    u = df[list(inputs)].to_numpy(dtype=float) if inputs else np.zeros((len(df), 0))
+    return y, u, np.array([c in relative for c in outputs], dtype=bool)
+
+
 def make_windows(
     df, inputs, outputs, dt, spec: WindowSpec, relative=(), stride: int = 1
 ) -> Windows:
     """Cut every full window out of a split's DataFrame (see the module docstring)."""
-    y = df[list(outputs)].to_numpy(dtype=float)
-    u = df[list(inputs)].to_numpy(dtype=float) if inputs else np.zeros((len(df), 0))
-    rel = np.array([c in relative for c in outputs], dtype=bool)
-    lb, lf = spec.lb, spec.lf
-    parts = {k: [] for k in ("y_hist", "u_hist", "u_future", "y_next", "start", "segment")}
-    for seg, (a, b) in enumerate(segments(df["t"].to_numpy(), dt)):
-        starts = np.arange(a + lb - 1, b - lf, stride)
-        if starts.size == 0:
-            continue
-        hist = starts[:, None] + np.arange(-lb + 1, 1)[None, :]
-        fut = starts[:, None] + np.arange(1, lf + 1)[None, :]
-        parts["y_hist"].append(y[hist])
-        parts["u_hist"].append(u[hist])
-        parts["u_future"].append(u[fut - 1])
-        parts["y_next"].append(y[fut])
-        parts["start"].append(starts)
-        parts["segment"].append(np.full(starts.size, seg))
-    if not parts["start"]:
-        raise ValueError(f"no episode is longer than lb + lf = {lb + lf} samples")
-    w = {k: np.concatenate(v) for k, v in parts.items()}
-    offset = np.where(rel[None, :], w["y_hist"][:, -1, :], 0.0)
-    return Windows(
-        y_hist=w["y_hist"] - offset[:, None, :],
-        u_hist=w["u_hist"],
-        u_future=w["u_future"],
-        y_next=w["y_next"] - offset[:, None, :],
-        offset=offset,
-        start=w["start"],
-        segment=w["segment"],
-    )
+    y, u, rel = series_of(df, inputs, outputs, relative)
+    start, segment = window_starts(df["t"].to_numpy(), dt, spec, stride)
+    return cut_windows(y, u, start, segment, spec, rel)
 
 
 def model_inputs(y_hist, u_hist, u_future, norm: Normalizer, spec: WindowSpec) -> np.ndarray:

@@ -1,0 +1,83 @@
+"""Training windows cut batch by batch from the series, for logs too long to copy every window.
+
+A window of lb + lf samples over C outputs and U inputs is (lb + lf) x (C + U + 1) numbers, so
+holding every training window costs about 20-60x the log itself. `WindowBatches` (a
+`keras.utils.PyDataset`) keeps the series and the windows' start rows only, and cuts and
+normalizes one mini-batch at a time with the very functions that make the in-memory arrays
+(`data_gen.windows.cut_windows`, `arrays`): a batch holds exactly the windows the arrays would
+hold at those rows.
+
+Order: every epoch visits the windows in the permutation `default_rng([seed, epoch])`, set by the
+`EpochOrder` callback at the start of each epoch, so a run is the same for the same seed, and a
+resumed run sees the epochs it would have seen. (The in-memory path shuffles with Keras' own
+generator: the two paths give different, each reproducible, numbers.)
+"""
+
+from __future__ import annotations
+
+import keras
+import numpy as np
+
+from data_gen.windows import Normalizer, arrays, cut_windows
+
+CHUNK = 8192  # windows per step of the streamed normalizer fit
+
+
+def fit_normalizer(y, u, start, spec, rel) -> Normalizer:
+    """`Normalizer.fit` over the windows ending at `start`, without holding them all:
+    the y statistics of every window's targets (accumulated in float64 over chunks), the u
+    statistics of the actuation series."""
+    total, sq, n = 0.0, 0.0, 0
+    for i in range(0, start.size, CHUNK):
+        w = cut_windows(y, u, start[i : i + CHUNK], start[i : i + CHUNK], spec, rel)
+        t = w.y_next.reshape(-1, y.shape[1])
+        total = total + t.sum(axis=0)
+        sq = sq + np.square(t).sum(axis=0)
+        n += t.shape[0]
+    mean = total / n
+    std = np.sqrt(np.maximum(sq / n - mean**2, 0.0))
+    u_norm = Normalizer.fit(np.zeros((1, 1, y.shape[1])), u if u.shape[1] else np.zeros((1, 0)))
+    return Normalizer(mean, np.where(std > 0, std, 1.0), u_norm.u_mean, u_norm.u_std)
+
+
+class WindowBatches(keras.utils.PyDataset):
+    """Mini-batches `(X, Y)` of the windows ending at `start` (see the module docstring)."""
+
+    def __init__(self, y, u, start, rel, norm: Normalizer, spec, batch_size: int, seed: int = 0):
+        super().__init__()
+        self.y, self.u, self.start, self.rel = y, u, np.asarray(start), rel
+        self.norm, self.spec, self.batch_size = norm, spec, int(batch_size)
+        self._at, self._order = None, None
+        self.set_epoch(0, seed)
+
+    def set_epoch(self, epoch: int, seed: int):
+        """Visit the windows in the order of (seed, epoch) from now on."""
+        if (seed, epoch) != self._at:
+            self._at = (seed, epoch)
+            rng = np.random.default_rng([seed, epoch])
+            self._order = self.start[rng.permutation(self.start.size)]
+
+    def __len__(self) -> int:
+        return -(-self.start.size // self.batch_size)
+
+    def __getitem__(self, i):
+        rows = self._order[i * self.batch_size : (i + 1) * self.batch_size]
+        w = cut_windows(self.y, self.u, rows, rows, self.spec, self.rel)
+        return arrays(w, self.norm, self.spec)
+
+    @property
+    def shapes(self):
+        """(input shape, target shape) of one window."""
+        x, y = self[0]
+        return x.shape[1:], y.shape[1:]
+
+
+class EpochOrder(keras.callbacks.Callback):
+    """Give a `WindowBatches` its run's seed and each epoch's number before the epoch starts."""
+
+    def __init__(self, data: WindowBatches, seed: int):
+        super().__init__()
+        self.data, self.seed = data, seed
+
+    def on_epoch_begin(self, epoch, logs=None):
+        self.data.set_epoch(epoch, self.seed)
