@@ -84,7 +84,7 @@ def read_new_log(cfg: Config, stored: dict, path: str):
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
     df = csv_log.read_log(path, inputs, outputs, decimate)
     got = csv_log.sampling_time(df)
-    if len(df) > 1 and not np.isclose(got, dt, rtol=1e-6):
+    if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):
         raise DataError(
             f"{path}: sampled every {got:g} after decimation by {decimate}; the run was trained "
             f"on samples every {dt:g}"

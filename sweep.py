@@ -5,6 +5,7 @@ and seeds, on a local process pool or on Ray, in the usual run layout, ending wi
     python sweep.py --systems pendulum,dc_motor --models lstm --losses mse,mse+ljb \\
         --ljb-weights 1e-4,1e-3,1e-2 --seeds 0-2 --executor ray [--address ray://head:10001]
     python sweep.py --systems cifar10 --cifar-dir PATH/TO/CIFAR10 --noise 0,0.1
+    python sweep.py --systems csv --train-args "--data log.csv --inputs u --outputs y" --seeds 0-4
 
 `--models` applies per system: time-series systems take dense, rnn, cnn, lstm, linear; cifar10
 takes the autoencoder (its only model, and what `all` means for it). `--noise` (the denoising
@@ -40,6 +41,7 @@ import train
 from data_gen import DataError
 from recipe import (
     ALL_SYSTEMS,
+    CSV,
     IMAGE_SYSTEMS,
     LOSS_NAMES,
     MODEL_NAMES,
@@ -60,7 +62,10 @@ REGULARIZERS = {
 
 @dataclass(frozen=True)
 class SweepConfig:
-    systems: str = opt("pendulum", "comma list of " + ",".join(ALL_SYSTEMS))
+    systems: str = opt(
+        "pendulum",
+        "comma list of " + ",".join(ALL_SYSTEMS) + " (csv: your log, named in --train-args)",
+    )
     models: str = opt("all", "comma list, or all (dense,rnn,cnn,lstm; autoencoder for cifar10)")
     losses: str = opt("mse,mse+ljb", "comma list of " + ",".join(LOSS_NAMES))
     ljb_weights: str | None = opt(
@@ -155,7 +160,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 argv += ["--noise", repr(noise)]
                 if a.cifar_dir:
                     argv += ["--cifar-dir", a.cifar_dir]
-            elif system != "dc_generator":  # data/<system>, or data/pendulum-pn<SIGMA>
+            elif system not in ("dc_generator", CSV):  # data/<system>, data/pendulum-pn<SIGMA>
                 name = recipe.parse_args(argv).data_path.name
                 argv += ["--data-dir", str(Path(a.data_root) / name)]
             if w is not None:
@@ -291,9 +296,9 @@ def sweep(a) -> dict:
     # Datasets first, in this process: two workers must not generate the same one at once.
     first = {}
     for argv in todo:
-        system = recipe.parse_args(argv).system
-        if system not in IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
-            first.setdefault(system, argv)
+        cfg = recipe.parse_args(argv)
+        if cfg.system not in IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
+            first.setdefault(cfg.system_name, argv)
     for argv in first.values():
         tasks.ensure_data(recipe.parse_args(argv))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")
@@ -324,7 +329,7 @@ def sweep(a) -> dict:
         flush=True,
     )
     if a.report:
-        systems = sorted({recipe.parse_args(argv).system for argv in runs})
+        systems = sorted({recipe.parse_args(argv).system_name for argv in runs})
         for path in report.write(Path(a.out), systems):
             print(f"wrote {path}")
     return summary

@@ -4,7 +4,7 @@
     python train.py --system csv --data train.csv --test test.csv --inputs u1,u2 --outputs y1,y2
 
 Columns are picked by name (any others are ignored). A `t` column, if present, must increase; its
-most common step is the sampling time `dt`, and a larger step starts a new episode (windows never
+median step is the sampling time `dt`, and a step over 1.5 dt starts a new episode (windows never
 straddle one). Without `t` the rows are consecutive samples, `dt` = 1. `--decimate K` keeps every
 K-th row (and multiplies `dt` by K).
 
@@ -37,6 +37,7 @@ from data_gen.system import System
 DEFAULT_SPLIT = (0.6, 0.2, 0.2)
 VAL_FRACTION = 0.2  # of the training file, when --test is given without --val
 EPISODE_GAP = 1.5  # a step in t of more than this many dt starts a new episode
+SAME_DT = 1e-3  # relative tolerance of "the same sampling time" across files
 
 
 @dataclass(frozen=True)
@@ -127,12 +128,10 @@ def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
 
 
 def sampling_time(df: pd.DataFrame) -> float:
-    """The most common step of `t` (1 for a single row)."""
+    """The median step of `t` (1 for a single row): the sampling time, robust to a jittering
+    clock and to the few large steps of gaps."""
     steps = np.diff(df["t"].to_numpy())
-    if steps.size == 0:
-        return 1.0
-    values, counts = np.unique(np.round(steps, 12), return_counts=True)
-    return float(values[np.argmax(counts)])
+    return float(np.median(steps)) if steps.size else 1.0
 
 
 def regular(df: pd.DataFrame, dt: float) -> pd.DataFrame:
@@ -171,7 +170,7 @@ def load(spec: LogSpec) -> tuple[System, dict]:
             )
     dt = sampling_time(train_file)
     for role, df in read.items():
-        if role != "data" and len(df) > 1 and not np.isclose(sampling_time(df), dt, rtol=1e-6):
+        if role != "data" and len(df) > 1 and not np.isclose(sampling_time(df), dt, rtol=SAME_DT):
             raise DataError(
                 f"{spec.files[role]}: sampled every {sampling_time(df):g}, the training file "
                 f"every {dt:g}"

@@ -1,0 +1,380 @@
+"""Your own log (`--system csv`): the same numbers as a built-in system, shapes, every bad log,
+white residuals where the peer's structure is exact, predict.py, streamed training windows."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import diagnostics
+import predict
+import recipe
+import sweep
+import tasks
+import train
+from data_gen import csv_log, dc_generator
+from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
+
+RECORD = str(dc_generator.RECORD)
+
+
+def arx_log(n=2000, seed=0, n_in=1, n_out=1, noise=0.05, t=True):
+    """y_c(k) = 0.7 y_c(k-1) - 0.2 y_c(k-2) + sum_i b_ci u_i(k-1) + 0.1 y_other(k-1) + e_c(k),
+    e white: an ARX(2) system, u random steps held 1-4 samples."""
+    rng = np.random.default_rng(seed)
+    hold = rng.integers(1, 5, size=n)
+    u = np.repeat(rng.uniform(-1, 1, size=(n, n_in)), hold, axis=0)[:n]
+    b = rng.uniform(0.3, 0.8, size=(n_out, n_in))
+    y = np.zeros((n, n_out))
+    e = noise * rng.standard_normal((n, n_out))
+    for k in range(2, n):
+        other = y[k - 1, ::-1] if n_out > 1 else 0.0
+        y[k] = 0.7 * y[k - 1] - 0.2 * y[k - 2] + b @ u[k - 1] + 0.1 * other + e[k]
+    df = pd.DataFrame({f"u{i + 1}": u[:, i] for i in range(n_in)})
+    for c in range(n_out):
+        df[f"y{c + 1}"] = y[:, c]
+    if t:
+        df.insert(0, "t", 0.01 * np.arange(n))
+    df["note"] = "ignored"  # a column nobody asked for
+    return df
+
+
+def args(data, out, *extra, inputs="u1", outputs="y1", profile="smoke"):
+    return [
+        "--system", "csv", "--data", str(data), "--inputs", inputs, "--outputs", outputs,
+        "--profile", profile, "--out", str(out), "--quiet", *extra,
+    ]  # fmt: skip
+
+
+def metrics(out, name, model, loss="mse", seed=0):
+    path = Path(out) / "runs" / name / model / loss / f"seed{seed}" / "metrics.json"
+    return json.loads(path.read_text())
+
+
+# ---- the same numbers as a built-in system ------------------------------------------------------
+
+
+def test_the_dc_generator_record_gives_the_built_in_systems_numbers(tmp_path):
+    """The shipped record through --system csv (--split 0.4,0.1,0.5 is the built-in split) gives
+    every metric of --system dc_generator: networks, both losses, both peers."""
+    common = ["--model", "dense", "--profile", "smoke", "--quiet", "--no-report"]
+    built_in = tmp_path / "built_in"
+    assert train.main(["--system", "dc_generator", "--out", str(built_in), *common]) == 0
+    as_csv = tmp_path / "csv"
+    argv = ["--system", "csv", "--data", RECORD, "--inputs", "u", "--outputs", "y"]
+    argv += ["--split", "0.4,0.1,0.5", "--name", "dcg", "--out", str(as_csv), *common]
+    assert train.main(argv) == 0
+    for model, loss in [("dense", "mse"), ("dense", "mse+ljb-w0.001"), ("arx", "mse"),
+                        ("narx", "mse")]:  # fmt: skip
+        a = metrics(built_in, "dc_generator", model, loss)
+        b = metrics(as_csv, "dcg", model, loss)
+        assert a["splits"] == b["splits"], (model, loss)
+        assert b["system"] == "dcg"
+
+
+def test_splits_follow_the_files_given(tmp_path):
+    df = arx_log(1000)
+    df.to_csv(tmp_path / "log.csv", index=False)
+    df.iloc[:300].to_csv(tmp_path / "test.csv", index=False)
+    df.iloc[:200].to_csv(tmp_path / "val.csv", index=False)
+    spec = csv_log.LogSpec("log", str(tmp_path / "log.csv"), ("u1",), ("y1",))
+    _, f = csv_log.load(spec)
+    assert [len(f[s]) for s in ("train", "val", "test_interp")] == [600, 200, 200]
+    assert f["val"]["t"].iloc[0] == pytest.approx(6.0)  # in time order
+    _, f = csv_log.load(spec.__class__(**{**spec.__dict__, "test": str(tmp_path / "test.csv")}))
+    assert [len(f[s]) for s in ("train", "val", "test_interp")] == [800, 200, 300]
+    both = {**spec.__dict__, "test": str(tmp_path / "test.csv"), "val": str(tmp_path / "val.csv")}
+    _, f = csv_log.load(spec.__class__(**both))
+    assert [len(f[s]) for s in ("train", "val", "test_interp")] == [1000, 200, 300]
+    _, f = csv_log.load(spec.__class__(**{**spec.__dict__, "val": str(tmp_path / "val.csv")}))
+    assert [len(f[s]) for s in ("train", "val", "test_interp")] == [750, 200, 250]
+    _, f = csv_log.load(spec.__class__(**{**spec.__dict__, "decimate": 4}))
+    system, _ = csv_log.load(spec.__class__(**{**spec.__dict__, "decimate": 4}))
+    assert sum(len(d) for d in f.values()) == 250 and system.dt == pytest.approx(0.04)
+
+
+def test_a_gap_in_t_starts_an_episode(tmp_path):
+    df = arx_log(600)
+    df.loc[300:, "t"] += 5.0  # the logger was off for 5 s
+    df["t"] += 1e-5 * np.sin(np.arange(600))  # and its clock jitters
+    df.to_csv(tmp_path / "gap.csv", index=False)
+    spec = csv_log.LogSpec(
+        "gap", str(tmp_path / "gap.csv"), ("u1",), ("y1",), split=(0.8, 0.1, 0.1)
+    )
+    system, frames = csv_log.load(spec)
+    w = make_windows(frames["train"], ("u1",), ("y1",), system.dt, WindowSpec())
+    assert system.dt == pytest.approx(0.01, abs=1e-4)
+    assert set(w.segment) == {0, 1}  # two episodes, no window across the gap
+    crossing = (w.start - 9 < 300) & (w.start + 10 >= 300)
+    assert not crossing.any()
+
+
+def test_several_inputs_and_outputs(tmp_path):
+    arx_log(1500, n_in=2, n_out=2).to_csv(tmp_path / "mimo.csv", index=False)
+    out = tmp_path / "out"
+    argv = args(tmp_path / "mimo.csv", out, "--model", "dense", inputs="u1,u2", outputs="y1,y2")
+    assert train.main(argv) == 0
+    m = metrics(out, "mimo", "dense")
+    s = m["splits"]["test_interp"]
+    assert m["outputs"] == ["y1", "y2"]
+    assert np.shape(s["rmse"]) == (2,) and np.shape(s["rmse_per_step"]) == (10, 2)
+    assert np.shape(s["onestep"]["ccf_inputs"]) == (2, 2, 41)
+    assert s["onestep"]["ccf_u"] == [per_input[0] for per_input in s["onestep"]["ccf_inputs"]]
+    arx = metrics(out, "mimo", "arx")["splits"]["test_interp"]
+    assert np.shape(arx["rmse"]) == (2,)
+    report = (out / "reports" / "mimo" / "REPORT.md").read_text()
+    assert "y1 RMSE" in report and "y2 RMSE" in report and "mimo.csv" in report
+    for name in ("mimo_test_interp.md", "mimo_paired.md", "mimo_test_interp_steps.md"):
+        assert (out / "tables" / name).is_file()
+    for name in ("mimo_residual_acf.png", "mimo_input_ccf.png"):
+        assert (out / "figures" / name).is_file()
+
+
+# ---- bad logs: one line, exit code 2, nothing written -------------------------------------------
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+BAD = {
+    "missing": (lambda d: d / "nope.csv", [], "file not found"),
+    "unreadable": (
+        lambda d: (d / "bin.csv").write_bytes(b"\xff\xfe\x00\x81\x00" * 50) and d / "bin.csv",
+        [],
+        "not a readable CSV",
+    ),
+    "absent column": (
+        lambda d: _write(d / "a.csv", "t,u1,z\n0,1,2\n1,2,3\n"),
+        [],
+        "no column 'y1'; the file has t, u1, z",
+    ),
+    "non-numeric": (
+        lambda d: _write(d / "a.csv", "u1,y1\n" + "1,2\n" * 3 + "1,abc\n" + "1,2\n" * 50),
+        [],
+        "non-numeric value 'abc' in column 'y1' at data row 4",
+    ),
+    "nan": (
+        lambda d: _write(d / "a.csv", "u1,y1\n" + "1,2\n" * 4 + "1,nan\n" + "1,2\n" * 50),
+        [],
+        "NaN or inf in column 'y1' at data row 5",
+    ),
+    "inf": (
+        lambda d: _write(d / "a.csv", "u1,y1\n" + "inf,2\n" + "1,2\n" * 50),
+        [],
+        "NaN or inf in column 'u1' at data row 1",
+    ),
+    "constant input": (
+        lambda d: _write(d / "a.csv", "u1,y1\n" + "".join(f"1,{k % 7}\n" for k in range(200))),
+        [],
+        "input column 'u1' is constant",
+    ),
+    "constant output": (
+        lambda d: _write(d / "a.csv", "u1,y1\n" + "".join(f"{k % 5},3\n" for k in range(200))),
+        [],
+        "output column 'y1' is constant",
+    ),
+    "t not increasing": (
+        lambda d: _write(d / "a.csv", "t,u1,y1\n0,1,2\n1,2,3\n1,3,4\n2,1,1\n"),
+        [],
+        "column 't' does not increase at data row 3",
+    ),
+    "too short": (
+        lambda d: arx_log(60).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        [],
+        "fewer than one window (lb + lf = 20)",
+    ),
+    "too short after decimation": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--decimate", "8"],
+        "after decimation and splitting",
+    ),
+    "split sum": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--split", "0.5,0.2,0.2"],
+        "fractions must sum to 1",
+    ),
+    "split empty part": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--split", "0.8,0.2,0"],
+        "none may be empty",
+    ),
+    "val columns differ": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--val", "VAL"],
+        "differ from the training file's",
+    ),
+    "test sampled otherwise": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--test", "TEST"],
+        "sampled every 0.02, the training file every 0.01",
+    ),
+    "a built-in name": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--name", "pendulum"],
+        "a built-in system has that name",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_a_bad_log_is_one_line_and_exit_2_and_writes_nothing(case, tmp_path, capsys):
+    make, extra, message = BAD[case]
+    data = make(tmp_path)
+    other = arx_log(400)
+    other.drop(columns="note").to_csv(tmp_path / "val.csv", index=False)
+    other.assign(t=0.02 * np.arange(400)).to_csv(tmp_path / "test.csv", index=False)
+    extra = [{"VAL": str(tmp_path / "val.csv"), "TEST": str(tmp_path / "test.csv")}.get(x, x)
+             for x in extra]  # fmt: skip
+    out = tmp_path / "out"
+    assert train.main(args(data, out, "--model", "linear", *extra)) == 2
+    err = capsys.readouterr().err
+    assert message in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_options_of_a_log_need_system_csv():
+    with pytest.raises(recipe.UsageError, match="--data is an option of --system csv"):
+        recipe.parse_args(["--system", "pendulum", "--data", "x.csv"])
+    with pytest.raises(recipe.UsageError, match="--system csv needs --outputs"):
+        recipe.parse_args(["--system", "csv", "--data", "x.csv", "--inputs", "u"])
+
+
+# ---- the whiteness test where the peer's structure is exact -------------------------------------
+
+
+def test_arx_data_fitted_by_arx_leave_white_errors_independent_of_the_input(tmp_path):
+    """ARX(2) data with white equation noise: the ARX peer's 1-step errors are that noise, so
+    they pass the Ljung-Box test and the input cross-correlation test; the output itself does
+    not pass (the test can fail)."""
+    df = arx_log(4000, seed=3)
+    df.to_csv(tmp_path / "arx.csv", index=False)
+    cfg = recipe.parse_args(args(tmp_path / "arx.csv", tmp_path / "out", profile="quick"))
+    task = tasks.make_task(cfg)
+    train.run_references(cfg, task)
+    m = metrics(tmp_path / "out", "arx", "arx")
+    one = m["splits"]["test_interp"]["onestep"]
+    assert one["lb_pvalue"][0] > 0.05
+    from report.log_report import ccf_pvalues
+
+    assert ccf_pvalues(one)[0] > 0.05
+    assert m["splits"]["test_interp"]["rrse_1step"][0] < 0.2
+    _, p_output = diagnostics.ljung_box_test(df["y1"].to_numpy(), 5)
+    assert p_output < 1e-6
+
+
+# ---- predict.py ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A dense run on files train / val / test (the test file short enough that the smoke
+    profile scores every window of it)."""
+    d = tmp_path_factory.mktemp("logs")
+    df = arx_log(1350, seed=1)
+    df.iloc[:800].to_csv(d / "train.csv", index=False)
+    df.iloc[800:1100].to_csv(d / "val.csv", index=False)
+    df.iloc[1100:].to_csv(d / "test.csv", index=False)
+    out = d / "out"
+    argv = args(d / "train.csv", out, "--val", str(d / "val.csv"), "--test", str(d / "test.csv"))
+    assert train.main([*argv, "--model", "dense", "--loss", "mse", "--no-references"]) == 0
+    return d, out / "runs" / "train" / "dense" / "mse" / "seed0"
+
+
+def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
+    d, run = trained
+    assert predict.main(["--run", str(run), "--data", str(d / "test.csv"), "--out",
+                         str(tmp_path / "ev")]) == 0  # fmt: skip
+    new = json.loads((tmp_path / "ev" / "metrics.json").read_text())["splits"]["test"]
+    old = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
+    for key in ("rmse", "rmse_per_step", "sum_autocorr", "rrse_1step", "n_windows"):
+        assert new[key] == old[key], key
+    assert new["onestep"]["lb_pvalue"] == old["onestep"]["lb_pvalue"]
+    assert new["free_run"]["steps"] == 250 - 10  # the whole file
+    k = pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv")
+    assert list(k.columns) == ["t", "y1", *[f"y1_pred_{j}" for j in range(1, 11)]]
+    rmse_1 = np.sqrt(np.nanmean((k["y1"] - k["y1_pred_1"]) ** 2))
+    assert rmse_1 == pytest.approx(old["rmse_per_step"][0][0], rel=1e-5)
+    fr = pd.read_csv(tmp_path / "ev" / "predictions_free_run.csv")
+    assert len(fr) == 240 and {"y1", "y1_sim"} <= set(fr.columns)
+    for name in ("residual_acf.png", "input_ccf.png", "free_run.png"):
+        assert (tmp_path / "ev" / name).is_file()
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda df: df.drop(columns="y1"), "no column 'y1'"),
+        (lambda df: df.assign(t=0.03 * np.arange(len(df))), "sampled every 0.03"),
+    ],
+)
+def test_predict_refuses_a_log_unlike_the_runs(trained, tmp_path, capsys, change, message):
+    d, run = trained
+    change(pd.read_csv(d / "test.csv")).to_csv(tmp_path / "new.csv", index=False)
+    out = tmp_path / "ev"
+    assert predict.main(["--run", str(run), "--data", str(tmp_path / "new.csv"), "--out",
+                         str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+# ---- long logs: streamed training windows -------------------------------------------------------
+
+
+def test_streamed_batches_hold_the_in_memory_windows(tmp_path):
+    import streaming
+
+    df = arx_log(900, n_in=2, n_out=2)
+    spec, rel = WindowSpec(10, 10), np.array([False, True])
+    w = make_windows(df, ("u1", "u2"), ("y1", "y2"), 0.01, spec, relative=("y2",))
+    norm = Normalizer.fit(w.y_next, df[["u1", "u2"]].to_numpy())
+    y, u = df[["y1", "y2"]].to_numpy(), df[["u1", "u2"]].to_numpy()
+    streamed = streaming.fit_normalizer(y, u, w.start, spec, rel)
+    for a, b in zip(norm.to_dict().values(), streamed.to_dict().values(), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    data = streaming.WindowBatches(y, u, w.start, rel, norm, spec, batch_size=64, seed=5)
+    x_all, y_all = arrays(w, norm, spec)
+    row = {s: i for i, s in enumerate(w.start)}
+    seen = []
+    for i in range(len(data)):
+        xb, yb = data[i]
+        idx = [row[s] for s in data._order[i * 64 : (i + 1) * 64]]
+        np.testing.assert_array_equal(xb, x_all[idx])
+        np.testing.assert_array_equal(yb, y_all[idx])
+        seen += idx
+    assert sorted(seen) == list(range(len(w.start)))  # every window once per epoch
+    first = data._order.copy()
+    data.set_epoch(1, 5)
+    assert not np.array_equal(first, data._order)
+    data.set_epoch(0, 5)
+    np.testing.assert_array_equal(first, data._order)  # the same seed and epoch: the same order
+
+
+def test_a_streamed_run_is_reproducible(tmp_path):
+    arx_log(3000).to_csv(tmp_path / "long.csv", index=False)
+    results = []
+    for k in range(2):
+        out = tmp_path / f"o{k}"
+        argv = args(tmp_path / "long.csv", out, "--model", "dense", "--loss", "mse",
+                    "--stream", "on", "--batch-size", "32", "--no-references")  # fmt: skip
+        assert train.main(argv) == 0
+        results.append(metrics(out, "long", "dense")["splits"])
+        config = json.loads((out / "runs" / "long" / "dense" / "mse" / "seed0" / "config.json")
+                            .read_text())  # fmt: skip
+        assert config["stream"] == "on" and config["log"]["dt"] == pytest.approx(0.01)
+    assert results[0] == results[1]
+
+
+def test_sweep_takes_a_log(tmp_path):
+    arx_log(600).to_csv(tmp_path / "mine.csv", index=False)
+    a = sweep.parse_args(["--systems", "csv", "--models", "dense", "--profile", "smoke",
+                          "--out", str(tmp_path / "o"), "--train-args",
+                          f"--data {tmp_path / 'mine.csv'} --inputs u1 --outputs y1"])  # fmt: skip
+    runs = sweep.plan(a)
+    assert len(runs) == 2 and all("--data-dir" not in r for r in runs)
+    assert {sweep.run_path(r).parts[-4] for r in runs} == {"mine"}
