@@ -45,8 +45,12 @@ from recipe import CSV, Config, UsageError, from_argv, opt  # noqa: E402
 
 @dataclass(frozen=True)
 class PredictConfig:
-    run: str = opt("", "a finished network run folder (holds model.keras, config.json)")
-    data: str = opt("", "the new log (CSV with the run's input and output columns)")
+    run: str | None = opt(
+        None, "required: a finished network run folder (holds model.keras, config.json)", type=str
+    )
+    data: str | None = opt(
+        None, "required: the new log (CSV with the run's input and output columns)", type=str
+    )
     out: str | None = opt(None, "output folder (default: <run>/on_<file stem>)", type=str)
 
     def __post_init__(self):

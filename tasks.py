@@ -4,7 +4,8 @@
     model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
     metrics = task.evaluate(model, run_folder)        # {split: metrics}, as in metrics.json
 
-Time series: windows per split (`data_gen.windows`), the normalizer fitted on training data only,
+Time series (a built-in system, or a CSV log: `data_gen.csv_log`): windows per split
+(`data_gen.windows`), the normalizer fitted on training data only,
 every `train_stride`-th training window (the profile's); a log with more training windows than
 `STREAM_ABOVE` (or `--stream on`) trains from `streaming.WindowBatches`, which cuts each batch
 from the series instead of holding every window. Images: the paper's 80/20 split of the

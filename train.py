@@ -2,6 +2,7 @@
 
     python train.py --system pendulum --loss mse+ljb            # 4 families x {MSE, MSE+LJB}
     python train.py --system dc_motor --model lstm --dropout 0.1 --recurrent-dropout 0.25
+    python train.py --system csv --data log.csv --inputs u --outputs y   # your own log
     python train.py --help
 
 Each run writes `<out>/runs/<system>/<model>/<loss>/seed<k>/` with config.json, history.csv,

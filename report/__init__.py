@@ -22,15 +22,16 @@ from report.runs import systems_with_runs
 
 def write(out, systems=None, command: str | None = None) -> list[Path]:
     """Write the tables and figures of `systems` (default: every system with runs) under `out`,
-    a `reports/<name>/REPORT.md` for each CSV log among them, then `out/REPRODUCTION.md`;
-    returns the paths written."""
+    a `reports/<name>/REPORT.md` for each CSV log among them, then `out/REPRODUCTION.md` (when
+    `out` holds runs of the paper's systems); returns the paths written."""
     out = Path(out)
     command = command or f"python -m report --out {out}"
     written = tables.build_tables(out, systems, command)
     for system in systems_with_runs(out) if systems is None else systems:
         if system not in ALL_SYSTEMS:  # a CSV log (`train.py --system csv`)
             written += log_report.write(out, system, command)
-    written.append(reproduction.write(out, f"python -m report --out {out}"))
+    if any(s in ALL_SYSTEMS for s in systems_with_runs(out)):  # the paper's systems
+        written.append(reproduction.write(out, f"python -m report --out {out}"))
     return written
 
 

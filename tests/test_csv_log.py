@@ -130,6 +130,7 @@ def test_several_inputs_and_outputs(tmp_path):
         assert (out / "tables" / name).is_file()
     for name in ("mimo_residual_acf.png", "mimo_input_ccf.png"):
         assert (out / "figures" / name).is_file()
+    assert not (out / "REPRODUCTION.md").exists()  # the paper's claims: no runs of its systems
 
 
 # ---- bad logs: one line, exit code 2, nothing written -------------------------------------------
