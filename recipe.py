@@ -458,6 +458,7 @@ class Config:
             return
         for name in ("data", "inputs", "outputs"):
             _check(getattr(self, name), f"--system csv needs --{name}")
+        _check(self.data_dir is None, "--data-dir: a CSV log is read from --data")
         _check(self.decimate >= 1, "--decimate must be >= 1")
         _check(
             not (self.split and self.val and self.test),

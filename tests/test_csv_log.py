@@ -379,3 +379,32 @@ def test_sweep_takes_a_log(tmp_path):
     runs = sweep.plan(a)
     assert len(runs) == 2 and all("--data-dir" not in r for r in runs)
     assert {sweep.run_path(r).parts[-4] for r in runs} == {"mine"}
+
+
+# ---- REPORT.md's rules ----------------------------------------------------------------------
+
+
+def test_the_input_test_finds_an_input_left_in_the_errors():
+    from report.log_report import ccf_pvalues
+
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(2000)
+    white = rng.standard_normal(2000)
+    leaky = white + 0.3 * np.roll(u, 3)  # the error still holds u(k-3)
+    one = {"n": 2000, "lb_pvalue": [0.5, 0.5], "ccf_u": []}
+    one["ccf_u"] = [list(diagnostics.ccf(e, u, 40)[0]) for e in (white, leaky)]
+    p = ccf_pvalues(one)
+    assert p[0] > 0.05 and p[1] < 1e-6
+
+
+def test_the_model_to_use_is_chosen_on_validation_not_on_test():
+    from recipe import RunKey
+    from report.log_report import best
+
+    def row(model, val, test):
+        return {"key": RunKey.parse(model, "mse"), "val_rmse_norm": val, "rmse": [test]}
+
+    rows = [row("lstm", 0.2, 9.0), row("dense", 0.3, 1.0), row("arx", 0.5, 0.1),
+            row("narx", 0.4, 5.0)]  # fmt: skip
+    assert best(rows, network=True)["key"].model == "lstm"
+    assert best(rows, network=False)["key"].model == "narx"
