@@ -92,6 +92,8 @@ def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise DataError(f"{path}: not a readable CSV ({first})") from None
     raw.columns = [str(c).strip() for c in raw.columns]
+    if len(raw) < 2:
+        raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
     wanted = [*inputs, *outputs]
     missing = [c for c in wanted if c not in raw.columns]
     if missing:
@@ -191,6 +193,12 @@ def load(spec: LogSpec) -> tuple[System, dict]:
     if "test_extrap" in read:
         frames["test_extrap"] = read["test_extrap"]
     frames = {split: regular(df, dt) for split, df in frames.items()}
+    for split, df in frames.items():
+        if len(df) < 2:
+            raise DataError(
+                f"{spec.name}: the {split} part has {len(df)} samples after decimation and "
+                "splitting; a log needs many samples in each part"
+            )
     for c in (*spec.inputs, *spec.outputs):
         if np.ptp(frames["train"][c].to_numpy()) == 0:
             kind = "input" if c in spec.inputs else "output"

@@ -148,6 +148,7 @@ BAD = {
         [],
         "not a readable CSV",
     ),
+    "header only": (lambda d: _write(d / "a.csv", "t,u1,y1\n"), [], "0 data rows"),
     "absent column": (
         lambda d: _write(d / "a.csv", "t,u1,z\n0,1,2\n1,2,3\n"),
         [],
