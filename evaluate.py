@@ -29,6 +29,10 @@ from data_gen.windows import arrays, free_run, segments
 
 ACF_LAGS = 40
 LB_LAGS = 5
+# Free runs up to this long call the model eagerly, as every committed run did; longer ones (a
+# CSV log's whole test file) go through Keras' compiled `predict_on_batch`: 30-50x faster for the
+# recurrent models on a CPU (an eager RNN call runs its time loop in Python), equal to ~1e-6.
+EAGER_FREE_RUN = 500
 
 
 def _rrse(err, truth):
@@ -65,10 +69,16 @@ def evaluate_split(
         out["free_run"] = {"steps": 0}
     else:
         _, y, u, rel, steps = segment
-        predict = lambda x: model(x, training=False)  # noqa: E731
-        sim = free_run(predict, y[: spec.lb], u, norm, spec, rel, steps)
+        sim = free_run(free_run_predictor(model, steps), y[: spec.lb], u, norm, spec, rel, steps)
         out["free_run"] = free_run_scores(sim, y[spec.lb :])
     return out
+
+
+def free_run_predictor(model, steps: int):
+    """How a free run of `steps` samples calls the model (see `EAGER_FREE_RUN`)."""
+    if steps > EAGER_FREE_RUN and hasattr(model, "predict_on_batch"):
+        return model.predict_on_batch
+    return lambda x: model(x, training=False)
 
 
 def first_windows(w, max_windows=None):

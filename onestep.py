@@ -123,7 +123,11 @@ class OneStepPredictor:
     def predict(self, x, batch_size=None, verbose=0):
         return self(x)
 
-    def __call__(self, x, training=False):
+    def predict_on_batch(self, x):
+        """`self(x)` with the network's compiled predict function (long free runs)."""
+        return self(x, compiled=True)
+
+    def __call__(self, x, training=False, compiled=False):
         """Normalized recursive forecasts `(N, lf, C)` for normalized window inputs."""
         x = np.asarray(x, dtype=float)
         wn, c = self.window_norm, self.relative.size
@@ -141,14 +145,16 @@ class OneStepPredictor:
             last = hist[:, -1]
             offset = np.where(self.relative, last, 0.0)
             raw = np.concatenate([hist - offset[:, None], u[:, j : j + self.lb]], axis=-1)
-            pred = self._core(self.scaler.inputs(raw))[:, 0]
+            pred = self._core(self.scaler.inputs(raw), compiled)[:, 0]
             y_next = pred * self.scaler.target_std + self.scaler.target_mean + offset
             out.append(y_next)
             y = np.concatenate([y, y_next[:, None]], axis=1)
         forecast = np.stack(out, axis=1)
         return ((forecast - wn.y_mean) / wn.y_std).astype(np.float32)
 
-    def _core(self, x):
+    def _core(self, x, compiled=False):
+        if compiled:
+            return np.asarray(self.core.predict_on_batch(x))
         if len(x) > 64:
             return np.asarray(self.core.predict(x, batch_size=self.batch_size, verbose=0))
         return np.asarray(self.core(x, training=False))

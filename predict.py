@@ -152,8 +152,8 @@ def predict(a: PredictConfig) -> Path:
         write_csv(kstep_frame(df, w, pred, system.outputs), tmp / "predictions_kstep.csv")
         if segment is not None:
             start, y, u, mask, steps = segment
-            sim = free_run(lambda x: model(x, training=False), y[: cfg.lb], u, norm, cfg.spec,
-                           mask, steps)  # fmt: skip
+            predictor = evaluate.free_run_predictor(model, steps)
+            sim = free_run(predictor, y[: cfg.lb], u, norm, cfg.spec, mask, steps)
             frame = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]]
             frame = frame.reset_index(drop=True)
             for c, name in enumerate(system.outputs):

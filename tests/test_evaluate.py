@@ -78,3 +78,23 @@ def test_free_run_segment_and_its_error_by_hand(case):
     assert first == 0 and y.shape == (LB + 9, 1) and u.shape == (LB + 9, 1) and steps == 9
     assert evaluate.free_run_segment(df, SPEC, ("u",), ("y",), (), 100)[4] == 30 - LB
     assert evaluate.free_run_segment(df.iloc[: LB + LF - 1], SPEC, ("u",), ("y",), (), 9) is None
+
+
+def test_a_long_free_run_uses_the_compiled_model_and_agrees_with_the_eager_one():
+    import keras
+
+    from data_gen.windows import free_run
+    from models import MODELS, ModelConfig
+
+    keras.utils.set_random_seed(0)
+    model = MODELS["rnn"](ModelConfig(), (20, 3), (10, 1))
+    assert evaluate.free_run_predictor(model, 600) == model.predict_on_batch
+    eager = evaluate.free_run_predictor(model, 500)
+    assert eager != model.predict_on_batch
+    rng = np.random.default_rng(0)
+    norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))
+    y0, u = rng.standard_normal((10, 1)), rng.standard_normal((110, 1))
+    spec, mask = WindowSpec(10, 10), np.array([False])
+    a = free_run(eager, y0, u, norm, spec, mask, 100)
+    b = free_run(model.predict_on_batch, y0, u, norm, spec, mask, 100)
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5)
