@@ -25,8 +25,15 @@ from scipy import stats
 
 import diagnostics
 from data_gen.io import atomic_write_text
-from recipe import LABELS
-from report.runs import default_ljb_variant, finished, fmt, load_runs, plural, row_label
+from report.runs import (
+    default_ljb_variant,
+    finished,
+    fmt,
+    load_runs,
+    model_label,
+    plural,
+    row_label,
+)
 from report.tables import _sort_key, by_variant, paired
 
 ALPHA = 0.05
@@ -243,9 +250,8 @@ def _ljb_section(ok, system) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
     ]
     for p in pairs:
-        name = LABELS.get(p["model_variant"].split("-")[0], p["model_variant"])
         lines.append(
-            f"| {name} [{p['model_variant']}] | {p['metric']} | {p['pairs']} | "
+            f"| {model_label(p['model_variant'])} | {p['metric']} | {p['pairs']} | "
             f"{fmt(p['mse_mean'])} | {fmt(p['ljb_mean'])} | {p['ratio_mean']:.3f} | "
             f"[{fmt(p['ratio_lo'])}, {fmt(p['ratio_hi'])}] | {fmt(p['p_paired_t'])} |"
         )
