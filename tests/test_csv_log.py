@@ -74,6 +74,59 @@ def test_the_dc_generator_record_gives_the_built_in_systems_numbers(tmp_path):
         assert b["system"] == "dcg"
 
 
+def test_a_simulated_dataset_as_csv_files_gives_the_built_in_systems_numbers(tmp_path):
+    """The pendulum's generated splits, episodes laid end to end with a gap in t (which starts an
+    episode again), as four CSV files: the same windows, normalization and metrics as --system
+    pendulum, for a network and for both peers (a log has no oracle)."""
+    from data_gen import generate_dataset
+
+    sizes = {"train": 600, "val": 300, "test_interp": 300, "test_extrap": 300}
+    data = generate_dataset("pendulum", tmp_path / "pendulum", 0, sizes)
+    files = {}
+    for split in sizes:
+        df = pd.read_csv(data / f"{split}.csv")
+        episode = np.cumsum(np.r_[0, np.diff(df["t"]) < 0])
+        df["t"] = df["t"] + episode * 1000.0  # each episode starts long after the previous one
+        files[split] = tmp_path / f"log_{split}.csv"
+        df.to_csv(files[split], index=False)
+    common = ["--model", "dense", "--loss", "mse", "--profile", "smoke", "--quiet", "--no-report"]
+    built_in = tmp_path / "built_in"
+    argv = ["--system", "pendulum", "--data-dir", str(data), "--out", str(built_in), *common]
+    assert train.main(argv) == 0
+    as_csv = tmp_path / "csv"
+    argv = [
+        "--system",
+        "csv",
+        "--data",
+        str(files["train"]),
+        "--val",
+        str(files["val"]),
+        "--test",
+        str(files["test_interp"]),
+        "--test-extrap",
+        str(files["test_extrap"]),
+        "--inputs",
+        "u",
+        "--outputs",
+        "cos_theta,sin_theta,theta_dot",
+        "--name",
+        "pend",
+        "--lr",
+        "0.01",
+        "--out",
+        str(as_csv),
+        *common,
+    ]  # fmt: skip (the pendulum's rate)
+    assert train.main(argv) == 0
+    for model in ("dense", "arx", "narx"):
+        a = metrics(built_in, "pendulum", model)["splits"]
+        b = metrics(as_csv, "pend", model)["splits"]
+        assert set(a) == set(b) == {"val", "test_interp", "test_extrap"}
+        for split in a:
+            diff = [k for k in a[split] if a[split][k] != b[split][k]]
+            assert not diff, (model, split, diff)
+
+
 def test_splits_follow_the_files_given(tmp_path):
     df = arx_log(1000)
     df.to_csv(tmp_path / "log.csv", index=False)
