@@ -94,30 +94,11 @@ def test_a_simulated_dataset_as_csv_files_gives_the_built_in_systems_numbers(tmp
     argv = ["--system", "pendulum", "--data-dir", str(data), "--out", str(built_in), *common]
     assert train.main(argv) == 0
     as_csv = tmp_path / "csv"
-    argv = [
-        "--system",
-        "csv",
-        "--data",
-        str(files["train"]),
-        "--val",
-        str(files["val"]),
-        "--test",
-        str(files["test_interp"]),
-        "--test-extrap",
-        str(files["test_extrap"]),
-        "--inputs",
-        "u",
-        "--outputs",
-        "cos_theta,sin_theta,theta_dot",
-        "--name",
-        "pend",
-        "--lr",
-        "0.01",
-        "--out",
-        str(as_csv),
-        *common,
-    ]  # fmt: skip (the pendulum's rate)
-    assert train.main(argv) == 0
+    argv = ["--system", "csv", "--data", str(files["train"]), "--val", str(files["val"]),
+            "--test", str(files["test_interp"]), "--test-extrap", str(files["test_extrap"]),
+            "--inputs", "u", "--outputs", "cos_theta,sin_theta,theta_dot", "--name", "pend",
+            "--lr", "0.01", "--out", str(as_csv), *common]  # fmt: skip
+    assert train.main(argv) == 0  # (--lr: the pendulum's learning rate, not a log's)
     for model in ("dense", "arx", "narx"):
         a = metrics(built_in, "pendulum", model)["splits"]
         b = metrics(as_csv, "pend", model)["splits"]
