@@ -86,7 +86,7 @@ def read_new_log(cfg: Config, stored: dict, path: str):
     else:
         system = SYSTEMS[cfg.system]
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
-    df = csv_log.read_log(path, inputs, outputs, decimate)
+    df = csv_log.read_log(path, inputs, outputs, decimate, increasing_t=cfg.system == CSV)
     got = csv_log.sampling_time(df)
     if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):
         raise DataError(
@@ -95,10 +95,9 @@ def read_new_log(cfg: Config, stored: dict, path: str):
         )
     if len(df) < cfg.lb + cfg.lf:
         raise DataError(f"{path}: {len(df)} samples, fewer than one window ({cfg.lb + cfg.lf})")
-    spec = dataclasses.replace(
-        cfg.log_spec or csv_log.LogSpec(cfg.system, path, inputs, outputs), name=cfg.system_name
-    )
-    return csv_log.system(spec, dt, ("test",)), csv_log.regular(df, dt)
+    if cfg.system != CSV:  # a built-in system's file: episodes where t restarts, exact grid
+        return dataclasses.replace(SYSTEMS[cfg.system], splits=("test",)), df
+    return csv_log.system(cfg.log_spec, dt, ("test",)), csv_log.regular(df, dt)
 
 
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):

@@ -77,8 +77,11 @@ def parse_split(text: str) -> tuple:
     return parts
 
 
-def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
+def read_log(path, inputs, outputs, decimate: int = 1, increasing_t: bool = True) -> pd.DataFrame:
     """One log file: columns `t`, inputs, outputs (float), checked, decimated.
+
+    `increasing_t=False` accepts a `t` that restarts at each episode (the built-in systems'
+    files, which `windows.segments` cuts where `t` does not advance by dt).
 
     Raises:
         DataError: one line naming the file and the problem.
@@ -115,7 +118,7 @@ def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
         if bad.size:
             raise DataError(f"{path}: NaN or inf in column {c!r} at data row {bad[0] + 1}")
         frame[c] = values
-    if "t" in frame:
+    if "t" in frame and increasing_t:
         steps = np.diff(frame["t"])
         bad = np.flatnonzero(steps <= 0)
         if bad.size:
@@ -123,7 +126,7 @@ def read_log(path, inputs, outputs, decimate: int = 1) -> pd.DataFrame:
                 f"{path}: column 't' does not increase at data row {bad[0] + 2} "
                 f"({frame['t'][bad[0]]:g} then {frame['t'][bad[0] + 1]:g})"
             )
-    else:
+    elif "t" not in frame:
         frame["t"] = np.arange(len(raw), dtype=float)
     df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]})
     return df.iloc[::decimate].reset_index(drop=True)

@@ -117,6 +117,11 @@ def best(rows_, network: bool):
     return min(pool, key=lambda r: r["val_rmse_norm"]) if pool else None
 
 
+def _p(p: float) -> str:
+    """A p-value: two digits; below 1e-16 (what double precision resolves) as '< 1e-16'."""
+    return "< 1e-16" if p < 1e-16 else f"{p:.2g}"
+
+
 def _mean(a) -> float:
     return float(np.mean(a)) if a is not None else np.nan
 
@@ -294,7 +299,7 @@ def _whiteness_section(table, outputs, figures, folder) -> list[str]:
         p = r["lb_p_min"]
         white = bool(np.all(p >= ALPHA))
         verdict = "white" if white else "not white"
-        cells = " | ".join(f"{x:.2g}" for x in p)
+        cells = " | ".join(_p(x) for x in p)
         lines.append(f"| {row_label(r['key'])} | {cells} | {verdict} |")
     n_white = sum(bool(np.all(r["lb_p_min"] >= ALPHA)) for r in table)
     lines += ["", f"White 1-step errors: {n_white} of {plural(len(table), 'model')}.", ""]
@@ -318,7 +323,7 @@ def _independence_section(table, outputs, figures, folder) -> list[str]:
         p = r["ccf_p_min"]
         verdict = "independent" if np.all(p >= ALPHA) else "input left in the errors"
         lines.append(
-            f"| {row_label(r['key'])} | " + " | ".join(f"{x:.2g}" for x in p) + f" | {verdict} |"
+            f"| {row_label(r['key'])} | " + " | ".join(_p(x) for x in p) + f" | {verdict} |"
         )
     return [*lines, "", *_figure(figures, "ccf", folder)]
 

@@ -443,3 +443,35 @@ def test_the_model_to_use_is_chosen_on_validation_not_on_test():
             row("narx", 0.4, 5.0)]  # fmt: skip
     assert best(rows, network=True)["key"].model == "lstm"
     assert best(rows, network=False)["key"].model == "narx"
+
+
+def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):
+    """A pendulum run scored on the pendulum's own test file (episodes where t restarts) gives
+    the window metrics the run stored for it."""
+    from data_gen import generate_dataset
+
+    sizes = {"train": 600, "val": 300, "test_interp": 200, "test_extrap": 200}
+    data = generate_dataset("pendulum", tmp_path / "pendulum", 0, sizes)
+    out = tmp_path / "out"
+    argv = ["--system", "pendulum", "--data-dir", str(data), "--out", str(out), "--model",
+            "dense", "--loss", "mse", "--profile", "smoke", "--quiet", "--no-report",
+            "--no-references"]  # fmt: skip
+    assert train.main(argv) == 0
+    run = out / "runs" / "pendulum" / "dense" / "mse" / "seed0"
+    ev = tmp_path / "ev"
+    assert predict.main(["--run", str(run), "--data", str(data / "test_interp.csv"),
+                         "--out", str(ev)]) == 0  # fmt: skip
+    new = json.loads((ev / "metrics.json").read_text())["splits"]["test"]
+    old = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
+    assert new["rmse"] == old["rmse"] and new["n_windows"] == old["n_windows"]
+
+
+def test_a_changed_log_under_the_same_name_is_refused(tmp_path, capsys):
+    arx_log(500).to_csv(tmp_path / "log.csv", index=False)
+    argv = args(tmp_path / "log.csv", tmp_path / "out", "--model", "linear", "--loss", "mse",
+                "--no-references", "--no-report")  # fmt: skip
+    assert train.main(argv) == 0
+    arx_log(500, seed=9).to_csv(tmp_path / "log.csv", index=False)
+    assert train.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "was made with another recipe: log" in err and len(err.strip().splitlines()) == 1
