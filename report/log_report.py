@@ -37,7 +37,8 @@ from report.runs import (
 from report.tables import _sort_key, by_variant, paired
 
 ALPHA = 0.05
-SPLIT = "test_interp"
+SPLIT = "test_interp"  # residual tests and figures; accuracy and LJB also on test_extrap if given
+TEST_SPLITS = {"test_interp": "test set", "test_extrap": "extrapolating test set (--test-extrap)"}
 
 
 def report_path(out: Path, system: str) -> Path:
@@ -136,9 +137,12 @@ def document(ok, system: str, command: str, figures: dict, folder: Path) -> str:
     lines = [f"# {system}: your log, MSE vs MSE+LJB, networks vs classical peers", ""]
     lines += [f"Built by `{command}` from the runs' metrics.json files.", ""]
     lines += _data_section(log, ok)
-    lines += _accuracy_section(table, outputs)
+    tests = [s for s in TEST_SPLITS if any(s in m["splits"] for m in ok)]
+    for split in tests:
+        lines += _accuracy_section(table if split == SPLIT else rows(ok, split), outputs, split)
     lines += _choice_section(table)
-    lines += _ljb_section(ok, system)
+    for split in tests:
+        lines += _ljb_section(ok, system, split)
     lines += _whiteness_section(table, outputs, figures, folder)
     lines += _independence_section(table, outputs, figures, folder)
     lines += [
@@ -186,10 +190,10 @@ def _data_section(log: dict, ok) -> list[str]:
     return lines
 
 
-def _accuracy_section(table, outputs) -> list[str]:
+def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
     steps = max(r["free_run_steps"] for r in table)
     lines = [
-        "## Accuracy on the test set",
+        f"## Accuracy on the {TEST_SPLITS[split]}",
         "",
         "Per output: RMSE (physical units, mean over the look-forward steps), RRSE of the "
         "1-step and of the last-step predictions, RRSE of the free run (the model simulated on "
@@ -240,10 +244,10 @@ def _choice_section(table) -> list[str]:
     return [*lines, ""]
 
 
-def _ljb_section(ok, system) -> list[str]:
+def _ljb_section(ok, system, split=SPLIT) -> list[str]:
     ljb = default_ljb_variant(system)
-    pairs = [p for metric in ("rmse", "sum_autocorr") for p in paired(ok, SPLIT, ljb, metric)]
-    lines = ["## Does MSE+LJB beat MSE?", ""]
+    pairs = [p for metric in ("rmse", "sum_autocorr") for p in paired(ok, split, ljb, metric)]
+    lines = [f"## Does MSE+LJB beat MSE? ({TEST_SPLITS[split]})", ""]
     if not pairs:
         return [*lines, f"No network was trained with both MSE and MSE+LJB ({ljb}).", ""]
     lines += [
@@ -265,7 +269,7 @@ def _ljb_section(ok, system) -> list[str]:
     worse = sum(p["ratio_mean"] > 1 and p["ratio_lo"] > 1 for p in rmse)
     lines += [
         "",
-        f"On test RMSE, LJB is lower with a 95% interval below 1 for {better} of "
+        f"On {split} RMSE, LJB is lower with a 95% interval below 1 for {better} of "
         f"{plural(len(rmse), 'network')}, higher with an interval above 1 for {worse}; the rest "
         "are within what the seeds allow (with a single seed there is no interval).",
         "",

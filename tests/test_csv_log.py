@@ -147,8 +147,11 @@ def test_a_gap_in_t_starts_an_episode(tmp_path):
 
 def test_several_inputs_and_outputs(tmp_path):
     arx_log(1500, n_in=2, n_out=2).to_csv(tmp_path / "mimo.csv", index=False)
+    arx_log(300, seed=4, n_in=2, n_out=2).to_csv(tmp_path / "other.csv", index=False)
     out = tmp_path / "out"
-    argv = args(tmp_path / "mimo.csv", out, "--model", "dense", inputs="u1,u2", outputs="y1,y2")
+    extrap = ["--test-extrap", str(tmp_path / "other.csv")]
+    argv = args(tmp_path / "mimo.csv", out, "--model", "dense", *extrap, inputs="u1,u2",
+                outputs="y1,y2")  # fmt: skip
     assert train.main(argv) == 0
     m = metrics(out, "mimo", "dense")
     s = m["splits"]["test_interp"]
@@ -160,6 +163,9 @@ def test_several_inputs_and_outputs(tmp_path):
     assert np.shape(arx["rmse"]) == (2,)
     report = (out / "reports" / "mimo" / "REPORT.md").read_text()
     assert "y1 RMSE" in report and "y2 RMSE" in report and "mimo.csv" in report
+    assert "## Accuracy on the extrapolating test set" in report
+    assert "## Does MSE+LJB beat MSE? (extrapolating test set" in report
+    assert set(m["splits"]) == {"val", "test_interp", "test_extrap"}
     for name in ("mimo_test_interp.md", "mimo_paired.md", "mimo_test_interp_steps.md"):
         assert (out / "tables" / name).is_file()
     for name in ("mimo_residual_acf.png", "mimo_input_ccf.png"):
