@@ -760,7 +760,7 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
         stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
-        diff = [k for k in want if stored.get(k) != want[k]]
+        diff = [k for k in want if _part(stored.get(k), want[k]) != want[k]]
         if diff:
             was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
             return (
@@ -796,6 +796,23 @@ def _digest(path: str) -> str | None:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
     except OSError:
         return None
+
+
+def same_log(cfg: Config, stored: dict) -> bool:
+    """Whether a stored run config (a reference's too) was made from this config's log (always
+    true for a built-in system)."""
+    if cfg.system != CSV:
+        return True
+    want = _log_recipe(cfg.log_spec)
+    return _part(stored.get("log"), want) == want
+
+
+def _part(stored, want):
+    """The part of a stored recipe entry that `want` names: a run's config.json may add what
+    an entry resolved to (a log's sampling time and split sizes) beside it."""
+    if isinstance(stored, dict) and isinstance(want, dict):
+        return {k: stored.get(k) for k in want}
+    return stored
 
 
 def _without_seeds(settings: dict) -> dict:

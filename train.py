@@ -47,6 +47,7 @@ from recipe import (  # noqa: E402
     recipe_conflict,
     reference_dir,
     run_dir,
+    same_log,
 )
 from tasks import Task, make_task  # noqa: E402
 
@@ -207,7 +208,8 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     final = reference_dir(cfg, name)
     settings = asdict(cfg.profile_settings)
     done = _finished(final)
-    if done and _stored(final).get("profile_settings") == settings:
+    stored = _stored(final)
+    if done and stored.get("profile_settings") == settings and same_log(cfg, stored):
         print(f"skip   {final} (finished)", flush=True)
         return done
     print(f"[ref]  {cfg.system_name} {name}", flush=True)

@@ -517,7 +517,7 @@ def steps_markdown(rows, outputs, title, command) -> str:
         "0.05: white at the 5% level).",
         "",
     ]
-    n_steps = sum(1 for k in rows[0] if k.startswith(f"{outputs[0]}_rmse_step"))
+    n_steps = max(sum(1 for k in r if k.startswith(f"{outputs[0]}_rmse_step")) for r in rows)
     for o in outputs:
         lines += [
             f"## {o}",
@@ -528,7 +528,7 @@ def steps_markdown(rows, outputs, title, command) -> str:
             "|" + "---|" * (n_steps + 3),
         ]
         for r in sorted(rows, key=_sort_key):
-            cells = [fmt(r[f"{o}_rmse_step{j}"]) for j in range(1, n_steps + 1)]
+            cells = [fmt(r.get(f"{o}_rmse_step{j}")) for j in range(1, n_steps + 1)]  # short lf: –
             p = f"{r[f'{o}_lb_p_min']:.2g} - {r[f'{o}_lb_p_max']:.2g}"
             lines.append(
                 f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(cells) + f" | {p} |"

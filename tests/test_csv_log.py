@@ -475,9 +475,15 @@ def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):
 def test_a_changed_log_under_the_same_name_is_refused(tmp_path, capsys):
     arx_log(500).to_csv(tmp_path / "log.csv", index=False)
     argv = args(tmp_path / "log.csv", tmp_path / "out", "--model", "linear", "--loss", "mse",
-                "--no-references", "--no-report")  # fmt: skip
+                "--no-report")  # fmt: skip
     assert train.main(argv) == 0
+    assert train.main(argv) == 0  # the same log again: finished runs are skipped
+    assert "skip" in capsys.readouterr().out
     arx_log(500, seed=9).to_csv(tmp_path / "log.csv", index=False)
     assert train.main(argv) == 2
     err = capsys.readouterr().err
     assert "was made with another recipe: log" in err and len(err.strip().splitlines()) == 1
+    peer = metrics(tmp_path / "out", "log", "arx")
+    argv[argv.index("linear")] = "dense"  # no dense run yet: no clash, but the peers are stale
+    assert train.main(argv) == 0
+    assert metrics(tmp_path / "out", "log", "arx")["splits"] != peer["splits"]  # refitted

@@ -152,3 +152,26 @@ def test_paper_profile_runs_get_their_own_ratio_section(results):
     text = reproduction.write(results, "cmd").read_text()
     section = text.split("## The same ratios after paper-length training")[1]
     assert "| pendulum | LSTM | 1 | 0.500 | 0.500 | 0.500 |" in section
+
+
+def test_the_steps_table_takes_rows_of_different_horizons():
+    from recipe import RunKey
+    from report.tables import steps_markdown
+
+    def row(mv, lf):
+        r = {
+            "key": RunKey.parse(mv, "mse"),
+            "model_variant": mv,
+            "loss_variant": "mse",
+            "loss": "mse",
+            "seeds": 1,
+            "outputs": ["y"],
+            "y_lb_p_min": 0.1,
+            "y_lb_p_max": 0.2,
+        }
+        r.update({f"y_rmse_step{j}": float(j) for j in range(1, lf + 1)})
+        return r  # fmt: skip
+
+    text = steps_markdown([row("dense", 10), row("dense-lb5-lf8", 8)], ["y"], "t", "cmd")
+    short = next(line for line in text.splitlines() if "lb5-lf8" in line)
+    assert short.count("–") == 2 and "| 8 |" in short
