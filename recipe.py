@@ -465,13 +465,15 @@ class Config:
             "--split: with --val and --test every part has its own file; leave --split out",
         )
         spec = self.log_spec
+        given = "--name" if self.name else "the --data file's stem (the default --name)"
         _check(
-            re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.]*", spec.name) is not None,
-            f"--name {spec.name!r}: use letters, digits, '_' and '.' (it names folders)",
+            re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", spec.name) is not None,
+            f"{given} {spec.name!r}: use letters, digits, '_', '-' and '.' (it names folders); "
+            "pass --name",
         )
         _check(
             spec.name not in ALL_SYSTEMS,
-            f"--name {spec.name}: a built-in system has that name; pass another --name",
+            f"{given} {spec.name}: a built-in system has that name; pass another --name",
         )
         both = set(spec.inputs) & set(spec.outputs)
         _check(not both, f"--inputs and --outputs share {', '.join(sorted(both))}")

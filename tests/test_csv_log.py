@@ -254,6 +254,11 @@ BAD = {
         ["--test", "TEST"],
         "sampled every 0.02, the training file every 0.01",
     ),
+    "a stem that cannot name a folder": (
+        lambda d: arx_log(400).to_csv(d / "my log.csv", index=False) or d / "my log.csv",
+        [],
+        "the --data file's stem (the default --name) 'my log'",
+    ),
     "a built-in name": (
         lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
         ["--name", "pendulum"],
