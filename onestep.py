@@ -76,18 +76,30 @@ def sequences(df, system, relative, lb: int, length: int, stride: int = 1):
     y = df[list(system.outputs)].to_numpy(float)
     u = df[list(system.inputs)].to_numpy(float) if system.inputs else np.zeros((len(df), 0))
     rel = np.array([o in relative for o in system.outputs])
-    xs, ys = [], []
+    start = sequence_starts(df, system, lb, length, stride)
+    return cut_sequences(y, u, rel, start, lb, length)
+
+
+def sequence_starts(df, system, lb: int, length: int, stride: int = 1) -> np.ndarray:
+    """Row k0 of the last look-back sample of every sequence's first one-step sample (sample j
+    of the sequence ends at row k0 + j and predicts row k0 + j + 1), inside each episode."""
+    starts = []
     for a, b in segments(df["t"].to_numpy(), system.dt):
-        if b - a < lb + length:
-            continue
-        x, t = one_step_samples(y[a:b], u[a:b], rel, lb)
-        starts = np.arange(0, len(x) - length + 1, stride)
-        idx = starts[:, None] + np.arange(length)[None, :]
-        xs.append(x[idx])
-        ys.append(t[idx])
-    if not xs:
+        if b - a >= lb + length:
+            starts.append(np.arange(a + lb - 1, b - length, stride))
+    if not starts:
         raise ValueError(f"no episode is longer than lb + lf = {lb + length} samples")
-    return np.concatenate(xs), np.concatenate(ys)
+    return np.concatenate(starts).astype(int)
+
+
+def cut_sequences(y, u, rel, start, lb: int, length: int):
+    """The sequences starting at rows `start` of the series (see `sequence_starts`), raw:
+    `(N, length, lb, C + U)` and `(N, length, C)`; only these are copied."""
+    k = start[:, None] + np.arange(length)[None, :]  # (N, length): the last look-back row
+    hist = k[..., None] + np.arange(-lb + 1, 1)  # (N, length, lb)
+    offset = np.where(rel, y[k], 0.0)  # (N, length, C)
+    x = np.concatenate([y[hist] - offset[:, :, None, :], u[hist]], axis=-1)
+    return x, y[k + 1] - offset
 
 
 def sequence_model(core, length: int):

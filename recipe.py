@@ -383,9 +383,9 @@ class Config:
     )
     stream: str = opt(
         "auto",
-        "time series, window formulation: cut each training batch from the series instead of "
-        f"holding every window in memory (auto: for a training part of more than {STREAM_ABOVE:,} "
-        "samples); the two paths shuffle differently, each reproducibly",
+        "time series: cut each training batch (windows, or one-step sequences) from the series "
+        "instead of holding every one in memory (auto: for a training part of more than "
+        f"{STREAM_ABOVE:,} samples); the two paths shuffle differently, each reproducibly",
         choices=("auto", "on", "off"),
     )
     jit_compile: bool = opt(

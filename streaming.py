@@ -1,10 +1,11 @@
 """Training windows cut batch by batch from the series, for logs too long to copy every window.
 
 A window of lb + lf samples over C outputs and U inputs is (lb + lf) x (C + U + 1) numbers, so
-holding every training window costs about 20-60x the log itself. `WindowBatches` (a
-`keras.utils.PyDataset`) keeps the series and the windows' start rows only, and cuts and
-normalizes one mini-batch at a time with the very functions that make the in-memory arrays
-(`data_gen.windows.cut_windows`, `arrays`): a batch holds exactly the windows the arrays would
+holding every training window costs about 20-60x the log itself (a one-step sequence, lf x lb x
+(C + U)). `WindowBatches` (a `keras.utils.PyDataset`) keeps the series and the windows' start
+rows only, and cuts and normalizes one mini-batch at a time with the very functions that make the
+in-memory arrays (`window_batch`: `data_gen.windows.cut_windows` and `arrays`; `sequence_batch`:
+`onestep.cut_sequences` and the `OneStepScaler`): a batch holds exactly what the arrays would
 hold at those rows.
 
 Order: every epoch visits the windows in the permutation `default_rng([seed, epoch])`, set by the
@@ -18,6 +19,7 @@ from __future__ import annotations
 import keras
 import numpy as np
 
+import onestep
 from data_gen.windows import Normalizer, arrays, cut_windows
 
 CHUNK = 8192  # windows per step of the streamed normalizer fit
@@ -40,13 +42,46 @@ def fit_normalizer(y, u, start, spec, rel) -> Normalizer:
     return Normalizer(mean, np.where(std > 0, std, 1.0), u_norm.u_mean, u_norm.u_std)
 
 
-class WindowBatches(keras.utils.PyDataset):
-    """Mini-batches `(X, Y)` of the windows ending at `start` (see the module docstring)."""
+def fit_sequence_scaler(y, u, rel, start, lb: int, length: int) -> onestep.OneStepScaler:
+    """`OneStepScaler.fit` over the sequences starting at `start`, a chunk at a time."""
+    sums = None
+    for i in range(0, start.size, CHUNK):
+        x, t = onestep.cut_sequences(y, u, rel, start[i : i + CHUNK], lb, length)
+        parts = (x[..., : y.shape[1]], x[..., y.shape[1] :], t)
+        flat = [p.reshape(-1, p.shape[-1]) for p in parts]
+        step = [(f.sum(axis=0), np.square(f).sum(axis=0), f.shape[0]) for f in flat]
+        sums = step if sums is None else [tuple(a + b for a, b in zip(s, n, strict=True))
+                                          for s, n in zip(sums, step, strict=True)]  # fmt: skip
+    stats = []
+    for total, sq, n in sums:
+        mean = total / n
+        std = np.sqrt(np.maximum(sq / n - mean**2, 0.0))
+        stats += [mean, np.where(std > 0, std, 1.0)]
+    return onestep.OneStepScaler(*stats)
 
-    def __init__(self, y, u, start, rel, norm: Normalizer, spec, batch_size: int, seed: int = 0):
+
+def window_batch(y, u, rel, norm: Normalizer, spec):
+    """`cut(rows) -> (X, Y)`: the normalized windows ending at `rows` (as `arrays` gives them)."""
+    return lambda rows: arrays(cut_windows(y, u, rows, rows, spec, rel), norm, spec)
+
+
+def sequence_batch(y, u, rel, scaler, lb: int, length: int):
+    """`cut(rows) -> (X, Y)`: the scaled one-step sequences starting at `rows`."""
+
+    def cut(rows):
+        x, t = onestep.cut_sequences(y, u, rel, rows, lb, length)
+        return scaler.inputs(x), scaler.targets(t)
+
+    return cut
+
+
+class WindowBatches(keras.utils.PyDataset):
+    """Mini-batches `cut(rows)` of the windows (or sequences) at rows `start`, in the order of
+    (seed, epoch) (see the module docstring)."""
+
+    def __init__(self, start, cut, batch_size: int, seed: int = 0):
         super().__init__()
-        self.y, self.u, self.start, self.rel = y, u, np.asarray(start), rel
-        self.norm, self.spec, self.batch_size = norm, spec, int(batch_size)
+        self.start, self.cut, self.batch_size = np.asarray(start), cut, int(batch_size)
         self._at, self._order = None, None
         self.set_epoch(0, seed)
 
@@ -61,13 +96,11 @@ class WindowBatches(keras.utils.PyDataset):
         return -(-self.start.size // self.batch_size)
 
     def __getitem__(self, i):
-        rows = self._order[i * self.batch_size : (i + 1) * self.batch_size]
-        w = cut_windows(self.y, self.u, rows, rows, self.spec, self.rel)
-        return arrays(w, self.norm, self.spec)
+        return self.cut(self._order[i * self.batch_size : (i + 1) * self.batch_size])
 
     @property
     def shapes(self):
-        """(input shape, target shape) of one window."""
+        """(input shape, target shape) of one window or sequence."""
         x, y = self[0]
         return x.shape[1:], y.shape[1:]
 

@@ -115,21 +115,34 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
     base = time_series_task(cfg, frames)
     system, profile = base.series["system"], cfg.profile_settings
     rel = cfg.relative(system)
+    stream = None
     try:
-        xr, yr = onestep.sequences(frames["train"], system, rel, cfg.lb, cfg.lf)
+        if streamed(cfg, frames["train"]):
+            import streaming
+
+            y, u, mask = series_of(frames["train"], system.inputs, system.outputs, rel)
+            start = onestep.sequence_starts(frames["train"], system, cfg.lb, cfg.lf)
+            start = start[:: profile.train_stride][: profile.max_train_windows]
+            scaler = streaming.fit_sequence_scaler(y, u, mask, start, cfg.lb, cfg.lf)
+            cut = streaming.sequence_batch(y, u, mask, scaler, cfg.lb, cfg.lf)
+            stream = streaming.WindowBatches(start, cut, cfg.batch)
+            shapes = stream.shapes
+        else:
+            xr, yr = onestep.sequences(frames["train"], system, rel, cfg.lb, cfg.lf)
+            xr, yr = xr[:: profile.train_stride], yr[:: profile.train_stride]
+            if profile.max_train_windows:
+                xr, yr = xr[: profile.max_train_windows], yr[: profile.max_train_windows]
+            scaler = onestep.OneStepScaler.fit(xr, yr, len(system.outputs))
+            shapes = (xr.shape[1:], yr.shape[1:])
         xvr, yvr = onestep.sequences(frames["val"], system, rel, cfg.lb, cfg.lf)
     except ValueError as exc:
         raise DataError(str(exc)) from None
-    xr, yr = xr[:: profile.train_stride], yr[:: profile.train_stride]
-    if profile.max_train_windows:
-        xr, yr = xr[: profile.max_train_windows], yr[: profile.max_train_windows]
     if profile.max_eval_windows:
         xvr, yvr = xvr[: profile.max_eval_windows], yvr[: profile.max_eval_windows]
-    scaler = onestep.OneStepScaler.fit(xr, yr, len(system.outputs))
     mask = np.array([o in rel for o in system.outputs])
 
     def build(builder, model_cfg):
-        core = builder(model_cfg, xr.shape[2:], (1, yr.shape[-1]))
+        core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
         return onestep.sequence_model(core, cfg.lf)
 
     def wrap(model):
@@ -137,9 +150,11 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
         return onestep.OneStepPredictor(core, scaler, base.series["norm"], cfg.lb, cfg.lf, mask)
 
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
-    x, y = scaler.inputs(xr), scaler.targets(yr)
+    x, y = (None, None) if stream else (scaler.inputs(xr), scaler.targets(yr))
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
-    return Task(x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap)
+    return Task(
+        x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap, stream
+    )
 
 
 def time_series_task(cfg: Config, frames: dict) -> Task:
@@ -166,7 +181,8 @@ def time_series_task(cfg: Config, frames: dict) -> Task:
         )
         norm = streaming.fit_normalizer(y_s, u_s, start, spec, rel)
         start = start[:: profile.train_stride][: profile.max_train_windows]
-        stream = streaming.WindowBatches(y_s, u_s, start, rel, norm, spec, cfg.batch)
+        cut = streaming.window_batch(y_s, u_s, rel, norm, spec)
+        stream = streaming.WindowBatches(start, cut, cfg.batch)
         x = y = None
     else:
         train = windows["train"]

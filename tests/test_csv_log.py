@@ -384,7 +384,8 @@ def test_streamed_batches_hold_the_in_memory_windows(tmp_path):
     streamed = streaming.fit_normalizer(y, u, w.start, spec, rel)
     for a, b in zip(norm.to_dict().values(), streamed.to_dict().values(), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
-    data = streaming.WindowBatches(y, u, w.start, rel, norm, spec, batch_size=64, seed=5)
+    cut = streaming.window_batch(y, u, rel, norm, spec)
+    data = streaming.WindowBatches(w.start, cut, batch_size=64, seed=5)
     x_all, y_all = arrays(w, norm, spec)
     row = {s: i for i, s in enumerate(w.start)}
     seen = []
@@ -492,3 +493,39 @@ def test_a_changed_log_under_the_same_name_is_refused(tmp_path, capsys):
     argv[argv.index("linear")] = "dense"  # no dense run yet: no clash, but the peers are stale
     assert train.main(argv) == 0
     assert metrics(tmp_path / "out", "log", "arx")["splits"] != peer["splits"]  # refitted
+
+
+def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path):
+    import onestep
+    import streaming
+
+    df = arx_log(700, n_in=2, n_out=2)
+    system = csv_log.system(csv_log.LogSpec("x", "x.csv", ("u1", "u2"), ("y1", "y2")), 0.01, ())
+    rel = np.array([False, True])
+    xr, yr = onestep.sequences(df, system, ("y2",), 4, 10)
+    start = onestep.sequence_starts(df, system, 4, 10)
+    y, u = df[["y1", "y2"]].to_numpy(), df[["u1", "u2"]].to_numpy()
+    scaler = onestep.OneStepScaler.fit(xr, yr, 2)
+    chunked = streaming.fit_sequence_scaler(y, u, rel, start, 4, 10)
+    for a, b in zip(scaler.to_dict().values(), chunked.to_dict().values(), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    data = streaming.WindowBatches(start, streaming.sequence_batch(y, u, rel, scaler, 4, 10), 50)
+    row = {s: i for i, s in enumerate(start)}
+    xb, yb = data[3]
+    idx = [row[s] for s in data._order[150:200]]
+    np.testing.assert_array_equal(xb, scaler.inputs(xr[idx]))
+    np.testing.assert_array_equal(yb, scaler.targets(yr[idx]))
+
+
+def test_a_streamed_one_step_run_trains_and_is_reproducible(tmp_path):
+    arx_log(2000).to_csv(tmp_path / "long.csv", index=False)
+    results = []
+    for k in range(2):
+        out = tmp_path / f"o{k}"
+        argv = args(tmp_path / "long.csv", out, "--model", "mlp", "--loss", "mse+ljb",
+                    "--no-baseline", "--formulation", "onestep", "--stream", "on",
+                    "--batch-size", "32", "--no-references", "--no-report")  # fmt: skip
+        assert train.main(argv) == 0
+        results.append(metrics(out, "long", "mlp-onestep", "mse+ljb-w0.001")["splits"])
+    assert results[0] == results[1]
+    assert np.isfinite(results[0]["test_interp"]["rmse"]).all()

@@ -39,6 +39,22 @@ def test_sequences_are_consecutive_teacher_forced_one_step_samples():
     assert xr[0, 0, -1, 0] == 0.0
 
 
+def test_sequences_are_runs_of_one_step_samples_inside_each_episode():
+    df = toy(80)
+    df.loc[40:, "t"] += 10.0  # two episodes
+    x, y = onestep.sequences(df, SYSTEM, ("y",), LB, LF)
+    ref_x, ref_y = [], []
+    for a, b in ((0, 40), (40, 80)):
+        xs, ys = onestep.one_step_samples(
+            df.y.to_numpy()[a:b, None], df.u.to_numpy()[a:b, None], np.array([True]), LB
+        )
+        for s in range(len(xs) - LF + 1):
+            ref_x.append(xs[s : s + LF])
+            ref_y.append(ys[s : s + LF])
+    np.testing.assert_array_equal(x, np.array(ref_x))
+    np.testing.assert_array_equal(y, np.array(ref_y))
+
+
 class ExactCore:
     """The toy's one-step map y_k+1 = 0.9 y_k + 0.5 u_k, on scaled inputs and targets."""
 
