@@ -1,6 +1,7 @@
 """Long CSV logs: training samples/s and peak memory at 10k, 50k and 150k samples, both paths.
 
     python benchmarks/bench_long_log.py [--sizes 10000,50000,150000] [--model lstm] [--epochs 2]
+    python benchmarks/bench_long_log.py --formulation onestep --model mlp
 
 For each size, an ARX-like log (one input, one output, t) is written to a temporary folder and one
 `train.py --system csv` run (quick profile, one model, MSE, one seed, no peers, no report) is
@@ -46,11 +47,12 @@ def make_log(n: int, path: Path):
     pd.DataFrame({"t": 0.01 * np.arange(n), "u": u, "y": y}).to_csv(path, index=False)
 
 
-def measure(log: Path, out: Path, model: str, epochs: int, stream: str) -> dict:
+def measure(log: Path, out: Path, model: str, epochs: int, stream: str, formulation: str) -> dict:
     argv = ["--system", "csv", "--data", str(log), "--inputs", "u", "--outputs", "y",
             "--model", model, "--loss", "mse", "--seeds", "0", "--epochs", str(epochs),
             "--profile", "quick", "--stream", stream, "--out", str(out), "--no-references",
-            "--no-report", "--quiet", "--name", f"log_{stream}"]  # fmt: skip
+            "--no-report", "--quiet", "--name", f"log_{stream}",
+            "--formulation", formulation]  # fmt: skip
     start = time.perf_counter()
     res = subprocess.run(
         [sys.executable, "-c", CHILD.format(root=str(ROOT), argv=argv)],
@@ -62,7 +64,8 @@ def measure(log: Path, out: Path, model: str, epochs: int, stream: str) -> dict:
     line = [x for x in res.stdout.splitlines() if x.startswith("PEAK_KB")]
     if res.returncode or not line or not line[0].endswith("RC 0"):
         raise SystemExit(f"run failed:\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}")
-    run = out / "runs" / f"log_{stream}" / model / "mse" / "seed0"
+    variant = model + ("-onestep" if formulation == "onestep" else "")
+    run = out / "runs" / f"log_{stream}" / variant / "mse" / "seed0"
     metrics = json.loads((run / "metrics.json").read_text())
     config = json.loads((run / "config.json").read_text())
     windows = config["n_train_windows"] * metrics["epochs_run"]
@@ -79,6 +82,7 @@ def main():
     p.add_argument("--sizes", default="10000,50000,150000")
     p.add_argument("--model", default="lstm")
     p.add_argument("--epochs", type=int, default=2)
+    p.add_argument("--formulation", default="window", choices=("window", "onestep"))
     a = p.parse_args()
     sizes = [int(s) for s in a.sizes.split(",")]
     rows = []
@@ -87,7 +91,7 @@ def main():
             log = Path(tmp) / f"log{n}.csv"
             make_log(n, log)
             for stream in ("off", "on"):
-                r = measure(log, Path(tmp) / f"out{n}", a.model, a.epochs, stream)
+                r = measure(log, Path(tmp) / f"out{n}", a.model, a.epochs, stream, a.formulation)
                 rows.append({"samples": n, "stream": stream, **r})
                 print(
                     f"{n:>7} samples  stream {stream:>3}: {r['train_windows_per_s']:8.0f} training "
@@ -95,7 +99,10 @@ def main():
                     f"{r['wall_s']:.0f} s)  peak {r['peak_mib']:.0f} MiB",
                     flush=True,
                 )
-    print(f"\n{a.model}, quick profile, {a.epochs} epochs; relative to {sizes[0]:,} samples:")
+    print(
+        f"\n{a.model} ({a.formulation}), quick profile, {a.epochs} epochs; relative to "
+        f"{sizes[0]:,} samples:"
+    )
     print("| samples | log x | peak memory x (in memory) | peak memory x (streamed) |")
     print("|---|---|---|---|")
     base = {r["stream"]: r["peak_mib"] for r in rows if r["samples"] == sizes[0]}
