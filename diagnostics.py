@@ -73,6 +73,12 @@ def ccf(e, u, nlags: int = 20, alpha: float = 0.05):
     return r, np.full(nlags + 1, z / np.sqrt(e.size))
 
 
+def ccf_per_output(onestep: dict) -> list:
+    """The cross-correlations of a metrics.json `onestep` record, `[output][input] -> r(0..M)`
+    (`ccf_inputs` with several inputs, else `ccf_u`, the only input's; [] without inputs)."""
+    return onestep.get("ccf_inputs") or [[r] for r in onestep.get("ccf_u", [])]
+
+
 def ljung_box_test(e, lags: int = 5):
     """Ljung-Box Q of a 1-D series and its p-value (statsmodels `acorr_ljungbox`).
 

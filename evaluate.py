@@ -57,20 +57,26 @@ def evaluate_split(
     free_run_steps,
     max_windows=None,
     batch_size=2048,
+    keep: dict | None = None,
 ):
     """Metrics dict for one split (see the module docstring): a model's window predictions and
-    its free run, through `window_metrics` and `free_run_scores` (the same for every model)."""
+    its free run, through `window_metrics` and `free_run_scores` (the same for every model).
+    With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
+    `segment` (`free_run_segment`'s) and `sim` (the free run, or None)."""
     w = first_windows(w, max_windows)
     x, _ = arrays(w, norm, spec)
     pred_norm = model.predict(x, batch_size=batch_size, verbose=0)
     out = window_metrics(w, pred_norm, norm, lags)
     segment = free_run_segment(df, spec, inputs, outputs, relative, free_run_steps)
+    sim = None
     if segment is None:
         out["free_run"] = {"steps": 0}
     else:
         _, y, u, rel, steps = segment
         sim = free_run(free_run_predictor(model, steps), y[: spec.lb], u, norm, spec, rel, steps)
         out["free_run"] = free_run_scores(sim, y[spec.lb :])
+    if keep is not None:
+        keep.update(pred_norm=np.asarray(pred_norm), segment=segment, sim=sim)
     return out
 
 

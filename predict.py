@@ -27,7 +27,7 @@ import os
 import shutil
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
@@ -39,7 +39,7 @@ import diagnostics  # noqa: E402
 import evaluate  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
-from data_gen.windows import Normalizer, arrays, free_run, make_windows  # noqa: E402
+from data_gen.windows import Normalizer, make_windows  # noqa: E402
 from recipe import CSV, Config, UsageError, from_argv, opt  # noqa: E402
 
 
@@ -52,6 +52,7 @@ class PredictConfig:
         None, "required: the new log (CSV with the run's input and output columns)", type=str
     )
     out: str | None = opt(None, "output folder (default: <run>/on_<file stem>)", type=str)
+    argv: tuple = field(default=(), compare=False)
 
     def __post_init__(self):
         if not self.run or not self.data:
@@ -127,13 +128,12 @@ def predict(a: PredictConfig) -> Path:
     model, norm = scored_model(folder, cfg, norm_json, system)
     rel = cfg.relative(system)
     w = make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
+    kept = {}
     metrics = evaluate.evaluate_split(
-        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12
-    )
-    x, _ = arrays(w, norm, cfg.spec)
-    pred = np.asarray(model.predict(x, batch_size=2048, verbose=0)) * norm.y_std + norm.y_mean
-    pred = pred + w.offset[:, None, :]
-    segment = evaluate.free_run_segment(df, cfg.spec, system.inputs, system.outputs, rel, 10**12)
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12,
+        keep=kept,
+    )  # fmt: skip
+    pred = kept["pred_norm"] * norm.y_std + norm.y_mean + w.offset[:, None, :]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -145,14 +145,12 @@ def predict(a: PredictConfig) -> Path:
             "loss": stored["loss"],
             "seed": stored["seed"],
             "outputs": list(system.outputs),
-            "command": "python predict.py " + " ".join(sys.argv[1:]),
+            "command": "python predict.py " + " ".join(a.argv),
         }
         write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
         write_csv(kstep_frame(df, w, pred, system.outputs), tmp / "predictions_kstep.csv")
-        if segment is not None:
-            start, y, u, mask, steps = segment
-            predictor = evaluate.free_run_predictor(model, steps)
-            sim = free_run(predictor, y[: cfg.lb], u, norm, cfg.spec, mask, steps)
+        if kept["segment"] is not None:
+            start, steps, sim = kept["segment"][0], kept["segment"][-1], kept["sim"]
             frame = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]]
             frame = frame.reset_index(drop=True)
             for c, name in enumerate(system.outputs):
@@ -187,7 +185,7 @@ def figures(metrics, system, folder: Path, data: str):
         band = np.full(rho.size, one["band"][c])
         band[0] = 0
         acf[f"{name} · Ljung-Box p = {one['lb_pvalue'][c]:.2g}"] = (rho, band)
-        per_input = (one.get("ccf_inputs") or [[r] for r in one.get("ccf_u", [])] or [[]])[c]
+        per_input = (diagnostics.ccf_per_output(one) or [[]] * len(system.outputs))[c]
         for i, r in enumerate(per_input):
             ccf[f"e({name}) vs {system.inputs[i]}"] = (np.array(r), np.full(len(r), one["band"][c]))
     stem = Path(data).name

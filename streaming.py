@@ -25,39 +25,44 @@ from data_gen.windows import Normalizer, arrays, cut_windows
 CHUNK = 8192  # windows per step of the streamed normalizer fit
 
 
-def fit_normalizer(y, u, start, spec, rel) -> Normalizer:
-    """`Normalizer.fit` over the windows ending at `start`, without holding them all:
-    the y statistics of every window's targets (accumulated in float64 over chunks), the u
-    statistics of the actuation series."""
-    total, sq, n = 0.0, 0.0, 0
+def chunked_moments(start, parts) -> list:
+    """`[(mean, std), ...]` per array of `parts(rows)` over every row of `start`, accumulated in
+    float64 a chunk of rows at a time; each array is `(..., channels)`, statistics per channel
+    over everything else; a constant channel gets std 1 (as the in-memory fits do)."""
+    sums = None
     for i in range(0, start.size, CHUNK):
-        w = cut_windows(y, u, start[i : i + CHUNK], start[i : i + CHUNK], spec, rel)
-        t = w.y_next.reshape(-1, y.shape[1])
-        total = total + t.sum(axis=0)
-        sq = sq + np.square(t).sum(axis=0)
-        n += t.shape[0]
-    mean = total / n
-    std = np.sqrt(np.maximum(sq / n - mean**2, 0.0))
+        flat = [a.reshape(-1, a.shape[-1]) for a in parts(start[i : i + CHUNK])]
+        step = [(f.sum(axis=0), np.square(f).sum(axis=0), f.shape[0]) for f in flat]
+        sums = step if sums is None else [tuple(a + b for a, b in zip(s, t, strict=True))
+                                          for s, t in zip(sums, step, strict=True)]  # fmt: skip
+    out = []
+    for total, sq, n in sums:
+        mean = total / n
+        std = np.sqrt(np.maximum(sq / n - mean**2, 0.0))
+        out.append((mean, np.where(std > 0, std, 1.0)))
+    return out
+
+
+def fit_normalizer(y, u, start, spec, rel) -> Normalizer:
+    """`Normalizer.fit` over the windows ending at `start`, without holding them all: the y
+    statistics of every window's targets (`chunked_moments`), the u statistics of the actuation
+    series."""
+    [(mean, std)] = chunked_moments(
+        start, lambda rows: [cut_windows(y, u, rows, rows, spec, rel).y_next]
+    )
     u_norm = Normalizer.fit(np.zeros((1, 1, y.shape[1])), u if u.shape[1] else np.zeros((1, 0)))
-    return Normalizer(mean, np.where(std > 0, std, 1.0), u_norm.u_mean, u_norm.u_std)
+    return Normalizer(mean, std, u_norm.u_mean, u_norm.u_std)
 
 
 def fit_sequence_scaler(y, u, rel, start, lb: int, length: int) -> onestep.OneStepScaler:
     """`OneStepScaler.fit` over the sequences starting at `start`, a chunk at a time."""
-    sums = None
-    for i in range(0, start.size, CHUNK):
-        x, t = onestep.cut_sequences(y, u, rel, start[i : i + CHUNK], lb, length)
-        parts = (x[..., : y.shape[1]], x[..., y.shape[1] :], t)
-        flat = [p.reshape(-1, p.shape[-1]) for p in parts]
-        step = [(f.sum(axis=0), np.square(f).sum(axis=0), f.shape[0]) for f in flat]
-        sums = step if sums is None else [tuple(a + b for a, b in zip(s, n, strict=True))
-                                          for s, n in zip(sums, step, strict=True)]  # fmt: skip
-    stats = []
-    for total, sq, n in sums:
-        mean = total / n
-        std = np.sqrt(np.maximum(sq / n - mean**2, 0.0))
-        stats += [mean, np.where(std > 0, std, 1.0)]
-    return onestep.OneStepScaler(*stats)
+
+    def parts(rows):
+        x, t = onestep.cut_sequences(y, u, rel, rows, lb, length)
+        return x[..., : y.shape[1]], x[..., y.shape[1] :], t
+
+    (hm, hs), (um, us), (tm, ts) = chunked_moments(start, parts)
+    return onestep.OneStepScaler(hm, hs, um, us, tm, ts)
 
 
 def window_batch(y, u, rel, norm: Normalizer, spec):

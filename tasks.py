@@ -1,6 +1,6 @@
 """From a system's data to what one training run needs: Keras arrays and an evaluation function.
 
-    task = time_series_task(cfg, ensure_data(cfg))   # or image_task(cfg) for cifar10
+    task = time_series_task(cfg, *ensure_data(cfg))  # or image_task(cfg) for cifar10
     model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
     metrics = task.evaluate(model, run_folder)        # {split: metrics}, as in metrics.json
 
@@ -66,10 +66,14 @@ class Task:
         return self.wrap(model) if self.wrap else model
 
 
-def ensure_data(cfg: Config, progress: bool = True) -> dict:
-    """Load the system's splits, generating a simulated dataset on first use (never overwriting)."""
+def ensure_data(cfg: Config, progress: bool = True):
+    """`(System, {split: DataFrame})`: the system's record and splits, generating a simulated
+    dataset on first use (never overwriting); a CSV log's record is made from the log, which
+    must hold one window per split."""
     if cfg.system == CSV:
-        return load_log(cfg)[1]
+        system, frames = csv_log.load(cfg.log_spec)
+        csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
+        return system, frames
     path = cfg.data_path
     if cfg.system in SIMULATED and not path.exists():
         print(
@@ -79,48 +83,34 @@ def ensure_data(cfg: Config, progress: bool = True) -> dict:
             cfg.system, path, seed=0, progress=progress, process_noise=cfg.process_noise
         )
     if cfg.system not in SIMULATED:
-        return load_splits(cfg.system, path)
-    return load_splits(cfg.system, path, process_noise=cfg.process_noise)
-
-
-def load_log(cfg: Config):
-    """A CSV log's (System, {split: DataFrame}), checked for one window per split."""
-    system, frames = csv_log.load(cfg.log_spec)
-    csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
-    return system, frames
-
-
-def system_of(cfg: Config, frames: dict):
-    """The `System` record of the config's system (a CSV log's is made from its frames)."""
-    if cfg.system != CSV:
-        return SYSTEMS[cfg.system]
-    spec = cfg.log_spec
-    return csv_log.system(spec, csv_log.sampling_time(frames["train"]), tuple(frames))
+        return SYSTEMS[cfg.system], load_splits(cfg.system, path)
+    return SYSTEMS[cfg.system], load_splits(cfg.system, path, process_noise=cfg.process_noise)
 
 
 def make_task(cfg: Config) -> Task:
     if cfg.image:
         return image_task(cfg)
-    frames = ensure_data(cfg, not cfg.quiet)
+    system, frames = ensure_data(cfg, not cfg.quiet)
     if cfg.formulation == "onestep":
-        return one_step_task(cfg, frames)
-    return time_series_task(cfg, frames)
+        return one_step_task(cfg, system, frames)
+    return time_series_task(cfg, system, frames)
 
 
-def one_step_task(cfg: Config, frames: dict) -> Task:
+def one_step_task(cfg: Config, system, frames: dict) -> Task:
     """The one-step formulation (`onestep.py`): sequences of lf teacher-forced one-step samples
     for training; evaluated on the windows of `time_series_task`, run recursively."""
     import onestep
 
-    base = time_series_task(cfg, frames)
-    system, profile = base.series["system"], cfg.profile_settings
+    base = time_series_task(cfg, system, frames)
+    profile = cfg.profile_settings
     rel = cfg.relative(system)
+    mask = np.array([o in rel for o in system.outputs])
     stream = None
     try:
         if streamed(cfg, frames["train"]):
             import streaming
 
-            y, u, mask = series_of(frames["train"], system.inputs, system.outputs, rel)
+            y, u, _ = series_of(frames["train"], system.inputs, system.outputs, rel)
             start = onestep.sequence_starts(frames["train"], system, cfg.lb, cfg.lf)
             start = start[:: profile.train_stride][: profile.max_train_windows]
             scaler = streaming.fit_sequence_scaler(y, u, mask, start, cfg.lb, cfg.lf)
@@ -139,7 +129,6 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
         raise DataError(str(exc)) from None
     if profile.max_eval_windows:
         xvr, yvr = xvr[: profile.max_eval_windows], yvr[: profile.max_eval_windows]
-    mask = np.array([o in rel for o in system.outputs])
 
     def build(builder, model_cfg):
         core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
@@ -157,9 +146,8 @@ def one_step_task(cfg: Config, frames: dict) -> Task:
     )
 
 
-def time_series_task(cfg: Config, frames: dict) -> Task:
+def time_series_task(cfg: Config, system, frames: dict) -> Task:
     """Windows per split, the normalizer (training data only), Keras arrays."""
-    system = system_of(cfg, frames)
     profile = cfg.profile_settings
     spec = cfg.spec
     windows, stream = {}, None

@@ -128,8 +128,10 @@ def read_log(path, inputs, outputs, decimate: int = 1, increasing_t: bool = True
             )
     elif "t" not in frame:
         frame["t"] = np.arange(len(raw), dtype=float)
-    df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]})
-    return df.iloc[::decimate].reset_index(drop=True)
+    df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]}).iloc[::decimate]
+    df = df.reset_index(drop=True)
+    df.attrs["columns"] = list(raw.columns)  # every column of the file, for the files' check
+    return df
 
 
 def sampling_time(df: pd.DataFrame) -> float:
@@ -166,19 +168,20 @@ def load(spec: LogSpec) -> tuple[System, dict]:
         for role, path in spec.files.items()
     }
     train_file = read["data"]
-    columns = _columns(spec.data)
-    for role in ("val", "test", "test_extrap"):
-        if role in read and set(_columns(spec.files[role])) != set(columns):
-            raise DataError(
-                f"{spec.files[role]}: columns {_columns(spec.files[role])} differ from the "
-                f"training file's {columns}"
-            )
+    columns = train_file.attrs["columns"]
     dt = sampling_time(train_file)
     for role, df in read.items():
-        if role != "data" and len(df) > 1 and not np.isclose(sampling_time(df), dt, rtol=SAME_DT):
+        if role == "data":
+            continue
+        if set(df.attrs["columns"]) != set(columns):
             raise DataError(
-                f"{spec.files[role]}: sampled every {sampling_time(df):g}, the training file "
-                f"every {dt:g}"
+                f"{spec.files[role]}: columns {df.attrs['columns']} differ from the training "
+                f"file's {columns}"
+            )
+        step = sampling_time(df)
+        if len(df) > 1 and not np.isclose(step, dt, rtol=SAME_DT):
+            raise DataError(
+                f"{spec.files[role]}: sampled every {step:g}, the training file every {dt:g}"
             )
     a, b, c = spec.split
     if "val" not in read and "test" not in read:
@@ -196,12 +199,7 @@ def load(spec: LogSpec) -> tuple[System, dict]:
     if "test_extrap" in read:
         frames["test_extrap"] = read["test_extrap"]
     frames = {split: regular(df, dt) for split, df in frames.items()}
-    for split, df in frames.items():
-        if len(df) < 2:
-            raise DataError(
-                f"{spec.name}: the {split} part has {len(df)} samples after decimation and "
-                "splitting; a log needs many samples in each part"
-            )
+    check_length(spec, frames, 2, "2 (a log needs many samples in each part)")
     for c in (*spec.inputs, *spec.outputs):
         if np.ptp(frames["train"][c].to_numpy()) == 0:
             kind = "input" if c in spec.inputs else "output"
@@ -212,13 +210,13 @@ def load(spec: LogSpec) -> tuple[System, dict]:
     return system(spec, dt, tuple(frames)), frames
 
 
-def check_length(spec: LogSpec, frames: dict, need: int):
-    """Every split must hold one full window (`need` = lb + lf samples) in one episode."""
+def check_length(spec: LogSpec, frames: dict, need: int, what: str | None = None):
+    """Every split must hold `need` samples (default wording: one window, `need` = lb + lf)."""
     for split, df in frames.items():
         if len(df) < need:
             raise DataError(
                 f"{spec.name}: the {split} part has {len(df)} samples after decimation and "
-                f"splitting, fewer than one window (lb + lf = {need})"
+                f"splitting, fewer than {what or f'one window (lb + lf = {need})'}"
             )
 
 
@@ -248,8 +246,3 @@ def system(spec: LogSpec, dt: float, splits: tuple) -> System:
 
 def _measured(split, n, rng, noise=True):
     raise NotImplementedError("a CSV log is measured data: read it with data_gen.csv_log.load()")
-
-
-def _columns(path) -> list:
-    """The header of a CSV file, stripped, in file order (the file is known to be readable)."""
-    return [str(c).strip() for c in pd.read_csv(path, nrows=0).columns]

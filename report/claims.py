@@ -156,11 +156,17 @@ def _passes_b(ratio: float) -> bool:
     return ratio <= INTERP_RATIO_MAX
 
 
+def extrapolation_rule(ratios) -> tuple[int, int, str]:
+    """(c)'s rule on LJB/MSE ratios: (pairs better by 5% or more, pairs worse by more than 5%,
+    the verdict)."""
+    passed = sum(_passes_c(r) for r in ratios)
+    worse = sum(r > EXTRAP_RATIO_WORSE for r in ratios)
+    return passed, worse, verdict(passed, len(ratios), share=EXTRAP_SHARE, worse=worse)
+
+
 def claim_c(res: Results) -> Claim:
     rows = res.ratios("test_extrap")
-    passed = sum(_passes_c(r["ratio_mean"]) for r in rows)
-    worse = sum(r["ratio_mean"] > EXTRAP_RATIO_WORSE for r in rows)
-    v = verdict(passed, len(rows), share=EXTRAP_SHARE, worse=worse)
+    passed, worse, v = extrapolation_rule([r["ratio_mean"] for r in rows])
     return Claim(
         "(c) LJB improves extrapolation RMSE",
         "Ratio = RMSE(MSE+LJB) / RMSE(MSE), extrapolating test set (larger torques for the "

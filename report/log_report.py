@@ -51,15 +51,15 @@ def write(out: Path, system: str, command: str) -> list[Path]:
     ok = [m for m in finished(load_runs(out, system)) if SPLIT in m["splits"]]
     if not ok:
         return []
-    written = []
+    table, log = rows(ok), _log_config(ok)
+    shown = _shown(ok, table)
     figures = {
-        "acf": residual_figure(ok, system, out / "figures" / f"{system}_residual_acf.png"),
-        "ccf": input_figure(ok, system, out / "figures" / f"{system}_input_ccf.png"),
+        "acf": residual_figure(shown, system, out / "figures" / f"{system}_residual_acf.png"),
+        "ccf": input_figure(shown, log, system, out / "figures" / f"{system}_input_ccf.png"),
     }
-    written += [p for p in figures.values() if p]
     path = report_path(out, system)
-    atomic_write_text(path, document(ok, system, command, figures, path.parent))
-    return [*written, path]
+    atomic_write_text(path, document(ok, table, log, system, command, figures))
+    return [*(p for p in figures.values() if p), path]
 
 
 # ---- what the document is made of ------------------------------------------------------------
@@ -101,7 +101,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
 def ccf_pvalues(onestep: dict) -> np.ndarray:
     """Per output: the cross-correlation test's p-value, the lowest over the inputs (1 with no
     input)."""
-    per_output = onestep.get("ccf_inputs") or [[r] for r in onestep.get("ccf_u", [])]
+    per_output = diagnostics.ccf_per_output(onestep)
     if not per_output:
         return np.ones(len(onestep["lb_pvalue"]))
     n = onestep["n"]
@@ -130,10 +130,8 @@ def _mean(a) -> float:
 # ---- the document -------------------------------------------------------------------------------
 
 
-def document(ok, system: str, command: str, figures: dict, folder: Path) -> str:
-    table = rows(ok)
+def document(ok, table, log: dict, system: str, command: str, figures: dict) -> str:
     outputs = table[0]["outputs"]
-    log = _log_config(ok)
     lines = [f"# {system}: your log, MSE vs MSE+LJB, networks vs classical peers", ""]
     lines += [f"Built by `{command}` from the runs' metrics.json files.", ""]
     lines += _data_section(log, ok)
@@ -143,8 +141,8 @@ def document(ok, system: str, command: str, figures: dict, folder: Path) -> str:
     lines += _choice_section(table)
     for split in tests:
         lines += _ljb_section(ok, system, split)
-    lines += _whiteness_section(table, outputs, figures, folder)
-    lines += _independence_section(table, outputs, figures, folder)
+    lines += _whiteness_section(table, outputs, figures)
+    lines += _independence_section(table, outputs, figures)
     lines += [
         "## Tables",
         "",
@@ -277,7 +275,7 @@ def _ljb_section(ok, system, split=SPLIT) -> list[str]:
     return lines
 
 
-def _figure(figures, name, folder) -> list[str]:
+def _figure(figures, name) -> list[str]:
     path = figures.get(name)
     if not path:
         return []
@@ -285,7 +283,21 @@ def _figure(figures, name, folder) -> list[str]:
     return [f"![{name}]({rel.as_posix()})", ""]
 
 
-def _whiteness_section(table, outputs, figures, folder) -> list[str]:
+def _test_table(table, outputs, column: str, key: str, yes: str, no: str) -> list[str]:
+    """Per model: the p-values `row[key]` per output and the verdict (`yes` when none is below
+    ALPHA)."""
+    lines = [
+        "| Model | " + " | ".join(f"{o} {column}" for o in outputs) + " | verdict |",
+        "|---|" + "---|" * (len(outputs) + 1),
+    ]
+    for r in table:
+        verdict = yes if np.all(r[key] >= ALPHA) else no
+        cells = " | ".join(_p(x) for x in r[key])
+        lines.append(f"| {row_label(r['key'])} | {cells} | {verdict} |")
+    return lines
+
+
+def _whiteness_section(table, outputs, figures) -> list[str]:
     lines = [
         "## Are the prediction errors white?",
         "",
@@ -296,21 +308,14 @@ def _whiteness_section(table, outputs, figures, folder) -> list[str]:
         "model misses dynamics, or the noise is coloured and a noise model is missing). The "
         "lowest p over seeds.",
         "",
-        "| Model | " + " | ".join(f"{o} Ljung-Box p" for o in outputs) + " | verdict |",
-        "|---|" + "---|" * (len(outputs) + 1),
+        *_test_table(table, outputs, "Ljung-Box p", "lb_p_min", "white", "not white"),
     ]
-    for r in table:
-        p = r["lb_p_min"]
-        white = bool(np.all(p >= ALPHA))
-        verdict = "white" if white else "not white"
-        cells = " | ".join(_p(x) for x in p)
-        lines.append(f"| {row_label(r['key'])} | {cells} | {verdict} |")
     n_white = sum(bool(np.all(r["lb_p_min"] >= ALPHA)) for r in table)
     lines += ["", f"White 1-step errors: {n_white} of {plural(len(table), 'model')}.", ""]
-    return lines + _figure(figures, "acf", folder)
+    return lines + _figure(figures, "acf")
 
 
-def _independence_section(table, outputs, figures, folder) -> list[str]:
+def _independence_section(table, outputs, figures) -> list[str]:
     lines = [
         "## Are the prediction errors independent of the input?",
         "",
@@ -320,24 +325,17 @@ def _independence_section(table, outputs, figures, folder) -> list[str]:
         f"over inputs and seeds; p below {ALPHA}: dependent. The test assumes a white input; "
         "with a slowly varying input read it with the figure.",
         "",
-        "| Model | " + " | ".join(f"{o} p" for o in outputs) + " | verdict |",
-        "|---|" + "---|" * (len(outputs) + 1),
+        *_test_table(table, outputs, "p", "ccf_p_min", "independent", "input left in the errors"),
     ]
-    for r in table:
-        p = r["ccf_p_min"]
-        verdict = "independent" if np.all(p >= ALPHA) else "input left in the errors"
-        lines.append(
-            f"| {row_label(r['key'])} | " + " | ".join(_p(x) for x in p) + f" | {verdict} |"
-        )
-    return [*lines, "", *_figure(figures, "ccf", folder)]
+    return [*lines, "", *_figure(figures, "ccf")]
 
 
 # ---- figures --------------------------------------------------------------------------------
 
 
-def _shown(ok):
-    """The best peer, the best network (by validation) and that network with the other loss."""
-    table = rows(ok)
+def _shown(ok, table):
+    """(row, lowest-seed run) of the best peer, the best network (by validation) and that
+    network with the other loss."""
     picks = [r for r in (best(table, False), best(table, True)) if r]
     net = best(table, True)
     if net:
@@ -361,9 +359,9 @@ def _shown(ok):
     return shown
 
 
-def residual_figure(ok, system, path):
+def residual_figure(shown, system, path):
     series = {}
-    for r, m in _shown(ok):
+    for r, m in shown:
         one = m["splits"][SPLIT]["onestep"]
         for c, name in enumerate(m["outputs"]):
             rho = np.array(one["acf"][c])
@@ -380,13 +378,12 @@ def residual_figure(ok, system, path):
     return diagnostics.plot_acf(series, path, title=title)
 
 
-def input_figure(ok, system, path):
-    log = _log_config(ok)
+def input_figure(shown, log, system, path):
     inputs = log.get("inputs") or ["u"]
     series = {}
-    for r, m in _shown(ok):
+    for r, m in shown:
         one = m["splits"][SPLIT]["onestep"]
-        per_output = one.get("ccf_inputs") or [[x] for x in one.get("ccf_u", [])]
+        per_output = diagnostics.ccf_per_output(one)
         for c, name in enumerate(m["outputs"][: len(per_output)]):
             for i, rho in enumerate(per_output[c]):
                 rho = np.array(rho)

@@ -14,7 +14,7 @@ from report.claims import (
     EXTRAP_SHARE,
     Claim,
     Results,
-    verdict,
+    extrapolation_rule,
 )
 from report.runs import default_ljb_variant, fmt, model_label, model_rank, plural, row_label
 
@@ -225,9 +225,7 @@ def claim_c_oracle(res: Results, systems) -> Claim:
                 f"| {s} | {model_label(key)} | {len(groups[key])} | {fmt(a)} | {fmt(b)} | "
                 f"{b / a:.3f} |"
             )
-    passed = sum(r < EXTRAP_RATIO_BETTER for r in ratios)
-    worse = sum(r > EXTRAP_RATIO_WORSE for r in ratios)
-    v = verdict(passed, len(ratios), share=EXTRAP_SHARE, worse=worse)
+    passed, worse, v = extrapolation_rule(ratios)
     return Claim(
         "(c) against the oracle: does LJB bring extrapolation closer to the best possible?",
         "Excess = RMSE / RMSE of the estimated-state oracle - 1 on the extrapolating set (mean "
