@@ -25,7 +25,7 @@ import numpy as np
 
 import diagnostics
 import losses
-from data_gen.windows import arrays, free_run, segments
+from data_gen.windows import arrays, free_run, segments, with_history
 
 ACF_LAGS = 40
 LB_LAGS = 5
@@ -64,7 +64,10 @@ def evaluate_split(
     With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
     `segment` (`free_run_segment`'s) and `sim` (the free run, or None)."""
     w = first_windows(w, max_windows)
-    x, _ = arrays(w, norm, spec)
+    history = max(spec.lb, int(getattr(model, "look_back", spec.lb)))
+    dt = float(df["t"].iloc[1] - df["t"].iloc[0])
+    w_in, spec_in = with_history(w, df, inputs, outputs, dt, spec, history, relative)
+    x, _ = arrays(w_in, norm, spec_in)
     pred_norm = model.predict(x, batch_size=batch_size, verbose=0)
     out = window_metrics(w, pred_norm, norm, lags)
     segment = free_run_segment(df, spec, inputs, outputs, relative, free_run_steps)
@@ -73,7 +76,13 @@ def evaluate_split(
         out["free_run"] = {"steps": 0}
     else:
         _, y, u, rel, steps = segment
-        sim = free_run(free_run_predictor(model, steps), y[: spec.lb], u, norm, spec, rel, steps)
+        pad = history - spec.lb  # a longer look-back repeats the first sample before it
+        y0 = np.concatenate([np.repeat(y[:1], pad, axis=0), y[: spec.lb]])
+        u = np.concatenate([np.repeat(u[:1], pad, axis=0), u])
+        if hasattr(model, "free_run"):  # a model that simulates a record in one call
+            sim = model.free_run(y0, u, norm, spec_in, rel, steps)
+        else:
+            sim = free_run(free_run_predictor(model, steps), y0, u, norm, spec_in, rel, steps)
         out["free_run"] = free_run_scores(sim, y[spec.lb :])
     if keep is not None:
         keep.update(pred_norm=np.asarray(pred_norm), segment=segment, sim=sim)

@@ -16,12 +16,22 @@ Formula (one model per output c; z are the model's signals, in normalized units)
 - NARX(L, degree): SysIdentPy's FROLS picks polynomial terms of lags 1..L up to `degree` by the
   BIC and estimates them by least squares, on the training episodes put end to end (the first L
   rows of each episode see the previous one; at most L / 500 of the rows).
-The lag L (and degree) is chosen on the validation windows only: the lowest normalized RMSE over
-the horizon, mean over the outputs.
+The lag L is searched upwards over `LAG_GRID` until the validation error stops improving
+(`search_lags`: the rule and its tolerance), so a high-order log gets a high-order peer; the NARX
+takes degree-2 terms at short lags and linear terms at long ones (`narx_degree`), which keeps
+FROLS's candidate set, and its cost, linear in the lag. The validation error of a candidate is the
+mean of its normalized k-step RMSE on the validation windows and its free-run RRSE on the
+validation record (`selection_score`): the two ways every table uses a peer, and the second
+rejects a model that diverges in simulation. Chosen on validation only.
+
+A peer whose lag exceeds the windows' look-back reads more history than the window carries
+(`PolynomialPeer.look_back`): `evaluate.evaluate_split` cuts the same windows with that longer
+look-back, the samples before an episode's first one repeating it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -30,10 +40,18 @@ import numpy as np
 
 from data_gen.windows import segments
 
-ARX_LAGS = (1, 2, 3, 4, 5, 6)
-NARX_LAGS = (1, 2, 3)
-NARX_DEGREES = (2,)
-NARX_MAX_TERMS = 30  # FROLS: models of up to this many terms are compared by the BIC
+# Lags tried, in this order, until `search_lags` stops: every lag up to 16, then ~15% apart (a
+# structure of order ~20, as the F-16 record's, is reached in a few more fits), at most 98.
+LAG_GRID = (*range(1, 17), 18, 21, 24, 28, 32, 37, 42, 49, 56, 64, 74, 85, 98)
+LAG_TOL = 0.01  # an improvement counts when it lowers the best validation error by over 1%
+LAG_MIN_SEARCH = 10  # ...and the ARX tries every lag up to the windows' look-back in any case;
+NARX_MIN_SEARCH = 6  # the NARX, whose fits cost more, up to 6 (three linear fits past degree 2)
+MIN_ROWS_PER_TERM = (
+    20  # a lag whose ARX would have fewer training rows per coefficient is not tried
+)
+NARX_QUADRATIC_LAGS = 3  # NARX: degree 2 up to this lag (every product of two lagged signals)...
+NARX_MAX_TERMS = 30  # ...where FROLS compares models of up to this many terms by the BIC;
+NARX_MAX_LINEAR_TERMS = 40  # degree 1 beyond it, up to this many (SysIdentPy's F-16 example: 39)
 
 
 @dataclass(frozen=True)
@@ -45,6 +63,10 @@ class Layout:
     n_out: int
     n_u: int
     relative: tuple  # booleans, one per output
+
+    def reading(self, lag: int) -> Layout:
+        """The layout of a model with this largest lag: a look-back of at least `lag` rows."""
+        return dataclasses.replace(self, lb=max(self.lb, lag))
 
     def split(self, x: np.ndarray):
         """(y history (N, lb, C), actuation u_{t-lb+1 .. t+lf-1} (N, lb + lf - 1, U))."""
@@ -67,6 +89,11 @@ class PolynomialPeer:
     codes: list  # per output: int array (n_terms, degree); 0 = 1, 1000 + i = s_c(k-i), ...
     theta: list  # per output: (n_terms,)
     settings: dict = field(default_factory=dict)
+
+    @property
+    def look_back(self) -> int:
+        """Look-back rows the peer reads from a window (at least its largest lag)."""
+        return self.layout.lb
 
     def count_params(self) -> int:
         return int(sum(t.size for t in self.theta))
@@ -150,6 +177,7 @@ def _signals(s, u, c):
 
 def fit_arx(episodes, layout: Layout, lag: int) -> PolynomialPeer:
     """ARX(lag): every linear term of lags 1..lag plus a constant, least squares per output."""
+    layout = layout.reading(lag)
     codes, theta = [], []
     for c in range(layout.n_out):
         n_x = layout.n_u + layout.n_out - 1
@@ -169,12 +197,15 @@ def fit_arx(episodes, layout: Layout, lag: int) -> PolynomialPeer:
     return PolynomialPeer("arx", layout, codes, theta, {"lag": lag})
 
 
-def fit_narx(episodes, layout: Layout, lag: int, degree: int) -> PolynomialPeer:
-    """SysIdentPy FROLS polynomial NARX(lag, degree), BIC order selection, one per output."""
+def fit_narx(episodes, layout: Layout, lag: int, degree: int, input_lag=None) -> PolynomialPeer:
+    """SysIdentPy FROLS polynomial NARX(lag, degree), BIC order selection, one per output; the
+    other signals' lags are 1..`input_lag` (default: `lag`)."""
+    xl = lag if input_lag is None else input_lag
     from sysidentpy.basis_function import Polynomial
     from sysidentpy.model_structure_selection import FROLS
     from sysidentpy.parameter_estimation import LeastSquares
 
+    layout = layout.reading(max(lag, xl))
     s = np.concatenate([e[0] for e in episodes])
     u = np.concatenate([e[1] for e in episodes])
     codes, theta = [], []
@@ -182,10 +213,10 @@ def fit_narx(episodes, layout: Layout, lag: int, degree: int) -> PolynomialPeer:
         x = _signals(s, u, c)
         model = FROLS(
             ylag=lag,
-            xlag=[list(range(1, lag + 1))] * x.shape[1] if x.shape[1] > 1 else lag,
+            xlag=[list(range(1, xl + 1))] * x.shape[1] if x.shape[1] > 1 else xl,
             order_selection=True,
             info_criteria="bic",
-            n_info_values=NARX_MAX_TERMS,
+            n_info_values=NARX_MAX_TERMS if degree > 1 else NARX_MAX_LINEAR_TERMS,
             estimator=LeastSquares(),
             basis_function=Polynomial(degree=degree),
             model_type="NARMAX" if x.shape[1] else "NAR",
@@ -195,39 +226,82 @@ def fit_narx(episodes, layout: Layout, lag: int, degree: int) -> PolynomialPeer:
             model.fit(X=x if x.shape[1] else None, y=s[:, c : c + 1])
         codes.append(np.asarray(model.final_model, dtype=int))
         theta.append(np.asarray(model.theta, dtype=float).ravel())
-    return PolynomialPeer("narx", layout, codes, theta, {"lag": lag, "degree": degree})
+    settings = {"lag": lag, "degree": degree, **({"input_lag": xl} if xl != lag else {})}
+    return PolynomialPeer("narx", layout, codes, theta, settings)
 
 
-def validation_rmse(peer, xv, yv) -> float:
-    """Normalized RMSE over the horizon, mean over outputs (inf for a diverging peer)."""
-    with np.errstate(all="ignore"):
-        err = peer(xv) - yv
-        value = float(np.mean(np.sqrt(np.mean(err.astype(float) ** 2, axis=0))))
+def selection_score(kstep_rmse_norm, free_run_rrse) -> float:
+    """A candidate's validation error: mean over outputs of its normalized k-step RMSE and of its
+    free-run RRSE, averaged; inf when either is not finite (a peer that diverges)."""
+    parts = [np.mean(np.asarray(v, dtype=float)) if v is not None else np.inf
+             for v in (kstep_rmse_norm, free_run_rrse)]  # fmt: skip
+    value = float(np.mean(parts))
     return value if np.isfinite(value) else float("inf")
 
 
-def fit_best(name: str, episodes, layout, xv, yv) -> tuple[PolynomialPeer, list]:
-    """Fit every order on the grid; keep the one with the lowest validation RMSE."""
-    grid = (
-        [{"lag": L} for L in ARX_LAGS if L < layout.lb]
-        if name == "arx"
-        else [{"lag": L, "degree": d} for L in NARX_LAGS if L < layout.lb for d in NARX_DEGREES]
-    )
-    tried = []
-    for settings in grid:
+def search_lags(fit, score, lags, tol: float = LAG_TOL, at_least: int = LAG_MIN_SEARCH) -> tuple:
+    """Fit and score candidates of growing lag until the validation error stops improving.
+
+    Rule: lags are tried in the order given. The search stops once the lag has reached both
+    `at_least` and twice the lag of the lowest error so far, and the last three candidates did
+    not improve on the lowest before them by more than `tol` (a validation error that dips again
+    at twice the lag is still found; a flat or rising one ends the search a few fits later).
+    Kept: the shortest lag tried whose error is within `tol` of the lowest (the simplest of the
+    equally good).
+
+    Args:
+        fit: `fit(lag) -> (model, settings dict)`.
+        score: `score(model) -> float` (lower is better; inf for a diverging model).
+        lags: the lags in the order to try.
+
+    Returns:
+        `(chosen model, [settings + val_score + seconds per candidate tried])`.
+    """
+    tried, models, lowest, last_lag, stale = [], [], np.inf, 0, 0
+    for lag in lags:
         start = time.perf_counter()
-        peer = (fit_arx if name == "arx" else fit_narx)(episodes, layout, **settings)
-        tried.append(
-            {
-                **settings,
-                "val_rmse_norm": validation_rmse(peer, xv, yv),
-                "terms": peer.count_params(),
-                "seconds": round(time.perf_counter() - start, 2),
-                "peer": peer,
-            }
-        )
-    best = min(tried, key=lambda r: r["val_rmse_norm"])
-    return best["peer"], [{k: v for k, v in r.items() if k != "peer"} for r in tried]
+        model, settings = fit(lag)
+        value = score(model)
+        tried.append({**settings, "val_score": value,
+                      "seconds": round(time.perf_counter() - start, 2)})  # fmt: skip
+        models.append(model)
+        stale = 0 if value < (1 - tol) * lowest else stale + 1
+        if value < lowest:
+            lowest, last_lag = value, lag
+        if lag >= max(at_least, 2 * last_lag) and stale >= 3:
+            break
+    values = np.array([r["val_score"] for r in tried])
+    pick = int(np.flatnonzero(values <= values.min() * (1 + tol))[0]) if np.isfinite(
+        values.min()) else 0  # fmt: skip
+    return models[pick], tried
+
+
+def narx_degree(lag: int) -> int:
+    """NARX polynomial degree at a lag: 2 at short lags, 1 beyond `NARX_QUADRATIC_LAGS`."""
+    return 2 if lag <= NARX_QUADRATIC_LAGS else 1
+
+
+def candidate_lags(episodes, layout) -> list:
+    """`LAG_GRID` cut where an ARX would have under `MIN_ROWS_PER_TERM` training rows per term."""
+    rows = sum(len(s) for s, _ in episodes)
+    signals = layout.n_out + layout.n_u
+    return [L for L in LAG_GRID if (1 + L * signals) * MIN_ROWS_PER_TERM <= rows - L] or [1]
+
+
+def fit_best(name: str, episodes, layout, score) -> tuple[PolynomialPeer, list]:
+    """Search the lag (`search_lags`) of an ARX or NARX; `score(peer)` is its validation error
+    (`selection_score` of its validation metrics). Returns the chosen peer and the table of the
+    candidates tried (settings, terms, validation error, seconds)."""
+
+    def fit(lag):
+        if name == "arx":
+            peer = fit_arx(episodes, layout, lag)
+        else:
+            peer = fit_narx(episodes, layout, lag, narx_degree(lag))
+        return peer, {**peer.settings, "terms": peer.count_params()}
+
+    at_least = LAG_MIN_SEARCH if name == "arx" else NARX_MIN_SEARCH
+    return search_lags(fit, score, candidate_lags(episodes, layout), at_least=at_least)
 
 
 def describe(peer: PolynomialPeer, outputs, inputs) -> list[dict]:

@@ -171,17 +171,21 @@ def run_references(cfg: Config, task: Task) -> list:
         tuple(o in system.relative for o in system.outputs),
     )
     episodes, results = [], []
+    score = peer_scorer(cfg, task)
 
     def fit_peer(name):
         if not episodes:
             episodes.extend(
                 peers.training_series(task.series["frames"], "train", system, task.series["norm"])
             )
-        peer, tried = peers.fit_best(name, episodes, layout, task.xv, task.yv)
+        start = time.perf_counter()
+        peer, tried = peers.fit_best(name, episodes, layout, score)
         about = {
             "chosen": peer.settings,
             "selection": tried,
-            "selected_on": "validation windows: normalized RMSE over the horizon, output mean",
+            "selected_on": "validation: mean of the normalized k-step RMSE (windows) and the "
+            "free-run RRSE (record), output mean; lags searched until it stops improving",
+            "selection_seconds": round(time.perf_counter() - start, 2),
             "terms": peers.describe(peer, system.outputs, system.inputs),
         }
         return about, peer.count_params(), lambda folder: task.evaluate(peer, folder)
@@ -201,6 +205,25 @@ def run_references(cfg: Config, task: Task) -> list:
     for name, make in jobs:
         results.append(_reference(cfg, task, name, make))
     return results
+
+
+def peer_scorer(cfg: Config, task: Task):
+    """`score(peer)`: a candidate peer's validation error (`peers.selection_score`), computed by
+    the metric code of every table on the validation windows and record."""
+    import evaluate
+    import peers
+
+    system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
+
+    def score(peer):
+        m = evaluate.evaluate_split(
+            peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec, system.inputs,
+            system.outputs, cfg.relative(system), cfg.lags, cfg.free_run_steps,
+            cfg.profile_settings.max_eval_windows,
+        )  # fmt: skip
+        return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))
+
+    return score
 
 
 def _reference(cfg: Config, task: Task, name: str, make) -> dict:

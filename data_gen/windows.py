@@ -99,10 +99,13 @@ def window_starts(t, dt, spec: WindowSpec, stride: int = 1):
     return start.astype(int), np.concatenate(segs)
 
 
-def cut_windows(y, u, start, segment, spec: WindowSpec, rel) -> Windows:
+def cut_windows(y, u, start, segment, spec: WindowSpec, rel, first=None) -> Windows:
     """The windows ending at rows `start` of the series y `(T, C)`, u `(T, U)`; `rel` is the
-    `(C,)` mask of relative outputs. Only these windows are copied."""
+    `(C,)` mask of relative outputs. Only these windows are copied. With `first` (`(N,)`, the
+    first row of each window's episode), look-back rows before it repeat it (`with_history`)."""
     hist = start[:, None] + np.arange(-spec.lb + 1, 1)[None, :]
+    if first is not None:
+        hist = np.maximum(hist, np.asarray(first)[:, None])
     fut = start[:, None] + np.arange(1, spec.lf + 1)[None, :]
     y_hist, y_next = y[hist], y[fut]
     offset = np.where(rel[None, :], y_hist[:, -1, :], 0.0)
@@ -131,6 +134,18 @@ def make_windows(
     y, u, rel = series_of(df, inputs, outputs, relative)
     start, segment = window_starts(df["t"].to_numpy(), dt, spec, stride)
     return cut_windows(y, u, start, segment, spec, rel)
+
+
+def with_history(w: Windows, df, inputs, outputs, dt, spec: WindowSpec, lb: int, relative=()):
+    """The same windows (same last observed rows) with a look-back of `lb >= spec.lb` rows, for
+    a model that reads more history than the windows carry (a peer of a long lag); the rows
+    before an episode's first sample repeat it. Returns `(Windows, WindowSpec)`."""
+    if lb <= spec.lb:
+        return w, spec
+    y, u, rel = series_of(df, inputs, outputs, relative)
+    firsts = np.array([a for a, _ in segments(df["t"].to_numpy(), dt)])
+    longer = WindowSpec(lb, spec.lf, spec.future_inputs)
+    return cut_windows(y, u, w.start, w.segment, longer, rel, firsts[w.segment]), longer
 
 
 def model_inputs(y_hist, u_hist, u_future, norm: Normalizer, spec: WindowSpec) -> np.ndarray:

@@ -103,8 +103,91 @@ def test_peers_are_runs_with_the_networks_metrics(peer_run, capsys):
         for split in ("val", "test_interp", "test_extrap"):
             assert set(m["splits"][split]) == set(net["splits"][split])  # one metric code
             assert m["splits"][split]["n_windows"] == net["splits"][split]["n_windows"]
-        chosen = min(cfg["selection"], key=lambda r: r["val_rmse_norm"])
+        chosen = next(r for r in cfg["selection"] if r["lag"] == cfg["chosen"]["lag"])
         assert {k: chosen[k] for k in cfg["chosen"]} == cfg["chosen"]  # picked on validation
     capsys.readouterr()
     assert train.main([*args, "--no-report"]) == 0  # again: the peers are kept, not refitted
     assert "skip   " + str(runs / "narx/mse/seed0") in capsys.readouterr().out
+
+
+# ---- the lag search: a high-order log gets a high-order peer --------------------------------
+
+
+def high_order_arx(order, n, seed=0, noise=0.05):
+    """An ARX log of the given order: stable poles of radius 0.8-0.9 at spread angles, every
+    input lag 1..order, equation noise. Returns (DataFrame t,u,y; a (order,), b (order,))."""
+    rng = np.random.default_rng(seed)
+    pairs, real = divmod(order, 2)
+    roots = [r * np.exp(s * 1j * w) for r, w in zip(rng.uniform(0.8, 0.9, pairs),
+             np.linspace(0.3, 2.8, pairs), strict=True) for s in (1, -1)]  # fmt: skip
+    roots += [0.85] * real
+    a = -np.real(np.poly(roots))[1:]  # y(k) = sum a_i y(k-i) + sum b_i u(k-i) + e(k)
+    b = rng.uniform(-1, 1, order) / order
+    u = rng.standard_normal(n)
+    y = np.zeros(n)
+    for k in range(order, n):
+        y[k] = a @ y[k - order : k][::-1] + b @ u[k - order : k][::-1] + noise * rng.normal()
+    return pd.DataFrame({"t": np.arange(n, dtype=float), "u": u, "y": y}), a, b
+
+
+def true_free_run_rmse(df, a, b, first, lb=10):
+    """The true model simulated over the test part as `evaluate` runs a free run: the first lb
+    samples known, the earlier ones repeating the first."""
+    order = a.size
+    y, u = df["y"].to_numpy()[first:], df["u"].to_numpy()[first:]
+    pad = order
+    ys = np.concatenate([np.full(pad, y[0]), y[:lb]])
+    us = np.concatenate([np.full(pad, u[0]), u])
+    for k in range(pad + lb, pad + len(y)):
+        ys = np.append(ys, a @ ys[k - order : k][::-1] + b @ us[k - order : k][::-1])
+    return float(np.sqrt(np.mean((ys[pad + lb :] - y[lb:]) ** 2)))
+
+
+@pytest.mark.parametrize("order", [2, 15])
+def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
+    import tasks
+    from recipe import parse_args
+
+    df, a, b = high_order_arx(order, 5000, seed=order)
+    df.to_csv(tmp_path / "log.csv", index=False)
+    log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
+    cfg = parse_args(["--system", "csv", "--data", log, "--inputs", "u", "--outputs", "y",
+                      "--split", "0.6,0.2,0.2", "--out", out])  # fmt: skip
+    task = tasks.make_task(cfg)
+    system = task.series["system"]
+    layout = peers.Layout(10, 10, 1, 1, (False,))
+    episodes = peers.training_series(task.series["frames"], "train", system, task.series["norm"])
+    peer, tried = peers.fit_best("arx", episodes, layout, train.peer_scorer(cfg, task))
+    assert abs(peer.settings["lag"] - order) <= (0 if order == 2 else 2)
+    assert max(r["lag"] for r in tried) >= 2 * order  # searched past it, then stopped
+    metrics = task.evaluate(peer, tmp_path)["test_interp"]
+    first = int(0.8 * len(df))
+    ratio = metrics["free_run"]["rmse"][0] / true_free_run_rmse(df, a, b, first)
+    assert ratio <= 1.2
+
+
+def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
+    """lag 15 > lb 10: evaluate cuts the same windows with 15 rows (the episode's first sample
+    repeated before it), so the k-step prediction is the recursion on the measured series."""
+    import evaluate
+
+    df, a, b = high_order_arx(15, 600, seed=5)
+    spec = WindowSpec(10, 10, True)
+    w = make_windows(df, ("u",), ("y",), 1.0, spec)
+    norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))
+    y, u = df["y"].to_numpy(), df["u"].to_numpy()
+    episodes = [(y[:, None], u[:, None])]
+    peer = peers.fit_arx(episodes, LAYOUT, lag=15)
+    assert peer.look_back == 15
+    keep = {}
+    evaluate.evaluate_split(peer, w, df, norm, spec, ("u",), ("y",), (), 5, 50, keep=keep)
+    coef = peer.theta[0]  # constant, y lags 1..15, u lags 1..15
+    for n in (0, 3, 300):  # the first windows need samples before the episode's first one
+        t = int(w.start[n])
+        ys = np.concatenate([np.full(15, y[0]), y[: t + 1]])  # row 15 + k is sample k
+        us = np.concatenate([np.full(15, u[0]), u])
+        for k in range(t + 1, t + 11):
+            i = 15 + k
+            ys = np.append(ys, coef[0] + coef[1:16] @ ys[i - 15 : i][::-1]
+                           + coef[16:] @ us[i - 15 : i][::-1])  # fmt: skip
+        np.testing.assert_allclose(keep["pred_norm"][n, :, 0], ys[-10:], rtol=1e-4, atol=1e-4)
