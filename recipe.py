@@ -33,6 +33,13 @@ PAPER_MODELS = ("dense", "rnn", "cnn", "lstm")  # the paper's tables, in table o
 # oracle rows of the simulated systems (oracle.py). References are not trained: their folders
 # carry the loss "mse" (the peers' least-squares fit) or "none" (the oracle).
 PEERS = ("arx", "narx")
+# The simulation formulation (simulation.py, SUBNET's structure), defaults stated once. deepSI's
+# SUBNET defaults are T = 50 and residual MLPs of width 64; nx "about the system order": 8 covers
+# the built-in systems (the double pendulum has 4 states, the DC motor with backlash 5).
+SIM_NX = 8  # state dimension
+SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
+SIM_WIDTH = 64  # hidden units of the encoder, state update and output map
+SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"
 ORACLES = ("oracle_true", "oracle_est")
 REFERENCES = (*ORACLES, *PEERS)
 MODEL_ORDER = (
@@ -353,9 +360,19 @@ class Config:
         "window",
         "window: the paper's direct lf-step forecast from a window; onestep: a one-step model "
         "run recursively over the horizon, trained on sequences of lf consecutive teacher-forced "
-        "one-step predictions (LJB then acts on consecutive one-step residuals in time)",
-        choices=("window", "onestep"),
+        "one-step predictions (LJB then acts on consecutive one-step residuals in time); "
+        "simulation: a neural state-space model (encoder of the look-back, state update, "
+        "output map; SUBNET's structure) trained on its simulation error over --horizon steps "
+        "(LJB then acts on the simulated residuals along that horizon); --model mlp",
+        choices=("window", "onestep", "simulation"),
     )
+    nx: int = opt(SIM_NX, "simulation: state dimension of the state-space model")
+    horizon: int = opt(
+        SIM_HORIZON,
+        "simulation: T, the steps simulated per training window (the loss is the simulation "
+        "error over them; evaluation uses --lf-step windows and the free run like every model)",
+    )
+    width: int = opt(SIM_WIDTH, "simulation: hidden units of its residual MLPs (encoder, f, h)")
     process_noise: float = opt(
         0.0,
         "pendulum: std (N m) of a random disturbance torque added at every step and not "
@@ -426,7 +443,7 @@ class Config:
             f"--ljb-weight must be a finite number >= 0, got {w}",
         )
         for name in ("lb", "lf", "spatial_lag", "batch_size", "epochs", "es_patience",
-                     "lr_patience"):  # fmt: skip
+                     "lr_patience", "nx", "horizon", "width"):  # fmt: skip
             v = getattr(self, name)
             _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
         if not self.image:
@@ -435,7 +452,14 @@ class Config:
                 f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
             )
         _check(self.process_noise >= 0, "--process-noise must be >= 0")
-        _check(self.formulation == "window" or not self.image, "--formulation onestep: time series")
+        _check(
+            self.formulation == "window" or not self.image,
+            f"--formulation {self.formulation}: time series",
+        )
+        if self.formulation == "simulation":
+            _check(self.future_inputs, "--formulation simulation needs the future inputs "
+                   "(it is driven by them); leave out --no-future-inputs")  # fmt: skip
+            _check(self.horizon > self.lags, f"--horizon must be > --lags = {self.lags}")
         _check(
             not self.process_noise or self.system == "pendulum",
             "--process-noise is a pendulum option",
@@ -520,6 +544,8 @@ class Config:
     @property
     def models(self) -> tuple:
         allowed, default = system_models(self.system)
+        if self.formulation == "simulation":
+            allowed, default = SIM_MODELS, SIM_MODELS
         return default if self.model == "all" else split_list(self.model, allowed, "--model")
 
     @property
@@ -616,6 +642,11 @@ def model_variant(cfg: Config, model: str) -> str:
         name += "-pastinputs"
     if cfg.formulation == "onestep":
         name += "-onestep"
+    if cfg.formulation == "simulation":
+        name += "-sim" + "".join(
+            f"-{tag}{v}" for tag, v, d in (("nx", cfg.nx, SIM_NX), ("T", cfg.horizon, SIM_HORIZON),
+                                         ("wd", cfg.width, SIM_WIDTH)) if v != d
+        )  # fmt: skip
     if cfg.process_noise:
         name += f"-pn{cfg.process_noise:g}"
     if cfg.delta:
@@ -704,7 +735,10 @@ class RunKey:
     def formulation_only(self) -> bool:
         """Only options of the formulation (onestep, delta, look-back / look-forward), on the
         system's own data and inputs: such runs share the main tables with the plain ones."""
-        return all(re.fullmatch(r"onestep|delta|lb[0-9]+|lf[0-9]+", o) for o in self.options)
+        return all(
+            re.fullmatch(r"onestep|sim|nx[0-9]+|T[0-9]+|wd[0-9]+|delta|lb[0-9]+|lf[0-9]+", o)
+            for o in self.options
+        )
 
     @property
     def regularizer(self) -> str | None:

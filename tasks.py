@@ -21,7 +21,14 @@ import numpy as np
 
 import evaluate
 from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, csv_log, generate_dataset, load_splits
-from data_gen.windows import Normalizer, arrays, make_windows, series_of, window_starts
+from data_gen.windows import (
+    Normalizer,
+    arrays,
+    make_windows,
+    segments,
+    series_of,
+    window_starts,
+)
 from recipe import CSV, NOISE_SEED, STREAM_ABOVE, Config
 
 
@@ -93,7 +100,45 @@ def make_task(cfg: Config) -> Task:
     system, frames = ensure_data(cfg, not cfg.quiet)
     if cfg.formulation == "onestep":
         return one_step_task(cfg, system, frames)
+    if cfg.formulation == "simulation":
+        return simulation_task(cfg, system, frames)
     return time_series_task(cfg, system, frames)
+
+
+def simulation_task(cfg: Config, system, frames: dict) -> Task:
+    """The simulation formulation (`simulation.py`): windows of lb look-back rows and T = --horizon
+    simulated steps for training and early stopping, normalized like the lf-step windows of
+    `time_series_task` (the same Normalizer), on which it is evaluated with every other model."""
+    import simulation
+
+    base = time_series_task(cfg, system, frames)
+    profile, norm = cfg.profile_settings, base.series["norm"]
+    spec = simulation.training_spec(cfg.spec, cfg.horizon)
+    arrays_of = {}
+    for split in ("train", "val"):
+        df = frames[split]
+        longest = max(b - a for a, b in segments(df["t"].to_numpy(), system.dt))
+        if longest < spec.lb + spec.lf:
+            raise DataError(
+                f"{split}: its longest episode has {longest} samples; --lb {spec.lb} + --horizon "
+                f"{spec.lf} = {spec.lb + spec.lf} are needed ({spec.lb + spec.lf - longest} short)"
+            )
+        w = make_windows(df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system))
+        arrays_of[split] = arrays(w, norm, spec)
+    x, y = arrays_of["train"]
+    x, y = x[:: profile.train_stride], y[:: profile.train_stride]
+    if profile.max_train_windows:
+        x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
+    xv, yv = arrays_of["val"]
+    if profile.max_eval_windows:
+        xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
+    n_out, n_u = len(system.outputs), len(system.inputs)
+
+    def build(builder, model_cfg):
+        return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
+
+    return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
+                simulation.SimulationPredictor)  # fmt: skip
 
 
 def one_step_task(cfg: Config, system, frames: dict) -> Task:

@@ -145,6 +145,14 @@ ONESTEP_TEXT = (
 )
 
 
+SIM_TEXT = (
+    " Rows [sim]: neural state-space models (`simulation.py`: an encoder of the look-back, a "
+    "state update and an output map) trained on their simulation error over --horizon steps; "
+    "their free run encodes once and simulates the whole segment, and their LJB term acts on "
+    "the simulated residuals along that horizon."
+)
+
+
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
     lines = [
         f"# {title}",
@@ -155,7 +163,8 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
         "free-run: RMSE of the model simulated on its own predictions."
         + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else "")
-        + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else ""),
+        + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else "")
+        + (SIM_TEXT if any("sim" in r["key"].options for r in rows) else ""),
         "",
     ]
     header = (

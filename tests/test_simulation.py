@@ -1,0 +1,122 @@
+"""The simulation formulation: the model is the recursion of its formula, its state depends on the
+look-back only, it saves and reloads, its free run is one call equal to a long window, and it
+learns a known linear system to the noise level."""
+
+import json
+
+import keras
+import numpy as np
+import pandas as pd
+import pytest
+
+import simulation
+import train
+from data_gen.windows import Normalizer, WindowSpec, model_inputs
+
+LB, H, C, U = 4, 6, 2, 1
+
+
+def window(seed=0, n=3, horizon=H):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, LB + horizon, C + U + 1)).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def model():
+    keras.utils.set_random_seed(0)
+    return simulation.build_simulation(LB, C, U, nx=3, width=8)
+
+
+def mlp_numpy(layer, z):
+    """A residual MLP by hand: W z + b + last(tanh(...tanh(z)))."""
+    w, b = layer.linear.get_weights()
+    h = z
+    for hidden in layer.hidden:
+        wh, bh = hidden.get_weights()
+        h = np.tanh(h @ wh + bh)
+    wl, bl = layer.last.get_weights()
+    return z @ w + b + h @ wl + bl
+
+
+def test_the_prediction_is_the_recursion_of_f_and_h(model):
+    x = window()
+    ss = model.get_layer("state_space")
+    state = mlp_numpy(ss.encoder, x[:, :LB, : C + U].reshape(len(x), -1))
+    by_hand = []
+    for j in range(1, H + 1):
+        by_hand.append(mlp_numpy(ss.h, state))  # y_{t+j} = h(x_{t+j})
+        u_now = x[:, LB + j, C : C + U] if j < H else None  # row LB + j holds u_{t+j}
+        if u_now is not None:
+            state = mlp_numpy(ss.f, np.concatenate([state, u_now], axis=-1))
+    np.testing.assert_allclose(model.predict(x, verbose=0), np.stack(by_hand, 1), atol=1e-5)
+
+
+def test_the_state_depends_on_the_look_back_only(model):
+    x = window(1)
+    base = model.predict(x, verbose=0)
+    future_y = x.copy()
+    future_y[:, LB:, :C] = 99.0  # outputs after y_t (zero in real windows) never reach the state
+    np.testing.assert_array_equal(model.predict(future_y, verbose=0), base)
+    later_u = x.copy()
+    later_u[:, LB + 3, C] += 1.0  # u_{t+3} drives y_{t+4} on, nothing before
+    moved = model.predict(later_u, verbose=0)
+    np.testing.assert_array_equal(moved[:, :3], base[:, :3])
+    assert np.all(np.abs(moved[:, 3] - base[:, 3]) > 0)
+    past = x.copy()
+    past[:, 0, 0] += 1.0  # the oldest look-back output does move the state
+    assert np.all(np.abs(model.predict(past, verbose=0)[:, 0] - base[:, 0]) > 0)
+
+
+def test_any_horizon_and_a_keras_round_trip(model, tmp_path):
+    x = window(2, horizon=40)
+    assert model.predict(x, verbose=0).shape == (3, 40, C)
+    np.testing.assert_allclose(model.predict(x[:, : LB + H], verbose=0),
+                               model.predict(x, verbose=0)[:, :H], atol=1e-6)  # fmt: skip
+    model.save(tmp_path / "m.keras")
+    again = keras.models.load_model(tmp_path / "m.keras", compile=False)
+    np.testing.assert_allclose(again.predict(x, verbose=0), model.predict(x, verbose=0), atol=1e-6)
+
+
+def test_the_free_run_is_one_call_equal_to_a_long_window(model):
+    rng = np.random.default_rng(3)
+    steps = 200
+    y0 = rng.normal(size=(LB, C)) + [[5.0, 0.0]]
+    u = rng.normal(size=(LB + steps, U))
+    norm = Normalizer(np.array([1.0, -1.0]), np.array([2.0, 0.5]), np.zeros(1), np.ones(1))
+    rel = np.array([True, False])
+    sim = simulation.SimulationPredictor(model).free_run(y0, u, norm, WindowSpec(LB, 10), rel,
+                                                         steps)  # fmt: skip
+    off = np.array([y0[-1, 0], 0.0])
+    x = model_inputs((y0 - off)[None], u[None, :LB], u[None, LB - 1 : LB - 1 + steps], norm,
+                     WindowSpec(LB, steps, True))  # fmt: skip
+    expected = model.predict(x, verbose=0)[0] * norm.y_std + norm.y_mean + off
+    np.testing.assert_allclose(sim, expected, rtol=1e-5, atol=1e-5)
+    assert sim.shape == (steps, C)
+
+
+def second_order_log(n, noise, seed=0):
+    """y(k) = 1.5 y(k-1) - 0.7 y(k-2) + u(k-1) + 0.5 u(k-2) (poles 0.84 at +-27 deg), measured
+    with white noise; the input a random step sequence held for 5 samples."""
+    rng = np.random.default_rng(seed)
+    u = np.repeat(rng.uniform(-1, 1, n // 5 + 1), 5)[:n]
+    x = np.zeros(n)
+    for k in range(2, n):
+        x[k] = 1.5 * x[k - 1] - 0.7 * x[k - 2] + u[k - 1] + 0.5 * u[k - 2]
+    return pd.DataFrame(
+        {"t": np.arange(n, dtype=float), "u": u, "y": x + noise * rng.normal(size=n)}
+    )
+
+
+def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
+    noise = 0.3
+    second_order_log(2000, noise).to_csv(tmp_path / "log.csv", index=False)
+    args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u", "--outputs",
+            "y", "--formulation", "simulation", "--loss", "mse", "--seeds", "0", "--nx", "2",
+            "--width", "16", "--horizon", "20", "--batch-size", "32", "--epochs", "40",
+            "--es-patience", "8", "--lr", "0.003", "--out", str(tmp_path / "o"), "--quiet",
+            "--no-references", "--no-report"]  # fmt: skip
+    assert train.main(args) == 0
+    run = next((tmp_path / "o/runs/log").glob("mlp-sim*/mse/seed0"))
+    m = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
+    assert m["free_run"]["steps"] > 300
+    assert m["free_run"]["rmse"][0] <= 1.5 * noise, m["free_run"]["rmse"]
