@@ -73,6 +73,50 @@ def ccf(e, u, nlags: int = 20, alpha: float = 0.05):
     return r, np.full(nlags + 1, z / np.sqrt(e.size))
 
 
+PREWHITEN_MAX_ORDER = 20  # AR orders tried for the input's prewhitening filter (AIC picks one)
+
+
+def prewhitening_filter(u, max_order: int = PREWHITEN_MAX_ORDER) -> np.ndarray:
+    """An AR model of a (training) input, order by AIC (statsmodels `ar_select_order`, least
+    squares): the filter that turns the input into its innovations.
+
+    Formula:
+        u_t - m = sum_{i=1..p} a_i (u_{t-i} - m) + w_t;   returns `[m, a_1, ..., a_p]`
+    """
+    from statsmodels.tsa.ar_model import AutoReg, ar_select_order
+
+    u = np.asarray(u, dtype=float).ravel()
+    m = float(u.mean())
+    if np.std(u) == 0:
+        return np.array([m])
+    order = max(ar_select_order(u - m, maxlag=min(max_order, u.size // 10), ic="aic",
+                                trend="n").ar_lags or [0])  # fmt: skip
+    if order == 0:
+        return np.array([m])
+    a = AutoReg(u - m, lags=order, trend="n").fit().params
+    return np.concatenate([[m], np.asarray(a, dtype=float)])
+
+
+def prewhiten(x, coef) -> np.ndarray:
+    """Apply a `prewhitening_filter` to a series: `w_t = (x_t - m) - sum_i a_i (x_{t-i} - m)`,
+    t = p..N-1 (the first p samples have no full past and are dropped)."""
+    x = np.asarray(x, dtype=float).ravel() - coef[0]
+    a = np.asarray(coef[1:])
+    p = a.size
+    out = x[p:].copy()
+    for i in range(1, p + 1):
+        out -= a[i - 1] * x[p - i : x.size - i]
+    return out
+
+
+def prewhitened_ccf(e, u, coef, nlags: int = 20, alpha: float = 0.05):
+    """`ccf` of residuals and input after both went through the input's prewhitening filter
+    (Ljung's book, MATLAB `resid`): with a coloured input the raw cross-correlations are
+    correlated with one another and N sum r^2 is not chi-square; after the filter the input is
+    white and the test exact under independence. Returns `(r, band)` as `ccf`."""
+    return ccf(prewhiten(e, coef), prewhiten(u, coef), nlags, alpha)
+
+
 def ccf_per_output(onestep: dict) -> list:
     """The cross-correlations of a metrics.json `onestep` record, `[output][input] -> r(0..M)`
     (`ccf_inputs` with several inputs, else `ccf_u`, the only input's; [] without inputs)."""

@@ -13,7 +13,9 @@ Everything here is in physical units (targets de-normalized). Per output channel
 - `onestep`: the 1-step-ahead residual series over time (windows in time order): its ACF up to
   `ACF_LAGS` with the white-noise band, Ljung-Box Q and p-value (statsmodels, 5 lags) and the
   cross-correlation with the first input (`ccf_u`, lags 0..ACF_LAGS, u leading; with several
-  inputs also `ccf_inputs`: per output, per input).
+  inputs also `ccf_inputs`: per output, per input), and, where the task gives the training
+  input's AR filters, the same after prewhitening (`ccf_white`, per output, per input; `n_white`
+  samples per input; the filters in `prewhiten`: `diagnostics.prewhitened_ccf`).
 - `rrse_1step`, `rrse_lf`: root relative squared error of the 1-step and lf-step predictions,
   sqrt(sum e^2 / sum (y - mean y)^2), as SysIdentPy reports it.
 - `free_run`: the model simulated on its own predictions over a long segment (RMSE and RRSE).
@@ -58,18 +60,20 @@ def evaluate_split(
     max_windows=None,
     batch_size=2048,
     keep: dict | None = None,
+    prewhiten=None,
 ):
     """Metrics dict for one split (see the module docstring): a model's window predictions and
     its free run, through `window_metrics` and `free_run_scores` (the same for every model).
     With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
-    `segment` (`free_run_segment`'s) and `sim` (the free run, or None)."""
+    `segment` (`free_run_segment`'s) and `sim` (the free run, or None). `prewhiten`: per input,
+    its `diagnostics.prewhitening_filter` (from the training input), for `ccf_white`."""
     w = first_windows(w, max_windows)
     history = max(spec.lb, int(getattr(model, "look_back", spec.lb)))
     dt = float(df["t"].iloc[1] - df["t"].iloc[0])
     w_in, spec_in = with_history(w, df, inputs, outputs, dt, spec, history, relative)
     x, _ = arrays(w_in, norm, spec_in)
     pred_norm = model.predict(x, batch_size=batch_size, verbose=0)
-    out = window_metrics(w, pred_norm, norm, lags)
+    out = window_metrics(w, pred_norm, norm, lags, prewhiten)
     segment = free_run_segment(df, spec, inputs, outputs, relative, free_run_steps)
     sim = None
     if segment is None:
@@ -104,7 +108,7 @@ def first_windows(w, max_windows=None):
     return type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
 
 
-def window_metrics(w, pred_norm, norm, lags) -> dict:
+def window_metrics(w, pred_norm, norm, lags, prewhiten=None) -> dict:
     """Every window metric of the module docstring from normalized predictions `(N, lf, C)`."""
     y_norm = ((w.y_next - norm.y_mean) / norm.y_std).astype(np.float32)  # as `arrays` gives it
     truth = w.y_next
@@ -143,6 +147,15 @@ def window_metrics(w, pred_norm, norm, lags) -> dict:
         onestep["ccf_u"] = [per_input[0] for per_input in ccf]
         if u_now.shape[1] > 1:
             onestep["ccf_inputs"] = ccf
+        if prewhiten is not None:  # both series through the input's AR filter first
+            coefs = [np.asarray(a, dtype=float) for a in prewhiten]
+            onestep["prewhiten"] = [_list(a) for a in coefs]
+            onestep["ccf_white"] = [
+                [_list(diagnostics.prewhitened_ccf(e1[:, c], u_now[:, i], coefs[i], nlags)[0])
+                 for i in range(u_now.shape[1])]
+                for c in range(e1.shape[1])
+            ]  # fmt: skip
+            onestep["n_white"] = [int(e1.shape[0] - (a.size - 1)) for a in coefs]
     out["onestep"] = onestep
     return out
 

@@ -102,13 +102,18 @@ def read_new_log(cfg: Config, stored: dict, path: str):
 
 
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
-    """The run's model as `evaluate` scores it: a window model, or a one-step network run
-    recursively (with the run's own scaler)."""
+    """The run's model as `evaluate` scores it: a window model, a one-step network run
+    recursively (with the run's own scaler), or a simulation model (its one-call free run)."""
     import keras
 
     import onestep
 
     model = keras.models.load_model(folder / "model.keras", compile=False)
+    if cfg.formulation == "simulation":
+        import simulation
+
+        norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
+        return simulation.SimulationPredictor(model), norm
     if cfg.formulation != "onestep":
         return model, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
     norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json["windows"].items()})
@@ -116,6 +121,14 @@ def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
     mask = np.array([o in cfg.relative(system) for o in system.outputs])
     core = onestep.core_of(model)
     return onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask), norm
+
+
+def training_prewhitening(folder: Path):
+    """The input prewhitening filters the run was scored with (fitted on its training input,
+    stored in its metrics.json), or None for a run made before they were stored."""
+    splits = json.loads((folder / "metrics.json").read_text()).get("splits", {})
+    return next((s["onestep"]["prewhiten"] for s in splits.values()
+                 if "prewhiten" in s.get("onestep", {})), None)  # fmt: skip
 
 
 def predict(a: PredictConfig) -> Path:
@@ -131,7 +144,7 @@ def predict(a: PredictConfig) -> Path:
     kept = {}
     metrics = evaluate.evaluate_split(
         model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12,
-        keep=kept,
+        keep=kept, prewhiten=training_prewhitening(folder),
     )  # fmt: skip
     pred = kept["pred_norm"] * norm.y_std + norm.y_mean + w.offset[:, None, :]
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import diagnostics
 import evaluate
 from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, csv_log, generate_dataset, load_splits
 from data_gen.windows import (
@@ -125,8 +126,7 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
             )
         w = make_windows(df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system))
         arrays_of[split] = arrays(w, norm, spec)
-    x, y = arrays_of["train"]
-    x, y = x[:: profile.train_stride], y[:: profile.train_stride]
+    x, y = arrays_of["train"]  # every window (deepSI's subsections): not the profile's stride
     if profile.max_train_windows:
         x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
     xv, yv = arrays_of["val"]
@@ -233,6 +233,9 @@ def time_series_task(cfg: Config, system, frames: dict) -> Task:
     if profile.max_eval_windows:
         xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
 
+    prewhiten = [diagnostics.prewhitening_filter(frames["train"][c].to_numpy(float))
+                 for c in system.inputs]  # fmt: skip
+
     def evaluate_all(model, folder):
         return {
             split: evaluate.evaluate_split(
@@ -247,6 +250,7 @@ def time_series_task(cfg: Config, system, frames: dict) -> Task:
                 cfg.lags,
                 cfg.free_run_steps,
                 profile.max_eval_windows,
+                prewhiten=prewhiten or None,
             )
             for split, w in windows.items()
             if split != "train"

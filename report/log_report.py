@@ -10,9 +10,11 @@ choice was made on the validation split:
   white (Ljung-Box test) and independent of past inputs (cross-correlation test)?
 and two figures of the same, `figures/<name>_residual_acf.png` and `figures/<name>_input_ccf.png`.
 
-The cross-correlation test: S = N sum_{k=0..M} r_eu(k)^2, compared with chi^2(M + 1). It is
-exact when the input is white and the errors independent of it; with a coloured input it is a
-guide, as MATLAB's `resid` plot is.
+The cross-correlation test: S = N sum_{k=0..M} r_eu(k)^2, compared with chi^2(M + 1), on the
+errors and the input after both went through the input's prewhitening filter (an AR model of the
+training input, order by AIC: `diagnostics.prewhitened_ccf`, as Ljung's book and MATLAB's
+`resid` do), so that it is exact for a coloured input too; runs made before the filter was
+stored fall back to the raw cross-correlation (exact for a white input only).
 """
 
 from __future__ import annotations
@@ -101,13 +103,15 @@ def rows(ok, split=SPLIT) -> list[dict]:
 def ccf_pvalues(onestep: dict) -> np.ndarray:
     """Per output: the cross-correlation test's p-value, the lowest over the inputs (1 with no
     input)."""
-    per_output = diagnostics.ccf_per_output(onestep)
+    white = "ccf_white" in onestep  # prewhitened (exact for any input); else the raw CCF
+    per_output = onestep["ccf_white"] if white else diagnostics.ccf_per_output(onestep)
     if not per_output:
         return np.ones(len(onestep["lb_pvalue"]))
-    n = onestep["n"]
+    n = onestep["n_white"] if white else [onestep["n"]] * len(per_output[0])
     out = []
     for per_input in per_output:
-        ps = [float(stats.chi2.sf(n * np.sum(np.square(r)), len(r))) for r in per_input]
+        ps = [float(stats.chi2.sf(n_i * np.sum(np.square(r)), len(r)))
+              for r, n_i in zip(per_input, n, strict=True)]  # fmt: skip
         out.append(min(ps))
     return np.array(out)
 
@@ -321,9 +325,10 @@ def _independence_section(table, outputs, figures) -> list[str]:
         "",
         "Errors correlated with past inputs mean input-output dynamics the model has not "
         "captured, whatever the noise. Cross-correlation of the 1-step errors with each input "
-        "at lags 0-40 (input leading), tested with S = N Σ r²(k) against χ²(41); the lowest p "
-        f"over inputs and seeds; p below {ALPHA}: dependent. The test assumes a white input; "
-        "with a slowly varying input read it with the figure.",
+        "at lags 0-40 (input leading), both first filtered by the inverse of an AR model of "
+        "the training input (prewhitening, as MATLAB's `resid`), so that the test holds for a "
+        "coloured input too; S = N Σ r²(k) against χ²(41); the lowest p over inputs and seeds; "
+        f"p below {ALPHA}: dependent. The figure shows the raw cross-correlation.",
         "",
         *_test_table(table, outputs, "p", "ccf_p_min", "independent", "input left in the errors"),
     ]

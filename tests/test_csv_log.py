@@ -529,3 +529,25 @@ def test_a_streamed_one_step_run_trains_and_is_reproducible(tmp_path):
         results.append(metrics(out, "long", "mlp-onestep", "mse+ljb-w0.001")["splits"])
     assert results[0] == results[1]
     assert np.isfinite(results[0]["test_interp"]["rmse"]).all()
+
+
+def test_predict_takes_a_simulation_run(trained, tmp_path):
+    """A --formulation simulation run through predict.py: the stored metrics again, every
+    horizon's column of predictions_kstep.csv at its stored per-step RMSE, the one-call free run."""
+    d, _ = trained
+    out = tmp_path / "out"
+    argv = args(d / "train.csv", out, "--val", str(d / "val.csv"), "--test", str(d / "test.csv"))
+    argv += ["--formulation", "simulation", "--horizon", "12", "--nx", "3", "--width", "8"]
+    assert train.main([*argv, "--loss", "mse", "--no-references"]) == 0
+    run = out / "runs" / "train" / "mlp-sim-nx3-T12-wd8" / "mse" / "seed0"
+    assert predict.main(["--run", str(run), "--data", str(d / "test.csv"), "--out",
+                         str(tmp_path / "ev")]) == 0  # fmt: skip
+    new = json.loads((tmp_path / "ev" / "metrics.json").read_text())["splits"]["test"]
+    old = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
+    for key in ("rmse", "rmse_per_step", "rrse_1step"):
+        assert new[key] == old[key], key
+    assert new["free_run"]["steps"] == 240 and new["free_run"]["finite"]  # the whole file
+    k = pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv")
+    for j in range(1, 11):
+        rmse_j = np.sqrt(np.nanmean((k["y1"] - k[f"y1_pred_{j}"]) ** 2))
+        assert rmse_j == pytest.approx(old["rmse_per_step"][j - 1][0], rel=1e-5), j
