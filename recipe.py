@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import re
 import sys
 from dataclasses import dataclass, field
@@ -39,6 +40,7 @@ PEERS = ("arx", "narx")
 SIM_NX = 8  # state dimension
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
 SIM_WIDTH = 64  # hidden units of the encoder, state update and output map
+FORMULATIONS = ("window", "onestep", "simulation")
 SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"
 ORACLES = ("oracle_true", "oracle_est")
 REFERENCES = (*ORACLES, *PEERS)
@@ -357,14 +359,16 @@ class Config:
         flag="--no-future-inputs",
     )
     formulation: str = opt(
-        "window",
+        "auto",
+        "a formulation or a comma list. auto: simulation,onestep (each with --model mlp) for a "
+        "CSV log given no --model, window otherwise (for a log, --formulation window trains "
+        "the paper's four window families). "
         "window: the paper's direct lf-step forecast from a window; onestep: a one-step model "
         "run recursively over the horizon, trained on sequences of lf consecutive teacher-forced "
         "one-step predictions (LJB then acts on consecutive one-step residuals in time); "
         "simulation: a neural state-space model (encoder of the look-back, state update, "
         "output map; SUBNET's structure) trained on its simulation error over --horizon steps "
         "(LJB then acts on the simulated residuals along that horizon); --model mlp",
-        choices=("window", "onestep", "simulation"),
     )
     nx: int = opt(SIM_NX, "simulation: state dimension of the state-space model")
     horizon: int = opt(
@@ -452,11 +456,12 @@ class Config:
                 f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
             )
         _check(self.process_noise >= 0, "--process-noise must be >= 0")
+        self.formulations  # noqa: B018 (parsing validates them)
         _check(
-            self.formulation == "window" or not self.image,
+            self.formulations == ("window",) or not self.image,
             f"--formulation {self.formulation}: time series",
         )
-        if self.formulation == "simulation":
+        if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip
             _check(self.horizon > self.lags, f"--horizon must be > --lags = {self.lags}")
@@ -547,6 +552,14 @@ class Config:
         if self.formulation == "simulation":
             allowed, default = SIM_MODELS, SIM_MODELS
         return default if self.model == "all" else split_list(self.model, allowed, "--model")
+
+    @property
+    def formulations(self) -> tuple:
+        """The formulations to train (see --formulation; `train.formulation_plans` splits them)."""
+        if self.formulation == "auto":
+            log_default = self.system == CSV and self.model == "all"
+            return ("simulation", "onestep") if log_default else ("window",)
+        return split_list(self.formulation, FORMULATIONS, "--formulation")
 
     @property
     def losses(self) -> tuple:
@@ -764,6 +777,43 @@ def _tokens(name: str) -> list:
 
 
 # ---- the recipe of a finished run -------------------------------------------------------------
+
+
+# The size rule of a CSV log's training (quick profile, where --batch-size, --epochs and the
+# patiences are not given): every log gets about SIZED_STEPS gradient steps, so that a
+# 1,000-sample log is not left with the few dozen steps of the built-in systems' recipe
+# (batch 512, 15 epochs) and a 150,000-sample log stays within an hour on 2 CPU cores.
+SIZED_STEPS = 5000  # gradient steps per run (early stopping usually ends it sooner)
+SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within these bounds
+SIZED_EPOCHS = (20, 500)
+
+
+def training_budget(n_examples: int) -> dict:
+    """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
+    sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
+    on a small log, deepSI's 256 on a large one); epochs to reach `SIZED_STEPS` steps, in
+    [20, 500]; early-stopping patience an eighth of them (at least 5), plateau patience a third
+    of that (at least 2)."""
+    batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
+    batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
+    per_epoch = -(-max(n_examples, 1) // batch)
+    epochs = min(max(-(-SIZED_STEPS // per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
+    es = max(5, epochs // 8)
+    return {
+        "batch_size": batch,
+        "epochs": epochs,
+        "es_patience": es,
+        "lr_patience": max(2, es // 3),
+    }
+
+
+def sized(cfg: Config, n_examples: int) -> Config:
+    """A CSV log's config with the size rule's values (`training_budget`) where the options were
+    not given (quick profile; the smoke and paper profiles keep their own)."""
+    if cfg.system != CSV or cfg.profile != "quick" or cfg.image:
+        return cfg
+    rule = training_budget(n_examples)
+    return dataclasses.replace(cfg, **{k: getattr(cfg, k) or v for k, v in rule.items()})
 
 
 def recipe(cfg: Config) -> dict:

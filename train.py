@@ -48,6 +48,7 @@ from recipe import (  # noqa: E402
     reference_dir,
     run_dir,
     same_log,
+    sized,
 )
 from tasks import Task, make_task  # noqa: E402
 
@@ -58,26 +59,52 @@ def run(cfg: Config) -> list:
     Bad input (an option, a log, an unwritable --out, a clash with a finished run) is found
     before anything is written."""
     _check_writable(Path(cfg.out))
-    jobs = [(m, lo, s) for m in cfg.models for lo in cfg.losses for s in cfg.seed_list]
-    for job in jobs:  # before any data is loaded or folder made
-        conflict = recipe_conflict(cfg, *job)
-        if conflict:
-            raise UsageError(conflict)
-    task = make_task(cfg)
+    plans = formulation_plans(cfg)
+    if cfg.system != CSV:  # before any data is made: these runs are not sized by their data
+        _check_conflicts(plans)
+    tasks = []
+    for i, sub in enumerate(plans):  # a log is only read here; a simulated one may be generated
+        task = make_task(sub)
+        plans[i] = sized(sub, task.n_train)  # a log's batch, epochs and patience (the size rule)
+        tasks.append(task)
+    _check_conflicts(plans)
+    jobs = [(sub, task, m, lo, s) for sub, task in zip(plans, tasks, strict=True)
+            for m in sub.models for lo in sub.losses for s in sub.seed_list]  # fmt: skip
     results = []
-    for i, (model, loss, seed) in enumerate(jobs, 1):
+    for i, (sub, task, model, loss, seed) in enumerate(jobs, 1):
         print(
-            f"[{i}/{len(jobs)}] {cfg.system_name} {model} {loss_variant(cfg, loss)} seed {seed}",
+            f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, model)} "
+            f"{loss_variant(sub, loss)} seed {seed}",
             flush=True,
         )
-        results.append(train_one(cfg, model, loss, seed, task))
+        results.append(train_one(sub, model, loss, seed, task))
     if cfg.references and not cfg.image:
-        plain = dataclasses.replace(cfg, delta=False, formulation="window")  # the plain windows
-        results += run_references(plain, task if plain == cfg else make_task(plain))
+        plain = dataclasses.replace(plans[0], delta=False, formulation="window")  # plain windows
+        same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
+        results += run_references(plain, same or make_task(plain))
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
     return results
+
+
+def formulation_plans(cfg: Config) -> list:
+    """One config per formulation of `--formulation` (`Config.formulations`); a CSV log's
+    default formulations (simulation, one-step) each train the MLP family."""
+    if len(cfg.formulations) == 1 and cfg.formulation != "auto":
+        return [cfg]
+    model = "mlp" if cfg.formulation == "auto" and cfg.model == "all" else cfg.model
+    return [dataclasses.replace(cfg, formulation=f, model=model) for f in cfg.formulations]
+
+
+def _check_conflicts(plans):
+    for sub in plans:
+        for m in sub.models:
+            for lo in sub.losses:
+                for s in sub.seed_list:
+                    conflict = recipe_conflict(sub, m, lo, s)
+                    if conflict:
+                        raise UsageError(conflict)
 
 
 def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task) -> dict:

@@ -120,3 +120,59 @@ def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
     m = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
     assert m["free_run"]["steps"] > 300
     assert m["free_run"]["rmse"][0] <= 1.5 * noise, m["free_run"]["rmse"]
+
+
+# ---- a log's defaults: the formulations, the size rule, bad options --------------------------
+
+
+@pytest.mark.parametrize(
+    "n, batch, epochs, es",
+    [(300, 16, 264, 33), (6000, 128, 107, 13), (90000, 256, 20, 5)],
+)
+def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es):
+    from recipe import SIZED_STEPS, training_budget
+
+    rule = training_budget(n)
+    assert (rule["batch_size"], rule["epochs"], rule["es_patience"]) == (batch, epochs, es)
+    steps = rule["epochs"] * -(-n // rule["batch_size"])
+    assert steps >= SIZED_STEPS  # a 300-example log: 19 batches x 264 epochs, not a few dozen
+
+
+def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp_path):
+    from recipe import parse_args, sized
+
+    second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    base = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
+            "--outputs", "y"]  # fmt: skip
+    plans = train.formulation_plans(parse_args(base))
+    assert [(p.formulation, p.models) for p in plans] == [
+        ("simulation", ("mlp",)), ("onestep", ("mlp",))]  # fmt: skip
+    assert sized(plans[0], 500).batch == 16 and sized(plans[0], 500).max_epochs == 157
+    assert sized(parse_args([*base, "--batch-size", "64"]), 500).batch == 64  # given: kept
+    window = train.formulation_plans(parse_args([*base, "--formulation", "window"]))
+    assert window[0].models == ("dense", "rnn", "cnn", "lstm")  # the paper's, on request
+    builtin = train.formulation_plans(parse_args(["--system", "pendulum"]))
+    assert [p.formulation for p in builtin] == ["window"] and sized(builtin[0], 500).batch == 512
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--nx", "0"], "--nx must be >= 1"),
+        (["--horizon", "3"], "--horizon must be > --lags = 5"),
+        (["--no-future-inputs"], "needs the future inputs"),
+        (
+            ["--horizon", "600"],
+            "train: its longest episode has 540 samples; --lb 10 + --horizon 600",
+        ),
+        (["--formulation", "simulation,tree"], "--formulation: unknown 'tree'"),
+    ],
+)
+def test_bad_simulation_options_are_one_line_and_write_nothing(tmp_path, capsys, extra, message):
+    second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
+            "--outputs", "y", "--out", str(tmp_path / "o"), "--formulation", "simulation"]  # fmt: skip
+    assert train.main([*args, *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()

@@ -148,12 +148,18 @@ def test_same_seed_gives_the_same_metrics_on_cpu(pendulum_dir, tmp_path):
     assert mc["seed"] == 1 and mc["splits"]["val"]["rmse"] != ma["splits"]["val"]["rmse"]
 
 
-def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
+FORMULATIONS = [  # (run folder, options): the window formulation and the simulation model
+    ("dense", ["--model", "dense"]),
+    ("mlp-sim-T12", ["--formulation", "simulation", "--horizon", "12"]),
+]
+
+
+@pytest.mark.parametrize("folder, options", FORMULATIONS)
+def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path, folder, options):
     args = smoke_args(
         pendulum_dir,
         tmp_path,
-        "--model",
-        "dense",
+        *options,
         "--loss",
         "mse",
         "--lr",
@@ -163,7 +169,7 @@ def test_nan_loss_marks_the_run_failed(pendulum_dir, tmp_path):
         "--no-report",
     )
     assert train.main(args) == 0
-    m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
+    m = json.loads((tmp_path / f"runs/pendulum/{folder}/mse/seed0/metrics.json").read_text())
     assert m["status"] == "failed" and "NaN" in m["reason"]
 
 
@@ -174,12 +180,12 @@ def start_train(args, stderr=subprocess.DEVNULL):
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=stderr)
 
 
-def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
+@pytest.mark.parametrize("folder, options", FORMULATIONS)
+def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, folder, options):
     args = smoke_args(
         pendulum_dir,
         tmp_path,
-        "--model",
-        "dense",
+        *options,
         "--loss",
         "mse",
         "--epochs",
@@ -189,7 +195,7 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
         "--no-report",
     )
     proc = start_train(args)
-    history = tmp_path / "runs/pendulum/dense/mse/seed0.partial/history.csv"
+    history = tmp_path / f"runs/pendulum/{folder}/mse/seed0.partial/history.csv"
     deadline = time.time() + 120
     while time.time() < deadline:
         if history.exists() and len(history.read_text().splitlines()) >= 4:
@@ -200,11 +206,11 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path):
     rows_before = history.read_text().splitlines()
     done_before = len(rows_before) - 1
     assert done_before >= 3
-    assert not (tmp_path / "runs/pendulum/dense/mse/seed0").exists()  # no half-written run
+    assert not (tmp_path / f"runs/pendulum/{folder}/mse/seed0").exists()  # no half-written run
     # Resume with a short budget: it must pick up after the epochs already done.
     args[args.index("400")] = str(done_before + 2)
     assert train.main(args) == 0
-    run = tmp_path / "runs/pendulum/dense/mse/seed0"
+    run = tmp_path / f"runs/pendulum/{folder}/mse/seed0"
     m = json.loads((run / "metrics.json").read_text())
     assert m["resumed"] is True
     rows = (run / "history.csv").read_text().splitlines()
