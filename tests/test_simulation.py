@@ -170,8 +170,9 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
 )
 def test_bad_simulation_options_are_one_line_and_write_nothing(tmp_path, capsys, extra, message):
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
-    args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
-            "--outputs", "y", "--out", str(tmp_path / "o"), "--formulation", "simulation"]  # fmt: skip
+    log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
+    args = ["--system", "csv", "--data", log, "--inputs", "u", "--outputs", "y", "--out", out,
+            "--formulation", "simulation"]  # fmt: skip
     assert train.main([*args, *extra]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
