@@ -808,9 +808,12 @@ def training_budget(n_examples: int) -> dict:
 
 
 def sized(cfg: Config, n_examples: int) -> Config:
-    """A CSV log's config with the size rule's values (`training_budget`) where the options were
-    not given (quick profile; the smoke and paper profiles keep their own)."""
-    if cfg.system != CSV or cfg.profile != "quick" or cfg.image:
+    """The config with the size rule's values (`training_budget`) where the options were not
+    given: a CSV log's runs, and the simulation formulation's on any system (quick profile; the
+    smoke and paper profiles, and the built-in systems' window and one-step runs, keep theirs)."""
+    if cfg.profile != "quick" or cfg.image:
+        return cfg
+    if cfg.system != CSV and cfg.formulation != "simulation":
         return cfg
     rule = training_budget(n_examples)
     return dataclasses.replace(cfg, **{k: getattr(cfg, k) or v for k, v in rule.items()})

@@ -33,6 +33,10 @@ from data_gen.windows import WindowSpec, model_inputs
 from recipe import SIM_NX as NX
 from recipe import SIM_WIDTH as WIDTH
 
+# A horizon known when the step is traced and at most this long is unrolled (the training
+# windows: a static graph, faster on a CPU, see benchmarks/bench_simulation_step.py); a longer
+# or unknown one (a free run over a record) is one compiled loop, `keras.ops.scan`.
+UNROLL_UP_TO = 128
 HIDDEN_LAYERS = 2  # of every residual MLP, as deepSI's (tanh); nx, T, width: recipe.SIM_*
 
 
@@ -79,6 +83,7 @@ class NeuralStateSpace(layers.Layer):
     def __init__(self, lb: int, n_out: int, n_u: int, nx: int = NX, width: int = WIDTH, **kw):
         super().__init__(**kw)
         self.lb, self.n_out, self.n_u, self.nx, self.width = lb, n_out, n_u, nx, width
+        self.unroll_up_to = UNROLL_UP_TO
         self.encoder = residual_mlp(nx, width, "encoder")
         self.f = residual_mlp(nx, width, "state_update")
         self.h = residual_mlp(n_out, width, "output_map")
@@ -95,6 +100,12 @@ class NeuralStateSpace(layers.Layer):
     def call(self, window):
         x0 = self.encode(window)
         u = window[:, self.lb + 1 :, self.n_out : self.n_out + self.n_u]  # u_{t+1} .. u_{t+H-1}
+        steps = u.shape[1]
+        if steps is not None and steps <= self.unroll_up_to:  # training windows: unrolled
+            states = [x0]
+            for k in range(steps):
+                states.append(self.f(ops.concatenate([states[-1], u[:, k]], axis=-1)))
+            return self.h(ops.stack(states, axis=1))  # (B, H, C)
 
         def step(x, u_k):
             x_next = self.f(ops.concatenate([x, u_k], axis=-1))

@@ -77,6 +77,20 @@ def test_any_horizon_and_a_keras_round_trip(model, tmp_path):
     np.testing.assert_allclose(again.predict(x, verbose=0), model.predict(x, verbose=0), atol=1e-6)
 
 
+def test_the_unrolled_horizon_equals_the_compiled_loop(model):
+    x = window(4, horizon=30)
+    layer = model.get_layer("state_space")
+    unrolled = model.predict(x, verbose=0)
+    layer.unroll_up_to = 0  # every horizon through keras.ops.scan
+    try:
+        looped = keras.models.clone_model(model)
+        looped.set_weights(model.get_weights())
+        looped.get_layer("state_space").unroll_up_to = 0
+        np.testing.assert_allclose(looped.predict(x, verbose=0), unrolled, atol=1e-5)
+    finally:
+        layer.unroll_up_to = simulation.UNROLL_UP_TO
+
+
 def test_the_free_run_is_one_call_equal_to_a_long_window(model):
     rng = np.random.default_rng(3)
     steps = 200
