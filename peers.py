@@ -21,8 +21,8 @@ The lag L is searched upwards over `LAG_GRID` until the validation error stops i
 takes degree-2 terms at short lags and linear terms at long ones (`narx_degree`), which keeps
 FROLS's candidate set, and its cost, linear in the lag. The validation error of a candidate is the
 mean of its normalized k-step RMSE on the validation windows and its free-run RRSE on the
-validation record (`selection_score`): the two ways every table uses a peer, and the second
-rejects a model that diverges in simulation. Chosen on validation only.
+validation record, capped at 1 (`selection_score`): the two ways every table uses a peer; a
+model that diverges in simulation loses to any that does not. Chosen on validation only.
 
 A peer whose lag exceeds the windows' look-back reads more history than the window carries
 (`PolynomialPeer.look_back`): `evaluate.evaluate_split` cuts the same windows with that longer
@@ -231,11 +231,14 @@ def fit_narx(episodes, layout: Layout, lag: int, degree: int, input_lag=None) ->
 
 
 def selection_score(kstep_rmse_norm, free_run_rrse) -> float:
-    """A candidate's validation error: mean over outputs of its normalized k-step RMSE and of its
-    free-run RRSE, averaged; inf when either is not finite (a peer that diverges)."""
-    parts = [np.mean(np.asarray(v, dtype=float)) if v is not None else np.inf
-             for v in (kstep_rmse_norm, free_run_rrse)]  # fmt: skip
-    value = float(np.mean(parts))
+    """A candidate's validation error: the mean of (over outputs) its normalized k-step RMSE and
+    its free-run RRSE capped at 1, where a free run that diverged counts as 1 (no better than
+    the mean in simulation, like any model whose free run is that bad); inf when the k-step
+    error is not finite."""
+    kstep = float(np.mean(np.asarray(kstep_rmse_norm, dtype=float)))
+    rrse = np.asarray(free_run_rrse if free_run_rrse is not None else [np.inf], dtype=float)
+    free = float(np.mean(np.where(np.isfinite(rrse), np.minimum(rrse, 1.0), 1.0)))
+    value = (kstep + free) / 2
     return value if np.isfinite(value) else float("inf")
 
 
