@@ -40,6 +40,7 @@ PEERS = ("arx", "narx")
 SIM_NX = 8  # state dimension
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
 SIM_WIDTH = 64  # hidden units of the encoder, state update and output map
+SIM_LR = 0.001  # Adam's (and deepSI's) on every system: the pendulums' 0.01 makes it diverge
 FORMULATIONS = ("window", "onestep", "simulation")
 SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"
 ORACLES = ("oracle_true", "oracle_est")
@@ -388,7 +389,10 @@ class Config:
         "such as the DC motor's angle, always are)",
     )
     lr: float | None = opt(
-        None, f"initial Adam learning rate (default: the paper's, {LEARNING_RATE})", type=float
+        None,
+        f"initial Adam learning rate (default: the paper's, {LEARNING_RATE}; {SIM_LR} for the "
+        "simulation formulation)",
+        type=float,
     )
     batch_size: int | None = opt(
         None,
@@ -580,7 +584,9 @@ class Config:
 
     @property
     def learning_rate(self) -> float:
-        return LEARNING_RATE[self.system] if self.lr is None else self.lr
+        if self.lr is not None:
+            return self.lr
+        return SIM_LR if self.formulation == "simulation" else LEARNING_RATE[self.system]
 
     @property
     def batch(self) -> int:

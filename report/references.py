@@ -375,9 +375,12 @@ def dc_generator_section(res: Results) -> list[str]:
 
 
 PEER_TEXT = (
-    "Peers: a least-squares ARX and SysIdentPy's polynomial NARX (FROLS, BIC), one model per "
-    "output, orders chosen on the validation windows only (`peers.py`), evaluated by the same "
-    "code as the networks."
+    "Peers: a least-squares ARX and SysIdentPy's polynomial NARX (FROLS, BIC; degree 2 up to "
+    "lag 3, linear beyond), one model per output, evaluated by the same code as the networks. "
+    "Their lag is searched upwards until the validation error (normalized k-step RMSE and "
+    "free-run RRSE) stops improving (`peers.search_lags`), no longer in a fixed grid of lags 1-6 "
+    "(ARX) and 1-3 (NARX) that a high-order log could not be fitted in; the lags chosen and every "
+    "candidate's validation error are in each peer's config.json."
 )
 
 

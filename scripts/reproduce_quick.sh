@@ -26,6 +26,12 @@ done
 # last epoch), seeds 0-2.
 $S --systems pendulum --models mlp --seeds 0-2 --train-args "--formulation onestep \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
+# The simulation formulation (not the paper's): a neural state-space model trained on its
+# simulation error over T = 50 steps (SUBNET's structure), batch, epochs and patience by the size
+# rule (recipe.training_budget), MSE and MSE+LJB.
+$S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation simulation"
+$S --systems pendulum,dc_motor,double_pendulum --models mlp --seeds 0-1 \
+   --train-args "--formulation simulation"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.
 $S --systems dc_motor --models lstm --regularizers dropout,l2
 # The LSTM weight sweep on the other two systems, seeds 0-2.
