@@ -1,7 +1,7 @@
 """The Ljung-Box (LJB) whitening loss of Ramakrishnan, Jackson & Evans, in `keras.ops`.
 
-Everything numeric here uses `keras.ops` only, so it runs on the TensorFlow, JAX and PyTorch
-backends. The module knows nothing of systems or models.
+Everything numeric here uses `keras.ops` only; it is tested on the TensorFlow and JAX backends
+(`tests/test_backends.py`), not on PyTorch. The module knows nothing of systems or models.
 
 Shapes follow the project's conventions: time-series residuals are `(batch, n, channels)` with `n`
 the look-forward length; image residuals are `(batch, height, width, channels)`. The residual is

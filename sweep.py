@@ -7,7 +7,7 @@ and seeds, on a local process pool or on Ray, in the usual run layout, ending wi
     python sweep.py --systems cifar10 --cifar-dir PATH/TO/CIFAR10 --noise 0,0.1
     python sweep.py --systems csv --train-args "--data log.csv --inputs u --outputs y" --seeds 0-4
 
-`--models` applies per system: time-series systems take dense, rnn, cnn, lstm, linear; cifar10
+`--models` applies per system: time-series systems take dense, rnn, cnn, lstm, linear, mlp; cifar10
 takes the autoencoder (its only model, and what `all` means for it). `--noise` (the denoising
 variant) applies to cifar10 runs only, `--regularizers` to time-series runs only.
 

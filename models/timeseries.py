@@ -1,5 +1,6 @@
-"""The paper's time-series models: Dense, SimpleRNN, 1D-CNN, LSTM (5 hidden layers each) and a
-linear baseline. Each maps a `(T_in, F)` window to `(lf, n_outputs)`.
+"""The paper's time-series models: Dense, SimpleRNN, 1D-CNN, LSTM (5 hidden layers each), a
+linear baseline and a small MLP (two tanh layers, not the paper's: for small records and the
+one-step formulation). Each maps a `(T_in, F)` window to `(lf, n_outputs)`.
 
 Sizes from the paper: Dense 256 units, RNN/LSTM 50 units, 1D-CNN 128 filters with kernel 2;
 Batch Normalization after every layer but the last. Options: input and recurrent dropout (the

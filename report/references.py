@@ -274,7 +274,7 @@ def not_white_section(res: Results) -> list[str]:
         "## Where the best predictor is not white",
         "",
         "With white measurement noise and the future torque known, the true-state oracle's "
-        "residuals are white. With a disturbance nobody knows, or with the future torque "
+        "residuals are white. With a disturbance no model knows, or with the future torque "
         "unknown, even the best predictor's 10-step errors are correlated along the horizon "
         "(the h-step errors of an optimal forecast are a moving average of order h-1). RMSE / "
         "RMSE of the estimated-state oracle of the same data (mean over outputs) and ΣAutoCorr, "

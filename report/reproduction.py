@@ -2,7 +2,7 @@
 
 Built only from `metrics.json` files, like every table. Each claim is one function returning a
 `Claim` (title, rule, table, verdict); every verdict comes from `verdict()`, by a fixed rule stated
-next to the claim, so that nobody's hopes pick them:
+next to the claim, so that they are not picked after the numbers are seen:
 
 - (a) "several-fold lower autocorrelation": ΣAutoCorr(LJB) / ΣAutoCorr(MSE) on the interpolating
   test set <= 0.5 for a (system, model) pair. Reproduced if every pair passes, partly if some do.
@@ -248,7 +248,7 @@ def seed_caveat(pairs) -> str:
         )
     return (
         f"With {seed_text(pairs, 'pairs', '')} the paired p-values and intervals are wide; "
-        "they are shown so that nobody reads more into a ratio than the seeds allow."
+        "they are shown so that a ratio is not read as more than its seeds allow."
     )
 
 
