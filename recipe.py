@@ -798,18 +798,19 @@ def training_budget(n_examples: int) -> dict:
     """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
     sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
     on a small log, deepSI's 256 on a large one); epochs to reach `SIZED_STEPS` steps, in
-    [20, 500]; early-stopping patience an eighth of them (at least 5), plateau patience a third
-    of that (at least 2)."""
+    [20, 500]; early-stopping patience a fifth of them (at least 10), plateau patience half of
+    that (at least 5): halving the learning rate every few noisy epochs stalls a state-space
+    model long before it has converged."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     per_epoch = -(-max(n_examples, 1) // batch)
     epochs = min(max(-(-SIZED_STEPS // per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
-    es = max(5, epochs // 8)
+    es = max(10, epochs // 5)
     return {
         "batch_size": batch,
         "epochs": epochs,
         "es_patience": es,
-        "lr_patience": max(2, es // 3),
+        "lr_patience": max(5, es // 2),
     }
 
 

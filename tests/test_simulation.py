@@ -141,7 +141,7 @@ def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
 
 @pytest.mark.parametrize(
     "n, batch, epochs, es",
-    [(300, 16, 264, 33), (6000, 128, 107, 13), (90000, 256, 20, 5)],
+    [(300, 16, 264, 52), (6000, 128, 107, 21), (90000, 256, 20, 10)],
 )
 def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es):
     from recipe import SIZED_STEPS, training_budget
