@@ -242,7 +242,7 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--lags", "10"], "--lags"),
         (["--seeds", "a-b"], "--seeds"),
         (["--dropout", "1.5"], "--dropout"),
-        (["--formulation", "twostep"], "invalid choice"),
+        (["--formulation", "twostep"], "--formulation: unknown 'twostep'"),
         (["--process-noise", "-0.1"], "--process-noise"),
         (["--process-noise", "0.3"], "made with process noise 0, not 0.3"),  # the data's own
         (["--system", "dc_motor", "--process-noise", "0.1"], "pendulum option"),
