@@ -20,9 +20,10 @@ The lag L is searched upwards over `LAG_GRID` until the validation error stops i
 (`search_lags`: the rule and its tolerance), so a high-order log gets a high-order peer; the NARX
 takes degree-2 terms at short lags and linear terms at long ones (`narx_degree`), which keeps
 FROLS's candidate set, and its cost, linear in the lag. The validation error of a candidate is the
-mean of its normalized k-step RMSE on the validation windows and its free-run RRSE on the
-validation record, capped at 1 (`selection_score`): the two ways every table uses a peer; a
-model that diverges in simulation loses to any that does not. Chosen on validation only.
+geometric mean of its normalized k-step RMSE on the validation windows and its free-run RRSE on
+the validation record, capped at 1 (`selection_score`): the two ways every table uses a peer,
+each counting by its relative change; a free run that diverges counts as RRSE 1. Chosen on
+validation only.
 
 A peer whose lag exceeds the windows' look-back reads more history than the window carries
 (`PolynomialPeer.look_back`): `evaluate.evaluate_split` cuts the same windows with that longer
@@ -230,16 +231,18 @@ def fit_narx(episodes, layout: Layout, lag: int, degree: int, input_lag=None) ->
     return PolynomialPeer("narx", layout, codes, theta, settings)
 
 
-def selection_score(kstep_rmse_norm, free_run_rrse) -> float:
-    """A candidate's validation error: the mean of (over outputs) its normalized k-step RMSE and
-    its free-run RRSE capped at 1, where a free run that diverged counts as 1 (no better than
-    the mean in simulation, like any model whose free run is that bad); inf when the k-step
-    error is not finite."""
+def selection_score(kstep_rmse_norm, free_run_rrse) -> tuple[float, dict]:
+    """A candidate's validation error: the geometric mean of (over outputs) its normalized k-step
+    RMSE and its free-run RRSE capped at 1, where a free run that diverged counts as 1 (no
+    better than the mean in simulation, like any model whose free run is that bad). Each of the
+    two counts by its relative change: halving one error is worth doubling the other. inf when
+    the k-step error is not finite. Returns `(score, {"val_kstep", "val_free_run"})`."""
     kstep = float(np.mean(np.asarray(kstep_rmse_norm, dtype=float)))
     rrse = np.asarray(free_run_rrse if free_run_rrse is not None else [np.inf], dtype=float)
     free = float(np.mean(np.where(np.isfinite(rrse), np.minimum(rrse, 1.0), 1.0)))
-    value = (kstep + free) / 2
-    return value if np.isfinite(value) else float("inf")
+    value = float(np.sqrt(kstep * free))
+    parts = {"val_kstep": round(kstep, 6), "val_free_run": round(free, 6)}
+    return (value if np.isfinite(value) else float("inf")), parts
 
 
 def search_lags(fit, score, lags, tol: float = LAG_TOL, at_least: int = LAG_MIN_SEARCH) -> tuple:
@@ -254,7 +257,8 @@ def search_lags(fit, score, lags, tol: float = LAG_TOL, at_least: int = LAG_MIN_
 
     Args:
         fit: `fit(lag) -> (model, settings dict)`.
-        score: `score(model) -> float` (lower is better; inf for a diverging model).
+        score: `score(model) -> float` or `(float, dict of parts kept in the table)` (lower is
+            better; inf for a diverging model).
         lags: the lags in the order to try.
 
     Returns:
@@ -265,7 +269,8 @@ def search_lags(fit, score, lags, tol: float = LAG_TOL, at_least: int = LAG_MIN_
         start = time.perf_counter()
         model, settings = fit(lag)
         value = score(model)
-        tried.append({**settings, "val_score": value,
+        value, parts = value if isinstance(value, tuple) else (value, {})
+        tried.append({**settings, "val_score": value, **parts,
                       "seconds": round(time.perf_counter() - start, 2)})  # fmt: skip
         models.append(model)
         stale = 0 if value < (1 - tol) * lowest else stale + 1

@@ -427,3 +427,77 @@ def _peer_ratio(ms, peer_ms, split) -> str:
     net = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
     peer = np.mean([m["splits"][split]["rmse"] for m in peer_ms], axis=0)
     return f"{float(np.mean(net / peer)):.2f}"
+
+
+def best_formulation_claims(res: Results) -> Claim:
+    """(a)-(c) and (c) against the oracle, on each system's best network: the MSE model of the
+    lowest validation error among every formulation and family run on the system's own data,
+    against its MSE+LJB twin (same family, formulation, options and seeds)."""
+    from report.claims import INTERP_RATIO_MAX, SAC_RATIO_MAX
+
+    table = [
+        "| system | best network (validation) | seeds | ΣAC interp ratio | RMSE interp ratio | "
+        "RMSE extrap ratio | extrap excess over oracle, ratio |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    checks = {"a": [], "b": [], "c": [], "c_oracle": []}
+    for s in (*res.simulated, "dc_generator"):
+        groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
+        nets = [k for k in groups if k.network and k.loss == "mse"]
+        twin = {k: RunKey.parse(k.model_variant, default_ljb_variant(s)) for k in nets}
+        nets = [k for k in nets if twin[k] in groups]
+        if not nets:
+            continue
+        best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        a_ms, b_ms = groups[best], groups[twin[best]]
+        sac = _output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
+        interp = _output_ratio(b_ms, a_ms, "test_interp")
+        extrap = _output_ratio(b_ms, a_ms, "test_extrap")
+        est = next((k for k in groups if k.model == "oracle_est"), None)
+        excess = float("nan")
+        if est is not None and np.isfinite(extrap):
+            e_a = _output_ratio(a_ms, groups[est], "test_extrap") - 1
+            e_b = _output_ratio(b_ms, groups[est], "test_extrap") - 1
+            excess = e_b / e_a
+        checks["a"].append(sac <= SAC_RATIO_MAX)
+        checks["b"].append(interp <= INTERP_RATIO_MAX)
+        for name, value in (("c", extrap), ("c_oracle", excess)):
+            if np.isfinite(value):
+                checks[name].append(value)
+        cells = [f"{v:.3f}" if np.isfinite(v) else "–" for v in (sac, interp, extrap, excess)]
+        table.append(
+            f"| {s} | {model_label(best)} | {min(len(a_ms), len(b_ms))} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    if len(table) == 2:
+        return Claim("The claims on each system's best network", "No paired runs yet.")
+    c_pass, c_worse, c_v = extrapolation_rule(checks["c"])
+    o_pass, o_worse, o_v = extrapolation_rule(checks["c_oracle"])
+    rule = (
+        "The claims (a)-(c) restated on models near the best possible: per system, the network "
+        "(any family, formulation or option on the system's own data) whose MSE model has the "
+        "lowest validation error, against its MSE+LJB twin; ratio = MSE+LJB / MSE of the mean "
+        "over seeds (mean over outputs). LJB acts where it belongs for that formulation: along "
+        "the look-forward horizon (window models), along time (one-step models), along the "
+        "simulated horizon (simulation models). Rules as above: (a) ΣAC ratio <= "
+        f"{SAC_RATIO_MAX:g}; (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
+        f"extrapolating RMSE ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% "
+        f"and none above {EXTRAP_RATIO_WORSE:g}; the last column is (c) against the "
+        "estimated-state oracle (excess = RMSE / oracle RMSE - 1)."
+    )
+    verdicts = (
+        f"Verdicts on the best networks: (a) {verdict_of(checks['a'])} "
+        f"({sum(checks['a'])} of {len(checks['a'])} whiter by 2x or more); (b) "
+        f"{verdict_of(checks['b'])} ({sum(checks['b'])} of {len(checks['b'])} within 20%); (c) "
+        f"{c_v} ({c_pass} of {len(checks['c'])} better by 5% or more, {c_worse} worse by more "
+        f"than 5%); (c) against the oracle {o_v} ({o_pass} of {len(checks['c_oracle'])} closer, "
+        f"{o_worse} farther)."
+    )
+    return Claim("The claims on each system's best network", rule, table, verdicts)
+
+
+def verdict_of(passed: list) -> str:
+    from report.claims import verdict
+
+    return verdict(sum(passed), len(passed))

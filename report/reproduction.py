@@ -30,6 +30,7 @@ from data_gen.io import atomic_write_text
 from recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PROFILES
 from report.claims import CLAIMS, SIMULATED_SYSTEMS, Results, ratio_rows
 from report.references import (
+    best_formulation_claims,
     dc_generator_section,
     not_white_section,
     oracle_section,
@@ -262,6 +263,7 @@ def build(out: Path, command: str) -> str:
     lines += oracle_section(res)
     lines += not_white_section(res)
     lines += peer_section(res)
+    lines += best_formulation_claims(res).lines()
     lines += dc_generator_section(res)
     lines += stalled_section(res)
     lines += longer_training_section(res.out)
