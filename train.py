@@ -210,8 +210,8 @@ def run_references(cfg: Config, task: Task) -> list:
         about = {
             "chosen": peer.settings,
             "selection": tried,
-            "selected_on": "validation: geometric mean of the normalized k-step RMSE (windows) and the "
-            "free-run RRSE (record), output mean; lags searched until it stops improving",
+            "selected_on": "validation: geometric mean of the normalized k-step RMSE (windows) "
+            "and the free-run RRSE (record), output mean; lags searched until it stops improving",
             "selection_seconds": round(time.perf_counter() - start, 2),
             "terms": peers.describe(peer, system.outputs, system.inputs),
         }
