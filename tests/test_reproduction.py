@@ -335,3 +335,23 @@ def test_oracle_and_not_white_sections_follow_their_runs(tmp_path):
     assert "| process noise 0.3 N m | LSTM [pn0.3] (LJB) | 1 | 4 | 0.5 |" in section
     assert "MSE+LJB / MSE = 2.00 (interp RMSE)" in section
     assert "the true-state oracle's interp ΣAutoCorr is 1.9" in section
+
+
+def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path):
+    """The section pairs the MSE model of the lowest validation error (here the one-step MLP,
+    not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule."""
+    from report.references import best_formulation_claims
+
+    val_rmse = {"mlp-onestep": 0.05, "dense": 0.2}
+    for model, ljb_ratio in (("mlp-onestep", 1.5), ("dense", 0.5)):
+        for seed in (0, 1, 2):
+            rmse = {"val": val_rmse[model], "test_interp": 0.1, "test_extrap": 0.1}
+            fake_run(tmp_path, "pendulum", model, "mse", seed, rmse, 2.0)
+            ljb_rmse = {**rmse, "test_interp": 0.1 * ljb_ratio, "test_extrap": 0.1 * ljb_ratio}
+            fake_run(tmp_path, "pendulum", model, LJB, seed, ljb_rmse, 2.0 * 0.4)
+    claim = best_formulation_claims(cl.Results.load(tmp_path))
+    row = next(line for line in claim.table if line.startswith("| pendulum"))
+    assert row == "| pendulum | MLP [onestep] | 3 | 0.400 | 1.500 | 1.500 | – |"
+    assert "(a) **reproduced** (1 of 1 whiter" in claim.verdict
+    assert "(b) **not reproduced** (0 of 1 within 20%)" in claim.verdict
+    assert "(c) **not reproduced** (0 of 1 better by 5% or more, 1 worse" in claim.verdict
