@@ -93,7 +93,8 @@ def formulation_plans(cfg: Config) -> list:
     default formulations (simulation, one-step) each train the MLP family."""
     if len(cfg.formulations) == 1 and cfg.formulation != "auto":
         return [cfg]
-    model = "mlp" if cfg.formulation == "auto" and cfg.model == "all" else cfg.model
+    log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
+    model = "mlp" if log_default else cfg.model
     return [dataclasses.replace(cfg, formulation=f, model=model) for f in cfg.formulations]
 
 
