@@ -113,7 +113,7 @@ def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
         import simulation
 
         norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
-        return simulation.SimulationPredictor(model), norm
+        return simulation.SimulationPredictor(model, cfg.lf), norm
     if cfg.formulation != "onestep":
         return model, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
     norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json["windows"].items()})

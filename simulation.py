@@ -131,6 +131,18 @@ def build_simulation(lb: int, n_out: int, n_u: int, nx: int = NX, width: int = W
     return keras.Model(inputs, outputs, name="simulation")
 
 
+def with_horizon_rows(x, lb: int, horizon: int) -> np.ndarray:
+    """A system without inputs has look-back-only windows `(N, lb, C)`: give them the layout of
+    the others, `(N, lb + horizon, C + 1)` (a flag channel, 1 on the look-back; horizon rows of
+    zeros), so that the model knows how far to simulate. Other windows are returned as they are."""
+    x = np.asarray(x, dtype=np.float32)
+    if x.shape[1] != lb:
+        return x
+    n, _, c = x.shape
+    past = np.concatenate([x, np.ones((n, lb, 1), np.float32)], axis=-1)
+    return np.concatenate([past, np.zeros((n, horizon, c + 1), np.float32)], axis=1)
+
+
 def training_spec(spec: WindowSpec, horizon: int) -> WindowSpec:
     """Training windows: the same look-back, T simulated steps, the future inputs known."""
     return WindowSpec(spec.lb, horizon, True)
@@ -142,13 +154,16 @@ class SimulationPredictor:
     a free run that encodes once and simulates the whole record in one compiled call."""
 
     model: object  # keras.Model from `build_simulation`
+    lf: int  # the horizon of look-back-only windows (a system without inputs)
     batch_size: int = 2048
 
     def predict(self, x, batch_size=None, verbose=0):
+        x = with_horizon_rows(x, self.model.get_layer("state_space").lb, self.lf)
         return np.asarray(self.model.predict(x, batch_size=batch_size or self.batch_size,
                                              verbose=0))  # fmt: skip
 
     def __call__(self, x, training=False):
+        x = with_horizon_rows(x, self.model.get_layer("state_space").lb, self.lf)
         return np.asarray(self.model(x, training=False))
 
     def count_params(self) -> int:
@@ -161,5 +176,6 @@ class SimulationPredictor:
         off = np.where(relative_mask, y0[-1], 0.0)
         x = model_inputs((y0 - off)[None], u[None, :lb], u[None, lb - 1 : lb - 1 + steps], norm,
                          WindowSpec(lb, steps, True))  # fmt: skip
+        x = with_horizon_rows(x, lb, steps)
         y = np.asarray(self.model.predict_on_batch(x))[0]
         return y * norm.y_std + norm.y_mean + off

@@ -125,7 +125,8 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
                 f"{spec.lf} = {spec.lb + spec.lf} are needed ({spec.lb + spec.lf - longest} short)"
             )
         w = make_windows(df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system))
-        arrays_of[split] = arrays(w, norm, spec)
+        x_split, y_split = arrays(w, norm, spec)
+        arrays_of[split] = (simulation.with_horizon_rows(x_split, spec.lb, spec.lf), y_split)
     x, y = arrays_of["train"]  # every window (deepSI's subsections): not the profile's stride
     if profile.max_train_windows:
         x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
@@ -137,8 +138,11 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
     def build(builder, model_cfg):
         return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
 
+    def wrap(model):
+        return simulation.SimulationPredictor(model, cfg.lf)
+
     return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
-                simulation.SimulationPredictor)  # fmt: skip
+                wrap)  # fmt: skip
 
 
 def one_step_task(cfg: Config, system, frames: dict) -> Task:

@@ -98,14 +98,26 @@ def test_the_free_run_is_one_call_equal_to_a_long_window(model):
     u = rng.normal(size=(LB + steps, U))
     norm = Normalizer(np.array([1.0, -1.0]), np.array([2.0, 0.5]), np.zeros(1), np.ones(1))
     rel = np.array([True, False])
-    sim = simulation.SimulationPredictor(model).free_run(y0, u, norm, WindowSpec(LB, 10), rel,
-                                                         steps)  # fmt: skip
+    sim = simulation.SimulationPredictor(model, 10).free_run(y0, u, norm, WindowSpec(LB, 10), rel,
+                                                             steps)  # fmt: skip
     off = np.array([y0[-1, 0], 0.0])
     x = model_inputs((y0 - off)[None], u[None, :LB], u[None, LB - 1 : LB - 1 + steps], norm,
                      WindowSpec(LB, steps, True))  # fmt: skip
     expected = model.predict(x, verbose=0)[0] * norm.y_std + norm.y_mean + off
     np.testing.assert_allclose(sim, expected, rtol=1e-5, atol=1e-5)
     assert sim.shape == (steps, C)
+
+
+def test_a_system_without_inputs_is_simulated_autonomously():
+    """No input: look-back-only windows get the horizon rows, and the model runs f(x) alone."""
+    keras.utils.set_random_seed(1)
+    auto = simulation.build_simulation(LB, C, 0, nx=3, width=8)
+    x = np.random.default_rng(5).normal(size=(4, LB, C)).astype(np.float32)
+    pred = simulation.SimulationPredictor(auto, 7).predict(x)
+    assert pred.shape == (4, 7, C)
+    longer = simulation.with_horizon_rows(x, LB, 12)
+    assert longer.shape == (4, LB + 12, C + 1) and np.all(longer[:, :LB, -1] == 1)
+    np.testing.assert_allclose(auto.predict(longer, verbose=0)[:, :7], pred, atol=1e-5)
 
 
 def second_order_log(n, noise, seed=0):
