@@ -45,7 +45,7 @@ from data_gen.windows import segments
 # structure of order ~20, as the F-16 record's, is reached in a few more fits), at most 98.
 LAG_GRID = (*range(1, 17), 18, 21, 24, 28, 32, 37, 42, 49, 56, 64, 74, 85, 98)
 LAG_TOL = 0.01  # an improvement counts when it lowers the best validation error by over 1%
-LAG_MIN_SEARCH = 10  # ...and the ARX tries every lag up to the windows' look-back in any case;
+LAG_MIN_SEARCH = 10  # ...and the ARX tries every lag up to 10 in any case (the paper's look-back);
 NARX_MIN_SEARCH = 6  # the NARX, whose fits cost more, up to 6 (three linear fits past degree 2)
 MIN_ROWS_PER_TERM = (
     20  # a lag whose ARX would have fewer training rows per coefficient is not tried
@@ -66,8 +66,9 @@ class Layout:
     relative: tuple  # booleans, one per output
 
     def reading(self, lag: int) -> Layout:
-        """The layout of a model with this largest lag: a look-back of at least `lag` rows."""
-        return dataclasses.replace(self, lb=max(self.lb, lag))
+        """The layout of a model with this largest lag: a look-back of at least `lag` rows, one
+        more with a drifting output (its first increment is unknown)."""
+        return dataclasses.replace(self, lb=max(self.lb, lag + any(self.relative)))
 
     def split(self, x: np.ndarray):
         """(y history (N, lb, C), actuation u_{t-lb+1 .. t+lf-1} (N, lb + lf - 1, U))."""

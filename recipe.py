@@ -439,6 +439,7 @@ class Config:
     report: bool = opt(True, "skip writing tables and plots", flag="--no-report")
     quiet: bool = opt(False, "no per-epoch progress output")
     argv: tuple = field(default=(), compare=False)
+    sized_keys: tuple = field(default=(), compare=False)  # the options `sized` filled in
 
     def __post_init__(self):
         """Every check of the options, in one place (a bad value: UsageError, one line)."""
@@ -561,8 +562,9 @@ class Config:
     def formulations(self) -> tuple:
         """The formulations to train (see --formulation; `train.formulation_plans` splits them)."""
         if self.formulation == "auto":
-            log_default = self.system == CSV and self.model == "all"
-            return ("simulation", "onestep") if log_default else ("window",)
+            if self.system != CSV or self.model != "all":
+                return ("window",)
+            return ("simulation", "onestep") if self.future_inputs else ("onestep",)
         return split_list(self.formulation, FORMULATIONS, "--formulation")
 
     @property
@@ -822,8 +824,8 @@ def sized(cfg: Config, n_examples: int) -> Config:
         return cfg
     if cfg.system != CSV and cfg.formulation != "simulation":
         return cfg
-    rule = training_budget(n_examples)
-    return dataclasses.replace(cfg, **{k: getattr(cfg, k) or v for k, v in rule.items()})
+    rule = {k: v for k, v in training_budget(n_examples).items() if getattr(cfg, k) is None}
+    return dataclasses.replace(cfg, **rule, sized_keys=tuple(rule))
 
 
 def recipe(cfg: Config) -> dict:
@@ -856,7 +858,8 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
         stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
-        diff = [k for k in want if _part(stored.get(k), want[k]) != want[k]]
+        by_rule = [k for k in stored.get("sized_keys", ()) if getattr(cfg, k) is None]
+        diff = [k for k in want if k not in by_rule and _part(stored.get(k), want[k]) != want[k]]
         if diff:
             was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
             return (

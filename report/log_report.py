@@ -13,8 +13,9 @@ and two figures of the same, `figures/<name>_residual_acf.png` and `figures/<nam
 The cross-correlation test: S = N sum_{k=0..M} r_eu(k)^2, compared with chi^2(M + 1), on the
 errors and the input after both went through the input's prewhitening filter (an AR model of the
 training input, order by AIC: `diagnostics.prewhitened_ccf`, as Ljung's book and MATLAB's
-`resid` do), so that it is exact for a coloured input too; runs made before the filter was
-stored fall back to the raw cross-correlation (exact for a white input only).
+`resid` do), so that it holds for a coloured input as far as that filter whitens the test
+input; runs made before the filter was stored fall back to the raw cross-correlation (exact for
+a white input only).
 """
 
 from __future__ import annotations

@@ -103,8 +103,10 @@ def test_peers_are_runs_with_the_networks_metrics(peer_run, capsys):
         for split in ("val", "test_interp", "test_extrap"):
             assert set(m["splits"][split]) == set(net["splits"][split])  # one metric code
             assert m["splits"][split]["n_windows"] == net["splits"][split]["n_windows"]
-        chosen = next(r for r in cfg["selection"] if r["lag"] == cfg["chosen"]["lag"])
-        assert {k: chosen[k] for k in cfg["chosen"]} == cfg["chosen"]  # picked on validation
+        scores = np.array([r["val_score"] for r in cfg["selection"]])  # picked on validation:
+        first = int(np.flatnonzero(scores <= scores.min() * (1 + peers.LAG_TOL))[0])  # the
+        chosen = cfg["selection"][first]  # shortest lag within LAG_TOL of the lowest error
+        assert {k: chosen[k] for k in cfg["chosen"]} == cfg["chosen"]
     capsys.readouterr()
     assert train.main([*args, "--no-report"]) == 0  # again: the peers are kept, not refitted
     assert "skip   " + str(runs / "narx/mse/seed0") in capsys.readouterr().out

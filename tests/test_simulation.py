@@ -2,6 +2,7 @@
 look-back only, it saves and reloads, its free run is one call equal to a long window, and it
 learns a known linear system to the noise level."""
 
+import dataclasses
 import json
 
 import keras
@@ -203,3 +204,27 @@ def test_bad_simulation_options_are_one_line_and_write_nothing(tmp_path, capsys,
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
+    """The size rule's values are not options given: rerunning (or resuming) the same command
+    finds no other recipe in the folder; a batch size given now that differs is one."""
+    from data_gen.io import write_json
+    from recipe import parse_args, recipe, recipe_conflict, run_dir, sized
+
+    second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
+    base = ["--system", "csv", "--data", log, "--inputs", "u", "--outputs", "y",
+            "--formulation", "simulation", "--out", out]  # fmt: skip
+    cfg = parse_args(base)
+    done = sized(cfg, 500)
+    assert done.sized_keys == ("batch_size", "epochs", "es_patience", "lr_patience")
+    folder = run_dir(done, "mlp", "mse", 0)
+    stored = {**{k: getattr(done, k) for k in ("es_patience", "lr_patience", "sized_keys")},
+              "batch_size": done.batch, "learning_rate": done.learning_rate,
+              "profile": "quick", "profile_settings": dataclasses.asdict(done.profile_settings),
+              "log": recipe(done)["log"]}  # fmt: skip
+    write_json(stored, folder / "config.json")
+    assert recipe_conflict(cfg, "mlp", "mse", 0) is None
+    other = parse_args([*base, "--batch-size", "64"])
+    assert "batch_size 16 (now 64)" in recipe_conflict(other, "mlp", "mse", 0)
