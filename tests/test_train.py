@@ -293,7 +293,11 @@ def test_each_option_is_stated_once_in_the_config():
 
     parser = recipe.build_parser(recipe.Config, "train.py", "")
     defaults = vars(parser.parse_args([]))
-    fields = {f.name: f.default for f in dataclasses.fields(recipe.Config) if f.name != "argv"}
+    fields = {
+        f.name: f.default
+        for f in dataclasses.fields(recipe.Config)
+        if f.name not in ("argv", "sized_keys")
+    }  # not options: what was given, and sized
     assert defaults == fields
     cfg = recipe.parse_args([])
     assert cfg == recipe.Config() and cfg.models == ("dense", "rnn", "cnn", "lstm")
