@@ -66,23 +66,13 @@ def test_plot_acf_writes_a_png(tmp_path):
 # ---- the input-independence test, prewhitened ---------------------------------------------------
 
 
-def _ar1(n, a, rng):
-    x = np.zeros(n)
-    w = rng.standard_normal(n)
-    for k in range(1, n):
-        x[k] = a * x[k - 1] + w[k]
-    return x
-
-
 def _ccf_p(r, n):
-    from scipy import stats
-
     return float(stats.chi2.sf(n * np.sum(np.square(r)), len(r)))
 
 
 def test_prewhitening_recovers_the_input_filter():
     rng = np.random.default_rng(0)
-    u = 3.0 + _ar1(5000, 0.9, rng)
+    u = 3.0 + ar1(5000, 0.9, rng)
     coef = diagnostics.prewhitening_filter(u)
     assert coef[0] == pytest.approx(3.0, abs=0.3)
     assert coef[1] == pytest.approx(0.9, abs=0.02) and np.all(np.abs(coef[2:]) < 0.05)
@@ -95,8 +85,8 @@ def test_the_prewhitened_ccf_test_is_exact_for_a_coloured_input():
     prewhitened one does not; an input leak is caught either way."""
     rng = np.random.default_rng(1)
     n, lags = 4000, 40
-    u = _ar1(n, 0.95, rng)
-    e = _ar1(n, 0.9, np.random.default_rng(2))  # independent of u
+    u = ar1(n, 0.95, rng)
+    e = ar1(n, 0.9, np.random.default_rng(2))  # independent of u
     coef = diagnostics.prewhitening_filter(u)
     raw = _ccf_p(diagnostics.ccf(e, u, lags)[0], n)
     white = _ccf_p(diagnostics.prewhitened_ccf(e, u, coef, lags)[0], n - coef.size + 1)
