@@ -180,6 +180,12 @@ def plot_acf(
     import matplotlib
 
     matplotlib.use("Agg")
+    fig = acf_figure(series, title, nlags, lag0, ylabel)
+    return save_figure(fig, path, dpi=110)
+
+
+def acf_figure(series: dict, title="", nlags=None, lag0=False, ylabel="ACF"):
+    """The matplotlib figure `plot_acf` saves (same arguments, no path)."""
     import matplotlib.pyplot as plt
 
     labels = list(series)
@@ -191,20 +197,32 @@ def plot_acf(
         rho, width = (np.asarray(a, dtype=float) for a in series[label])
         if nlags is not None:
             rho, width = rho[: nlags + 1], width[: nlags + 1]
-        lags = np.arange(rho.size)
-        first = 0 if lag0 else 1
-        ax.vlines(lags[first:], 0, rho[first:], color="C0", lw=2)
-        ax.plot(lags[first:], rho[first:], "o", color="C0", ms=3)
-        ax.fill_between(lags, -width, width, color="C1", alpha=0.25, step="mid", label="95% band")
-        ax.axhline(0, color="k", lw=0.6)
-        ax.set_ylabel(ylabel)
-        ax.set_title(label, fontsize=9, loc="left")
-        finite = np.abs(rho[first:])[np.isfinite(rho[first:])]
-        ymax = max(ymax, float(finite.max()) if finite.size else 0.0, float(np.nanmax(width)))
+        ymax = max(ymax, draw_acf(ax, rho, width, label, lag0, ylabel))
     for ax in axes[:, 0]:
         ax.set_ylim(-1.15 * ymax - 1e-3, 1.15 * ymax + 1e-3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("lag (samples)" + ("" if lag0 else "; lag 0 suppressed"))
     if title:
         fig.suptitle(title, fontsize=10)
-    return save_figure(fig, path, dpi=110)
+    fig.tight_layout()
+    return fig
+
+
+def draw_acf(ax, rho, width, label, lag0=False, ylabel="ACF", color="C0", band=True,
+             name=None) -> float:  # fmt: skip
+    """One panel: the correlations `rho` at lags 0.. as stems (legend `name`), the band
+    `±width` shaded (unless `band` is False: a second series on the panel); returns the
+    panel's largest value (to share one y-scale)."""
+    rho, width = np.asarray(rho, dtype=float), np.asarray(width, dtype=float)
+    lags = np.arange(rho.size)
+    first = 0 if lag0 else 1
+    ax.vlines(lags[first:], 0, rho[first:], color=color, lw=2)
+    ax.plot(lags[first:], rho[first:], "o", color=color, ms=3, label=name)
+    if band:
+        ax.fill_between(lags, -width, width, color="C1", alpha=0.25, step="mid",
+                        label="95% band")  # fmt: skip
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_ylabel(ylabel)
+    ax.set_title(label, fontsize=9, loc="left")
+    finite = np.abs(rho[first:])[np.isfinite(rho[first:])]
+    return max(float(finite.max()) if finite.size else 0.0, float(np.nanmax(width)))

@@ -329,3 +329,25 @@ def describe(peer: PolynomialPeer, outputs, inputs) -> list[dict]:
             terms.append(f"{coef:.6g}" + "".join(f" * {f}" for f in factors))
         out.append({"output": name, "terms": terms})
     return out
+
+
+def to_json(peer: PolynomialPeer) -> dict:
+    """The peer as plain JSON (`from_json` reads it back exactly): what a peer run saves."""
+    return {
+        "name": peer.name,
+        "layout": dataclasses.asdict(peer.layout),
+        "codes": [np.asarray(c).tolist() for c in peer.codes],
+        "theta": [np.asarray(t, dtype=float).tolist() for t in peer.theta],  # repr round-trips
+        "settings": peer.settings,
+    }
+
+
+def from_json(d: dict) -> PolynomialPeer:
+    layout = {**d["layout"], "relative": tuple(d["layout"]["relative"])}
+    return PolynomialPeer(
+        d["name"],
+        Layout(**layout),
+        [np.asarray(c, dtype=int).reshape(len(c), -1) for c in d["codes"]],
+        [np.asarray(t, dtype=float) for t in d["theta"]],
+        d["settings"],
+    )

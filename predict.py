@@ -79,15 +79,17 @@ def load_run(folder: Path):
     return cfg, stored, json.loads((folder / "normalization.json").read_text())
 
 
-def read_new_log(cfg: Config, stored: dict, path: str):
-    """The new file as the run's system sees it: (System, DataFrame), or a DataError."""
+def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
+    """The new file (or a DataFrame, named `label`) as the run's system sees it:
+    (System, DataFrame), or a DataError."""
     if cfg.system == CSV:
         inputs, outputs = cfg.log_spec.inputs, cfg.log_spec.outputs
         decimate, dt = cfg.decimate, stored["log"]["dt"]
     else:
         system = SYSTEMS[cfg.system]
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
-    df = csv_log.read_log(path, inputs, outputs, decimate, increasing_t=cfg.system == CSV)
+    df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label)
+    path = label or path
     got = csv_log.sampling_time(df)
     if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):
         raise DataError(
@@ -139,14 +141,7 @@ def predict(a: PredictConfig) -> Path:
     if out.exists():
         raise UsageError(f"{out} exists; remove it or pass another --out")
     model, norm = scored_model(folder, cfg, norm_json, system)
-    rel = cfg.relative(system)
-    w = make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
-    kept = {}
-    metrics = evaluate.evaluate_split(
-        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12,
-        keep=kept, prewhiten=training_prewhitening(folder),
-    )  # fmt: skip
-    pred = kept["pred_norm"] * norm.y_std + norm.y_mean + w.offset[:, None, :]
+    metrics, kstep, free = score_log(model, norm, cfg, system, df, training_prewhitening(folder))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -161,21 +156,39 @@ def predict(a: PredictConfig) -> Path:
             "command": "python predict.py " + " ".join(a.argv),
         }
         write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
-        write_csv(kstep_frame(df, w, pred, system.outputs), tmp / "predictions_kstep.csv")
-        if kept["segment"] is not None:
-            start, steps, sim = kept["segment"][0], kept["segment"][-1], kept["sim"]
-            frame = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]]
-            frame = frame.reset_index(drop=True)
-            for c, name in enumerate(system.outputs):
-                frame[f"{name}_sim"] = sim[:, c]
-            write_csv(frame, tmp / "predictions_free_run.csv")
-            free_run_figure(frame, system.outputs, tmp / "free_run.png", a.data)
+        write_csv(kstep, tmp / "predictions_kstep.csv")
+        if free is not None:
+            write_csv(free, tmp / "predictions_free_run.csv")
+            free_run_figure(free, system.outputs, tmp / "free_run.png", a.data)
         figures(metrics, system, tmp, a.data)
         tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def score_log(model, norm, cfg: Config, system, df, prewhiten=None):
+    """`(metrics, k-step frame, free-run frame or None)` of a scored model on one log (`df` as
+    `read_new_log` returns it): the metrics of `evaluate.evaluate_split` over every window and
+    the whole longest episode, `kstep_frame`'s predictions, and the free run (t, the measured
+    outputs and `<y>_sim`, from the first window of the longest episode; its index is the
+    rows of `df` it covers)."""
+    rel = cfg.relative(system)
+    w = make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
+    kept = {}
+    metrics = evaluate.evaluate_split(
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12,
+        keep=kept, prewhiten=prewhiten,
+    )  # fmt: skip
+    pred = kept["pred_norm"] * norm.y_std + norm.y_mean + w.offset[:, None, :]
+    free = None
+    if kept["segment"] is not None:
+        start, steps, sim = kept["segment"][0], kept["segment"][-1], kept["sim"]
+        free = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]].copy()
+        for c, name in enumerate(system.outputs):
+            free[f"{name}_sim"] = sim[:, c]
+    return metrics, kstep_frame(df, w, pred, system.outputs), free
 
 
 def kstep_frame(df, w, pred, outputs) -> pd.DataFrame:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from data_gen import SYSTEMS, csv_log
-from data_gen.io import DataError
+from data_gen.io import DataError, InputError
 from data_gen.windows import WindowSpec
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
@@ -159,8 +159,8 @@ IMAGE_PROFILES = {
 }
 
 
-class UsageError(Exception):
-    """Bad input from the user: reported in one line, exit code 2."""
+class UsageError(InputError):
+    """A bad option or combination of options: reported in one line, exit code 2."""
 
 
 def profile_for(system: str, name: str) -> Profile:

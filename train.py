@@ -181,12 +181,12 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
     return metrics
 
 
-def run_references(cfg: Config, task: Task) -> list:
+def run_references(cfg: Config, task: Task, names=None) -> list:
     """The rows every network is measured against, on the same windows and by the same metric
     code: the classical peers (`recipe.PEERS`, orders chosen on the validation windows only) and,
     for simulated systems, the oracle (`recipe.ORACLES`). Both are deterministic and take seconds
     to minutes: a finished one made with the same profile settings is kept, any other is made
-    again."""
+    again. `names`: only these references (default: every one the system has)."""
     import oracle
     import peers
 
@@ -216,7 +216,12 @@ def run_references(cfg: Config, task: Task) -> list:
             "selection_seconds": round(time.perf_counter() - start, 2),
             "terms": peers.describe(peer, system.outputs, system.inputs),
         }
-        return about, peer.count_params(), lambda folder: task.evaluate(peer, folder)
+
+        def evaluate(folder):
+            write_json(peers.to_json(peer), folder / "peer.json")  # the fitted model itself
+            return task.evaluate(peer, folder)
+
+        return about, peer.count_params(), evaluate
 
     def run_oracle(name):
         kind = oracle.ORACLES[name]
@@ -231,7 +236,8 @@ def run_references(cfg: Config, task: Task) -> list:
     if system.oracle is not None:
         jobs += [(name, run_oracle) for name in ORACLES]
     for name, make in jobs:
-        results.append(_reference(cfg, task, name, make))
+        if names is None or name in names:
+            results.append(_reference(cfg, task, name, make))
     return results
 
 

@@ -77,24 +77,32 @@ def parse_split(text: str) -> tuple:
     return parts
 
 
-def read_log(path, inputs, outputs, decimate: int = 1, increasing_t: bool = True) -> pd.DataFrame:
+def read_log(
+    path, inputs, outputs, decimate: int = 1, increasing_t: bool = True, label: str | None = None
+) -> pd.DataFrame:
     """One log file: columns `t`, inputs, outputs (float), checked, decimated.
 
-    `increasing_t=False` accepts a `t` that restarts at each episode (the built-in systems'
-    files, which `windows.segments` cuts where `t` does not advance by dt).
+    `path` may also be a DataFrame already in memory (the Python API's), checked the same way
+    and named `label` in the messages. `increasing_t=False` accepts a `t` that restarts at each
+    episode (the built-in systems' files, which `windows.segments` cuts where `t` does not
+    advance by dt).
 
     Raises:
         DataError: one line naming the file and the problem.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(f"{path}: file not found")
-    try:
-        raw = pd.read_csv(path, low_memory=False)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DataError(f"{path}: not a readable CSV ({first})") from None
-    raw.columns = [str(c).strip() for c in raw.columns]
+    if isinstance(path, pd.DataFrame):
+        raw, path = path.reset_index(drop=True), label or "the DataFrame"
+    else:
+        path = Path(path)
+        if not path.is_file():
+            raise DataError(f"{path}: file not found")
+        try:
+            raw = pd.read_csv(path, low_memory=False)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
+                OSError) as exc:  # fmt: skip
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise DataError(f"{path}: not a readable CSV ({first})") from None
+    raw = raw.set_axis([str(c).strip() for c in raw.columns], axis=1)
     if len(raw) < 2:
         raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
     wanted = [*inputs, *outputs]

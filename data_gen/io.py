@@ -14,7 +14,11 @@ import pandas as pd
 FLOAT_FORMAT = "%.9g"
 
 
-class DataError(ValueError):
+class InputError(ValueError):
+    """Bad input from the user (an option, a file, a frame): one line, exit code 2 in a CLI."""
+
+
+class DataError(InputError):
     """A data file is missing or malformed. The message is one line naming the file."""
 
 

@@ -1,4 +1,5 @@
-"""Every notebook in notebooks/ executes top to bottom (on synthetic results) without raising."""
+"""Every notebook in notebooks/ executes top to bottom (on synthetic results, the Python API's on
+the shipped record with the smoke profile) without raising."""
 
 import json
 import os
@@ -75,6 +76,7 @@ def data_root(tmp_path_factory):
 def test_notebook_executes(path, results, data_root, monkeypatch):
     monkeypatch.setenv("WHITEN_RESULTS", str(results))
     monkeypatch.setenv("WHITEN_DATA", str(data_root))
+    monkeypatch.setenv("WHITEN_PROFILE", "smoke")  # python_api: seconds per model
     nb = nbformat.read(path, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs"
     client = nbclient.NotebookClient(

@@ -114,7 +114,9 @@ def test_each_stage_imports_only_earlier_stages(graph):
     report_side = closure(graph, "report")
     assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
     importers = {name for name, deps in graph.items() if "train" in deps}
-    assert importers <= {"sweep"}, importers
+    assert importers <= {"sweep", "whiten"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}
-    assert "predict" not in {d for deps in graph.values() for d in deps}  # an entry point
+    used = {d for name, deps in graph.items() if name != "whiten" for d in deps}
+    assert "predict" not in used  # an entry point, and the API's scoring code
+    assert "whiten" not in {d for deps in graph.values() for d in deps}  # the top: the API
     assert not closure(graph, "predict") & {"train", "sweep", "tasks", "report"}

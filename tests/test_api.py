@@ -1,0 +1,148 @@
+"""The Python API (`whiten.Identifier`) is the train.py / predict.py path on DataFrames."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from statsmodels.tsa.stattools import acf as sm_acf
+
+import peers
+import train
+from data_gen.io import write_csv
+from tests.test_csv_log import arx_log
+from whiten import Identifier, InputError
+
+
+def rmse(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+@pytest.fixture(scope="module")
+def log():
+    df = arx_log(n=1600, seed=3)
+    return df.iloc[:1000], df.iloc[1000:1300], df.iloc[1300:].set_index(df.index[1300:] * 10)
+
+
+@pytest.fixture(scope="module")
+def fitted(log):
+    data, val, _ = log
+    return Identifier(formulation="onestep", profile="smoke").fit(
+        data, inputs="u1", outputs=["y1"], val=val
+    )
+
+
+def test_fit_is_the_cli_run_on_the_same_files(log, fitted, tmp_path):
+    data, val, _ = log
+    files = {role: write_csv(f, tmp_path / f"{role}.csv") for role, f in
+             (("data", data), ("val", val))}  # fmt: skip
+    argv = [
+        "--system", "csv", "--data", str(files["data"]), "--val", str(files["val"]),
+        "--test", str(files["val"]), "--inputs", "u1", "--outputs", "y1", "--name", "log",
+        "--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0",
+        "--profile", "smoke", "--out", str(tmp_path / "cli"), "--no-references", "--no-report",
+        "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    cli = json.loads((tmp_path / "cli/runs/log/mlp-onestep/mse/seed0/metrics.json").read_text())
+    assert fitted.metrics_["splits"] == cli["splits"]
+    assert fitted.metrics_["epochs_run"] == cli["epochs_run"]
+    assert fitted.command.startswith("python train.py --system csv --data ")
+
+
+@pytest.mark.parametrize("steps", [1, 4, 10])
+def test_predict_k_steps_is_the_scored_k_step_error(log, fitted, steps):
+    _, _, test = log
+    pred = fitted.predict(test, steps=steps)
+    assert pred.index.equals(test.index) and list(pred.columns) == ["y1"]
+    # a window is lb samples then lf predicted: sample t gets its k-step prediction from the
+    # window ending k samples before it, which needs lf - k samples after t
+    made = np.zeros(len(test), bool)
+    made[10 + steps - 1 : len(test) - (10 - steps)] = True
+    np.testing.assert_array_equal(pred["y1"].notna().to_numpy(), made)
+    ok = pred["y1"].notna()
+    stored = fitted.score(test)["rmse_per_step"][steps - 1][0]
+    assert rmse(pred["y1"][ok], test["y1"][ok]) == pytest.approx(stored, rel=1e-5)
+
+
+def test_simulate_is_the_scored_free_run(log, fitted):
+    _, _, test = log
+    sim = fitted.simulate(test)
+    assert sim.index.equals(test.index)
+    assert sim["y1"].iloc[:10].isna().all() and sim["y1"].iloc[10:].notna().all()  # lb = 10
+    free = fitted.score(test)["free_run"]
+    assert rmse(sim["y1"].iloc[10:], test["y1"].iloc[10:]) == pytest.approx(
+        free["rmse"][0], rel=1e-5
+    )
+    # the first simulated sample is the 1-step prediction from the first window
+    assert sim["y1"].iloc[10] == pytest.approx(fitted.predict(test, steps=1)["y1"].iloc[10])
+
+
+def test_residuals_are_the_one_step_errors_and_their_acf(log, fitted):
+    _, _, test = log
+    r = fitted.residuals(test)
+    e = r.errors["y1"].dropna()
+    assert len(e) == len(test) - 10 - 9  # one per window (lb = lf = 10)
+    assert e.index[0] == test.index[10]
+    pred = fitted.predict(test, steps=1)["y1"]
+    np.testing.assert_allclose(e, (test["y1"] - pred).loc[e.index], atol=1e-6)
+    np.testing.assert_allclose(r.acf["y1"], sm_acf(e, nlags=len(r.acf) - 1), atol=1e-5)
+    assert 0 <= r.ljung_box.loc["y1", "p_value"] <= 1
+    fig = r.plot()
+    assert len(fig.axes) == 2  # ACF and input CCF
+
+
+@pytest.mark.parametrize("name", ["arx", "narx"])
+def test_a_peer_through_the_api_saves_and_loads(log, tmp_path, name):
+    data, val, test = log
+    m = Identifier(model=name, profile="smoke").fit(data, inputs="u1", outputs="y1", val=val)
+    assert m.metrics_["model"] == name
+    m.save(tmp_path / "p.whiten")
+    back = Identifier.load(tmp_path / "p.whiten")
+    assert repr(back) == repr(m)
+    pd.testing.assert_frame_equal(back.simulate(test), m.simulate(test))
+    if name == "arx":  # the ARX(2) log: its coefficients are found (normalized units aside)
+        assert m.score(test)["rrse_1step"][0] < 0.2
+
+
+def test_save_and_load_give_the_same_predictions(log, fitted, tmp_path):
+    _, _, test = log
+    path = fitted.save(tmp_path / "sub" / "m.whiten")
+    back = Identifier.load(path)
+    pd.testing.assert_frame_equal(back.predict(test, steps=3), fitted.predict(test, steps=3))
+    assert back.metrics_ == fitted.metrics_
+    assert back.command == fitted.command
+
+
+def test_a_peer_round_trips_through_json(log):
+    data, val, _ = log
+    m = Identifier(model="arx", profile="smoke").fit(data, inputs="u1", outputs="y1", val=val)
+    again = peers.from_json(json.loads(json.dumps(peers.to_json(m._model))))
+    x = np.random.default_rng(0).standard_normal((5, 20, 2)).astype("float32")
+    np.testing.assert_array_equal(again(x), m._model(x))
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d: Identifier(nx=0, profile="smoke").fit(d, "u1", "y1"), "--nx must be >= 1"),
+        (lambda d: Identifier(bogus=1), "unknown option 'bogus'"),
+        (lambda d: Identifier().fit(d, "u9", "y1"), "fit(data=...): no column 'u9'"),
+        (lambda d: Identifier().fit(d.assign(u1=1.0), "u1", "y1"), "fit(data=...): input"),
+        (lambda d: Identifier().predict(d), "not fitted"),
+        (lambda d: Identifier.load(__file__), "not a file written by Identifier.save"),
+    ],
+    ids=["option", "unknown", "column", "constant", "unfitted", "load"],
+)
+def test_bad_input_is_a_one_line_value_error(log, make, message):
+    data, _, _ = log
+    with pytest.raises(ValueError, match=None) as info:
+        make(data)
+    assert isinstance(info.value, InputError)
+    text = str(info.value)
+    assert message in text and "\n" not in text and "/tmp" not in text
+
+
+def test_predict_refuses_a_horizon_past_lf(log, fitted):
+    with pytest.raises(InputError, match="steps must be an integer in 1..lf = 10"):
+        fitted.predict(log[2], steps=11)

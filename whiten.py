@@ -1,0 +1,411 @@
+"""The Python API: fit a model on DataFrames, predict k steps ahead, simulate, diagnose, save, load.
+
+    from whiten import Identifier
+    m = Identifier(formulation="simulation", loss="mse+ljb").fit(df, inputs=["u"], outputs=["y"])
+    m.predict(df_test, steps=10)     # each sample predicted 10 steps earlier, aligned with df_test
+    m.simulate(df_test)              # free run from the first lb samples, on the measured input
+    m.residuals(df_test).plot()      # 1-step error ACF and error-input CCF, with 95% bands
+    m.score(df_test)                 # every metric of the tables (RMSE per step, RRSE, free run)
+    m.save("m.whiten"); m = Identifier.load("m.whiten")
+    Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
+
+It is `train.py --system csv` as a function. `fit` writes the frames as a CSV log into a working
+folder (a temporary one, or `out=`, a results root that `python -m report --out` reads), builds
+the `recipe.Config` the CLI builds from the same options (the same checks, defaults and size
+rule; `Identifier.command` is that command line) and trains it with `train.train_one`, or fits
+the peer with `train.run_references`. Predictions, the free run and every metric come from
+`predict.score_log`, the code of `predict.py`. Data conventions are the CSV path's: a `t` column
+(if any) is the time, and a step of more than 1.5 sampling times starts a new episode; without
+it the rows are consecutive samples.
+
+Bad input raises `InputError` (a `ValueError`) with the one line the CLI would print; a run
+whose loss became NaN raises `RuntimeError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from data_gen import csv_log  # noqa: E402
+from data_gen.io import InputError, write_csv  # noqa: E402
+from recipe import PEERS, Config  # noqa: E402
+
+__all__ = ["Identifier", "InputError", "Residuals"]
+
+# The Config fields an Identifier takes as keyword options (the rest are set by fit).
+OPTIONS = (
+    "lb", "lf", "lags", "ljb_weight", "estimator", "dropout", "recurrent_dropout", "l2",
+    "future_inputs", "nx", "horizon", "width", "delta", "lr", "batch_size", "epochs",
+    "es_patience", "lr_patience", "stream", "jit_compile",
+)  # fmt: skip
+SAVED = "identifier.json"  # what `save` adds to the run's files: how to rebuild the Identifier
+
+
+class Identifier:
+    """One model of a log: a network of any formulation, or a classical peer.
+
+    Args:
+        formulation: "simulation" (the neural state-space model, trained on its simulation
+            error), "onestep" or "window" (the paper's); ignored by the peers.
+        model: the family ("mlp" by default; the window formulation also takes "dense",
+            "rnn", "cnn", "lstm", "linear"), or a peer: "arx", "narx".
+        loss: "mse", "mse+ljb" or "mse+ljb-scaled" (the networks; peers are least squares).
+        seed: the run's seed (the same seed gives the same numbers on CPU).
+        profile: "quick" (the default, sized by the log), "smoke" (seconds) or "paper".
+        verbose: print Keras' per-epoch progress.
+        **options: any of `OPTIONS`, as train.py's flags of the same name (`lb=10`,
+            `horizon=50`, `ljb_weight=1e-3`, `future_inputs=False`, ...).
+    """
+
+    def __init__(
+        self,
+        formulation: str = "simulation",
+        model: str | None = None,
+        loss: str = "mse",
+        *,
+        seed: int = 0,
+        profile: str = "quick",
+        verbose: bool = False,
+        **options,
+    ):
+        unknown = sorted(set(options) - set(OPTIONS))
+        if unknown:
+            raise InputError(
+                f"Identifier: unknown option {unknown[0]!r}; options are {', '.join(OPTIONS)}"
+            )
+        self.formulation, self.model, self.loss = formulation, model or "mlp", loss
+        self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
+        self.config_ = None  # the recipe.Config of the fitted run
+        self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
+        self._folder = self._keep = self._model = None
+
+    def __repr__(self):
+        opts = "".join(f", {k}={v!r}" for k, v in self.options.items())
+        what = f"model={self.model!r}" if self.peer else (
+            f"formulation={self.formulation!r}, model={self.model!r}, loss={self.loss!r}"
+        )  # fmt: skip
+        return f"Identifier({what}, seed={self.seed}{opts})"
+
+    @property
+    def peer(self) -> bool:
+        return self.model in PEERS
+
+    # ---- fitting: the train.py path ----
+
+    def fit(self, data, inputs, outputs, *, val=None, test=None, out=None, name="log"):
+        """Train on `data` (a DataFrame), choosing the epoch on `val` (default: the last 20% of
+        `data`, as the CLI does); `test` (default: `val`) is scored into `metrics_`. `out`: a
+        results folder to keep the run in (default: a temporary one). Returns self."""
+        inputs, outputs = _names(inputs), _names(outputs)
+        for role, frame in (("data", data), ("val", val), ("test", test)):
+            if frame is not None:  # one line naming the argument, before any file is written
+                _check_frame(frame, role, inputs, outputs)
+        if val is None:
+            data, val = csv_log._cut(data, (1 - csv_log.VAL_FRACTION, csv_log.VAL_FRACTION))
+        frames = {"data": data, "val": val, "test": val if test is None else test}
+        if out is None:
+            self._keep = tempfile.TemporaryDirectory(prefix="whiten-")
+            out = self._keep.name
+        paths = {role: Path(out) / "logs" / name / f"{role}.csv" for role in frames}
+        cfg = self._config(out, name, inputs, outputs, paths)
+        for role, path in paths.items():
+            write_csv(_as_log(frames[role]), path)
+        try:
+            folder = self._train(cfg)
+        except InputError as exc:  # name the argument, not the working file
+            message = str(exc)
+            for role, path in paths.items():
+                message = message.replace(str(path), f"fit({role}=...)")
+            raise type(exc)(message) from None
+        self._load(folder, cfg)
+        return self
+
+    def _config(self, out, name, inputs, outputs, paths) -> Config:
+        import train
+
+        fields = dict(
+            system="csv",
+            data=str(paths["data"]),
+            val=str(paths["val"]),
+            test=str(paths["test"]),
+            inputs=",".join(inputs),
+            outputs=",".join(outputs),
+            name=name,
+            model="all" if self.peer else self.model,
+            loss="mse" if self.peer else self.loss,
+            baseline=False,
+            seeds=str(self.seed),
+            profile=self.profile,
+            out=str(out),
+            formulation="window" if self.peer else self.formulation,
+            references=self.peer,
+            report=False,
+            quiet=not self.verbose,
+            **self.options,
+        )
+        argv = tuple(_flags(fields))
+        cfg = Config(**fields, argv=argv)
+        train._check_writable(Path(out))
+        return cfg
+
+    def _train(self, cfg: Config) -> Path:
+        import train
+        from recipe import reference_dir, run_dir, sized
+        from tasks import make_task
+
+        task = make_task(cfg)
+        if self.peer:
+            train.run_references(cfg, task, names=(self.model,))
+            return reference_dir(cfg, self.model)
+        cfg = sized(cfg, task.n_train)
+        train._check_conflicts([cfg])
+        metrics = train.train_one(cfg, self.model, self.loss, self.seed, task)
+        if metrics.get("status") != "ok":
+            raise RuntimeError(f"the run failed: {metrics.get('reason')}")
+        return run_dir(cfg, self.model, self.loss, self.seed)
+
+    @property
+    def command(self) -> str:
+        """The train.py command line that makes the fitted run (for a paper's methods section)."""
+        self._check_fitted()
+        return "python train.py " + " ".join(self.config_.argv)
+
+    def _load(self, folder: Path, cfg: Config):
+        import keras  # noqa: F401 (registers the layers before loading)
+
+        import peers
+        import predict
+        from data_gen.windows import Normalizer
+
+        stored = json.loads((folder / "config.json").read_text())
+        norm_json = json.loads((folder / "normalization.json").read_text())
+        self._stored = stored
+        self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
+        if (folder / "peer.json").is_file():
+            self._model = peers.from_json(json.loads((folder / "peer.json").read_text()))
+            self._norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
+        else:
+            self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
+        self._prewhiten = predict.training_prewhitening(folder)
+        self.config_, self._folder = cfg, folder
+        self.metrics_ = json.loads((folder / "metrics.json").read_text())
+
+    def _check_fitted(self):
+        if self._model is None:
+            raise InputError("not fitted: call fit(...) first, or Identifier.load(path)")
+
+    # ---- using it: predict.py's path ----
+
+    def _scored(self, data, label):
+        import predict
+
+        self._check_fitted()
+        system, df = predict.read_new_log(self.config_, self._stored, _as_log(data), label)
+        return predict.score_log(
+            self._model, self._norm, self.config_, system, df, self._prewhiten
+        ), data.index
+
+    def predict(self, data, steps: int | None = None) -> pd.DataFrame:
+        """Each sample of `data` as predicted `steps` samples earlier (1..lf, default lf) from
+        the lb samples before that and the measured input; a DataFrame with `data`'s index and
+        one column per output. Every window of lb + lf samples is predicted, so the first
+        lb + steps - 1 and the last lf - steps samples (and those around an episode's
+        break) are NaN."""
+        lf = self.config_.lf if self.config_ else None
+        steps = lf if steps is None else steps
+        if lf is not None and not (isinstance(steps, int | np.integer) and 1 <= steps <= lf):
+            raise InputError(f"predict: steps must be an integer in 1..lf = {lf}, got {steps!r}")
+        (_, kstep, _), index = self._scored(data, "predict(data)")
+        outputs = self._system.outputs
+        frame = kstep[[f"{y}_pred_{steps}" for y in outputs]].set_axis(list(outputs), axis=1)
+        return frame.set_axis(index)
+
+    def simulate(self, data) -> pd.DataFrame:
+        """The free run: the model started from the first lb samples of `data`'s longest
+        episode and then driven by the measured input alone, on its own outputs; a DataFrame
+        with `data`'s index and one column per output, NaN before and after the run."""
+        (_, _, free), index = self._scored(data, "simulate(data)")
+        if free is None:
+            raise InputError(
+                f"simulate(data): its longest episode is shorter than lb + lf = "
+                f"{self.config_.lb + self.config_.lf} samples"
+            )
+        sim = pd.DataFrame(np.nan, index=index, columns=list(self._system.outputs))
+        for name in self._system.outputs:
+            sim.iloc[free.index, sim.columns.get_loc(name)] = free[f"{name}_sim"].to_numpy()
+        return sim
+
+    def score(self, data) -> dict:
+        """Every metric of a split (`evaluate.evaluate_split`): RMSE per output and step,
+        normalized RMSE, RRSE at 1 and lf steps, ΣAutoCorr, Ljung-Box, the 1-step error ACF and
+        input CCF, and the free run's RMSE / RRSE over the longest episode."""
+        (metrics, _, _), _ = self._scored(data, "score(data)")
+        return metrics
+
+    def residuals(self, data) -> Residuals:
+        """The 1-step errors on `data` and their diagnostics (`Residuals.plot`)."""
+        (metrics, kstep, _), index = self._scored(data, "residuals(data)")
+        outputs = list(self._system.outputs)
+        errors = pd.DataFrame(
+            {y: kstep[y].to_numpy() - kstep[f"{y}_pred_1"].to_numpy() for y in outputs},
+            index=index,
+        )
+        return Residuals(errors, metrics["onestep"], outputs, list(self._system.inputs))
+
+    # ---- save / load ----
+
+    def save(self, path) -> Path:
+        """One file (a zip archive) with the run's model, normalization, config and metrics."""
+        self._check_fitted()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+                for f in sorted(self._folder.iterdir()):
+                    if f.is_file():
+                        z.write(f, f.name)
+                z.writestr(SAVED, json.dumps(self._saved(), indent=1))
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    def _saved(self) -> dict:
+        fields = {f.name: getattr(self.config_, f.name) for f in dataclasses.fields(Config)}
+        fields.pop("argv"), fields.pop("sized_keys")
+        return {
+            "identifier": {
+                "formulation": self.formulation,
+                "model": self.model,
+                "loss": self.loss,
+                "seed": self.seed,
+                "profile": self.profile,
+                **self.options,
+            },
+            "config": {**fields, "argv": list(self.config_.argv)},
+        }
+
+    @classmethod
+    def load(cls, path) -> Identifier:
+        """An Identifier saved by `save`, ready to predict (nothing is retrained)."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"{path}: file not found")
+        keep = tempfile.TemporaryDirectory(prefix="whiten-")
+        try:
+            with zipfile.ZipFile(path) as z:
+                z.extractall(keep.name)
+            saved = json.loads((Path(keep.name) / SAVED).read_text())
+        except (zipfile.BadZipFile, FileNotFoundError, json.JSONDecodeError):
+            keep.cleanup()
+            raise InputError(f"{path}: not a file written by Identifier.save") from None
+        args = dict(saved["identifier"])
+        m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
+        config = dict(saved["config"])
+        config["argv"] = tuple(config["argv"])
+        m._keep = keep
+        m._load(Path(keep.name), Config(**config))
+        return m
+
+
+class Residuals:
+    """A model's 1-step errors on a log (`errors`, a DataFrame) and their whiteness diagnostics,
+    as `evaluate.py` computes them: the ACF with its 95% white-noise band and the Ljung-Box test
+    per output, and the cross-correlation of the errors with each input."""
+
+    def __init__(self, errors: pd.DataFrame, onestep: dict, outputs: list, inputs: list):
+        import diagnostics
+
+        self.errors, self.outputs, self.inputs = errors, outputs, inputs
+        self.acf = pd.DataFrame({y: onestep["acf"][c] for c, y in enumerate(outputs)})
+        self.acf.index.name = "lag"
+        self.band = dict(zip(outputs, onestep["band"], strict=True))
+        self.ljung_box = pd.DataFrame(
+            {"q": onestep["lb_q"], "p_value": onestep["lb_pvalue"]}, index=outputs
+        )
+        ccf = diagnostics.ccf_per_output(onestep)
+        self.ccf = pd.DataFrame(
+            {
+                f"e({y}) vs {u}": ccf[c][i]
+                for c, y in enumerate(outputs)
+                for i, u in enumerate(inputs)
+            }  # fmt: skip
+        )
+        self.ccf.index.name = "lag"
+
+    def __repr__(self):
+        p = ", ".join(f"{y}: p = {self.ljung_box.loc[y, 'p_value']:.3g}" for y in self.outputs)
+        return f"Residuals({len(self.errors)} samples; Ljung-Box {p})"
+
+    def plot(self):
+        """A matplotlib figure: per output, the error ACF (left) and its CCF with each input
+        (right), each with the 95% white-noise band."""
+        import matplotlib.pyplot as plt
+
+        import diagnostics
+
+        ncol = 1 + bool(self.inputs)
+        fig, axes = plt.subplots(
+            len(self.outputs), ncol, figsize=(5 * ncol, 2.4 * len(self.outputs)), squeeze=False
+        )
+        for r, y in enumerate(self.outputs):
+            band = np.full(len(self.acf), self.band[y])
+            band[0] = 0
+            p = self.ljung_box.loc[y, "p_value"]
+            diagnostics.draw_acf(axes[r, 0], self.acf[y].to_numpy(), band,
+                                 f"{y}: 1-step error ACF, Ljung-Box p = {p:.2g}")  # fmt: skip
+            if self.inputs:
+                ax = axes[r, 1]
+                for i, u in enumerate(self.inputs):
+                    col = self.ccf[f"e({y}) vs {u}"].to_numpy()
+                    diagnostics.draw_acf(ax, col, np.full(col.size, self.band[y]),
+                                         f"e({y}) vs past inputs", lag0=True, ylabel="CCF",
+                                         color=f"C{2 * i}", band=i == 0, name=u)  # fmt: skip
+                ax.legend(loc="upper right", fontsize=8)
+        for ax in axes[-1]:
+            ax.set_xlabel("lag (samples)")
+        fig.tight_layout()
+        return fig
+
+
+def _names(cols) -> list:
+    return [cols] if isinstance(cols, str) else [str(c) for c in cols]
+
+
+def _check_frame(frame, role, inputs, outputs):
+    if not isinstance(frame, pd.DataFrame):
+        raise InputError(f"fit({role}=...): a pandas DataFrame, got {type(frame).__name__}")
+    csv_log.read_log(frame, inputs, outputs, label=f"fit({role}=...)")
+
+
+def _as_log(frame: pd.DataFrame) -> pd.DataFrame:
+    if not isinstance(frame, pd.DataFrame):
+        raise InputError(f"a pandas DataFrame, got {type(frame).__name__}")
+    return frame.reset_index(drop=True)
+
+
+def _flags(fields: dict):
+    """The train.py flags that make `fields` (the Config), defaults left out."""
+    defaults = {f.name: f.default for f in dataclasses.fields(Config)}
+    for k, v in fields.items():
+        if k in ("argv",) or v == defaults.get(k):
+            continue
+        if isinstance(v, bool):  # the negated flags: --no-references, --no-baseline, ...
+            flag = {"baseline": "--no-baseline", "future_inputs": "--no-future-inputs",
+                    "references": "--no-references", "report": "--no-report"}.get(k)  # fmt: skip
+            yield flag or f"--{k.replace('_', '-')}"
+        else:
+            yield from (f"--{k.replace('_', '-')}", str(v))
