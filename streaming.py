@@ -25,13 +25,13 @@ from data_gen.windows import Normalizer, arrays, cut_windows
 CHUNK = 8192  # windows per step of the streamed normalizer fit
 
 
-def chunked_moments(start, parts) -> list:
+def chunked_moments(start, parts, chunk: int = CHUNK) -> list:
     """`[(mean, std), ...]` per array of `parts(rows)` over every row of `start`, accumulated in
-    float64 a chunk of rows at a time; each array is `(..., channels)`, statistics per channel
+    float64 `chunk` rows at a time; each array is `(..., channels)`, statistics per channel
     over everything else; a constant channel gets std 1 (as the in-memory fits do)."""
     sums = None
-    for i in range(0, start.size, CHUNK):
-        flat = [a.reshape(-1, a.shape[-1]) for a in parts(start[i : i + CHUNK])]
+    for i in range(0, start.size, chunk):
+        flat = [a.reshape(-1, a.shape[-1]) for a in parts(start[i : i + chunk])]
         step = [(f.sum(axis=0), np.square(f).sum(axis=0), f.shape[0]) for f in flat]
         sums = step if sums is None else [tuple(a + b for a, b in zip(s, t, strict=True))
                                           for s, t in zip(sums, step, strict=True)]  # fmt: skip
@@ -43,25 +43,27 @@ def chunked_moments(start, parts) -> list:
     return out
 
 
-def fit_normalizer(y, u, start, spec, rel) -> Normalizer:
+def fit_normalizer(y, u, start, spec, rel, chunk: int = CHUNK) -> Normalizer:
     """`Normalizer.fit` over the windows ending at `start`, without holding them all: the y
-    statistics of every window's targets (`chunked_moments`), the u statistics of the actuation
-    series."""
+    statistics of every window's targets (`chunked_moments`, `chunk` windows at a time), the u
+    statistics of the actuation series."""
     [(mean, std)] = chunked_moments(
-        start, lambda rows: [cut_windows(y, u, rows, rows, spec, rel).y_next]
+        start, lambda rows: [cut_windows(y, u, rows, rows, spec, rel).y_next], chunk
     )
     u_norm = Normalizer.fit(np.zeros((1, 1, y.shape[1])), u if u.shape[1] else np.zeros((1, 0)))
     return Normalizer(mean, std, u_norm.u_mean, u_norm.u_std)
 
 
-def fit_sequence_scaler(y, u, rel, start, lb: int, length: int) -> onestep.OneStepScaler:
-    """`OneStepScaler.fit` over the sequences starting at `start`, a chunk at a time."""
+def fit_sequence_scaler(
+    y, u, rel, start, lb: int, length: int, chunk: int = CHUNK
+) -> onestep.OneStepScaler:
+    """`OneStepScaler.fit` over the sequences starting at `start`, `chunk` sequences at a time."""
 
     def parts(rows):
         x, t = onestep.cut_sequences(y, u, rel, rows, lb, length)
         return x[..., : y.shape[1]], x[..., y.shape[1] :], t
 
-    (hm, hs), (um, us), (tm, ts) = chunked_moments(start, parts)
+    (hm, hs), (um, us), (tm, ts) = chunked_moments(start, parts, chunk)
     return onestep.OneStepScaler(hm, hs, um, us, tm, ts)
 
 

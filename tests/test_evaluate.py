@@ -98,3 +98,102 @@ def test_a_long_free_run_uses_the_compiled_model_and_agrees_with_the_eager_one()
     a = free_run(eager, y0, u, norm, spec, mask, 100)
     b = free_run(model.predict_on_batch, y0, u, norm, spec, mask, 100)
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5)
+
+
+# ---- every window metric against an independent computation -----------------------------------
+
+
+def by_hand_corr(e, u, lags):
+    """corr(e_{t+k}, u_t), k = 0..lags (statsmodels' unadjusted estimator): means removed, one
+    normalization N sigma_e sigma_u for every lag."""
+    de, du = e - e.mean(), u - u.mean()
+    n = e.size
+    return np.array([de[k:] @ du[: n - k] for k in range(lags + 1)]) / (n * de.std() * du.std())
+
+
+@pytest.fixture
+def reference():
+    """Two outputs, y2 a drifting one (relative, far from 0), a coloured input; errors
+    correlated along the horizon, the first output's 1-step errors holding u(t-2)."""
+    import diagnostics
+
+    rng = np.random.default_rng(7)
+    n = 600
+    u = np.zeros(n)
+    for k in range(1, n):
+        u[k] = 0.7 * u[k - 1] + rng.standard_normal()
+    y1 = np.zeros(n)
+    for k in range(1, n):
+        y1[k] = 0.6 * y1[k - 1] + 0.4 * u[k - 1] + 0.1 * rng.standard_normal()
+    y2 = 500.0 + np.cumsum(0.05 * u)
+    df = pd.DataFrame({"t": np.arange(n, dtype=float), "u": u, "y1": y1, "y2": y2})
+    spec = WindowSpec(3, 4, True)
+    w = make_windows(df, ("u",), ("y1", "y2"), 1.0, spec, relative=("y2",))
+    err = np.zeros(w.y_next.shape)
+    err[:, 0] = rng.standard_normal((len(w.start), 2)) * [0.2, 0.05]
+    for j in range(1, 4):  # AR(1) along the look-forward axis
+        err[:, j] = 0.6 * err[:, j - 1] + rng.standard_normal((len(w.start), 2)) * [0.2, 0.05]
+    err[:, 0, 0] += 0.3 * u[w.start - 2]
+    norm = Normalizer(np.array([1.0, 0.5]), np.array([2.0, 0.3]), np.zeros(1), np.ones(1))
+    pred_norm = (w.y_next - err - norm.y_mean) / norm.y_std
+    coef = diagnostics.prewhitening_filter(u)
+    m = evaluate.window_metrics(w, pred_norm, norm, 3, [coef])
+    return df, w, err, coef, m
+
+
+def test_rmse_and_rrse_of_a_relative_output_against_numpy(reference):
+    df, w, err, _, m = reference
+    per_step = np.sqrt(np.mean(err**2, axis=0))  # (lf, C)
+    np.testing.assert_allclose(m["rmse_per_step"], per_step, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(m["rmse"], per_step.mean(axis=0), rtol=1e-6, atol=1e-8)
+    for c, name in enumerate(("y1", "y2")):  # RRSE against the measured series itself
+        for key, j in (("rrse_1step", 1), ("rrse_lf", 4)):
+            y = df[name].to_numpy()[w.start + j]  # the absolute output, not relative to y_t
+            expected = np.sqrt(np.sum(err[:, j - 1, c] ** 2) / np.sum((y - y.mean()) ** 2))
+            assert m[key][c] == pytest.approx(expected, rel=1e-6), (key, name)
+    rel = w.y_next[:, 0, 1]  # y2(t+1) - y2(t): its RRSE would be another number
+    in_window = np.sqrt(np.sum(err[:, 0, 1] ** 2) / np.sum((rel - rel.mean()) ** 2))
+    assert in_window > 10 * m["rrse_1step"][1]
+
+
+def test_sum_autocorr_and_the_one_step_acf_against_numpy_and_statsmodels(reference):
+    from statsmodels.tsa.stattools import acf
+
+    _, w, err, _, m = reference
+    den = np.sum(err**2, axis=(0, 1))
+    rho = [np.sum(err[:, k:] * err[:, :-k], axis=(0, 1)) / den for k in (1, 2, 3)]
+    np.testing.assert_allclose(m["sum_autocorr"], np.sum(np.abs(rho), axis=0), rtol=1e-5)
+    assert min(m["sum_autocorr"]) > 0.3  # the AR(1) along the horizon shows
+    one = m["onestep"]
+    assert one["n"] == len(w.start)
+    for c in range(2):
+        e1 = err[:, 0, c]
+        np.testing.assert_allclose(one["acf"][c], acf(e1, nlags=40, adjusted=False), atol=1e-7)
+        d = e1 - e1.mean()
+        r = np.array([d[k:] @ d[: d.size - k] for k in range(1, 6)]) / (d @ d)
+        q = d.size * (d.size + 2) * np.sum(r**2 / (d.size - np.arange(1, 6)))
+        assert one["lb_q"][c] == pytest.approx(q, rel=1e-5)
+
+
+def test_the_residual_input_cross_correlation_and_its_statistic_by_hand(reference):
+    from scipy import stats
+
+    from report.log_report import ccf_pvalues
+
+    df, w, err, coef, m = reference
+    one = m["onestep"]
+    u_t = df["u"].to_numpy()[w.start]  # the last look-back sample, u leading the errors
+    taps = np.concatenate([[1.0], -coef[1:]])  # w_t = x_t - m - sum a_i (x_{t-i} - m)
+    uw = np.convolve(u_t - coef[0], taps, mode="valid")
+    p = []
+    for c in range(2):
+        e1 = err[:, 0, c]
+        np.testing.assert_allclose(one["ccf_u"][c], by_hand_corr(e1, u_t, 40), atol=1e-7)
+        ew = np.convolve(e1 - coef[0], taps, mode="valid")
+        r = by_hand_corr(ew, uw, 40)
+        np.testing.assert_allclose(one["ccf_white"][c][0], r, atol=1e-7)
+        p.append(stats.chi2.sf(ew.size * np.sum(r**2), 41))
+    assert one["n_white"] == [len(w.start) - (coef.size - 1)]
+    assert int(np.argmax(np.abs(one["ccf_white"][0][0]))) == 2  # the planted u(t-2)
+    np.testing.assert_allclose(ccf_pvalues(one), p, rtol=1e-6, atol=1e-300)
+    assert p[0] < 1e-6 < 0.05 < p[1]

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pandas as pd
+import pytest
 
 import onestep
 import train
@@ -86,6 +87,55 @@ def test_recursive_forecast_equals_a_hand_rolled_recursion():
         for j in range(LF):  # feed each prediction back, with the known u_{t+j}
             y_hat = 0.9 * y_hat + 0.5 * df.u[t + j]
             np.testing.assert_allclose(got[n, j, 0], y_hat, rtol=1e-5, atol=1e-6)
+
+
+def drifting(n=80, seed=1):
+    """An encoder angle far from 0: y_k+1 = y_k + 0.5 (y_k - y_k-1) + 0.1 u_k (it drifts)."""
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(-1, 1, n)
+    y = np.full(n, 100.0)
+    for k in range(1, n - 1):
+        y[k + 1] = y[k] + 0.5 * (y[k] - y[k - 1]) + 0.1 * u[k]
+    return pd.DataFrame({"t": np.arange(n, dtype=float), "u": u, "y": y})
+
+
+class DriftCore:
+    """The drifting toy's one-step map in relative coordinates: the look-back relative to y_k,
+    the target y_k+1 - y_k = 0.5 (y_k - y_k-1) + 0.1 u_k, on scaled inputs and targets."""
+
+    def __init__(self, scaler):
+        self.s = scaler
+
+    def __call__(self, x, training=False):
+        rel = x[:, :, 0] * self.s.hist_std[0] + self.s.hist_mean[0]  # y_i - y_k
+        u_k = x[:, -1, 1] * self.s.u_std[0] + self.s.u_mean[0]
+        step = 0.5 * (rel[:, -1] - rel[:, -2]) + 0.1 * u_k
+        return ((step - self.s.target_mean[0]) / self.s.target_std[0])[:, None, None]
+
+    def predict(self, x, batch_size=None, verbose=0):
+        return self(x)
+
+
+def test_recursive_forecast_of_a_relative_output_equals_a_hand_rolled_recursion():
+    """A relative (drifting) output: the network sees and predicts increments, the forecast is
+    back in the windows' coordinates (relative to y_t); plus y_t, the measured future."""
+    df = drifting()
+    assert df.y.iloc[-1] - df.y.iloc[0] != pytest.approx(0.0, abs=0.5)  # it does drift
+    xr, yr = onestep.sequences(df, SYSTEM, ("y",), LB, LF)
+    scaler = onestep.OneStepScaler.fit(xr, yr, 1)
+    spec = WindowSpec(LB, LF, True)
+    w = make_windows(df, ("u",), ("y",), 1.0, spec, relative=("y",))
+    norm = Normalizer.fit(w.y_next, df[["u"]].to_numpy())
+    x, _ = arrays(w, norm, spec)
+    predictor = onestep.OneStepPredictor(DriftCore(scaler), scaler, norm, LB, LF, np.array([True]))
+    got = predictor(x) * norm.y_std + norm.y_mean  # relative to y_t
+    np.testing.assert_allclose(got + w.offset[:, None, :], w.y_next + w.offset[:, None, :],
+                               atol=1e-5)  # fmt: skip
+    for n, t in enumerate(w.start):
+        prev, y_hat = df.y[t - 1], df.y[t]
+        for j in range(LF):  # feed each prediction back, with the known u_{t+j}
+            prev, y_hat = y_hat, y_hat + 0.5 * (y_hat - prev) + 0.1 * df.u[t + j]
+            np.testing.assert_allclose(got[n, j, 0], y_hat - df.y[t], rtol=1e-5, atol=1e-5)
 
 
 def test_a_one_step_run_is_trained_and_scored(tmp_path):

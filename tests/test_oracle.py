@@ -2,11 +2,13 @@
 noise-free data is 0, the estimated state beats the last observation, and its metrics come from
 the networks' metric code."""
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
+import evaluate
 import oracle
 import recipe
 import tasks
@@ -116,3 +118,44 @@ def test_oracle_runs_are_written_like_any_run(tmp_path):
     ]
     text = (tmp_path / "out/REPRODUCTION.md").read_text()
     assert "## How close to the best possible" in text and "| pendulum | Dense | MSE | 1 |" in text
+
+
+def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
+    """--no-future-inputs: the window forecasts and the free run are the true-state simulator
+    driven by the last observed actuation held over the horizon; the future actuation the
+    windows carry changes nothing (while with the future inputs it does)."""
+    from data_gen.windows import Normalizer, make_windows
+
+    system, split, n = SYSTEMS["pendulum"], "val", 600
+    df = system.generate(split, n, split_rng(0, split))
+    meta = {"sizes": {split: n}, "seed": 0, "noise": True}
+    states = oracle.split_states(system, meta, split)
+    past = recipe.parse_args(["--system", "pendulum", "--profile", "smoke", "--no-future-inputs"])
+    w = make_windows(df, system.inputs, system.outputs, system.dt, past.spec)
+    held = np.repeat(w.u_hist[:, -1:], 10, axis=1)
+    pred = oracle.window_predictions("true", system, w, states, True, False)
+    scrambled = dataclasses.replace(w, u_future=np.random.default_rng(0).permuted(w.u_future))
+    np.testing.assert_array_equal(
+        oracle.window_predictions("true", system, scrambled, states, True, False), pred
+    )
+    told = oracle.window_predictions("true", system, dataclasses.replace(w, u_future=held),
+                                     states, True, True)  # fmt: skip
+    np.testing.assert_array_equal(pred, told)  # = the future actuation being the held one
+    future = oracle.window_predictions("true", system, w, states, True, True)
+    assert np.max(np.abs(future - pred)) > 0.01  # the actuation matters over the horizon
+    # The free run over the split's longest episode: from the true state at its lb-th sample,
+    # u held at that sample's value for every step.
+    norm = Normalizer(np.zeros(3), np.ones(3), np.zeros(1), np.ones(1))
+    m = oracle.evaluate_split("true", past, system, meta, split, w, df, norm)
+    steps = past.profile_settings.free_run_steps
+    a, y, u, _, _ = evaluate.free_run_segment(
+        df, past.spec, system.inputs, system.outputs, (), steps
+    )
+    u_run = np.full((1, steps, 1), u[9, 0])
+    sim = system.oracle.predict(states[a + 9 : a + 10], u_run, y[None, 9], True)[0]
+    rmse = np.sqrt(np.mean((sim - y[10 : 10 + steps]) ** 2, axis=0))
+    assert m["free_run"]["steps"] == steps
+    np.testing.assert_allclose(m["free_run"]["rmse"], rmse, rtol=1e-6)
+    known = recipe.parse_args(["--system", "pendulum", "--profile", "smoke"])
+    full = oracle.evaluate_split("true", known, system, meta, split, w, df, norm)
+    assert not np.allclose(full["free_run"]["rmse"], rmse, rtol=1e-3)  # the future inputs

@@ -80,6 +80,68 @@ def test_drifting_outputs_are_modelled_by_their_increments():
     np.testing.assert_allclose(peer(x), y_norm, atol=1e-4)
 
 
+# A 2 x 2 ARX(2): each output reads the other's past (cross terms), both inputs, a constant.
+# Names as `peers.describe` writes them; the coefficients of y_c(k) = sum coef * term + noise.
+MIMO = {
+    "y1": {"1": 0.05, "y1(k-1)": 0.5, "y1(k-2)": -0.2, "y2(k-1)": 0.3, "y2(k-2)": 0.0,
+           "u1(k-1)": 0.8, "u1(k-2)": 0.0, "u2(k-1)": 0.0, "u2(k-2)": 0.2},
+    "y2": {"1": -0.02, "y2(k-1)": 0.4, "y2(k-2)": 0.1, "y1(k-1)": 0.25, "y1(k-2)": -0.15,
+           "u1(k-1)": -0.3, "u1(k-2)": 0.0, "u2(k-1)": 0.6, "u2(k-2)": 0.0},
+}  # fmt: skip
+
+
+def _term(name, sig, k):
+    """The value of a term name ('1', 'y2(k-1)') at time k of the signals `sig`."""
+    if name == "1":
+        return 1.0
+    signal, lag = name[:-5], int(name[-2])
+    return sig[signal][k - lag]
+
+
+def simulate_mimo(n, rng, noise=0.01):
+    sig = {"u1": rng.uniform(-1, 1, n), "u2": rng.uniform(-1, 1, n), "y1": np.zeros(n),
+           "y2": np.zeros(n)}  # fmt: skip
+    for k in range(2, n):
+        for out, coefs in MIMO.items():
+            sig[out][k] = sum(c * _term(t, sig, k) for t, c in coefs.items())
+            sig[out][k] += noise * rng.standard_normal()
+    return pd.DataFrame({"t": np.arange(n, dtype=float), **sig})
+
+
+def test_arx_recovers_a_mimo_system_with_its_cross_terms():
+    """Two outputs, two inputs: `training_series` -> `fit_arx` -> `describe` gives every true
+    coefficient (the other output's lags included), and the window forecast is the MIMO
+    recursion with the fitted coefficients and the known future inputs."""
+    df = simulate_mimo(3000, np.random.default_rng(4))
+    system = System("mimo", ("t", "u1", "u2", "y1", "y2"), ("u1", "u2"), ("y1", "y2"), 1.0,
+                    None, None)  # fmt: skip
+    norm = Normalizer(np.zeros(2), np.ones(2), np.zeros(2), np.ones(2))
+    episodes = peers.training_series({"train": df}, "train", system, norm)
+    layout = peers.Layout(lb=10, lf=10, n_out=2, n_u=2, relative=(False, False))
+    peer = peers.fit_arx(episodes, layout, lag=2)
+    fitted = {}
+    for d in peers.describe(peer, system.outputs, system.inputs):
+        parts = [t.split(" * ") for t in d["terms"]]
+        fitted[d["output"]] = {(p[1] if len(p) > 1 else "1"): float(p[0]) for p in parts}
+    assert set(fitted) == set(MIMO)
+    for out in MIMO:
+        assert set(fitted[out]) == set(MIMO[out]), out
+        assert fitted[out] == pytest.approx(MIMO[out], abs=0.01), out
+    spec = WindowSpec(10, 10, True)
+    sig = {c: df[c].to_numpy() for c in ("u1", "u2", "y1", "y2")}
+    y, u = df[["y1", "y2"]].to_numpy(), df[["u1", "u2"]].to_numpy()
+    for t in (100, 2000):  # the window's last observed sample
+        x = model_inputs(y[None, t - 9 : t + 1], u[None, t - 9 : t + 1], u[None, t : t + 10],
+                         norm, spec)  # fmt: skip
+        hand = {c: v.copy() for c, v in sig.items()}
+        for k in range(t + 1, t + 11):
+            for out in MIMO:
+                hand[out][k] = sum(c * _term(name, hand, k) for name, c in fitted[out].items())
+        expected = np.stack([hand["y1"][t + 1 : t + 11], hand["y2"][t + 1 : t + 11]], axis=-1)
+        np.testing.assert_allclose(peer(x)[0], expected, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(expected, y[t + 1 : t + 11], atol=0.1)  # the log itself
+
+
 @pytest.fixture(scope="module")
 def peer_run(tmp_path_factory):
     from data_gen import generate_dataset
