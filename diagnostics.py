@@ -204,7 +204,6 @@ def acf_figure(series: dict, title="", nlags=None, lag0=False, ylabel="ACF"):
     axes[-1, 0].set_xlabel("lag (samples)" + ("" if lag0 else "; lag 0 suppressed"))
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig
 
 

@@ -37,10 +37,11 @@ import pandas as pd  # noqa: E402
 
 import diagnostics  # noqa: E402
 import evaluate  # noqa: E402
+from cli import UsageError, from_argv, opt  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from data_gen.windows import Normalizer, make_windows  # noqa: E402
-from recipe import CSV, Config, UsageError, from_argv, opt  # noqa: E402
+from recipe import CSV, Config  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -1,30 +1,28 @@
-"""What a run is: names, profiles, learning rates, default weights, the CLI and run-folder names.
+"""What a run is: names, profiles, learning rates, default weights, the options and their defaults.
 
-The one place that `train`, `sweep` and `report` agree on what a run is. It depends only on
-`data_gen`, so every later stage can import it and none of them has to import another.
+The one place that `train`, `sweep` and `report` agree on what a run's options mean. It depends
+only on `data_gen` and `cli`, so every later stage can import it.
 
-- `Config`: one frozen dataclass per entry point; each field states its CLI default and help once
-  (`opt`), `build_parser` makes the argparse parser from the fields, `parse_args` reads argv and
-  `Config.__post_init__` validates (the one place), so a Config built in code is checked too.
-- `Config` properties resolve every default that depends on the system or the profile (learning
-  rate, LJB weight, batch size, epochs, patience, seeds): nowhere else.
-- `model_variant` / `loss_variant` / `run_dir` name run folders; `RunKey.parse` reads the names back
-  (the report parses them once, when runs are loaded).
+- `Config`: one frozen dataclass of train.py's options; each field states its CLI default and
+  help once (`cli.opt`), `parse_args` reads argv and `Config.__post_init__` validates (the one
+  place), so a Config built in code is checked too.
+- `Config.resolved` fills in every default that depends on the system, the formulation or the
+  profile (learning rate, LJB weight, batch size, epochs, patience, seeds), under the option's
+  own name: nowhere else. `sized` applies the size rule of a log (`training_budget`).
+- Run folders and run keys are `run_folders`; the command-line machinery is `cli`.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import math
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cli import UsageError, from_argv, opt, parse_seeds, split_list
 from data_gen import SYSTEMS, csv_log
-from data_gen.io import DataError, InputError
+from data_gen.io import DataError
 from data_gen.windows import WindowSpec
 
 LOSS_NAMES = ("mse", "mse+ljb", "mse+ljb-scaled")
@@ -159,10 +157,6 @@ IMAGE_PROFILES = {
 }
 
 
-class UsageError(InputError):
-    """A bad option or combination of options: reported in one line, exit code 2."""
-
-
 def profile_for(system: str, name: str) -> Profile:
     return (IMAGE_PROFILES if system in IMAGE_SYSTEMS else PROFILES)[name]
 
@@ -172,87 +166,6 @@ def system_models(system: str) -> tuple[tuple, tuple]:
     if system in IMAGE_SYSTEMS:
         return ("autoencoder",), ("autoencoder",)
     return tuple(m for m in MODEL_NAMES if m != "autoencoder"), PAPER_MODELS
-
-
-def parse_seeds(text: str) -> tuple:
-    """'0-9' -> (0..9), '0,3,5' -> (0, 3, 5), '2' -> (2,)."""
-    seeds = []
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if "-" in part:
-                a, b = part.split("-")
-                seeds.extend(range(int(a), int(b) + 1))
-            else:
-                seeds.append(int(part))
-    except ValueError:
-        raise UsageError(f"--seeds: cannot read {text!r}; use e.g. 0-9 or 0,3,5") from None
-    if not seeds or min(seeds) < 0:
-        raise UsageError(f"--seeds: {text!r} gives no non-negative seed")
-    return tuple(dict.fromkeys(seeds))
-
-
-def split_list(text: str, allowed, flag: str) -> tuple:
-    """'a, b,a' -> ('a', 'b'), each checked against `allowed`."""
-    items = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
-    bad = [s for s in items if s not in allowed]
-    if bad or not items:
-        raise UsageError(
-            f"{flag}: unknown {bad[0] if bad else 'empty'!r}; choose from {', '.join(allowed)}"
-        )
-    return items
-
-
-# ---- the CLI, from dataclass fields ------------------------------------------------------------
-
-
-def opt(default, help: str, *, flag: str | None = None, type=None, choices=None):
-    """A dataclass field that is also a CLI option: its default and its help, stated once.
-
-    A bool field is a switch: `--name` when the default is False, `flag` (e.g. `--no-report`)
-    when the default is True. Other fields take a value of `type` (default: the default's type).
-    """
-    return field(
-        default=default, metadata={"help": help, "flag": flag, "type": type, "choices": choices}
-    )
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2 (argparse prints the usage block otherwise)
-        raise UsageError(message)
-
-
-def build_parser(cls, prog: str, description: str) -> argparse.ArgumentParser:
-    """An argparse parser with one option per `opt` field of the dataclass `cls`."""
-    p = _Parser(prog=prog, description=description)
-    for f in dataclasses.fields(cls):
-        meta = f.metadata
-        if "help" not in meta:
-            continue
-        flag = meta["flag"] or "--" + f.name.replace("_", "-")
-        if isinstance(f.default, bool):
-            action = "store_false" if f.default else "store_true"
-            p.add_argument(flag, dest=f.name, action=action, default=f.default, help=meta["help"])
-            continue
-        shown = "" if f.default is None else f" (default: {f.default})"
-        p.add_argument(
-            flag,
-            dest=f.name,
-            default=f.default,
-            type=meta["type"] or type(f.default),
-            choices=meta["choices"],
-            help=meta["help"] + shown,
-        )
-    return p
-
-
-def from_argv(cls, argv, prog: str, description: str):
-    """Parse argv (default `sys.argv[1:]`) into `cls`; the dataclass validates itself."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ns = build_parser(cls, prog, description).parse_args(argv)
-    names = {f.name for f in dataclasses.fields(cls)}
-    extra = {"argv": tuple(argv)} if "argv" in names else {}
-    return cls(**vars(ns), **extra)
 
 
 def _check(ok: bool, message: str):
@@ -445,7 +358,7 @@ class Config:
         """Every check of the options, in one place (a bad value: UsageError, one line)."""
         _check(self.system in ALL_SYSTEMS, f"--system: unknown {self.system!r}")
         _check(self.profile in PROFILES, f"--profile: unknown {self.profile!r}")
-        self.models, self.losses, self.seed_list  # noqa: B018 (parsing validates them)
+        self.models, self.losses, self.resolved  # noqa: B018 (parsing validates them)
         w = self.ljb_weight
         _check(
             w is None or (w >= 0 and w < float("inf")),
@@ -577,34 +490,22 @@ class Config:
         return profile_for(self.system, self.profile)
 
     @property
-    def seed_list(self) -> tuple:
-        return parse_seeds(self.seeds or self.profile_settings.seeds)
-
-    @property
-    def weight(self) -> float:
-        return DEFAULT_LJB_WEIGHT[self.system] if self.ljb_weight is None else self.ljb_weight
-
-    @property
-    def learning_rate(self) -> float:
-        if self.lr is not None:
-            return self.lr
-        return SIM_LR if self.formulation == "simulation" else LEARNING_RATE[self.system]
-
-    @property
-    def batch(self) -> int:
-        return self.batch_size or BATCH_SIZE.get(self.system, DEFAULT_BATCH_SIZE)
-
-    @property
-    def max_epochs(self) -> int:
-        return self.epochs or self.profile_settings.epochs
-
-    @property
-    def early_stopping_patience(self) -> int:
-        return self.es_patience or self.profile_settings.es_patience
-
-    @property
-    def plateau_patience(self) -> int:
-        return self.lr_patience or self.profile_settings.lr_patience
+    def resolved(self) -> Resolved:
+        """The options whose default depends on the system, the formulation or the profile,
+        with that default filled in: `cfg.resolved.lr` is the learning rate the run uses,
+        `cfg.lr` what was given (None: the default)."""
+        p = self.profile_settings
+        lr = SIM_LR if self.formulation == "simulation" else LEARNING_RATE[self.system]
+        return Resolved(
+            lr=lr if self.lr is None else self.lr,
+            ljb_weight=DEFAULT_LJB_WEIGHT[self.system] if self.ljb_weight is None
+            else self.ljb_weight,
+            batch_size=self.batch_size or BATCH_SIZE.get(self.system, DEFAULT_BATCH_SIZE),
+            epochs=self.epochs or p.epochs,
+            es_patience=self.es_patience or p.es_patience,
+            lr_patience=self.lr_patience or p.lr_patience,
+            seeds=parse_seeds(self.seeds or p.seeds),
+        )  # fmt: skip
 
     @property
     def free_run_steps(self) -> int:
@@ -631,6 +532,19 @@ class Config:
         return Path(self.data_dir or Path("data") / f"{self.system}{pn}")
 
 
+@dataclass(frozen=True)
+class Resolved:
+    """`Config.resolved`: the values a run uses for the options of the same names."""
+
+    lr: float
+    ljb_weight: float
+    batch_size: int
+    epochs: int
+    es_patience: int
+    lr_patience: int
+    seeds: tuple
+
+
 DESCRIPTION = (
     "Train the paper's models with MSE and MSE+LJB on one system, evaluate them on the "
     "interpolating and extrapolating test sets, and write the tables."
@@ -641,150 +555,7 @@ def parse_args(argv=None) -> Config:
     return from_argv(Config, argv, "train.py", DESCRIPTION)
 
 
-# ---- run-folder names ---------------------------------------------------------------------------
-
-_NUM = r"[0-9.]+(?:e[-+]?[0-9]+)?"  # a float as `f"{x:g}"` writes it
-
-
-def model_variant(cfg: Config, model: str) -> str:
-    """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
-    name = model
-    if cfg.image:
-        return name + (f"-noise{cfg.noise:g}" if cfg.noise else "")
-    if cfg.dropout or cfg.recurrent_dropout:
-        name += f"-do{cfg.dropout:g}" + (
-            f"-rd{cfg.recurrent_dropout:g}" if cfg.recurrent_dropout else ""
-        )
-    if cfg.l2:
-        name += f"-l2{cfg.l2:g}"
-    if (cfg.lb, cfg.lf) != (10, 10):
-        name += f"-lb{cfg.lb}-lf{cfg.lf}"
-    if not cfg.future_inputs and cfg.inputs_of_system:
-        name += "-pastinputs"
-    if cfg.formulation == "onestep":
-        name += "-onestep"
-    if cfg.formulation == "simulation":
-        name += "-sim" + "".join(
-            f"-{tag}{v}" for tag, v, d in (("nx", cfg.nx, SIM_NX), ("T", cfg.horizon, SIM_HORIZON),
-                                         ("wd", cfg.width, SIM_WIDTH)) if v != d
-        )  # fmt: skip
-    if cfg.process_noise:
-        name += f"-pn{cfg.process_noise:g}"
-    if cfg.delta:
-        name += "-delta"
-    return name
-
-
-def loss_variant(cfg: Config, loss: str) -> str:
-    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001' ('none': an oracle)."""
-    if loss in ("mse", "none"):
-        return loss
-    name = f"{loss}-w{cfg.weight:g}"
-    if cfg.image:
-        return name + (f"-K{cfg.spatial_lag}" if cfg.spatial_lag != 2 else "")
-    if cfg.lags != 5:
-        name += f"-L{cfg.lags}"
-    if cfg.estimator != "pooled":
-        name += f"-{cfg.estimator}"
-    return name
-
-
-def reference_dir(cfg: Config, name: str) -> Path:
-    """A peer's or an oracle's run folder: it depends on the window formulation, not on the
-    networks' options."""
-    plain = dataclasses.replace(
-        cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0, delta=False, formulation="window"
-    )
-    return run_dir(plain, name, "none" if name in ORACLES else "mse", 0)
-
-
-def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
-    return (
-        Path(cfg.out)
-        / "runs"
-        / cfg.system_name
-        / model_variant(cfg, model)
-        / loss_variant(cfg, loss)
-        / f"seed{seed}"
-    )
-
-
-@dataclass(frozen=True)
-class RunKey:
-    """A run's folder names read back: `lstm-do0.1-rd0.25` / `mse+ljb-w0.001-L3`."""
-
-    model_variant: str
-    loss_variant: str
-    model: str  # the family, e.g. "lstm"
-    options: tuple  # model options, e.g. ("do0.1", "rd0.25"), ("noise0.1",), ("pastinputs",)
-    loss: str  # one of LOSS_NAMES, or "none" (an oracle)
-    weight: float  # lambda; 0 for MSE
-    loss_options: tuple  # e.g. ("L3",), ("window",), ("K3",)
-
-    @classmethod
-    def parse(cls, model_variant: str, loss_variant: str) -> RunKey:
-        model, *options = _tokens(model_variant)
-        if not re.fullmatch(r"[a-z][a-z_]*", model):
-            raise ValueError(f"not a model variant: {model_variant!r}")
-        if loss_variant in ("mse", "none"):
-            return cls(model_variant, loss_variant, model, tuple(options), loss_variant, 0.0, ())
-        m = re.fullmatch(r"(.+?)-w(" + _NUM + r")((?:-[A-Za-z0-9]+)*)", loss_variant)
-        if not m or m.group(1) not in LOSS_NAMES:
-            raise ValueError(f"not a loss variant: {loss_variant!r}")
-        loss_options = tuple(_tokens(m.group(3))[1:])
-        return cls(
-            model_variant,
-            loss_variant,
-            model,
-            tuple(options),
-            m.group(1),
-            float(m.group(2)),
-            loss_options,
-        )
-
-    @property
-    def network(self) -> bool:
-        """A trained network (not a peer, not an oracle)."""
-        return self.model not in REFERENCES
-
-    @property
-    def plain(self) -> bool:
-        """The paper's default setting: no model option."""
-        return not self.options
-
-    @property
-    def formulation_only(self) -> bool:
-        """Only options of the formulation (onestep, delta, look-back / look-forward), on the
-        system's own data and inputs: such runs share the main tables with the plain ones."""
-        return all(
-            re.fullmatch(r"onestep|sim|nx[0-9]+|T[0-9]+|wd[0-9]+|delta|lb[0-9]+|lf[0-9]+", o)
-            for o in self.options
-        )
-
-    @property
-    def regularizer(self) -> str | None:
-        """'none', 'dropout' or 'l2' (the paper's regularizer study), else None."""
-        kinds = {re.match(r"do|rd|l2|[a-z]+", o).group() for o in self.options}
-        if not kinds:
-            return "none"
-        if kinds <= {"do", "rd"}:
-            return "dropout"
-        return "l2" if kinds == {"l2"} else None
-
-
-def _tokens(name: str) -> list:
-    """'lstm-l21e-05-rd0.25' -> ['lstm', 'l21e-05', 'rd0.25']: a '-' before a digit belongs to an
-    exponent, not to the next option (options never start with a digit)."""
-    out = []
-    for part in name.split("-"):
-        if out and part[:1].isdigit():
-            out[-1] += "-" + part
-        else:
-            out.append(part)
-    return out
-
-
-# ---- the recipe of a finished run -------------------------------------------------------------
+# ---- the size rule of a log ---------------------------------------------------------------------
 
 
 # The size rule of a CSV log's training (quick profile, where --batch-size, --epochs and the
@@ -828,98 +599,8 @@ def sized(cfg: Config, n_examples: int) -> Config:
     return dataclasses.replace(cfg, **rule, sized_keys=tuple(rule))
 
 
-def recipe(cfg: Config) -> dict:
-    """What a run folder's name does not say but its numbers depend on: the profile (epochs,
-    patience, training-window stride), learning rate, batch size and patience overrides.
-    `--epochs` is left out on purpose: raising it resumes or extends a run."""
-    return {
-        "profile": cfg.profile,
-        "profile_settings": _without_seeds(dataclasses.asdict(cfg.profile_settings)),
-        "learning_rate": cfg.learning_rate,
-        "batch_size": cfg.batch,
-        "es_patience": cfg.es_patience,
-        "lr_patience": cfg.lr_patience,
-        **({"log": _log_recipe(cfg.log_spec)} if cfg.system == CSV else {}),
-        **({"stream": cfg.stream} if cfg.stream != "auto" else {}),
-    }
-
-
-def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None:
-    """A one-line reason when a finished or interrupted run in this run's folder was made with
-    another recipe (it would be skipped or resumed as if it were this one), else None."""
-    final = run_dir(cfg, model, loss, seed)
-    want = recipe(cfg)
-    for folder in (final, final.with_name(final.name + ".partial")):
-        path = folder / "config.json"
-        if not path.is_file():
-            continue
-        try:
-            stored = json.loads(path.read_text())
-        except json.JSONDecodeError:
-            return f"{path}: not valid JSON; remove {folder}"
-        stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
-        by_rule = [k for k in stored.get("sized_keys", ()) if getattr(cfg, k) is None]
-        diff = [k for k in want if k not in by_rule and _part(stored.get(k), want[k]) != want[k]]
-        if diff:
-            was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
-            return (
-                f"{folder} was made with another recipe: {was}; "
-                "pass another --out or remove that folder"
-            )
-    return None
-
-
 _LOG_OPTIONS = ("data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split")
 
 
 def _columns(text: str) -> tuple:
     return tuple(c.strip() for c in text.split(",") if c.strip())
-
-
-def _log_recipe(spec: csv_log.LogSpec) -> dict:
-    """What a CSV log's runs depend on: its files (paths as given, and their contents), columns,
-    decimation and split."""
-    return {
-        "files": {role: [path, _digest(path)] for role, path in spec.files.items()},
-        "inputs": list(spec.inputs),
-        "outputs": list(spec.outputs),
-        "decimate": spec.decimate,
-        "split": list(spec.split),
-    }
-
-
-def _digest(path: str) -> str | None:
-    import hashlib
-
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-    except OSError:
-        return None
-
-
-def same_log(cfg: Config, stored: dict) -> bool:
-    """Whether a stored run config (a reference's too) was made from this config's log (always
-    true for a built-in system)."""
-    if cfg.system != CSV:
-        return True
-    want = _log_recipe(cfg.log_spec)
-    return _part(stored.get("log"), want) == want
-
-
-def _part(stored, want):
-    """The part of a stored recipe entry that `want` names: a run's config.json may add what
-    an entry resolved to (a log's sampling time and split sizes) beside it."""
-    if isinstance(stored, dict) and isinstance(want, dict):
-        return {k: stored.get(k) for k in want}
-    return stored
-
-
-def _without_seeds(settings: dict) -> dict:
-    """Profile settings less the default seed list (which seeds run is not part of a recipe)."""
-    return {k: v for k, v in settings.items() if k != "seeds"}
-
-
-def _short(v):
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k}={x}" for k, x in sorted(v.items()) if x is not None) + "}"
-    return str(v)

@@ -36,21 +36,12 @@ from pathlib import Path
 
 import recipe
 import report
+import run_folders
 import tasks
 import train
+from cli import UsageError, from_argv, opt, parse_seeds, split_list
 from data_gen import DataError
-from recipe import (
-    ALL_SYSTEMS,
-    CSV,
-    IMAGE_SYSTEMS,
-    LOSS_NAMES,
-    MODEL_NAMES,
-    PROFILES,
-    UsageError,
-    opt,
-    parse_seeds,
-    split_list,
-)
+from recipe import ALL_SYSTEMS, CSV, IMAGE_SYSTEMS, LOSS_NAMES, MODEL_NAMES, PROFILES
 
 ROOT = Path(__file__).resolve().parent
 REGULARIZERS = {
@@ -94,7 +85,7 @@ class SweepConfig:
 
 
 def parse_args(argv=None) -> SweepConfig:
-    return recipe.from_argv(SweepConfig, argv, "sweep.py", __doc__.split("\n")[0])
+    return from_argv(SweepConfig, argv, "sweep.py", __doc__.split("\n")[0])
 
 
 def plan(a) -> list[list[str]]:
@@ -123,7 +114,9 @@ def plan(a) -> list[list[str]]:
         runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
     for argv in runs:  # validate every run now: a typo or a clash fails before anything starts
         cfg = recipe.parse_args(argv)
-        conflict = recipe.recipe_conflict(cfg, cfg.models[0], cfg.losses[-1], cfg.seed_list[0])
+        conflict = run_folders.recipe_conflict(
+            cfg, cfg.models[0], cfg.losses[-1], cfg.resolved.seeds[0]
+        )
         if conflict:
             raise UsageError(conflict)
     return runs
@@ -171,7 +164,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
 
 def run_path(argv) -> Path:
     cfg = recipe.parse_args(argv)
-    return recipe.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.seed_list[0])
+    return run_folders.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.resolved.seeds[0])
 
 
 def status(argv) -> str:
@@ -271,7 +264,7 @@ def run_references(runs):
         cfg = recipe.parse_args(argv)
         if not cfg.image:
             plain = dataclasses.replace(cfg, delta=False, formulation="window")
-            first.setdefault(recipe.reference_dir(cfg, "arx").parent.parent, plain)
+            first.setdefault(run_folders.reference_dir(cfg, "arx").parent.parent, plain)
     for cfg in first.values():
         train.run_references(cfg, tasks.make_task(cfg))
 

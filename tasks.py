@@ -164,7 +164,7 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
             start = start[:: profile.train_stride][: profile.max_train_windows]
             scaler = streaming.fit_sequence_scaler(y, u, mask, start, cfg.lb, cfg.lf)
             cut = streaming.sequence_batch(y, u, mask, scaler, cfg.lb, cfg.lf)
-            stream = streaming.WindowBatches(start, cut, cfg.batch)
+            stream = streaming.WindowBatches(start, cut, cfg.resolved.batch_size)
             shapes = stream.shapes
         else:
             xr, yr = onestep.sequences(frames["train"], system, rel, cfg.lb, cfg.lf)
@@ -219,7 +219,7 @@ def time_series_task(cfg: Config, system, frames: dict) -> Task:
         norm = streaming.fit_normalizer(y_s, u_s, start, spec, rel)
         start = start[:: profile.train_stride][: profile.max_train_windows]
         cut = streaming.window_batch(y_s, u_s, rel, norm, spec)
-        stream = streaming.WindowBatches(start, cut, cfg.batch)
+        stream = streaming.WindowBatches(start, cut, cfg.resolved.batch_size)
         x = y = None
     else:
         train = windows["train"]

@@ -11,8 +11,9 @@ when complete; a finished run is skipped when run again, an interrupted one resu
 epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
 atomically), and a run whose loss became NaN is kept, marked failed.
 
-This is the one place that joins systems, models and losses (through `SYSTEMS`, `MODELS`,
-`get_loss`). What a run is (options, defaults, folder names) is `recipe`; its data is `tasks`.
+It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
+`tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its
+folder and key `run_folders`; `whiten.Identifier` calls `train_one` and `run_references` too.
 """
 
 from __future__ import annotations
@@ -32,23 +33,20 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 
 import report  # noqa: E402
+from cli import UsageError  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
-from recipe import (  # noqa: E402
-    CSV,
-    ORACLES,
-    PEERS,
-    Config,
-    UsageError,
+from recipe import CSV, ORACLES, PEERS, Config, parse_args, sized  # noqa: E402
+from run_folders import (  # noqa: E402
+    RunKey,
     loss_variant,
     model_variant,
-    parse_args,
     recipe,
     recipe_conflict,
+    reference_config,
     reference_dir,
     run_dir,
     same_log,
-    sized,
 )
 from tasks import Task, make_task  # noqa: E402
 
@@ -69,7 +67,7 @@ def run(cfg: Config) -> list:
         tasks.append(task)
     _check_conflicts(plans)
     jobs = [(sub, task, m, lo, s) for sub, task in zip(plans, tasks, strict=True)
-            for m in sub.models for lo in sub.losses for s in sub.seed_list]  # fmt: skip
+            for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
     results = []
     for i, (sub, task, model, loss, seed) in enumerate(jobs, 1):
         print(
@@ -102,7 +100,7 @@ def _check_conflicts(plans):
     for sub in plans:
         for m in sub.models:
             for lo in sub.losses:
-                for s in sub.seed_list:
+                for s in sub.resolved.seeds:
                     conflict = recipe_conflict(sub, m, lo, s)
                     if conflict:
                         raise UsageError(conflict)
@@ -147,14 +145,16 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
     model, ckpt, seconds = fit(cfg, model_name, loss_name, seed, task, partial)
 
     losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
+    key = RunKey.of(cfg, model_name, loss_name, seed)
     metrics = {
+        "key": key.to_json(),  # the run's identity, which the report reads
         "system": cfg.system_name,
         "model": model_name,
         "loss": loss_name,
         "seed": seed,
-        "model_variant": model_variant(cfg, model_name),
-        "loss_variant": loss_variant(cfg, loss_name),
-        "ljb_weight": cfg.weight if loss_name != "mse" else 0.0,
+        "model_variant": key.model_variant,
+        "loss_variant": key.loss_variant,
+        "ljb_weight": cfg.resolved.ljb_weight if loss_name != "mse" else 0.0,
         "profile": cfg.profile,
         "outputs": task.outputs,
         "train_seconds": round(seconds, 2),
@@ -292,13 +292,15 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
         "out": cfg.out,
         "command": "python train.py " + " ".join(argv),
     }
+    key = RunKey.of(reference_config(cfg), name, "none" if name in ORACLES else "mse")
     metrics = {
+        "key": key.to_json(),
         "system": cfg.system_name,
         "model": name,
-        "loss": final.parent.name,
+        "loss": key.loss,
         "seed": 0,
-        "model_variant": final.parent.parent.name,
-        "loss_variant": final.parent.name,
+        "model_variant": key.model_variant,
+        "loss_variant": key.loss_variant,
         "ljb_weight": 0.0,
         "profile": cfg.profile,
         "outputs": task.outputs,
@@ -350,24 +352,26 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
     mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
     model = task.model(MODELS[model_name], mcfg)
     lags = cfg.spatial_lag if cfg.image else cfg.lags
-    loss = losses.get_loss(loss_name, cfg.weight, lags, cfg.estimator, spatial=cfg.image)
+    loss = losses.get_loss(
+        loss_name, cfg.resolved.ljb_weight, lags, cfg.estimator, spatial=cfg.image
+    )
     model.compile(
-        keras.optimizers.Adam(cfg.learning_rate), loss, metrics=["mse"], jit_compile=cfg.jit_compile
+        keras.optimizers.Adam(cfg.resolved.lr), loss, metrics=["mse"], jit_compile=cfg.jit_compile
     )
     plateau = keras.callbacks.ReduceLROnPlateau(
-        "val_loss", factor=0.5, patience=cfg.plateau_patience
+        "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
     )
     early = keras.callbacks.EarlyStopping(
-        "val_loss", patience=cfg.early_stopping_patience, restore_best_weights=True
+        "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
     )
     ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
-    data = task.fit_data(seed, cfg.batch)
+    data = task.fit_data(seed, cfg.resolved.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
     start = time.perf_counter()  # ckpt last: see its doc
     model.fit(
         **data,
         validation_data=(task.xv, task.yv),
-        epochs=cfg.max_epochs,
+        epochs=cfg.resolved.epochs,
         callbacks=callbacks,
         verbose=_verbosity(cfg),
     )
@@ -401,10 +405,10 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int, tas
         loss=loss,
         seed=seed,
         seeds=None,
-        ljb_weight=cfg.weight if loss != "mse" else 0.0,
-        learning_rate=cfg.learning_rate,
+        ljb_weight=cfg.resolved.ljb_weight if loss != "mse" else 0.0,
+        learning_rate=cfg.resolved.lr,
         profile_settings=asdict(cfg.profile_settings),
-        batch_size=cfg.batch,
+        batch_size=cfg.resolved.batch_size,
         model_variant=model_variant(cfg, model),
         loss_variant=loss_variant(cfg, loss),
         n_train_windows=n_train,

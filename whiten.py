@@ -160,7 +160,8 @@ class Identifier:
 
     def _train(self, cfg: Config) -> Path:
         import train
-        from recipe import reference_dir, run_dir, sized
+        from recipe import sized
+        from run_folders import reference_dir, run_dir
         from tasks import make_task
 
         task = make_task(cfg)

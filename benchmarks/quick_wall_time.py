@@ -17,8 +17,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from recipe import RunKey  # noqa: E402
 from report.runs import default_ljb_variant  # noqa: E402
+from run_folders import RunKey  # noqa: E402
 
 
 def main():
@@ -31,7 +31,7 @@ def main():
     for metrics in Path(a.out).glob("runs/*/*/*/seed*/metrics.json"):
         m = json.loads(metrics.read_text())
         cfg = metrics.parent / "config.json"
-        key_ = RunKey.parse(m["model_variant"], m["loss_variant"])
+        key_ = RunKey.from_json(m["key"])
         plain = key_.plain or m["model_variant"] == "autoencoder-noise0.1"
         kind = "ref" if not key_.network else "main" if plain else "other"
         if kind == "main" and m["loss_variant"] not in ("mse", default_ljb_variant(m["system"])):

@@ -140,7 +140,7 @@ def load(path=None, allow_unverified: bool = False) -> dict:
             data = _from_batches(
                 lambda n, b=batches: (b / n).read_bytes(), batches, allow_unverified
             )
-            return {**data, "source": f"official CIFAR-10 pickles in {batches}"}
+            return {**data, "source": "official CIFAR-10 pickles (cifar-10-batches-py)"}
         archive = folder / "cifar-10-python.tar.gz"
         if archive.is_file():
             raw = archive.read_bytes()
@@ -153,16 +153,17 @@ def load(path=None, allow_unverified: bool = False) -> dict:
                 members = {Path(m.name).name: m for m in tar if m.isfile()}
                 read = lambda n, t=tar, m=members: t.extractfile(m[n]).read()  # noqa: E731
                 data = _from_batches(read, archive, True)
-            return {**data, "source": f"official CIFAR-10 archive {archive}"}
+            return {**data, "source": f"official CIFAR-10 archive {archive.name}"}
         if (folder / "train").is_dir() and (folder / "test").is_dir():
             data = _from_images(_image_entries_dir(folder), folder)
-            return {**data, "source": f"image folder {folder} (re-encoded images, not the pickles)"}
+            source = "image folder of class folders (re-encoded images, not the pickles)"
+            return {**data, "source": source}
         for tgz in sorted(folder.glob("*.tar.gz")) if folder.is_dir() else []:
             if tgz.name == "cifar-10-python.tar.gz":
                 continue
             with tarfile.open(tgz) as tar:
                 data = _from_images(_image_entries_tar(tar), tgz)
-            return {**data, "source": f"image-folder archive {tgz} (re-encoded images)"}
+            return {**data, "source": f"image-folder archive {tgz.name} (re-encoded images)"}
     if path is None:
         data = download()
         if data is not None:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import report
-from recipe import UsageError, from_argv, opt
+from cli import UsageError, from_argv, opt
 
 
 @dataclass(frozen=True)

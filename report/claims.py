@@ -345,7 +345,7 @@ def ratio_table(rows, value_label: str = "ratio") -> list[str]:
     ]
     for r in rows:
         lines.append(
-            f"| {r['system']} | {model_label(r['model_variant'])} | "
+            f"| {r['system']} | {model_label(r['key'])} | "
             f"{r['pairs']} | {fmt(r['mse_mean'])} | {fmt(r['ljb_mean'])} | "
             f"{r['ratio_mean']:.3f} | [{fmt(r['ratio_lo'])}, {fmt(r['ratio_hi'])}] | "
             f"{r['ratio_median']:.3f} | {fmt(r['p_paired_t'])} |"

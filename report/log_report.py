@@ -263,7 +263,7 @@ def _ljb_section(ok, system, split=SPLIT) -> list[str]:
     ]
     for p in pairs:
         lines.append(
-            f"| {model_label(p['model_variant'])} | {p['metric']} | {p['pairs']} | "
+            f"| {model_label(p['key'])} | {p['metric']} | {p['pairs']} | "
             f"{fmt(p['mse_mean'])} | {fmt(p['ljb_mean'])} | {p['ratio_mean']:.3f} | "
             f"[{fmt(p['ratio_lo'])}, {fmt(p['ratio_hi'])}] | {fmt(p['p_paired_t'])} |"
         )

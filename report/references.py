@@ -5,9 +5,11 @@ including claim (c) restated against the oracle.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from recipe import ORACLES, PEERS, RunKey
+from recipe import ORACLES, PEERS
 from report.claims import (
     EXTRAP_RATIO_BETTER,
     EXTRAP_RATIO_WORSE,
@@ -16,7 +18,16 @@ from report.claims import (
     Results,
     extrapolation_rule,
 )
-from report.runs import default_ljb_variant, fmt, model_label, model_rank, plural, row_label
+from report.runs import (
+    default_ljb_variant,
+    fmt,
+    ljb_twin,
+    model_label,
+    model_rank,
+    plural,
+    row_label,
+)
+from run_folders import RunKey
 
 
 def group_mean(ms, split, key, sub=None) -> float:
@@ -213,9 +224,8 @@ def claim_c_oracle(res: Results, systems) -> Claim:
     ratios = []
     for s in systems:
         groups, _, est = oracle_groups(res, s)
-        ljb = default_ljb_variant(s)
         for key in sorted((k for k in groups if k.network and k.loss == "mse"), key=model_rank):
-            other = RunKey.parse(key.model_variant, ljb)
+            other = ljb_twin(key)
             if other not in groups or "test_extrap" not in groups[est][0]["splits"]:
                 continue
             a = _output_ratio(groups[key], groups[est], "test_extrap") - 1
@@ -250,19 +260,20 @@ SETTING_WORDS = {
 }
 
 
-def _setting_words(setting: str) -> tuple[str, str]:
-    short, long = SETTING_WORDS["pn" if setting.startswith("pn") else setting]
-    value = setting[2:] if setting.startswith("pn") else ""
-    return short.format(value), long.format(value)
+def _setting_words(setting: tuple) -> tuple[str, str]:
+    short, long = SETTING_WORDS[setting[0]]
+    return short.format(setting[1]), long.format(setting[1])
 
 
-def _setting(key: RunKey) -> str | None:
-    """The pendulum settings where the best predictor is not white: 'pn0.3', 'pastinputs'."""
-    if len(key.options) == 1 and (
-        key.options[0] == "pastinputs" or key.options[0].startswith("pn")
-    ):
-        return key.options[0]
-    return None
+def _setting(key: RunKey) -> tuple | None:
+    """The pendulum settings where the best predictor is not white, alone on a plain model:
+    ('pn', '0.3') (a disturbance torque), ('pastinputs', '') (the future torque unknown)."""
+    alone = dataclasses.replace(key, process_noise=0.0, future_inputs=True)
+    if alone.options or (key.process_noise and not key.future_inputs):
+        return None
+    if key.process_noise:
+        return ("pn", f"{key.process_noise:g}")
+    return None if key.future_inputs else ("pastinputs", "")
 
 
 def not_white_section(res: Results) -> list[str]:
@@ -444,7 +455,7 @@ def best_formulation_claims(res: Results) -> Claim:
     for s in (*res.simulated, "dc_generator"):
         groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
         nets = [k for k in groups if k.network and k.loss == "mse"]
-        twin = {k: RunKey.parse(k.model_variant, default_ljb_variant(s)) for k in nets}
+        twin = {k: ljb_twin(k) for k in nets}
         nets = [k for k in nets if twin[k] in groups]
         if not nets:
             continue

@@ -216,11 +216,10 @@ def longer_training_section(out: Path) -> list[str]:
                 ("test_extrap", "rmse"),
             )
         ]
-        for mv in sorted(cols[0], key=model_rank):
+        for mv in sorted(cols[0], key=lambda mv: model_rank(cols[0][mv]["key"])):
             cells = [f"{c[mv]['ratio_mean']:.3f}" if mv in c else "-" for c in cols]
-            lines.append(
-                f"| {s} | {model_label(mv)} | {cols[0][mv]['pairs']} | " + " | ".join(cells) + " |"
-            )
+            label = model_label(cols[0][mv]["key"])
+            lines.append(f"| {s} | {label} | {cols[0][mv]['pairs']} | " + " | ".join(cells) + " |")
             n += 1
     if not n:
         return lines[:4] + ["No paired paper-profile runs yet.", ""]

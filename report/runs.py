@@ -11,14 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, RunKey
+from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER
+from run_folders import RunKey
 
 
 def load_runs(out: Path, system: str | None = None) -> list[dict]:
     """Every finished run's metrics.json (failed ones included, with status 'failed').
 
-    Each gets `path` (its folder) and `key` (`recipe.RunKey`: model, options, loss, weight),
-    parsed here so that no table splits folder names again.
+    Each gets `path` (its folder) and `key`, the `run_folders.RunKey` its metrics.json holds
+    (system, model, formulation, options, loss, weight, lags, estimator, seed): no folder name
+    is parsed.
     """
     root = Path(out) / "runs"
     pattern = f"{system}/*/*/seed*/metrics.json" if system else "*/*/*/seed*/metrics.json"
@@ -26,7 +28,12 @@ def load_runs(out: Path, system: str | None = None) -> list[dict]:
     for path in sorted(root.glob(pattern)):
         m = json.loads(path.read_text())
         m["path"] = str(path.parent)
-        m["key"] = RunKey.parse(m["model_variant"], m["loss_variant"])
+        if "key" not in m:
+            raise ValueError(
+                f"{path}: no run key; a run made before keys were stored: run "
+                "`python scripts/backfill_run_keys.py` once"
+            )
+        m["key"] = RunKey.from_json(m["key"])
         runs.append(m)
     return runs
 
@@ -45,10 +52,13 @@ def default_ljb_variant(system: str) -> str:
     return f"mse+ljb-w{DEFAULT_LJB_WEIGHT.get(system, DEFAULT_LJB_WEIGHT[CSV]):g}"
 
 
-def model_label(key: RunKey | str) -> str:
-    """'LSTM', 'LSTM [do0.1-rd0.25]' for a key or a model variant."""
-    if isinstance(key, str):
-        key = RunKey.parse(key, "mse")
+def ljb_twin(key: RunKey) -> RunKey:
+    """The key of the main tables' MSE+LJB run of the same model (`default_ljb_variant`)."""
+    return key.with_loss("mse+ljb", DEFAULT_LJB_WEIGHT.get(key.system, DEFAULT_LJB_WEIGHT[CSV]))
+
+
+def model_label(key: RunKey) -> str:
+    """'LSTM', 'LSTM [do0.1-rd0.25]'."""
     label = LABELS.get(key.model, key.model)
     return label + (" [" + "-".join(key.options) + "]" if key.options else "")
 
@@ -70,13 +80,11 @@ def weight_text(key: RunKey) -> str:
 
 def noise_of(key: RunKey) -> str | None:
     """The input-noise sigma of an image run as its folder writes it ('0.1'), or None."""
-    return next((o[len("noise") :] for o in key.options if o.startswith("noise")), None)
+    return f"{key.noise:g}" if key.noise else None
 
 
-def model_rank(key: RunKey | str) -> int:
-    """Row order of a model family (a key or a model variant)."""
-    if isinstance(key, str):
-        key = RunKey.parse(key, "mse")
+def model_rank(key: RunKey) -> int:
+    """Row order of a model family."""
     return MODEL_ORDER.index(key.model) if key.model in MODEL_ORDER else len(MODEL_ORDER)
 
 

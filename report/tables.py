@@ -191,12 +191,13 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
 
 def paired(runs, split, ljb_variant, metric="rmse"):
     """MSE vs LJB per model, paired by seed: ratio LJB/MSE of the channel-mean metric."""
-    by = defaultdict(dict)
+    by, keys = defaultdict(dict), {}
     for m in runs:
         if m.get("status") == "ok" and split in m["splits"]:
             by[(m["model_variant"], m["loss_variant"])][m["seed"]] = float(
                 np.mean(m["splits"][split][metric])
             )
+            keys[(m["model_variant"], m["loss_variant"])] = m["key"]
     out = []
     for (mv, lv), seeds in sorted(by.items()):
         if lv != "mse" or (mv, ljb_variant) not in by:
@@ -218,6 +219,7 @@ def paired(runs, split, ljb_variant, metric="rmse"):
             half, p = np.nan, np.nan
         out.append(
             {
+                "key": keys[(mv, lv)],
                 "model_variant": mv,
                 "split": split,
                 "metric": metric,
@@ -563,7 +565,9 @@ def _regularizer_table(out, split, lstm_runs, command, written):
 def _paired_tables(out, system, ljb, pairs, command, written):
     """<system>_paired.md|csv: MSE vs MSE+LJB paired by seed."""
     _write(
-        out / "tables" / f"{system}_paired.csv", pd.DataFrame(pairs).to_csv(index=False), written
+        out / "tables" / f"{system}_paired.csv",
+        pd.DataFrame(pairs).drop(columns="key").to_csv(index=False),
+        written,
     )
     lines = [
         f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed",
@@ -577,7 +581,7 @@ def _paired_tables(out, system, ljb, pairs, command, written):
     ]
     for r in pairs:
         lines.append(
-            f"| {model_label(r['model_variant'])} | {r['split']} | {r['metric']} | {r['pairs']} | "
+            f"| {model_label(r['key'])} | {r['split']} | {r['metric']} | {r['pairs']} | "
             f"{fmt(r['mse_mean'])} | {fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
             f"[{fmt(r['ratio_lo'])}, {fmt(r['ratio_hi'])}] | {fmt(r['p_paired_t'])} | "
             f"{fmt(r['p_wilcoxon'])} |"

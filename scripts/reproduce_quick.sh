@@ -44,3 +44,8 @@ $S --systems dc_motor --models lstm --ljb-weights 1 --seeds 0-2
 $S --systems pendulum --models lstm --seeds 0-4 --train-args "--process-noise 0.3"
 $S --systems pendulum --models lstm --seeds 0-4 --train-args=--no-future-inputs
 python -m report --out results
+# The CSV path's defaults (simulation and one-step MLP, MSE and MSE+LJB, the peers) on the shipped
+# DC-generator record as a log of your own, with the built-in split: results/example_log/, its
+# tables and reports/dc_generator_log/REPORT.md.
+python train.py --system csv --data data_gen/records/dc_generator.csv --inputs u --outputs y \
+    --split 0.4,0.1,0.5 --name dc_generator_log --out results/example_log

@@ -36,7 +36,7 @@ def test_pickles_are_refused_unless_they_match_the_official_checksums(tmp_path):
     # Pixel (row 0, col 1) of image 0: R at index 1, G at 1024 + 1, B at 2048 + 1.
     np.testing.assert_array_equal(data["x_test"][0, 0, 1], raw[0, [1, 1025, 2049]])
     np.testing.assert_array_equal(data["y_test"], labels)
-    assert "pickles" in data["source"]
+    assert "pickles" in data["source"] and str(tmp_path) not in data["source"]  # no machine path
 
 
 def test_tampered_batch_is_refused(tmp_path, monkeypatch):
@@ -81,7 +81,7 @@ def test_image_folder_and_its_archive_give_the_same_arrays(tmp_path):
     packed = cifar10.load(archive)
     for key in ("x_train", "y_train", "x_test", "y_test"):
         np.testing.assert_array_equal(packed[key], data[key])
-    assert "re-encoded" in packed["source"]
+    assert packed["source"] == "image-folder archive images.tar.gz (re-encoded images)"
 
 
 def test_missing_data_says_where_to_put_it(tmp_path, monkeypatch):

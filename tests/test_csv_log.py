@@ -15,7 +15,7 @@ import sweep
 import tasks
 import train
 from data_gen import csv_log, dc_generator
-from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
+from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
 
 RECORD = str(dc_generator.RECORD)
 
@@ -143,6 +143,26 @@ def test_a_gap_in_t_starts_an_episode(tmp_path):
     assert set(w.segment) == {0, 1}  # two episodes, no window across the gap
     crossing = (w.start - 9 < 300) & (w.start + 10 >= 300)
     assert not crossing.any()
+
+
+@pytest.mark.parametrize("step, episodes", [(1.49, 1), (1.51, 2)])
+def test_the_episode_gap_is_a_step_over_one_and_a_half_dt(tmp_path, step, episodes):
+    """The module docstring's rule at its edge: one step of 1.49 dt is a late sample of the same
+    episode (put back on the grid), one of 1.51 dt starts a new episode at that row."""
+    df = arx_log(600)
+    df.loc[300:, "t"] += (step - 1) * 0.01
+    df.to_csv(tmp_path / "gap.csv", index=False)
+    spec = csv_log.LogSpec(
+        "gap", str(tmp_path / "gap.csv"), ("u1",), ("y1",), split=(0.8, 0.1, 0.1)
+    )
+    system, frames = csv_log.load(spec)
+    assert system.dt == pytest.approx(0.01)
+    t = frames["train"]["t"].to_numpy()
+    cuts = segments(t, system.dt)
+    assert cuts == ([(0, 480)] if episodes == 1 else [(0, 300), (300, 480)])
+    w = make_windows(frames["train"], ("u1",), ("y1",), system.dt, WindowSpec())
+    assert len(set(w.segment)) == episodes
+    assert len(w.start) == 480 - 19 - 19 * (episodes - 1)  # lb + lf - 1 = 19 per episode
 
 
 def test_several_inputs_and_outputs(tmp_path):
@@ -332,6 +352,17 @@ def trained(tmp_path_factory):
     return d, out / "runs" / "train" / "dense" / "mse" / "seed0"
 
 
+def assert_kstep_csv_is_the_stored_rmse(k, stored, name):
+    """Every horizon j of predictions_kstep.csv: the RMSE of `<name>_pred_<j>` against the
+    measured column is the stored RMSE of step j, over as many rows as there are windows."""
+    lf = len(stored["rmse_per_step"])
+    for j in range(1, lf + 1):
+        pred = k[f"{name}_pred_{j}"]
+        assert pred.notna().sum() == stored["n_windows"], j
+        rmse_j = np.sqrt(np.nanmean((k[name] - pred) ** 2))
+        assert rmse_j == pytest.approx(stored["rmse_per_step"][j - 1][0], rel=1e-5), j
+
+
 def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
     d, run = trained
     assert predict.main(["--run", str(run), "--data", str(d / "test.csv"), "--out",
@@ -344,10 +375,12 @@ def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
     assert new["free_run"]["steps"] == 250 - 10  # the whole file
     k = pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv")
     assert list(k.columns) == ["t", "y1", *[f"y1_pred_{j}" for j in range(1, 11)]]
-    rmse_1 = np.sqrt(np.nanmean((k["y1"] - k["y1_pred_1"]) ** 2))
-    assert rmse_1 == pytest.approx(old["rmse_per_step"][0][0], rel=1e-5)
+    assert_kstep_csv_is_the_stored_rmse(k, new, "y1")
     fr = pd.read_csv(tmp_path / "ev" / "predictions_free_run.csv")
     assert len(fr) == 240 and {"y1", "y1_sim"} <= set(fr.columns)
+    rmse_sim = np.sqrt(np.mean((fr["y1"] - fr["y1_sim"]) ** 2))
+    assert rmse_sim == pytest.approx(new["free_run"]["rmse"][0], rel=1e-5)
+    assert fr["t"].iloc[0] == pytest.approx(k["t"].iloc[10])  # the first sample after lb = 10
     for name in ("residual_acf.png", "input_ccf.png", "free_run.png"):
         assert (tmp_path / "ev" / name).is_file()
 
@@ -373,7 +406,13 @@ def test_predict_refuses_a_log_unlike_the_runs(trained, tmp_path, capsys, change
 # ---- long logs: streamed training windows -------------------------------------------------------
 
 
-def test_streamed_batches_hold_the_in_memory_windows(tmp_path):
+# The streamed statistics with the default chunk (one chunk holds this log) and with a chunk
+# smaller than the log (several chunks summed, the last one short).
+CHUNKS = pytest.mark.parametrize("chunk", [None, 97], ids=["one-chunk", "chunks-of-97"])
+
+
+@CHUNKS
+def test_streamed_batches_hold_the_in_memory_windows(tmp_path, chunk):
     import streaming
 
     df = arx_log(900, n_in=2, n_out=2)
@@ -381,7 +420,9 @@ def test_streamed_batches_hold_the_in_memory_windows(tmp_path):
     w = make_windows(df, ("u1", "u2"), ("y1", "y2"), 0.01, spec, relative=("y2",))
     norm = Normalizer.fit(w.y_next, df[["u1", "u2"]].to_numpy())
     y, u = df[["y1", "y2"]].to_numpy(), df[["u1", "u2"]].to_numpy()
-    streamed = streaming.fit_normalizer(y, u, w.start, spec, rel)
+    assert chunk is None or w.start.size > 5 * chunk
+    kw = {"chunk": chunk} if chunk else {}
+    streamed = streaming.fit_normalizer(y, u, w.start, spec, rel, **kw)
     for a, b in zip(norm.to_dict().values(), streamed.to_dict().values(), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
     cut = streaming.window_batch(y, u, rel, norm, spec)
@@ -445,11 +486,13 @@ def test_the_input_test_finds_an_input_left_in_the_errors():
 
 
 def test_the_model_to_use_is_chosen_on_validation_not_on_test():
-    from recipe import RunKey
     from report.log_report import best
+    from run_folders import RunKey
+    from tests.fakes import run_key
 
     def row(model, val, test):
-        return {"key": RunKey.parse(model, "mse"), "val_rmse_norm": val, "rmse": [test]}
+        key = RunKey.from_json(run_key("mylog", model))
+        return {"key": key, "val_rmse_norm": val, "rmse": [test]}
 
     rows = [row("lstm", 0.2, 9.0), row("dense", 0.3, 1.0), row("arx", 0.5, 0.1),
             row("narx", 0.4, 5.0)]  # fmt: skip
@@ -495,7 +538,8 @@ def test_a_changed_log_under_the_same_name_is_refused(tmp_path, capsys):
     assert metrics(tmp_path / "out", "log", "arx")["splits"] != peer["splits"]  # refitted
 
 
-def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path):
+@CHUNKS
+def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path, chunk):
     import onestep
     import streaming
 
@@ -506,7 +550,9 @@ def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path):
     start = onestep.sequence_starts(df, system, 4, 10)
     y, u = df[["y1", "y2"]].to_numpy(), df[["u1", "u2"]].to_numpy()
     scaler = onestep.OneStepScaler.fit(xr, yr, 2)
-    chunked = streaming.fit_sequence_scaler(y, u, rel, start, 4, 10)
+    assert chunk is None or start.size > 5 * chunk
+    kw = {"chunk": chunk} if chunk else {}
+    chunked = streaming.fit_sequence_scaler(y, u, rel, start, 4, 10, **kw)
     for a, b in zip(scaler.to_dict().values(), chunked.to_dict().values(), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
     data = streaming.WindowBatches(start, streaming.sequence_batch(y, u, rel, scaler, 4, 10), 50)
@@ -547,7 +593,6 @@ def test_predict_takes_a_simulation_run(trained, tmp_path):
     for key in ("rmse", "rmse_per_step", "rrse_1step"):
         assert new[key] == old[key], key
     assert new["free_run"]["steps"] == 240 and new["free_run"]["finite"]  # the whole file
-    k = pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv")
-    for j in range(1, 11):
-        rmse_j = np.sqrt(np.nanmean((k["y1"] - k[f"y1_pred_{j}"]) ** 2))
-        assert rmse_j == pytest.approx(old["rmse_per_step"][j - 1][0], rel=1e-5), j
+    assert_kstep_csv_is_the_stored_rmse(
+        pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv"), new, "y1"
+    )

@@ -1,9 +1,9 @@
 """The committed tables and REPRODUCTION.md are exactly what the report makes of the committed runs.
 
 The runs' metrics.json (and config, history) files are copied into a temporary `results/`, the
-report CLI rebuilds everything there, and every table and report must equal the committed file
-byte for byte; the figures written must be the committed figure files (by name: PNG bytes depend
-on the matplotlib build).
+report CLI rebuilds everything there, and every table, REPRODUCTION.md and CSV log's REPORT.md
+must equal the committed file byte for byte; the figures written must be the committed figure
+files (by name: PNG bytes depend on the matplotlib build).
 """
 
 import shutil
@@ -15,7 +15,13 @@ from report.__main__ import main as report_main
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
-ROOTS = [p.relative_to(ROOT) for p in (RESULTS, RESULTS / "paper") if (p / "runs").is_dir()]
+# results/example_log: the CSV path's defaults on the shipped DC-generator record, with its
+# REPORT.md (scripts/reproduce_quick.sh makes it)
+ROOTS = [
+    p.relative_to(ROOT)
+    for p in (RESULTS, RESULTS / "paper", RESULTS / "example_log")
+    if (p / "runs").is_dir()
+]
 
 
 def _copy_runs(dest: Path):
@@ -43,7 +49,12 @@ def rebuilt(tmp_path_factory):
 
 def _committed(root: Path) -> list[Path]:
     files = sorted((ROOT / root / "tables").glob("*")) + [ROOT / root / "REPRODUCTION.md"]
+    files += sorted((ROOT / root / "reports").glob("*/REPORT.md"))  # a CSV log's
     return [p.relative_to(ROOT) for p in files if p.is_file()]
+
+
+def test_a_csv_logs_report_is_among_the_golden_files():
+    assert any(p.name == "REPORT.md" for root in ROOTS for p in _committed(root))
 
 
 @pytest.mark.parametrize("root", ROOTS, ids=str)
@@ -58,6 +69,10 @@ def test_tables_and_report_are_rebuilt_byte_for_byte(rebuilt, root):
 
 @pytest.mark.parametrize("root", ROOTS, ids=str)
 def test_the_same_figures_are_drawn(rebuilt, root):
-    names = lambda base: sorted(p.name for p in (base / root / "figures").glob("*.png"))  # noqa: E731
-    expected = [n for n in names(ROOT) if n != "trajectories.png"]  # data_gen.plot draws that one
+    names = lambda base: sorted(  # noqa: E731
+        str(p.relative_to(base / root))
+        for pattern in ("figures/*.png", "reports/*/*.png")
+        for p in (base / root).glob(pattern)
+    )
+    expected = [n for n in names(ROOT) if n != "figures/trajectories.png"]  # data_gen.plot's
     assert names(rebuilt) == expected

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.fakes import run_key
 from tests.test_report import fake_run
 
 nbclient = pytest.importorskip("nbclient")
@@ -30,6 +31,7 @@ def fake_image_run(root, variant, loss_variant, rng):
         "data_source": "synthetic",
     }
     m = {
+        "key": run_key("cifar10", variant, loss_variant),
         "status": "ok",
         "system": "cifar10",
         "model": "autoencoder",

@@ -2,11 +2,15 @@
 
 import json
 
+import numpy as np
+import pandas as pd
 import pytest
+from scipy import stats
 
 from report import reproduction, tables
 from report.__main__ import main as report_main
 from report.runs import default_ljb_variant, load_runs
+from tests.fakes import run_key
 
 SPLITS = ("val", "test_interp", "test_extrap")
 
@@ -31,6 +35,7 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
             },
         }
     m = {
+        "key": run_key(system, model, loss_variant, seed),
         "status": "ok",
         "system": system,
         "model": model.split("-")[0],
@@ -155,12 +160,12 @@ def test_paper_profile_runs_get_their_own_ratio_section(results):
 
 
 def test_the_steps_table_takes_rows_of_different_horizons():
-    from recipe import RunKey
     from report.tables import steps_markdown
+    from run_folders import RunKey
 
     def row(mv, lf):
         r = {
-            "key": RunKey.parse(mv, "mse"),
+            "key": RunKey.from_json(run_key("pendulum", mv)),
             "model_variant": mv,
             "loss_variant": "mse",
             "loss": "mse",
@@ -175,3 +180,145 @@ def test_the_steps_table_takes_rows_of_different_horizons():
     text = steps_markdown([row("dense", 10), row("dense-lb5-lf8", 8)], ["y"], "t", "cmd")
     short = next(line for line in text.splitlines() if "lb5-lf8" in line)
     assert short.count("–") == 2 and "| 8 |" in short
+
+
+# ---- a log's REPORT.md: verdicts and numbers on residuals with a known answer -------------------
+
+
+def leak_log(n=3000, seed=0):
+    """y(k) = 0.8 y(k-1) + 0.5 u(k-1) + 0.4 u(k-3) + e(k), u and e white: (u, y, e)."""
+    rng = np.random.default_rng(seed)
+    u, e = rng.standard_normal(n), 0.1 * rng.standard_normal(n)
+    y = np.zeros(n)
+    for k in range(3, n):
+        y[k] = 0.8 * y[k - 1] + 0.5 * u[k - 1] + 0.4 * u[k - 3] + e[k]
+    return u, y, e
+
+
+# The one-step predictors of the log, by their coefficients (y(k-1), u(k-1), u(k-3)): the ARX
+# with the log's structure leaves e (white, independent of u); one without the u(k-3) term
+# leaves 0.4 u(k-3) + e (white, as u is, but holding the input); one with too short a memory
+# leaves 0.3 y(k-1) + e (coloured, and holding the input through y).
+PREDICTORS = {
+    ("arx", "mse"): (0.8, 0.5, 0.4),
+    ("dense", "mse"): (0.8, 0.5, 0.0),
+    ("dense", default_ljb_variant("mylog")): (0.5, 0.5, 0.4),
+}
+VERDICTS = {  # row label: (whiteness, independence)
+    "ARX": ("white", "independent"),
+    "Dense": ("white", "input left in the errors"),
+    "Dense (LJB)": ("not white", "input left in the errors"),
+}
+
+
+def split_metrics(coef, seed, prewhiten=True):
+    """evaluate.window_metrics of one predictor on its own draw of the log (windows lb 3, lf 3;
+    step j of a window predicts y(t + j) from the measured past, so every step's error is the
+    1-step one), with the input's prewhitening filter (unless not `prewhiten`), as a run stores
+    them."""
+    import diagnostics
+    import evaluate
+    from data_gen.windows import Normalizer, WindowSpec, make_windows
+
+    u, y, _ = leak_log(seed=seed)
+    df = pd.DataFrame({"t": np.arange(u.size, dtype=float), "u": u, "y": y})
+    w = make_windows(df, ("u",), ("y",), 1.0, WindowSpec(3, 3, True))
+    pred_1 = np.full(y.size, np.nan)
+    pred_1[3:] = coef[0] * y[2:-1] + coef[1] * u[2:-1] + coef[2] * u[:-3]
+    rows = w.start[:, None] + np.arange(1, 4)  # y(t + j), j = 1..lf
+    norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))
+    filters = [diagnostics.prewhitening_filter(u)] if prewhiten else None
+    out = evaluate.window_metrics(w, pred_1[rows][..., None], norm, 2, filters)
+    out["free_run"] = {"steps": 100, "finite": True, "rmse": [0.2], "rrse": [0.3]}
+    e1 = y[w.start + 1] - pred_1[w.start + 1]
+    return out, e1, u[w.start]
+
+
+def lb_p_by_hand(e, lags=5):
+    """Ljung-Box p-value: Q = N (N + 2) sum_k rho_k^2 / (N - k) against chi^2(lags)."""
+    d = e - e.mean()
+    n = d.size
+    rho = np.array([d[k:] @ d[: n - k] for k in range(1, lags + 1)]) / (d @ d)
+    q = n * (n + 2) * np.sum(rho**2 / (n - np.arange(1, lags + 1)))
+    return float(stats.chi2.sf(q, lags))
+
+
+def ccf_p_by_hand(e, u, coef, lags=40):
+    """The prewhitened cross-correlation test: both series through the AR filter
+    [m, a_1..a_p] (w_t = x_t - m - sum a_i (x_{t-i} - m)), r(k) = corr(e_{t+k}, u_t),
+    S = N sum_{k=0..lags} r(k)^2 against chi^2(lags + 1)."""
+    taps = np.concatenate([[1.0], -np.asarray(coef[1:])])
+    ew, uw = (np.convolve(x - coef[0], taps, mode="valid") for x in (e, u))
+    n = ew.size
+    de, du = ew - ew.mean(), uw - uw.mean()
+    r = np.array([de[k:] @ du[: n - k] for k in range(lags + 1)]) / (n * de.std() * du.std())
+    return float(stats.chi2.sf(n * np.sum(r**2), lags + 1))
+
+
+@pytest.fixture(scope="module")
+def log_report(tmp_path_factory):
+    from report import log_report
+
+    root = tmp_path_factory.mktemp("log_report")
+    expected = {}
+    for i, ((model, lv), coef) in enumerate(PREDICTORS.items()):
+        val, _, _ = split_metrics(coef, seed=10 + i, prewhiten=False)
+        test, e1, u_now = split_metrics(coef, seed=20 + i)
+        coef_u = test["onestep"]["prewhiten"][0]
+        expected[model, lv] = (test, lb_p_by_hand(e1), ccf_p_by_hand(e1, u_now, coef_u))
+        m = {
+            "key": run_key("mylog", model, lv), "status": "ok", "system": "mylog",
+            "model": model, "loss": lv.split("-w")[0],
+            "seed": 0, "model_variant": model, "loss_variant": lv, "outputs": ["y"],
+            "profile": "smoke", "splits": {"val": val, "test_interp": test},
+        }  # fmt: skip
+        path = root / "runs" / "mylog" / model / lv / "seed0"
+        path.mkdir(parents=True)
+        (path / "metrics.json").write_text(json.dumps(m))
+    written = log_report.write(root, "mylog", "python -m report")
+    assert log_report.report_path(root, "mylog") in written
+    return log_report.report_path(root, "mylog").read_text(), expected
+
+
+def _table(text, title):
+    """{row label: cells} of the first table after the heading `title`."""
+    lines = text.split(title)[1].split("\n## ")[0].splitlines()
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in lines if line.startswith("| ")]
+    return {r[0]: r[1:] for r in rows[1:]}
+
+
+def _p_cell(cell, p):
+    if cell == "< 1e-16":
+        return p < 1e-16
+    return float(cell) == pytest.approx(p, rel=0.05)  # printed to two digits
+
+
+def test_log_report_verdicts_on_residuals_with_a_known_answer(log_report):
+    text, expected = log_report
+    white = _table(text, "## Are the prediction errors white?")
+    independent = _table(text, "## Are the prediction errors independent of the input?")
+    assert set(white) == set(independent) == set(VERDICTS)
+    for label, (whiteness, independence) in VERDICTS.items():
+        assert white[label][-1] == whiteness, label
+        assert independent[label][-1] == independence, label
+    assert "White 1-step errors: 2 of 3 models." in text
+
+
+def test_log_report_prints_the_p_values_and_accuracy_of_the_metrics(log_report):
+    text, expected = log_report
+    white = _table(text, "## Are the prediction errors white?")
+    independent = _table(text, "## Are the prediction errors independent of the input?")
+    accuracy = _table(text, "## Accuracy on the test set")
+    labels = dict(zip(PREDICTORS, VERDICTS, strict=True))
+    for key, (m, lb_p, ccf_p) in expected.items():
+        label = labels[key]
+        assert m["onestep"]["lb_pvalue"][0] == pytest.approx(lb_p, rel=1e-6, abs=1e-300)
+        assert _p_cell(white[label][0], lb_p), (label, white[label], lb_p)
+        assert _p_cell(independent[label][0], ccf_p), (label, independent[label], ccf_p)
+        # seeds, then per output: RMSE, RRSE 1-step, RRSE last step, RRSE free run, ΣAC
+        cells = accuracy[label]
+        assert cells[0] == "1"
+        assert float(cells[1]) == pytest.approx(m["rmse"][0], rel=5e-3)
+        assert float(cells[2]) == pytest.approx(m["rrse_1step"][0], rel=5e-3)
+        assert float(cells[3]) == pytest.approx(m["rrse_lf"][0], rel=5e-3)
+        assert float(cells[4]) == pytest.approx(0.3)

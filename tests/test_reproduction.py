@@ -12,6 +12,7 @@ from report import claims as cl
 from report import reproduction as rp
 from report import runs as rr
 from report.tables import paired
+from tests.fakes import run_key
 from tests.test_report import fake_run
 
 LJB = rr.default_ljb_variant("pendulum")
@@ -195,6 +196,7 @@ def image_runs(root, values: dict):
             mse=mse, mse_255=mse * 255**2, ljb_q2d=q2d, ljb_q2d_window=q2d, psnr=20.0, ssim=0.5
         )
         m = {
+            "key": run_key("cifar10", variant, lv),
             "status": "ok",
             "system": "cifar10",
             "model": "autoencoder",

@@ -174,12 +174,19 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
     plans = train.formulation_plans(parse_args(base))
     assert [(p.formulation, p.models) for p in plans] == [
         ("simulation", ("mlp",)), ("onestep", ("mlp",))]  # fmt: skip
-    assert sized(plans[0], 500).batch == 16 and sized(plans[0], 500).max_epochs == 157
-    assert sized(parse_args([*base, "--batch-size", "64"]), 500).batch == 64  # given: kept
+    assert (
+        sized(plans[0], 500).resolved.batch_size == 16
+        and sized(plans[0], 500).resolved.epochs == 157
+    )
+    assert (
+        sized(parse_args([*base, "--batch-size", "64"]), 500).resolved.batch_size == 64
+    )  # given: kept
     window = train.formulation_plans(parse_args([*base, "--formulation", "window"]))
     assert window[0].models == ("dense", "rnn", "cnn", "lstm")  # the paper's, on request
     builtin = train.formulation_plans(parse_args(["--system", "pendulum"]))
-    assert [p.formulation for p in builtin] == ["window"] and sized(builtin[0], 500).batch == 512
+    assert [p.formulation for p in builtin] == ["window"] and sized(
+        builtin[0], 500
+    ).resolved.batch_size == 512
 
 
 @pytest.mark.parametrize(
@@ -210,7 +217,8 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     """The size rule's values are not options given: rerunning (or resuming) the same command
     finds no other recipe in the folder; a batch size given now that differs is one."""
     from data_gen.io import write_json
-    from recipe import parse_args, recipe, recipe_conflict, run_dir, sized
+    from recipe import parse_args, sized
+    from run_folders import recipe, recipe_conflict, run_dir
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
@@ -221,7 +229,7 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     assert done.sized_keys == ("batch_size", "epochs", "es_patience", "lr_patience")
     folder = run_dir(done, "mlp", "mse", 0)
     stored = {**{k: getattr(done, k) for k in ("es_patience", "lr_patience", "sized_keys")},
-              "batch_size": done.batch, "learning_rate": done.learning_rate,
+              "batch_size": done.resolved.batch_size, "learning_rate": done.resolved.lr,
               "profile": "quick", "profile_settings": dataclasses.asdict(done.profile_settings),
               "log": recipe(done)["log"]}  # fmt: skip
     write_json(stored, folder / "config.json")

@@ -107,7 +107,9 @@ def closure(graph, name) -> set:
 
 
 def test_each_stage_imports_only_earlier_stages(graph):
-    assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen"}
+    assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen", "cli"}
+    assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= {"data_gen", "cli", "recipe"}
+    assert not {m for m in closure(graph, "cli") if not m.startswith("data_gen")}
     assert not {m for m in closure(graph, "data_gen") if not m.startswith("data_gen")}
     for lower in ("losses", "models", "models.timeseries"):
         assert not {m for m in closure(graph, lower) if not m.startswith("models")}, lower

@@ -12,6 +12,7 @@ import keras
 import numpy as np
 import pytest
 
+import cli
 import recipe
 import train
 from data_gen import generate_dataset
@@ -291,7 +292,7 @@ def test_each_option_is_stated_once_in_the_config():
     """The parser is built from Config's fields: same defaults, every field has a flag."""
     import dataclasses
 
-    parser = recipe.build_parser(recipe.Config, "train.py", "")
+    parser = cli.build_parser(recipe.Config, "train.py", "")
     defaults = vars(parser.parse_args([]))
     fields = {
         f.name: f.default
@@ -301,7 +302,7 @@ def test_each_option_is_stated_once_in_the_config():
     assert defaults == fields
     cfg = recipe.parse_args([])
     assert cfg == recipe.Config() and cfg.models == ("dense", "rnn", "cnn", "lstm")
-    assert cfg.losses == ("mse", "mse+ljb") and cfg.seed_list == (0, 1)
+    assert cfg.losses == ("mse", "mse+ljb") and cfg.resolved.seeds == (0, 1)
     assert recipe.parse_args(["--loss", "mse+ljb", "--no-baseline"]).losses == ("mse+ljb",)
     assert recipe.parse_args(["--loss", "mse+ljb"]).losses == ("mse", "mse+ljb")
     with pytest.raises(recipe.UsageError, match="--lags"):
@@ -319,7 +320,7 @@ def test_config_json_records_paths_as_given(pendulum_dir, tmp_path, monkeypatch)
 
 
 def test_help_documents_every_flag():
-    text = recipe.build_parser(recipe.Config, "train.py", "").format_help()
+    text = cli.build_parser(recipe.Config, "train.py", "").format_help()
     for flag in (
         "--system",
         "--model",
@@ -335,7 +336,7 @@ def test_help_documents_every_flag():
         "--no-future-inputs",
     ):
         assert flag in text
-    assert recipe.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
+    assert cli.parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
 
 
 def test_autoencoder_has_the_papers_layer_sequence():

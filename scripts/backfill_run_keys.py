@@ -1,0 +1,79 @@
+"""Write the run key (`run_folders.RunKey`) into every metrics.json made before keys were stored.
+
+    python scripts/backfill_run_keys.py [--out results] [--check]
+
+A network run's key is made from its config.json (every option of the run); a reference's
+(peer, oracle) from the train.py command stored in its config.json, as `train.py` makes it.
+Each key must give back the run's folder names and the model and loss variants its
+metrics.json already records, or the script stops and writes nothing. `--check`: write nothing,
+exit 1 if a run lacks its key or holds another one. Run once; running it again changes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shlex
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from data_gen.io import write_json  # noqa: E402
+from recipe import ORACLES, Config, parse_args  # noqa: E402
+from run_folders import RunKey, reference_config  # noqa: E402
+
+
+def key_of(folder: Path) -> RunKey:
+    stored = json.loads((folder / "config.json").read_text())
+    if stored.get("reference"):
+        argv = shlex.split(stored["command"])[2:]  # "python train.py ..."
+        cfg = reference_config(parse_args(argv))
+        name = stored["model"]
+        return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
+    names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}
+    given = {k: v for k, v in stored.items() if k in names and k not in ("model", "loss")}
+    given["seeds"] = None  # the run's own seed is stored as `seed`
+    cfg = Config(**given)
+    return RunKey.of(cfg, stored["model"], stored["loss"], stored["seed"])
+
+
+def runs(out: Path):
+    for root in sorted({p.parents[5] for p in out.rglob("runs/*/*/*/seed*/metrics.json")}):
+        yield from sorted(root.glob("runs/*/*/*/seed*/metrics.json"))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="results", help="results folder (its runs/ and below)")
+    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if a key is off")
+    a = p.parse_args(argv)
+    updates, bad = [], []
+    for path in runs(Path(a.out)):
+        folder = path.parent
+        key = key_of(folder)
+        m = json.loads(path.read_text())
+        names = (key.system, key.model_variant, key.loss_variant)
+        want = (folder.parents[2].name, folder.parents[1].name, folder.parent.name)
+        recorded = (m["system"], m["model_variant"], m["loss_variant"])
+        if names != want or recorded != want or key.seed != m["seed"]:
+            bad.append(f"{folder}: the key gives {'/'.join(names)} seed {key.seed}")
+        elif m.get("key") != key.to_json():
+            updates.append((path, {"key": key.to_json(), **{k: v for k, v in m.items()
+                                                            if k != "key"}}))  # fmt: skip
+    for line in bad:
+        print(line, file=sys.stderr)
+    if bad:
+        return 2
+    if a.check:
+        print(f"{len(updates)} runs lack their key")
+        return 1 if updates else 0
+    for path, m in updates:
+        write_json(m, path)
+    print(f"wrote the key of {len(updates)} runs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""Run keys are data: made from the config, stored in metrics.json, read back by the report; the
+folder names are made from them and never parsed."""
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from recipe import parse_args
+from report.runs import load_runs
+from run_folders import RunKey, loss_variant, model_variant, reference_dir, run_dir
+from tests.test_report import fake_run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize(
+    "argv, model, loss, folders",
+    [
+        ([], "lstm", "mse", ("lstm", "mse")),
+        (["--dropout", "0.1", "--recurrent-dropout", "0.25"], "lstm", "mse+ljb",
+         ("lstm-do0.1-rd0.25", "mse+ljb-w0.001")),
+        (["--l2", "1e-05", "--lags", "3"], "dense", "mse+ljb",
+         ("dense-l21e-05", "mse+ljb-w0.001-L3")),
+        (["--lags", "3"], "dense", "mse", ("dense", "mse")),  # --lags acts in the LJB term only
+        (["--estimator", "window", "--ljb-weight", "0.01"], "rnn", "mse+ljb-scaled",
+         ("rnn", "mse+ljb-scaled-w0.01-window")),
+        (["--lb", "2"], "lstm", "mse", ("lstm-lb2-lf10", "mse")),
+        (["--no-future-inputs"], "lstm", "mse", ("lstm-pastinputs", "mse")),
+        (["--process-noise", "0.3"], "lstm", "mse", ("lstm-pn0.3", "mse")),
+        (["--formulation", "onestep", "--delta"], "mlp", "mse", ("mlp-onestep-delta", "mse")),
+        (["--formulation", "simulation", "--nx", "4", "--horizon", "20"], "mlp", "mse",
+         ("mlp-sim-nx4-T20", "mse")),
+        (["--nx", "4"], "lstm", "mse", ("lstm", "mse")),  # nx is the simulation model's
+        (["--system", "cifar10", "--noise", "0.1", "--spatial-lag", "3"], "autoencoder", "mse+ljb",
+         ("autoencoder-noise0.1", "mse+ljb-w1e-05-K3")),
+        (["--system", "double_pendulum", "--no-future-inputs"], "lstm", "mse", ("lstm", "mse")),
+    ],
+)  # fmt: skip
+def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
+    cfg = parse_args(argv)
+    key = RunKey.of(cfg, model, loss, seed=3)
+    assert (key.model_variant, key.loss_variant) == folders
+    assert (model_variant(cfg, model), loss_variant(cfg, loss)) == folders
+    assert run_dir(cfg, model, loss, 3).parts[-5:] == (
+        "runs", cfg.system_name, *folders, "seed3"
+    )  # fmt: skip
+    assert RunKey.from_json(json.loads(json.dumps(key.to_json()))) == key
+    assert RunKey.of(cfg, model, loss, seed=4) == key  # the seed is stored, not compared
+
+
+def test_a_reference_is_keyed_without_the_networks_options():
+    cfg = parse_args(["--dropout", "0.1", "--formulation", "onestep", "--process-noise", "0.3"])
+    assert reference_dir(cfg, "arx").parts[-4:] == ("pendulum", "arx-pn0.3", "mse", "seed0")
+    assert reference_dir(cfg, "oracle_est").parts[-3:-1] == ("oracle_est-pn0.3", "none")
+
+
+def test_the_report_reads_the_key_not_the_folder_name(tmp_path):
+    fake_run(tmp_path, "pendulum", "lstm", "mse", 0, 0.1, 2.0)
+    (tmp_path / "runs/pendulum/lstm").rename(tmp_path / "runs/pendulum/renamed")
+    [m] = load_runs(tmp_path, "pendulum")
+    assert m["key"].model == "lstm" and m["key"].model_variant == "lstm"
+
+
+def test_a_run_without_its_key_is_refused_in_one_line(tmp_path):
+    fake_run(tmp_path, "pendulum", "lstm", "mse", 0, 0.1, 2.0)
+    path = tmp_path / "runs/pendulum/lstm/mse/seed0/metrics.json"
+    m = json.loads(path.read_text())
+    del m["key"]
+    path.write_text(json.dumps(m))
+    with pytest.raises(ValueError, match="no run key.*backfill_run_keys.py") as info:
+        load_runs(tmp_path)
+    assert "\n" not in str(info.value)
+
+
+COMMITTED = [
+    "results/runs/pendulum/lstm-pn0.3/mse+ljb-w0.001/seed0",
+    "results/runs/pendulum/oracle_est-pastinputs/none/seed0",
+    "results/runs/dc_motor/lstm-do0.1-rd0.25/mse/seed0",
+    "results/runs/dc_generator/mlp-sim/mse+ljb-w0.001/seed1",
+    "results/runs/dc_generator/narx-lb2-lf10/mse/seed0",
+    "results/runs/cifar10/autoencoder-noise0.1/mse+ljb-w1e-05/seed0",
+]
+
+
+def test_the_backfill_rebuilds_the_committed_keys(tmp_path):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import backfill_run_keys
+
+    present = [rel for rel in COMMITTED if (ROOT / rel).is_dir()]
+    assert len(present) >= 4, "committed runs moved: update COMMITTED"
+    for rel in present:
+        dest = tmp_path / rel
+        dest.mkdir(parents=True)
+        shutil.copy(ROOT / rel / "config.json", dest)
+        m = json.loads((ROOT / rel / "metrics.json").read_text())
+        del m["key"]
+        (dest / "metrics.json").write_text(json.dumps(m))
+    assert backfill_run_keys.main(["--out", str(tmp_path / "results"), "--check"]) == 1
+    assert backfill_run_keys.main(["--out", str(tmp_path / "results")]) == 0
+    for rel in present:
+        assert (tmp_path / rel / "metrics.json").read_text() == (
+            ROOT / rel / "metrics.json"
+        ).read_text(), rel
+    assert backfill_run_keys.main(["--out", str(tmp_path / "results"), "--check"]) == 0
