@@ -15,6 +15,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cli import UsageError
 from data_gen import csv_log
 from recipe import CSV, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, SIM_WIDTH, Config
 
@@ -88,27 +89,29 @@ class RunKey:
         """The key of one run of a config (a reference's: of `reference_config`)."""
         ljb = loss not in ("mse", "none")
         common = dict(system=cfg.system_name, model=model, loss=loss, seed=seed,
-                      weight=float(cfg.resolved.ljb_weight) if ljb else 0.0)  # fmt: skip
+                      weight=_named(cfg.resolved.ljb_weight) if ljb else 0.0,
+                      estimator=cfg.estimator if ljb else "pooled")  # fmt: skip
         if cfg.image:
-            return cls(**common, image=True, noise=cfg.noise,
+            return cls(**common, image=True, noise=_named(cfg.noise),
                        spatial_lag=cfg.spatial_lag if ljb else 2)  # fmt: skip
-        (formulation,) = cfg.formulations  # "auto" resolved: a run has one formulation
+        if len(cfg.formulations) != 1:
+            raise UsageError(f"--formulation {cfg.formulation}: a run has one formulation")
+        (formulation,) = cfg.formulations  # "auto" resolved
         sim = formulation == "simulation"
         return cls(
             **common,
             formulation=formulation,
             lags=cfg.lags if ljb else 5,
-            estimator=cfg.estimator if ljb else "pooled",
-            dropout=cfg.dropout,
-            recurrent_dropout=cfg.recurrent_dropout,
-            l2=cfg.l2,
+            dropout=_named(cfg.dropout),
+            recurrent_dropout=_named(cfg.recurrent_dropout),
+            l2=_named(cfg.l2),
             lb=cfg.lb,
             lf=cfg.lf,
             future_inputs=cfg.future_inputs or not cfg.inputs_of_system,
             nx=cfg.nx if sim else SIM_NX,
             horizon=cfg.horizon if sim else SIM_HORIZON,
             width=cfg.width if sim else SIM_WIDTH,
-            process_noise=cfg.process_noise,
+            process_noise=_named(cfg.process_noise),
             delta=cfg.delta,
         )
 
@@ -154,7 +157,10 @@ class RunKey:
         if self.loss in ("mse", "none"):
             return ()
         if self.image:
-            return (f"K{self.spatial_lag}",) if self.spatial_lag != 2 else ()
+            return tuple(
+                [f"K{self.spatial_lag}"] * (self.spatial_lag != 2)
+                + [self.estimator] * (self.estimator != "pooled")
+            )
         return tuple(
             [f"L{self.lags}"] * (self.lags != 5) + [self.estimator] * (self.estimator != "pooled")
         )
@@ -200,6 +206,11 @@ class RunKey:
     def with_loss(self, loss: str, weight: float = 0.0) -> RunKey:
         """The same model trained with another loss (the LJB options kept)."""
         return dataclasses.replace(self, loss=loss, weight=weight if loss != "mse" else 0.0)
+
+
+def _named(x: float) -> float:
+    """A float as its folder name writes it (`:g`): two runs in one folder get one key."""
+    return float(f"{x:g}")
 
 
 # ---- the recipe of a finished run -------------------------------------------------------------

@@ -24,9 +24,12 @@ whose loss became NaN raises `RuntimeError`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
 import os
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -37,8 +40,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from data_gen import csv_log  # noqa: E402
-from data_gen.io import InputError, write_csv  # noqa: E402
-from recipe import PEERS, Config  # noqa: E402
+from data_gen.io import InputError, atomic_write_text  # noqa: E402
+from recipe import FORMULATIONS, PEERS, Config  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
 
@@ -83,6 +86,10 @@ class Identifier:
             raise InputError(
                 f"Identifier: unknown option {unknown[0]!r}; options are {', '.join(OPTIONS)}"
             )
+        if formulation not in FORMULATIONS:
+            raise InputError(
+                f"Identifier: formulation {formulation!r}; one of {', '.join(FORMULATIONS)}"
+            )
         self.formulation, self.model, self.loss = formulation, model or "mlp", loss
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
         self.config_ = None  # the recipe.Config of the fitted run
@@ -104,24 +111,36 @@ class Identifier:
 
     def fit(self, data, inputs, outputs, *, val=None, test=None, out=None, name="log"):
         """Train on `data` (a DataFrame), choosing the epoch on `val` (default: the last 20% of
-        `data`, as the CLI does); `test` (default: `val`) is scored into `metrics_`. `out`: a
-        results folder to keep the run in (default: a temporary one). Returns self."""
+        `data`, as the CLI does with `--test` and no `--val`); `test` (default: `val`) is scored
+        into `metrics_`. `out`: a results folder to keep the run in (default: a temporary one);
+        there, pass `test=` too, or its tables' test rows are the validation part. `name`: the
+        log's name in that folder. Returns self."""
         inputs, outputs = _names(inputs), _names(outputs)
+        checked = {}
         for role, frame in (("data", data), ("val", val), ("test", test)):
             if frame is not None:  # one line naming the argument, before any file is written
-                _check_frame(frame, role, inputs, outputs)
+                checked[role] = _check_frame(frame, role, inputs, outputs)
         if val is None:
-            data, val = csv_log._cut(data, (1 - csv_log.VAL_FRACTION, csv_log.VAL_FRACTION))
-        frames = {"data": data, "val": val, "test": val if test is None else test}
+            cut = (1 - csv_log.VAL_FRACTION, csv_log.VAL_FRACTION)
+            checked["data"], checked["val"] = csv_log._cut(checked["data"], cut)
+        checked.setdefault("test", checked["val"])
         if out is None:
             self._keep = tempfile.TemporaryDirectory(prefix="whiten-")
             out = self._keep.name
-        paths = {role: Path(out) / "logs" / name / f"{role}.csv" for role in frames}
+        paths = {role: Path(out) / "logs" / name / f"{role}.csv" for role in checked}
         cfg = self._config(out, name, inputs, outputs, paths)
+        texts = {role: _log_text(checked[role]) for role in paths}
         for role, path in paths.items():
-            write_csv(_as_log(frames[role]), path)
+            if path.is_file() and path.read_text() != texts[role]:
+                raise InputError(
+                    f"fit(name={name!r}): {out} already holds a log of that name made from other "
+                    "data; pass another name= or out="
+                )
+        for role, path in paths.items():
+            atomic_write_text(path, texts[role])
         try:
-            folder = self._train(cfg)
+            with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
+                folder, cfg = self._train(cfg)
         except InputError as exc:  # name the argument, not the working file
             message = str(exc)
             for role, path in paths.items():
@@ -132,6 +151,7 @@ class Identifier:
 
     def _config(self, out, name, inputs, outputs, paths) -> Config:
         import train
+        from run_folders import reference_config
 
         fields = dict(
             system="csv",
@@ -153,12 +173,13 @@ class Identifier:
             quiet=not self.verbose,
             **self.options,
         )
-        argv = tuple(_flags(fields))
-        cfg = Config(**fields, argv=argv)
+        cfg = Config(**fields, argv=tuple(_flags(fields)))
+        if self.peer:  # fitted as train.py fits the peers: no network option acts on them
+            cfg = reference_config(cfg)
         train._check_writable(Path(out))
         return cfg
 
-    def _train(self, cfg: Config) -> Path:
+    def _train(self, cfg: Config) -> tuple[Path, Config]:
         import train
         from recipe import sized
         from run_folders import reference_dir, run_dir
@@ -167,17 +188,19 @@ class Identifier:
         task = make_task(cfg)
         if self.peer:
             train.run_references(cfg, task, names=(self.model,))
-            return reference_dir(cfg, self.model)
-        cfg = sized(cfg, task.n_train)
+            return reference_dir(cfg, self.model), cfg
+        cfg = sized(cfg, task.n_train)  # the size rule, as train.run applies it
         train._check_conflicts([cfg])
         metrics = train.train_one(cfg, self.model, self.loss, self.seed, task)
         if metrics.get("status") != "ok":
             raise RuntimeError(f"the run failed: {metrics.get('reason')}")
-        return run_dir(cfg, self.model, self.loss, self.seed)
+        return run_dir(cfg, self.model, self.loss, self.seed), cfg
 
     @property
     def command(self) -> str:
-        """The train.py command line that makes the fitted run (for a paper's methods section)."""
+        """The train.py command line that makes the fitted run from the working folder's log
+        files (keep them with `fit(out=...)`). A peer's command fits it beside the default
+        networks of that log, as train.py fits every peer."""
         self._check_fitted()
         return "python train.py " + " ".join(self.config_.argv)
 
@@ -211,7 +234,7 @@ class Identifier:
         import predict
 
         self._check_fitted()
-        system, df = predict.read_new_log(self.config_, self._stored, _as_log(data), label)
+        system, df = predict.read_new_log(self.config_, self._stored, _as_log(data, label), label)
         return predict.score_log(
             self._model, self._norm, self.config_, system, df, self._prewhiten
         ), data.index
@@ -287,6 +310,7 @@ class Identifier:
     def _saved(self) -> dict:
         fields = {f.name: getattr(self.config_, f.name) for f in dataclasses.fields(Config)}
         fields.pop("argv"), fields.pop("sized_keys")
+        resolved = {"argv": list(self.config_.argv), "sized_keys": list(self.config_.sized_keys)}
         return {
             "identifier": {
                 "formulation": self.formulation,
@@ -296,7 +320,7 @@ class Identifier:
                 "profile": self.profile,
                 **self.options,
             },
-            "config": {**fields, "argv": list(self.config_.argv)},
+            "config": {**fields, **resolved},
         }
 
     @classmethod
@@ -316,7 +340,7 @@ class Identifier:
         args = dict(saved["identifier"])
         m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
         config = dict(saved["config"])
-        config["argv"] = tuple(config["argv"])
+        config["argv"], config["sized_keys"] = tuple(config["argv"]), tuple(config["sized_keys"])
         m._keep = keep
         m._load(Path(keep.name), Config(**config))
         return m
@@ -386,15 +410,21 @@ def _names(cols) -> list:
     return [cols] if isinstance(cols, str) else [str(c) for c in cols]
 
 
-def _check_frame(frame, role, inputs, outputs):
+def _check_frame(frame, role, inputs, outputs) -> pd.DataFrame:
+    """The frame's t, inputs and outputs as floats, checked as a log file is."""
     if not isinstance(frame, pd.DataFrame):
         raise InputError(f"fit({role}=...): a pandas DataFrame, got {type(frame).__name__}")
-    csv_log.read_log(frame, inputs, outputs, label=f"fit({role}=...)")
+    return csv_log.read_log(frame, inputs, outputs, label=f"fit({role}=...)")
 
 
-def _as_log(frame: pd.DataFrame) -> pd.DataFrame:
+def _log_text(frame: pd.DataFrame) -> str:
+    """A checked frame as the log file the CLI reads, every float exact (17 digits)."""
+    return frame.to_csv(index=False, float_format="%.17g")
+
+
+def _as_log(frame, label: str) -> pd.DataFrame:
     if not isinstance(frame, pd.DataFrame):
-        raise InputError(f"a pandas DataFrame, got {type(frame).__name__}")
+        raise InputError(f"{label}: a pandas DataFrame, got {type(frame).__name__}")
     return frame.reset_index(drop=True)
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import report
 from cli import UsageError, from_argv, opt
+from data_gen.io import InputError
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,12 @@ def main(argv=None) -> int:
         return 2
     systems = [s.strip() for s in cfg.system.split(",")] if cfg.system else None
     command = f"python -m report --out {cfg.out}" + (f" --system {cfg.system}" if systems else "")
-    for path in report.write(Path(cfg.out), systems, command):
+    try:
+        written = report.write(Path(cfg.out), systems, command)
+    except InputError as exc:  # a run file the report cannot read (e.g. one without its key)
+        print(f"report: error: {exc}", file=sys.stderr)
+        return 2
+    for path in written:
         print(f"wrote {path}")
     return 0
 

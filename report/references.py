@@ -43,7 +43,8 @@ def group_mean(ms, split, key, sub=None) -> float:
 
 
 def groups_of(runs) -> dict:
-    """Finished runs by key (model variant, loss variant), seeds together."""
+    """Finished runs by run key (`run_folders.RunKey`: every option but the seed), seeds
+    together."""
     groups = {}
     for m in runs:
         groups.setdefault(m["key"], []).append(m)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from data_gen.io import DataError
 from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER
 from run_folders import RunKey
 
@@ -29,7 +30,7 @@ def load_runs(out: Path, system: str | None = None) -> list[dict]:
         m = json.loads(path.read_text())
         m["path"] = str(path.parent)
         if "key" not in m:
-            raise ValueError(
+            raise DataError(
                 f"{path}: no run key; a run made before keys were stored: run "
                 "`python scripts/backfill_run_keys.py` once"
             )

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -67,10 +68,12 @@ def main(argv=None) -> int:
     if bad:
         return 2
     if a.check:
-        print(f"{len(updates)} runs lack their key")
+        print(f"{len(updates)} runs lack their key or hold another one")
         return 1 if updates else 0
     for path, m in updates:
+        stat = path.stat()
         write_json(m, path)
+        os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))  # quick_wall_time reads it
     print(f"wrote the key of {len(updates)} runs")
     return 0
 

@@ -1,6 +1,8 @@
 """The Python API (`whiten.Identifier`) is the train.py / predict.py path on DataFrames."""
 
 import json
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -9,7 +11,6 @@ from statsmodels.tsa.stattools import acf as sm_acf
 
 import peers
 import train
-from data_gen.io import write_csv
 from tests.test_csv_log import arx_log
 from whiten import Identifier, InputError
 
@@ -34,11 +35,12 @@ def fitted(log):
 
 def test_fit_is_the_cli_run_on_the_same_files(log, fitted, tmp_path):
     data, val, _ = log
-    files = {role: write_csv(f, tmp_path / f"{role}.csv") for role, f in
-             (("data", data), ("val", val))}  # fmt: skip
+    files = Path(fitted.config_.data).parent  # the log files fit wrote: the frames, exactly
+    np.testing.assert_allclose(pd.read_csv(files / "data.csv")["y1"], data["y1"], atol=1e-15)
+    assert pd.read_csv(files / "test.csv").equals(pd.read_csv(files / "val.csv"))
     argv = [
-        "--system", "csv", "--data", str(files["data"]), "--val", str(files["val"]),
-        "--test", str(files["val"]), "--inputs", "u1", "--outputs", "y1", "--name", "log",
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--test", str(files / "test.csv"), "--inputs", "u1", "--outputs", "y1", "--name", "log",
         "--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0",
         "--profile", "smoke", "--out", str(tmp_path / "cli"), "--no-references", "--no-report",
         "--quiet",
@@ -140,9 +142,54 @@ def test_bad_input_is_a_one_line_value_error(log, make, message):
         make(data)
     assert isinstance(info.value, InputError)
     text = str(info.value)
-    assert message in text and "\n" not in text and "/tmp" not in text
+    assert message in text and "\n" not in text and tempfile.gettempdir() not in text
 
 
 def test_predict_refuses_a_horizon_past_lf(log, fitted):
     with pytest.raises(InputError, match="steps must be an integer in 1..lf = 10"):
         fitted.predict(log[2], steps=11)
+
+
+def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
+    data, val, _ = log
+    m = Identifier(model="arx", profile="smoke", delta=True, dropout=0.1)
+    m.fit(data, inputs="u1", outputs="y1", val=val, out=tmp_path / "api")
+    files = tmp_path / "api" / "logs" / "log"
+    argv = [
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--test", str(files / "test.csv"), "--inputs", "u1", "--outputs", "y1", "--name", "log",
+        "--model", "linear", "--loss", "mse", "--seeds", "0", "--profile", "smoke",
+        "--out", str(tmp_path / "cli"), "--no-report", "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    cli = json.loads((tmp_path / "cli/runs/log/arx/mse/seed0/metrics.json").read_text())
+    assert m.metrics_["splits"] == cli["splits"]
+    assert m.config_.delta is False and m.config_.dropout == 0.0
+
+
+def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
+    data, val, _ = log
+    Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val, out=tmp_path)
+    other = data.assign(y1=data["y1"] * 2)
+    with pytest.raises(InputError, match="already holds a log of that name made from other data"):
+        Identifier(model="narx", profile="smoke").fit(other, "u1", "y1", val=val, out=tmp_path)
+    Identifier(model="narx", profile="smoke").fit(other, "u1", "y1", val=val, out=tmp_path,
+                                                  name="other")  # fmt: skip
+
+
+def test_a_time_column_in_epoch_seconds_keeps_its_samples(log):
+    data, val, test = log
+    shift = lambda f: f.assign(t=1.7e9 + f["t"])  # noqa: E731 (dt 0.01 s at 1.7e9 s)
+    m = Identifier(model="arx", profile="smoke").fit(shift(data), "u1", "y1", val=shift(val))
+    plain = Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val)
+    assert m.metrics_["splits"] == plain.metrics_["splits"]
+    pd.testing.assert_frame_equal(m.simulate(shift(test)), plain.simulate(test))
+
+
+def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
+    data, val, _ = log
+    m = Identifier(formulation="simulation", epochs=3).fit(data, "u1", "y1", val=val)
+    assert m.config_.resolved.batch_size == 16 and "batch_size" in m.config_.sized_keys
+    assert m.metrics_["epochs_run"] <= 3
+    back = Identifier.load(m.save(tmp_path / "m.whiten"))
+    assert back.config_ == m.config_ and back.config_.sized_keys == m.config_.sized_keys

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from cli import UsageError
 from recipe import parse_args
 from report.runs import load_runs
 from run_folders import RunKey, loss_variant, model_variant, reference_dir, run_dir
@@ -37,6 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
         (["--system", "cifar10", "--noise", "0.1", "--spatial-lag", "3"], "autoencoder", "mse+ljb",
          ("autoencoder-noise0.1", "mse+ljb-w1e-05-K3")),
         (["--system", "double_pendulum", "--no-future-inputs"], "lstm", "mse", ("lstm", "mse")),
+        (["--system", "cifar10", "--estimator", "window"], "autoencoder", "mse+ljb",
+         ("autoencoder", "mse+ljb-w1e-05-window")),
+        (["--ljb-weight", "0.0010000001"], "lstm", "mse+ljb", ("lstm", "mse+ljb-w0.001")),
     ],
 )  # fmt: skip
 def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
@@ -49,6 +53,14 @@ def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
     )  # fmt: skip
     assert RunKey.from_json(json.loads(json.dumps(key.to_json()))) == key
     assert RunKey.of(cfg, model, loss, seed=4) == key  # the seed is stored, not compared
+
+
+def test_a_key_names_one_folder():
+    """Two configs writing one folder have one key; a config of two formulations has none."""
+    a = RunKey.of(parse_args(["--ljb-weight", "0.0010000001"]), "lstm", "mse+ljb")
+    assert a == RunKey.of(parse_args([]), "lstm", "mse+ljb")
+    with pytest.raises(UsageError, match="a run has one formulation"):
+        RunKey.of(parse_args(["--formulation", "window,onestep"]), "mlp", "mse")
 
 
 def test_a_reference_is_keyed_without_the_networks_options():

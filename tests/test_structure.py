@@ -1,5 +1,6 @@
 """The import graph: arrows point one way (no cycle, function-level imports included), and each
-stage imports only the stages before it (README, Layout: data_gen -> recipe -> ... -> sweep)."""
+stage imports only the stages before it (README, Layout: data_gen -> cli -> recipe -> ... ->
+sweep)."""
 
 import ast
 from pathlib import Path

@@ -1,0 +1,133 @@
+"""Our simulation model against the field's own tool: deepSI's SUBNET, the same parts of each log.
+
+    python -m venv ../deepsi-venv
+    ../deepsi-venv/bin/pip install torch==2.13.0 deepSI==0.4.4 pandas
+    python benchmarks/bench_deepsi.py --deepsi-python ../deepsi-venv/bin/python \\
+        [--buck DIR] [--f16 PATH/f16.csv] [--seeds 0]
+
+deepSI (PyTorch) is never a dependency of the project: it runs in its own virtual environment,
+through `benchmarks/deepsi_subnet.py`, with its defaults (nx 10, na = nb = 20, T 50, batch 256,
+Adam 1e-3, n_its 10,000 as its README example, the best model by validation simulation). Ours is
+`whiten.Identifier(formulation="simulation")` with the CSV path's defaults (quick profile: nx 8,
+lb 10, T 50, the size rule's batch and epochs, early stopping on validation), MSE loss. Both get
+the same train / validation / test parts and are scored the same way: the RMSE of the free-run
+simulation of the whole test part after the first 20 samples (the longer of the two
+initialization windows), and the training wall time. The logs:
+
+- the shipped DC-generator record, its built-in split (first 40% train, 10% validation, second
+  half test);
+- `--buck DIR`: the buck converter (`buck_id.csv`: train, its last 20% validation;
+  `buck_valid.csv`: test), 1,000 + 1,000 samples;
+- `--f16 PATH`: the F-16 ground-vibration record, 0.4 / 0.1 / 0.5 (SysIdentPy's halves), two
+  inputs, 32,768 samples.
+
+The development logs are not shipped: pass their paths. Both tools run one after the other on
+the same cores; nothing else should run meanwhile.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from data_gen import dc_generator  # noqa: E402
+
+INIT = 20  # samples read before the scored free run (deepSI's max(na, nb); ours needs 10)
+
+
+def logs(a) -> dict:
+    """{name: (train, val, test, inputs, outputs)}."""
+    out = {}
+    rec = pd.read_csv(dc_generator.RECORD)
+    n = len(rec)
+    out["dc_generator"] = (rec.iloc[: int(0.4 * n)], rec.iloc[int(0.4 * n) : n // 2],
+                           rec.iloc[n // 2 :], ["u"], ["y"])  # fmt: skip
+    if a.buck:
+        ident = pd.read_csv(Path(a.buck) / "buck_id.csv")
+        cut = int(0.8 * len(ident))
+        test = pd.read_csv(Path(a.buck) / "buck_valid.csv")
+        out["buck_converter"] = (ident.iloc[:cut], ident.iloc[cut:], test, ["input"], ["y"])
+    if a.f16:
+        f16 = pd.read_csv(a.f16)
+        n = len(f16)
+        out["f16_gvt"] = (f16.iloc[: int(0.4 * n)], f16.iloc[int(0.4 * n) : n // 2],
+                          f16.iloc[n // 2 :], ["x1", "x2"], ["y"])  # fmt: skip
+    return out
+
+
+def rmse(sim, y) -> float:
+    sim, y = np.asarray(sim, float)[INIT:], np.asarray(y, float)[INIT:]
+    return float(np.sqrt(np.mean((sim - y) ** 2)))
+
+
+def ours(train, val, test, inputs, outputs, seed):
+    from whiten import Identifier
+
+    frames = [
+        f.drop(columns=["t"], errors="ignore").reset_index(drop=True) for f in (train, val, test)
+    ]  # fmt: skip  (rows are consecutive samples)
+    start = time.perf_counter()
+    m = Identifier(formulation="simulation", seed=seed).fit(
+        frames[0], inputs, outputs, val=frames[1]
+    )
+    seconds = time.perf_counter() - start
+    sim = m.simulate(frames[2])[outputs].to_numpy()
+    return {"rmse": rmse(sim, frames[2][outputs]), "train_seconds": seconds,
+            "epochs": m.metrics_["epochs_run"]}  # fmt: skip
+
+
+def deepsi(python, train, val, test, inputs, outputs, seed):
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, f in (("train", train), ("val", val), ("test", test)):
+            f.to_csv(Path(tmp) / f"{name}.csv", index=False)
+        cmd = [python, str(ROOT / "benchmarks" / "deepsi_subnet.py"), "--parts", tmp, "--inputs",
+               ",".join(inputs), "--outputs", ",".join(outputs), "--seed", str(seed)]  # fmt: skip
+        env = {**os.environ, "HOME": tmp}  # deepSI's checkpoints go under ~/.deepSI-checkpoints
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"deepSI failed: {done.stderr.strip().splitlines()[-1]}")
+    r = json.loads(done.stdout.strip().splitlines()[-1])
+    return {"rmse": rmse(r["y_sim"], test[outputs]), "train_seconds": r["train_seconds"]}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--deepsi-python", required=True, help="python of a venv with deepSI 0.4.4")
+    p.add_argument("--buck", help="folder with buck_id.csv and buck_valid.csv")
+    p.add_argument("--f16", help="the F-16 record f16.csv")
+    p.add_argument("--seeds", default="0", help="comma list of seeds (each tool, each log)")
+    p.add_argument("--skip-record", action="store_true", help="leave out the DC-generator record")
+    a = p.parse_args(argv)
+    seeds = [int(s) for s in a.seeds.split(",")]
+    print("| log | samples (train/val/test) | seed | free-run RMSE ours | deepSI | ratio | "
+          "training s ours | deepSI | ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, (train, val, test, inputs, outputs) in logs(a).items():
+        if a.skip_record and name == "dc_generator":
+            continue
+        for seed in seeds:
+            o = ours(train, val, test, inputs, outputs, seed)
+            d = deepsi(a.deepsi_python, train, val, test, inputs, outputs, seed)
+            print(
+                f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | {o['rmse']:.4g} | "
+                f"{d['rmse']:.4g} | {o['rmse'] / d['rmse']:.2f} | {o['train_seconds']:.0f} | "
+                f"{d['train_seconds']:.0f} | {o['train_seconds'] / d['train_seconds']:.2f} |",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
