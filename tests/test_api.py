@@ -1,7 +1,6 @@
 """The Python API (`whiten.Identifier`) is the train.py / predict.py path on DataFrames."""
 
 import json
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -142,7 +141,7 @@ def test_bad_input_is_a_one_line_value_error(log, make, message):
         make(data)
     assert isinstance(info.value, InputError)
     text = str(info.value)
-    assert message in text and "\n" not in text and tempfile.gettempdir() not in text
+    assert message in text and "\n" not in text and "whiten-" not in text  # no working folder
 
 
 def test_predict_refuses_a_horizon_past_lf(log, fitted):
