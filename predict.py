@@ -106,11 +106,17 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
 
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
     """The run's model as `evaluate` scores it: a window model, a one-step network run
-    recursively (with the run's own scaler), or a simulation model (its one-call free run)."""
+    recursively (with the run's own scaler), a simulation model (its one-call free run), or a
+    peer (its `peer.json`)."""
     import keras
 
     import onestep
 
+    if (folder / "peer.json").is_file():
+        import peers
+
+        peer = peers.from_json(json.loads((folder / "peer.json").read_text()))
+        return peer, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
     model = keras.models.load_model(folder / "model.keras", compile=False)
     if cfg.formulation == "simulation":
         import simulation

@@ -205,21 +205,13 @@ class Identifier:
         return "python train.py " + " ".join(self.config_.argv)
 
     def _load(self, folder: Path, cfg: Config):
-        import keras  # noqa: F401 (registers the layers before loading)
-
-        import peers
         import predict
-        from data_gen.windows import Normalizer
 
         stored = json.loads((folder / "config.json").read_text())
         norm_json = json.loads((folder / "normalization.json").read_text())
         self._stored = stored
         self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
-        if (folder / "peer.json").is_file():
-            self._model = peers.from_json(json.loads((folder / "peer.json").read_text()))
-            self._norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
-        else:
-            self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
+        self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
         self._prewhiten = predict.training_prewhitening(folder)
         self.config_, self._folder = cfg, folder
         self.metrics_ = json.loads((folder / "metrics.json").read_text())
@@ -429,14 +421,11 @@ def _as_log(frame, label: str) -> pd.DataFrame:
 
 
 def _flags(fields: dict):
-    """The train.py flags that make `fields` (the Config), defaults left out."""
-    defaults = {f.name: f.default for f in dataclasses.fields(Config)}
-    for k, v in fields.items():
-        if k in ("argv",) or v == defaults.get(k):
+    """The train.py flags that make `fields` (the Config), defaults left out; each flag as
+    `cli.build_parser` names it (a switch's own, e.g. --no-report)."""
+    for f in dataclasses.fields(Config):
+        v = fields.get(f.name, f.default)
+        if "help" not in f.metadata or v == f.default:
             continue
-        if isinstance(v, bool):  # the negated flags: --no-references, --no-baseline, ...
-            flag = {"baseline": "--no-baseline", "future_inputs": "--no-future-inputs",
-                    "references": "--no-references", "report": "--no-report"}.get(k)  # fmt: skip
-            yield flag or f"--{k.replace('_', '-')}"
-        else:
-            yield from (f"--{k.replace('_', '-')}", str(v))
+        flag = f.metadata["flag"] or "--" + f.name.replace("_", "-")
+        yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))

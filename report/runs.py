@@ -50,12 +50,13 @@ def systems_with_runs(out: Path) -> list[str]:
 def default_ljb_variant(system: str) -> str:
     """The loss folder of the main tables' LJB runs, e.g. 'mse+ljb-w0.001' (a CSV log's name:
     the csv default)."""
-    return f"mse+ljb-w{DEFAULT_LJB_WEIGHT.get(system, DEFAULT_LJB_WEIGHT[CSV]):g}"
+    return ljb_twin(RunKey(system, "mlp")).loss_variant
 
 
 def ljb_twin(key: RunKey) -> RunKey:
     """The key of the main tables' MSE+LJB run of the same model (`default_ljb_variant`)."""
-    return key.with_loss("mse+ljb", DEFAULT_LJB_WEIGHT.get(key.system, DEFAULT_LJB_WEIGHT[CSV]))
+    weight = DEFAULT_LJB_WEIGHT.get(key.system, DEFAULT_LJB_WEIGHT[CSV])
+    return key.with_loss("mse+ljb", weight)
 
 
 def model_label(key: RunKey) -> str:
