@@ -340,7 +340,8 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
     """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, seconds).
 
     Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
-    restored) on the validation loss, TerminateOnNaN, and the crash-safe checkpoint (last).
+    restored) on the validation loss (the simulation formulation: on its validation free run,
+    `task.monitor`), TerminateOnNaN, and the crash-safe checkpoint (last).
     """
     import keras
 
@@ -359,10 +360,10 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
         keras.optimizers.Adam(cfg.resolved.lr), loss, metrics=["mse"], jit_compile=cfg.jit_compile
     )
     plateau = keras.callbacks.ReduceLROnPlateau(
-        "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
+        task.monitor, factor=0.5, patience=cfg.resolved.lr_patience, mode="min"
     )
     early = keras.callbacks.EarlyStopping(
-        "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
+        task.monitor, patience=cfg.resolved.es_patience, restore_best_weights=True, mode="min"
     )
     ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
     data = task.fit_data(seed, cfg.resolved.batch_size)
