@@ -30,9 +30,8 @@ T-step training loss, which a model can lower while its long simulation drifts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import keras
 import numpy as np
