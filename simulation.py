@@ -30,8 +30,9 @@ T-step training loss, which a model can lower while its long simulation drifts.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+import math
 
 import keras
 import numpy as np

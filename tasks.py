@@ -144,10 +144,8 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
         return simulation.SimulationPredictor(model, cfg.lf)
 
     mask = np.array([o in cfg.relative(system) for o in system.outputs])
-    runs = simulation.validation_runs(
-        frames["val"], system.dt, system.inputs, system.outputs, mask, norm, spec.lb,
-        spec.lb + spec.lf, cfg.free_run_steps,
-    )  # fmt: skip
+    runs = simulation.validation_runs(frames["val"], system.dt, system.inputs, system.outputs, mask,
+                                      norm, spec.lb, spec.lb + spec.lf, cfg.free_run_steps)  # fmt: skip
     select = simulation.ValidationSimulation(*runs, norm)
     return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
                 wrap, monitor=simulation.MONITOR, callbacks=(select,))  # fmt: skip
