@@ -19,26 +19,17 @@ psi, f and h are residual MLPs (`residual_mlp`: a linear map plus a two-layer ta
 scored on the lf-step windows of every other model, and run freely over a whole record in one
 call (`SimulationPredictor.free_run`: encode once from the first lb samples, then simulate), a
 compiled loop over time (`keras.ops.scan`), not a Python call per sample.
-
-Model selection (deepSI's): early stopping and the learning-rate plateau watch `val_sim`, the
-free-run error on the validation part (`ValidationSimulation`: every validation episode
-encoded from its first lb samples and simulated, in one batch, to the end of the shortest one),
-    val_sim = mean_c sqrt(mean_{e,k} (y_ekc - y_hat_ekc)^2) / std_{e,k}(y_ekc)
-the free-run RRSE averaged over outputs: the criterion the field ranks models by, not the
-T-step training loss, which a model can lower while its long simulation drifts.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import math
-
 import keras
 import numpy as np
 from keras import layers, ops
 
-from data_gen.windows import WindowSpec, model_inputs, segments
+from data_gen.windows import WindowSpec, model_inputs
 from recipe import SIM_NX as NX
 from recipe import SIM_WIDTH as WIDTH
 
@@ -188,52 +179,3 @@ class SimulationPredictor:
         x = with_horizon_rows(x, lb, steps)
         y = np.asarray(self.model.predict_on_batch(x))[0]
         return y * norm.y_std + norm.y_mean + off
-
-
-MONITOR = "val_sim"  # what early stopping and the plateau watch for this formulation
-
-
-def validation_runs(df, dt, inputs, outputs, relative_mask, norm, lb: int, min_len: int,
-                    steps: int):  # fmt: skip
-    """The free runs of `val_sim` (module docstring) over a split: `(x, truth, offset)`, the
-    model inputs `(E, lb + S, F)` of its episodes of at least `min_len` samples, each from its
-    first sample, S = the shortest such episode's length - lb (at most `steps`); their measured
-    outputs `(E, S, C)`; and the relative outputs' offsets `(E, 1, C)`."""
-    spans = [(a, b) for a, b in segments(df["t"].to_numpy(), dt) if b - a >= min_len]
-    steps = int(min(steps, min(b - a for a, b in spans) - lb))
-    y = df[list(outputs)].to_numpy(float)
-    u = df[list(inputs)].to_numpy(float) if inputs else np.zeros((len(df), 0))
-    xs, truth, offset = [], [], []
-    for a, _ in spans:
-        y0, ue = y[a : a + lb], u[a : a + lb + steps]
-        off = np.where(relative_mask, y0[-1], 0.0)
-        x = model_inputs((y0 - off)[None], ue[None, :lb], ue[None, lb - 1 : lb - 1 + steps],
-                         norm, WindowSpec(lb, steps, True))  # fmt: skip
-        xs.append(with_horizon_rows(x, lb, steps))
-        truth.append(y[a + lb : a + lb + steps])
-        offset.append(off[None])
-    return np.concatenate(xs), np.stack(truth), np.stack(offset)
-
-
-def free_run_rrse(sim, truth) -> float:
-    """`val_sim`: the free-run RRSE per output, averaged; inf when the simulation diverged."""
-    err = (truth - sim).reshape(-1, truth.shape[-1])
-    if not np.all(np.isfinite(err)):
-        return math.inf
-    scale = truth.reshape(-1, truth.shape[-1]).std(axis=0)
-    return float(np.mean(np.sqrt(np.mean(err**2, axis=0)) / np.maximum(scale, 1e-12)))
-
-
-class ValidationSimulation(keras.callbacks.Callback):
-    """Adds `val_sim` (module docstring) to each epoch's logs; place it before the callbacks
-    that watch it."""
-
-    def __init__(self, x, truth, offset, norm):
-        super().__init__()
-        self.x, self.truth, self.offset, self.norm = x, truth, offset, norm
-
-    def on_epoch_end(self, epoch, logs=None):
-        pred = np.asarray(self.model.predict_on_batch(self.x), dtype=float)
-        sim = pred * self.norm.y_std + self.norm.y_mean + self.offset
-        if logs is not None:
-            logs[MONITOR] = free_run_rrse(sim, self.truth)

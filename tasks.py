@@ -48,8 +48,6 @@ class Task:
     build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
     wrap: Callable | None = None  # wrap(trained model) -> what `evaluate` scores; None: itself
     stream: object | None = None  # streaming.WindowBatches of the training windows, or None
-    monitor: str = "val_loss"  # what early stopping and the plateau watch
-    callbacks: tuple = ()  # run before them each epoch (the one that logs `monitor`, if not Keras)
 
     @property
     def n_train(self) -> int:
@@ -65,12 +63,12 @@ class Task:
         """The training part of `model.fit`'s arguments for one run (`callbacks` to add)."""
         if self.stream is None:
             return {"x": self.x, "y": self.y, "batch_size": batch_size, "shuffle": True,
-                    "callbacks": list(self.callbacks)}  # fmt: skip
+                    "callbacks": []}  # fmt: skip
         import streaming
 
         self.stream.batch_size = batch_size
         order = streaming.EpochOrder(self.stream, seed)
-        return {"x": self.stream, "shuffle": False, "callbacks": [order, *self.callbacks]}
+        return {"x": self.stream, "shuffle": False, "callbacks": [order]}
 
     def scored(self, model):
         return self.wrap(model) if self.wrap else model
@@ -143,12 +141,8 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
     def wrap(model):
         return simulation.SimulationPredictor(model, cfg.lf)
 
-    mask = np.array([o in cfg.relative(system) for o in system.outputs])
-    runs = simulation.validation_runs(frames["val"], system.dt, system.inputs, system.outputs, mask,
-                                      norm, spec.lb, spec.lb + spec.lf, cfg.free_run_steps)  # fmt: skip
-    select = simulation.ValidationSimulation(*runs, norm)
     return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
-                wrap, monitor=simulation.MONITOR, callbacks=(select,))  # fmt: skip
+                wrap)  # fmt: skip
 
 
 def one_step_task(cfg: Config, system, frames: dict) -> Task:

@@ -340,8 +340,7 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
     """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, seconds).
 
     Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
-    restored) on the validation loss (the simulation formulation: on its validation free run,
-    `task.monitor`), TerminateOnNaN, and the crash-safe checkpoint (last).
+    restored) on the validation loss, TerminateOnNaN, and the crash-safe checkpoint (last).
     """
     import keras
 
@@ -360,10 +359,10 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
         keras.optimizers.Adam(cfg.resolved.lr), loss, metrics=["mse"], jit_compile=cfg.jit_compile
     )
     plateau = keras.callbacks.ReduceLROnPlateau(
-        task.monitor, factor=0.5, patience=cfg.resolved.lr_patience, mode="min"
+        "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
     )
     early = keras.callbacks.EarlyStopping(
-        task.monitor, patience=cfg.resolved.es_patience, restore_best_weights=True, mode="min"
+        "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
     )
     ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
     data = task.fit_data(seed, cfg.resolved.batch_size)

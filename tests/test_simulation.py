@@ -236,32 +236,3 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     assert recipe_conflict(cfg, "mlp", "mse", 0) is None
     other = parse_args([*base, "--batch-size", "64"])
     assert "batch_size 16 (now 64)" in recipe_conflict(other, "mlp", "mse", 0)
-
-
-def test_the_validation_free_run_is_the_scored_free_run_of_every_episode(model):
-    """`val_sim`, what early stopping watches, is the free-run RRSE that `evaluate` reports, over
-    every validation episode at once (batched to the shortest), not the T-step loss."""
-    rng = np.random.default_rng(4)
-    norm = Normalizer(np.array([1.0, -1.0]), np.array([2.0, 0.5]), np.zeros(1), np.ones(1))
-    rel, spec, steps = np.array([True, False]), WindowSpec(LB, 10), 60
-    pred = simulation.SimulationPredictor(model, 10)
-    t = np.r_[np.arange(LB + steps), 1000 + np.arange(LB + steps + 7)]  # two episodes
-    df = pd.DataFrame({"t": t.astype(float), "y0": rng.normal(size=t.size) + 5.0,
-                       "y1": rng.normal(size=t.size), "u": rng.normal(size=t.size)})  # fmt: skip
-    x, truth, offset = simulation.validation_runs(df, 1.0, ("u",), ("y0", "y1"), rel, norm, LB,
-                                                  LB + 10, 10**6)  # fmt: skip
-    assert x.shape == (2, LB + steps, C + U + 1) and truth.shape == (2, steps, C)
-    sims, truths = [], []
-    for a in (0, LB + steps):  # each episode simulated alone, from its first sample
-        y = df[["y0", "y1"]].to_numpy()[a : a + LB + steps]
-        u = df[["u"]].to_numpy()[a : a + LB + steps]
-        sims.append(pred.free_run(y[:LB], u, norm, spec, rel, steps))
-        truths.append(y[LB:])
-    callback = simulation.ValidationSimulation(x, truth, offset, norm)
-    callback.set_model(model)
-    logs = {}
-    callback.on_epoch_end(0, logs)
-    sim, true = np.concatenate(sims), np.concatenate(truths)
-    rrse = np.sqrt(((true - sim) ** 2).sum(0) / ((true - true.mean(0)) ** 2).sum(0))
-    np.testing.assert_allclose(logs[simulation.MONITOR], rrse.mean(), rtol=1e-5)
-    assert simulation.free_run_rrse(sim + np.nan, true) == np.inf  # a diverged run is never best
