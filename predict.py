@@ -40,7 +40,7 @@ import evaluate  # noqa: E402
 from cli import UsageError, from_argv, opt  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
-from data_gen.windows import Normalizer, make_windows  # noqa: E402
+from data_gen.windows import make_windows  # noqa: E402
 from recipe import CSV, Config  # noqa: E402
 
 
@@ -105,31 +105,19 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
 
 
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
-    """The run's model as `evaluate` scores it: a window model, a one-step network run
-    recursively (with the run's own scaler), a simulation model (its one-call free run), or a
-    peer (its `peer.json`)."""
-    import keras
+    """The run's model as `evaluate` scores it: a peer (its `peer.json`), or the network of its
+    formulation, loaded as training scored it (`formulations.scored_model`)."""
+    import formulations
 
-    import onestep
-
-    if (folder / "peer.json").is_file():
+    if (folder / "peer.json").is_file():  # a one-step model of its own, scored as a window model
         import peers
 
         peer = peers.from_json(json.loads((folder / "peer.json").read_text()))
-        return peer, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
-    model = keras.models.load_model(folder / "model.keras", compile=False)
-    if cfg.formulation == "simulation":
-        import simulation
+        return formulations.window_predictor(cfg, system, peer, norm_json)
+    import keras
 
-        norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
-        return simulation.SimulationPredictor(model, cfg.lf), norm
-    if cfg.formulation != "onestep":
-        return model, Normalizer(**{k: np.asarray(v) for k, v in norm_json.items()})
-    norm = Normalizer(**{k: np.asarray(v) for k, v in norm_json["windows"].items()})
-    scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in norm_json["one_step"].items()})
-    mask = np.array([o in cfg.relative(system) for o in system.outputs])
-    core = onestep.core_of(model)
-    return onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask), norm
+    model = keras.models.load_model(folder / "model.keras", compile=False)
+    return formulations.scored_model(cfg, system, model, norm_json)
 
 
 def training_prewhitening(folder: Path):

@@ -1,8 +1,14 @@
 """From a system's data to what one training run needs: Keras arrays and an evaluation function.
 
-    task = time_series_task(cfg, *ensure_data(cfg))  # or image_task(cfg) for cifar10
+    task = make_task(cfg)                             # or image_task(cfg) for cifar10
     model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
-    metrics = task.evaluate(model, run_folder)        # {split: metrics}, as in metrics.json
+    metrics = task.evaluate(task.scored(model), run_folder)  # {split: metrics}, as in metrics.json
+
+Each time-series formulation is one `Formulation` of `FORMULATIONS` (window, onestep,
+simulation) with the same two halves: `task(cfg, system, frames)` here, its training data and
+its evaluation; and `predictor(cfg, system, model, normalization)` (`formulations.py`), a
+trained Keras model with its normalization.json as `evaluate` scores it. Training
+(`Task.scored`), predict.py and the Python API all load a model through that one function.
 
 Time series (a built-in system, or a CSV log: `data_gen.csv_log`): windows per split
 (`data_gen.windows`), the normalizer fitted on training data only,
@@ -21,6 +27,7 @@ import numpy as np
 
 import diagnostics
 import evaluate
+import formulations
 from data_gen import SIMULATED, SYSTEMS, DataError, cifar10, csv_log, generate_dataset, load_splits
 from data_gen.windows import (
     Normalizer,
@@ -99,11 +106,8 @@ def make_task(cfg: Config) -> Task:
     if cfg.image:
         return image_task(cfg)
     system, frames = ensure_data(cfg, not cfg.quiet)
-    if cfg.formulation == "onestep":
-        return one_step_task(cfg, system, frames)
-    if cfg.formulation == "simulation":
-        return simulation_task(cfg, system, frames)
-    return time_series_task(cfg, system, frames)
+    kind = cfg.formulation if cfg.formulation in FORMULATIONS else "window"  # auto: the peers'
+    return FORMULATIONS[kind].task(cfg, system, frames)
 
 
 def simulation_task(cfg: Config, system, frames: dict) -> Task:
@@ -139,7 +143,7 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
         return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
 
     def wrap(model):
-        return simulation.SimulationPredictor(model, cfg.lf)
+        return formulations.simulation_predictor(cfg, system, model, base.normalization)[0]
 
     return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
                 wrap)  # fmt: skip
@@ -183,11 +187,11 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
         core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
         return onestep.sequence_model(core, cfg.lf)
 
-    def wrap(model):
-        core = onestep.core_of(model)
-        return onestep.OneStepPredictor(core, scaler, base.series["norm"], cfg.lb, cfg.lf, mask)
-
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
+
+    def wrap(model):
+        return formulations.one_step_predictor(cfg, system, model, normalization)[0]
+
     x, y = (None, None) if stream else (scaler.inputs(xr), scaler.targets(yr))
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
     return Task(
@@ -325,3 +329,18 @@ def image_task(cfg: Config) -> Task:
     return Task(
         inputs["train"], clean["train"], inputs["val"], clean["val"], ["rgb"], norm, evaluate_all
     )
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """A time-series formulation's two halves (module docstring)."""
+
+    task: Callable  # task(cfg, system, frames) -> Task
+    predictor: Callable  # predictor(cfg, system, model, normalization) -> (predictor, Normalizer)
+
+
+FORMULATIONS = {
+    name: Formulation(task, formulations.PREDICTORS[name])
+    for name, task in (("window", time_series_task), ("onestep", one_step_task),
+                       ("simulation", simulation_task))
+}  # fmt: skip

@@ -123,3 +123,6 @@ def test_each_stage_imports_only_earlier_stages(graph):
     assert "predict" not in used  # an entry point, and the API's scoring code
     assert "whiten" not in {d for deps in graph.values() for d in deps}  # the top: the API
     assert not closure(graph, "predict") & {"train", "sweep", "tasks", "report"}
+    # one way to score a trained network of any formulation: training, predict.py and the API
+    assert "formulations" in graph["tasks"] and "formulations" in graph["predict"]
+    assert not closure(graph, "formulations") & {"tasks", "train", "evaluate", "predict"}

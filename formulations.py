@@ -1,0 +1,63 @@
+"""How a trained network of each formulation is scored: one function per formulation, the same
+for the run that trains it (`tasks.Task.scored`), predict.py and the Python API.
+
+    predictor, norm = scored_model(cfg, system, keras_model, normalization)  # normalization.json
+    predictor.predict(x)              # normalized windows (N, lb [+ lf], F) -> (N, lf, C)
+    predictor.free_run(y0, u, ...)    # only where the model simulates a record in one call
+
+Every predictor has `predict` (and `predict_on_batch` / `__call__`, `count_params`) over the
+normalized windows of `data_gen.windows`, so `evaluate.evaluate_split` scores them all alike: a
+window model as it is (its free run: lf samples per call), a one-step network run recursively
+with its own scaler (`onestep.OneStepPredictor`), the state-space model with its one-call free
+run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from data_gen.windows import Normalizer
+from recipe import Config
+
+
+def scored_model(cfg: Config, system, model, normalization: dict):
+    """`(predictor, window Normalizer)`: a trained model of cfg's formulation as `evaluate` scores
+    it, from the model and its normalization.json (`Task.normalization`). A stored config
+    without a formulation ("auto", a run made before there were others) is a window model."""
+    kind = cfg.formulation if cfg.formulation in PREDICTORS else "window"
+    return PREDICTORS[kind](cfg, system, model, normalization)
+
+
+def _normalizer(d: dict) -> Normalizer:
+    return Normalizer(**{k: np.asarray(v) for k, v in d.items()})
+
+
+def window_predictor(cfg: Config, system, model, normalization: dict):
+    """A window model is scored as it is (its free run: `lf` samples per call, `evaluate`)."""
+    return model, _normalizer(normalization)
+
+
+def one_step_predictor(cfg: Config, system, model, normalization: dict):
+    """The one-step core run recursively, with the run's own scaler."""
+    import onestep
+
+    norm = _normalizer(normalization["windows"])
+    one_step = normalization["one_step"]
+    scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in one_step.items()})
+    mask = np.array([o in cfg.relative(system) for o in system.outputs])
+    core = onestep.core_of(model)
+    return onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask), norm
+
+
+def simulation_predictor(cfg: Config, system, model, normalization: dict):
+    """The state-space model: windows of any horizon, a free run in one call."""
+    import simulation
+
+    return simulation.SimulationPredictor(model, cfg.lf), _normalizer(normalization)
+
+
+PREDICTORS = {
+    "window": window_predictor,
+    "onestep": one_step_predictor,
+    "simulation": simulation_predictor,
+}
