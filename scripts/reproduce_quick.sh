@@ -21,10 +21,11 @@ for LB in 2 3 4; do
   $S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation onestep \
      --lb $LB --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003"
 done
-# The pendulum with the one-step formulation and the small MLP (not the paper's), trained long
-# enough for its updates: batch 64, up to 300 epochs (at 100 its validation loss still fell at the
-# last epoch), seeds 0-2.
-$S --systems pendulum --models mlp --seeds 0-2 --train-args "--formulation onestep \
+# The simulated systems with the one-step formulation and the small MLP (not the paper's),
+# trained long enough for its updates: batch 64, up to 300 epochs (at 100 the pendulum's
+# validation loss still fell at the last epoch), seeds 0-2; the same recipe on all three.
+$S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
+   --train-args "--formulation onestep \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # The simulation formulation (not the paper's): a neural state-space model trained on its
 # simulation error over T = 50 steps (SUBNET's structure), batch, epochs and patience by the size
