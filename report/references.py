@@ -75,6 +75,20 @@ def _output_ratio(ms, ref_ms, split, metric="rmse") -> float:
     return float(np.mean(a / b))
 
 
+def _time_sac_ratio(ms, ref_ms, split, lags: int) -> float:
+    """Mean over outputs of the ratio of `sum_{k=1..lags} |ACF_k|` of the 1-step residual series
+    in time (its `onestep.acf`, the axis of the classical whiteness test), means over seeds."""
+    if any(split not in m["splits"] for m in (*ms, *ref_ms)):
+        return float("nan")
+
+    def sac(group):
+        acfs = [m["splits"][split]["onestep"]["acf"] for m in group]
+        per_seed = [[np.abs(np.asarray(a[1 : lags + 1])).sum() for a in acf] for acf in acfs]
+        return np.mean(per_seed, axis=0)
+
+    return float(np.mean(sac(ms) / sac(ref_ms)))
+
+
 def oracle_groups(res: Results, system: str):
     groups = groups_of([m for m in res.ok(system) if m["key"].plain])
     true = next((k for k in groups if k.model == "oracle_true"), None)
@@ -448,9 +462,10 @@ def best_formulation_claims(res: Results) -> Claim:
     from report.claims import INTERP_RATIO_MAX, SAC_RATIO_MAX
 
     table = [
-        "| system | best network (validation) | seeds | ΣAC interp ratio | RMSE interp ratio | "
-        "RMSE extrap ratio | extrap excess over oracle, ratio |",
-        "|---|---|---|---|---|---|---|",
+        "| system | best network (validation) | seeds | ΣAC interp ratio (look-forward) | "
+        "1-step ΣAC interp ratio (time) | RMSE interp ratio | RMSE extrap ratio | "
+        "extrap excess over oracle, ratio |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     checks = {"a": [], "b": [], "c": [], "c_oracle": []}
     for s in (*res.simulated, "dc_generator"):
@@ -463,6 +478,7 @@ def best_formulation_claims(res: Results) -> Claim:
         best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
         a_ms, b_ms = groups[best], groups[twin[best]]
         sac = _output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
+        sac_time = _time_sac_ratio(b_ms, a_ms, "test_interp", best.lags)
         interp = _output_ratio(b_ms, a_ms, "test_interp")
         extrap = _output_ratio(b_ms, a_ms, "test_extrap")
         est = next((k for k in groups if k.model == "oracle_est"), None)
@@ -471,12 +487,14 @@ def best_formulation_claims(res: Results) -> Claim:
             e_a = _output_ratio(a_ms, groups[est], "test_extrap") - 1
             e_b = _output_ratio(b_ms, groups[est], "test_extrap") - 1
             excess = e_b / e_a
-        checks["a"].append(sac <= SAC_RATIO_MAX)
+        # (a) on the axis LJB acts on: time for a one-step model, the horizon for the others
+        checks["a"].append((sac_time if best.formulation == "onestep" else sac) <= SAC_RATIO_MAX)
         checks["b"].append(interp <= INTERP_RATIO_MAX)
         for name, value in (("c", extrap), ("c_oracle", excess)):
             if np.isfinite(value):
                 checks[name].append(value)
-        cells = [f"{v:.3f}" if np.isfinite(v) else "–" for v in (sac, interp, extrap, excess)]
+        cells = [f"{v:.3f}" if np.isfinite(v) else "–"
+                 for v in (sac, sac_time, interp, extrap, excess)]  # fmt: skip
         table.append(
             f"| {s} | {model_label(best)} | {min(len(a_ms), len(b_ms))} | "
             + " | ".join(cells)
@@ -493,7 +511,9 @@ def best_formulation_claims(res: Results) -> Claim:
         "over seeds (mean over outputs). LJB acts where it belongs for that formulation: along "
         "the look-forward horizon (window models), along time (one-step models), along the "
         "simulated horizon (simulation models). Rules as above: (a) ΣAC ratio <= "
-        f"{SAC_RATIO_MAX:g}; (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
+        f"{SAC_RATIO_MAX:g} on the axis LJB acts on (a one-step model's: the ΣAC of its 1-step "
+        "residual series in time, lags 1 to --lags; the others': along the look-forward "
+        "horizon, as everywhere else); (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
         f"extrapolating RMSE ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% "
         f"and none above {EXTRAP_RATIO_WORSE:g}; the last column is (c) against the "
         "estimated-state oracle (excess = RMSE / oracle RMSE - 1)."

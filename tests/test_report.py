@@ -322,3 +322,19 @@ def test_log_report_prints_the_p_values_and_accuracy_of_the_metrics(log_report):
         assert float(cells[2]) == pytest.approx(m["rrse_1step"][0], rel=5e-3)
         assert float(cells[3]) == pytest.approx(m["rrse_lf"][0], rel=5e-3)
         assert float(cells[4]) == pytest.approx(0.3)
+
+
+def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
+    """(a) for a one-step model: sum_{k=1..lags} |ACF_k| of its 1-step residuals in time, per
+    output, means over seeds, then the mean over outputs of MSE+LJB / MSE."""
+    from report.references import _time_sac_ratio
+
+    def run(*acfs):
+        return {"splits": {"test_interp": {"onestep": {"acf": [list(a) for a in acfs]}}}}
+
+    mse = [run([1, 0.4, -0.4, 0.2, 9], [1, 0.1, 0.1, 0.0, 9]),
+           run([1, 0.4, 0.4, 0.2, 9], [1, -0.3, 0.1, 0.0, 9])]  # fmt: skip  lag 4 never counts
+    ljb = [run([1, 0.1, 0.0, -0.1, 0], [1, 0.1, 0.0, 0.0, 0])]
+    # output 0: 0.2 / 1.0; output 1: 0.1 / mean(0.2, 0.4) = 1/3
+    assert _time_sac_ratio(ljb, mse, "test_interp", 3) == pytest.approx((0.2 + 1 / 3) / 2)
+    assert np.isnan(_time_sac_ratio(ljb, mse, "test_extrap", 3))
