@@ -5,8 +5,9 @@ for the run that trains it (`tasks.Task.scored`), predict.py and the Python API.
     predictor.predict(x)              # normalized windows (N, lb [+ lf], F) -> (N, lf, C)
     predictor.free_run(y0, u, ...)    # only where the model simulates a record in one call
 
-Every predictor has `predict` (and `predict_on_batch` / `__call__`, `count_params`) over the
-normalized windows of `data_gen.windows`, so `evaluate.evaluate_split` scores them all alike: a
+Every predictor has `predict` and `__call__` over the normalized windows of `data_gen.windows`
+(`predict_on_batch`, `count_params` where it has them), so `evaluate.evaluate_split` scores them
+all alike: a
 window model as it is (its free run: lf samples per call), a one-step network run recursively
 with its own scaler (`onestep.OneStepPredictor`), the state-space model with its one-call free
 run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.

@@ -4,11 +4,11 @@
     model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
     metrics = task.evaluate(task.scored(model), run_folder)  # {split: metrics}, as in metrics.json
 
-Each time-series formulation is one `Formulation` of `FORMULATIONS` (window, onestep,
-simulation) with the same two halves: `task(cfg, system, frames)` here, its training data and
-its evaluation; and `predictor(cfg, system, model, normalization)` (`formulations.py`), a
-trained Keras model with its normalization.json as `evaluate` scores it. Training
-(`Task.scored`), predict.py and the Python API all load a model through that one function.
+Each time-series formulation (window, onestep, simulation) has the same two halves:
+`TASKS[name](cfg, system, frames)` here, its training data and its evaluation; and
+`formulations.PREDICTORS[name](cfg, system, model, normalization)`, a trained Keras model with
+its normalization.json as `evaluate` scores it. Training (`Task.scored`), predict.py and the
+Python API all load a model through that one function.
 
 Time series (a built-in system, or a CSV log: `data_gen.csv_log`): windows per split
 (`data_gen.windows`), the normalizer fitted on training data only,
@@ -106,8 +106,8 @@ def make_task(cfg: Config) -> Task:
     if cfg.image:
         return image_task(cfg)
     system, frames = ensure_data(cfg, not cfg.quiet)
-    kind = cfg.formulation if cfg.formulation in FORMULATIONS else "window"  # auto: the peers'
-    return FORMULATIONS[kind].task(cfg, system, frames)
+    kind = cfg.formulation if cfg.formulation in TASKS else "window"  # auto: a built-in system's
+    return TASKS[kind](cfg, system, frames)
 
 
 def simulation_task(cfg: Config, system, frames: dict) -> Task:
@@ -143,7 +143,7 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
         return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
 
     def wrap(model):
-        return formulations.simulation_predictor(cfg, system, model, base.normalization)[0]
+        return formulations.PREDICTORS["simulation"](cfg, system, model, base.normalization)[0]
 
     return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
                 wrap)  # fmt: skip
@@ -190,7 +190,7 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
 
     def wrap(model):
-        return formulations.one_step_predictor(cfg, system, model, normalization)[0]
+        return formulations.PREDICTORS["onestep"](cfg, system, model, normalization)[0]
 
     x, y = (None, None) if stream else (scaler.inputs(xr), scaler.targets(yr))
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
@@ -331,16 +331,5 @@ def image_task(cfg: Config) -> Task:
     )
 
 
-@dataclass(frozen=True)
-class Formulation:
-    """A time-series formulation's two halves (module docstring)."""
-
-    task: Callable  # task(cfg, system, frames) -> Task
-    predictor: Callable  # predictor(cfg, system, model, normalization) -> (predictor, Normalizer)
-
-
-FORMULATIONS = {
-    name: Formulation(task, formulations.PREDICTORS[name])
-    for name, task in (("window", time_series_task), ("onestep", one_step_task),
-                       ("simulation", simulation_task))
-}  # fmt: skip
+# A time-series formulation's training half; its scoring half is formulations.PREDICTORS[name].
+TASKS = {"window": time_series_task, "onestep": one_step_task, "simulation": simulation_task}

@@ -478,7 +478,7 @@ def best_formulation_claims(res: Results) -> Claim:
         best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
         a_ms, b_ms = groups[best], groups[twin[best]]
         sac = _output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
-        sac_time = _time_sac_ratio(b_ms, a_ms, "test_interp", best.lags)
+        sac_time = _time_sac_ratio(b_ms, a_ms, "test_interp", twin[best].lags)
         interp = _output_ratio(b_ms, a_ms, "test_interp")
         extrap = _output_ratio(b_ms, a_ms, "test_extrap")
         est = next((k for k in groups if k.model == "oracle_est"), None)
@@ -513,7 +513,7 @@ def best_formulation_claims(res: Results) -> Claim:
         "simulated horizon (simulation models). Rules as above: (a) ΣAC ratio <= "
         f"{SAC_RATIO_MAX:g} on the axis LJB acts on (a one-step model's: the ΣAC of its 1-step "
         "residual series in time, lags 1 to --lags; the others': along the look-forward "
-        "horizon, as everywhere else); (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
+        f"horizon, as everywhere else); (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
         f"extrapolating RMSE ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% "
         f"and none above {EXTRAP_RATIO_WORSE:g}; the last column is (c) against the "
         "estimated-state oracle (excess = RMSE / oracle RMSE - 1)."

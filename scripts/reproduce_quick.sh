@@ -23,7 +23,8 @@ for LB in 2 3 4; do
 done
 # The simulated systems with the one-step formulation and the small MLP (not the paper's),
 # trained long enough for its updates: batch 64, up to 300 epochs (at 100 the pendulum's
-# validation loss still fell at the last epoch), seeds 0-2; the same recipe on all three.
+# validation loss still fell at the last epoch), seeds 0-2; the same batch, epochs and patience
+# on all three (each its own learning rate).
 $S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
    --train-args "--formulation onestep \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"

@@ -76,3 +76,16 @@ def test_the_same_figures_are_drawn(rebuilt, root):
     )
     expected = [n for n in names(ROOT) if n != "figures/trajectories.png"]  # data_gen.plot's
     assert names(rebuilt) == expected
+
+
+def test_no_committed_report_holds_an_unformatted_placeholder():
+    """A string that lost its f-prefix leaves `{NAME:g}` in the text; the byte-for-byte test
+    cannot see it, since the committed file then carries the same placeholder."""
+    import re
+
+    placeholder = re.compile(r"\{[A-Za-z_][A-Za-z0-9_.]*(:[^{}]*)?\}")
+    texts = [p for root in ROOTS for p in (ROOT / root).rglob("*.md") if "runs" not in p.parts]
+    assert texts
+    found = {str(p.relative_to(ROOT)): m.group(0) for p in texts
+             for m in [placeholder.search(p.read_text())] if m}  # fmt: skip
+    assert not found, found

@@ -332,8 +332,9 @@ def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
     def run(*acfs):
         return {"splits": {"test_interp": {"onestep": {"acf": [list(a) for a in acfs]}}}}
 
+    # lags 1-3 count; lag 0 and lag 4 (the 9s) never do
     mse = [run([1, 0.4, -0.4, 0.2, 9], [1, 0.1, 0.1, 0.0, 9]),
-           run([1, 0.4, 0.4, 0.2, 9], [1, -0.3, 0.1, 0.0, 9])]  # fmt: skip  lag 4 never counts
+           run([1, 0.4, 0.4, 0.2, 9], [1, -0.3, 0.1, 0.0, 9])]  # fmt: skip
     ljb = [run([1, 0.1, 0.0, -0.1, 0], [1, 0.1, 0.0, 0.0, 0])]
     # output 0: 0.2 / 1.0; output 1: 0.1 / mean(0.2, 0.4) = 1/3
     assert _time_sac_ratio(ljb, mse, "test_interp", 3) == pytest.approx((0.2 + 1 / 3) / 2)
