@@ -15,7 +15,10 @@ from tests.fakes import run_key
 SPLITS = ("val", "test_interp", "test_extrap")
 
 
-def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a", "b")):
+def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a", "b"),
+             time_sac=None):  # fmt: skip
+    """A run's metrics.json; `time_sac`: the 1-step residuals' ΣAC in time (default: sumac)."""
+    time_sac = sumac if time_sac is None else time_sac
     loss = "mse" if loss_variant == "mse" else loss_variant.split("-w")[0]
     splits = {}
     for split in SPLITS:
@@ -29,7 +32,7 @@ def fake_run(root, system, model, loss_variant, seed, rmse, sumac, outputs=("a",
             "acf_lookforward": [[1.0, 1.0]] + [[0.1, 0.1]] * 9,
             "rmse_per_step": [[r, 2 * r]] * 10,
             "onestep": {
-                "acf": [[1.0] + [0.0] * 40] * 2,
+                "acf": [[1.0] + [time_sac / 5] * 5 + [0.0] * 35] * 2,
                 "band": [0.02, 0.02],
                 "lb_pvalue": [0.5, 0.5],
             },

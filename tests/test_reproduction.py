@@ -341,7 +341,8 @@ def test_oracle_and_not_white_sections_follow_their_runs(tmp_path):
 
 def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path):
     """The section pairs the MSE model of the lowest validation error (here the one-step MLP,
-    not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule."""
+    not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule; (a) on
+    the axis a one-step model's LJB acts on (its 1-step residuals in time), not the horizon."""
     from report.references import best_formulation_claims
 
     val_rmse = {"mlp-onestep": 0.05, "dense": 0.2}
@@ -350,10 +351,10 @@ def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path)
             rmse = {"val": val_rmse[model], "test_interp": 0.1, "test_extrap": 0.1}
             fake_run(tmp_path, "pendulum", model, "mse", seed, rmse, 2.0)
             ljb_rmse = {**rmse, "test_interp": 0.1 * ljb_ratio, "test_extrap": 0.1 * ljb_ratio}
-            fake_run(tmp_path, "pendulum", model, LJB, seed, ljb_rmse, 2.0 * 0.4)
+            fake_run(tmp_path, "pendulum", model, LJB, seed, ljb_rmse, 2.0, time_sac=2.0 * 0.4)
     claim = best_formulation_claims(cl.Results.load(tmp_path))
     row = next(line for line in claim.table if line.startswith("| pendulum"))
-    assert row == "| pendulum | MLP [onestep] | 3 | 0.400 | 1.500 | 1.500 | – |"
+    assert row == "| pendulum | MLP [onestep] | 3 | 1.000 | 0.400 | 1.500 | 1.500 | – |"
     assert "(a) **reproduced** (1 of 1 whiter" in claim.verdict
     assert "(b) **not reproduced** (0 of 1 within 20%)" in claim.verdict
     assert "(c) **not reproduced** (0 of 1 better by 5% or more, 1 worse" in claim.verdict
