@@ -77,20 +77,25 @@ PREWHITEN_MAX_ORDER = 20  # AR orders tried for the input's prewhitening filter 
 
 
 def prewhitening_filter(u, max_order: int = PREWHITEN_MAX_ORDER) -> np.ndarray:
-    """An AR model of a (training) input, order by AIC (statsmodels `ar_select_order`, least
-    squares): the filter that turns the input into its innovations.
+    """An AR model of a (training) input, order by AIC, least squares (statsmodels `AutoReg`):
+    the filter that turns the input into its innovations.
 
     Formula:
         u_t - m = sum_{i=1..p} a_i (u_{t-i} - m) + w_t;   returns `[m, a_1, ..., a_p]`
+    The order p in 0..maxlag minimizes the AIC of the fits on the same samples (the first
+    maxlag held back), as statsmodels' `ar_select_order` chooses it, one `AutoReg` per order:
+    `ar_select_order` itself needs ~10 GB and 40 s for 25,000 samples and 20 lags.
     """
-    from statsmodels.tsa.ar_model import AutoReg, ar_select_order
+    from statsmodels.tsa.ar_model import AutoReg
 
     u = np.asarray(u, dtype=float).ravel()
     m = float(u.mean())
     if np.std(u) == 0:
         return np.array([m])
-    order = max(ar_select_order(u - m, maxlag=min(max_order, u.size // 10), ic="aic",
-                                trend="n").ar_lags or [0])  # fmt: skip
+    maxlag = min(max_order, u.size // 10)
+    aic = [AutoReg(u - m, lags=p, trend="n", hold_back=maxlag).fit().aic
+           for p in range(maxlag + 1)]  # fmt: skip
+    order = int(np.argmin(aic))
     if order == 0:
         return np.array([m])
     a = AutoReg(u - m, lags=order, trend="n").fit().params

@@ -80,6 +80,26 @@ def test_prewhitening_recovers_the_input_filter():
     assert abs(diagnostics.acf(w, 5)[0][1]) < 0.03  # the innovations are white
 
 
+@pytest.mark.parametrize("kind", ["white", "ar2", "ar1", "steps"])
+def test_the_prewhitening_order_is_the_one_statsmodels_ar_select_order_picks(kind):
+    """The same AIC order as `ar_select_order` (one `AutoReg` per order on the same held-back
+    samples), for white, AR and 0/5 V step inputs (the DC generator's kind)."""
+    from statsmodels.tsa.ar_model import ar_select_order
+
+    rng = np.random.default_rng(7)
+    n = 1500
+    u = {
+        "white": rng.standard_normal(n),
+        "ar2": np.convolve(rng.standard_normal(n + 50), [1.0, 0.6, 0.3])[50 : n + 50],
+        "ar1": ar1(n, 0.7, rng),
+        "steps": np.repeat(rng.choice([0.0, 5.0], n // 9 + 1), 9)[:n],
+    }[kind]
+    coef = diagnostics.prewhitening_filter(u)
+    x = u - u.mean()
+    expected = max(ar_select_order(x, maxlag=20, ic="aic", trend="n").ar_lags or [0])
+    assert coef.size - 1 == expected
+
+
 def test_the_prewhitened_ccf_test_is_exact_for_a_coloured_input():
     """Coloured input, errors coloured but independent of it: the raw test rejects, the
     prewhitened one does not; an input leak is caught either way."""
