@@ -7,10 +7,9 @@ for the run that trains it (`tasks.Task.scored`), predict.py and the Python API.
 
 Every predictor has `predict` and `__call__` over the normalized windows of `data_gen.windows`
 (`predict_on_batch`, `count_params` where it has them), so `evaluate.evaluate_split` scores them
-all alike: a
-window model as it is (its free run: lf samples per call), a one-step network run recursively
-with its own scaler (`onestep.OneStepPredictor`), the state-space model with its one-call free
-run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
+all alike: a window model as it is (its free run: lf samples per call), a one-step network run
+recursively with its own scaler (`onestep.OneStepPredictor`), the state-space model with its
+one-call free run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
 """
 
 from __future__ import annotations
@@ -21,12 +20,16 @@ from data_gen.windows import Normalizer
 from recipe import Config
 
 
+def kind(cfg: Config) -> str:
+    """The formulation of one run's config: "auto" (a built-in system's default, or a stored
+    config made before there were others) is the window formulation."""
+    return cfg.formulation if cfg.formulation in PREDICTORS else "window"
+
+
 def scored_model(cfg: Config, system, model, normalization: dict):
     """`(predictor, window Normalizer)`: a trained model of cfg's formulation as `evaluate` scores
-    it, from the model and its normalization.json (`Task.normalization`). A stored config
-    without a formulation ("auto", a run made before there were others) is a window model."""
-    kind = cfg.formulation if cfg.formulation in PREDICTORS else "window"
-    return PREDICTORS[kind](cfg, system, model, normalization)
+    it, from the model and its normalization.json (`Task.normalization`)."""
+    return PREDICTORS[kind(cfg)](cfg, system, model, normalization)
 
 
 def _normalizer(d: dict) -> Normalizer:

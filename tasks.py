@@ -53,7 +53,6 @@ class Task:
     evaluate: Callable  # evaluate(model, folder) -> {split: metrics}; may write files into folder
     series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
     build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
-    wrap: Callable | None = None  # wrap(trained model) -> what `evaluate` scores; None: itself
     stream: object | None = None  # streaming.WindowBatches of the training windows, or None
 
     @property
@@ -78,7 +77,12 @@ class Task:
         return {"x": self.stream, "shuffle": False, "callbacks": [order]}
 
     def scored(self, model):
-        return self.wrap(model) if self.wrap else model
+        """The trained model as `evaluate` scores it (`formulations.scored_model`); an image
+        model as it is."""
+        if self.series is None:
+            return model
+        cfg, system = self.series["cfg"], self.series["system"]
+        return formulations.scored_model(cfg, system, model, self.normalization)[0]
 
 
 def ensure_data(cfg: Config, progress: bool = True):
@@ -106,8 +110,7 @@ def make_task(cfg: Config) -> Task:
     if cfg.image:
         return image_task(cfg)
     system, frames = ensure_data(cfg, not cfg.quiet)
-    kind = cfg.formulation if cfg.formulation in TASKS else "window"  # auto: a built-in system's
-    return TASKS[kind](cfg, system, frames)
+    return TASKS[formulations.kind(cfg)](cfg, system, frames)
 
 
 def simulation_task(cfg: Config, system, frames: dict) -> Task:
@@ -142,11 +145,7 @@ def simulation_task(cfg: Config, system, frames: dict) -> Task:
     def build(builder, model_cfg):
         return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
 
-    def wrap(model):
-        return formulations.PREDICTORS["simulation"](cfg, system, model, base.normalization)[0]
-
-    return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build,
-                wrap)  # fmt: skip
+    return Task(x, y, xv, yv, base.outputs, base.normalization, base.evaluate, base.series, build)
 
 
 def one_step_task(cfg: Config, system, frames: dict) -> Task:
@@ -188,14 +187,10 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
         return onestep.sequence_model(core, cfg.lf)
 
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
-
-    def wrap(model):
-        return formulations.PREDICTORS["onestep"](cfg, system, model, normalization)[0]
-
     x, y = (None, None) if stream else (scaler.inputs(xr), scaler.targets(yr))
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
     return Task(
-        x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, wrap, stream
+        x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, stream
     )
 
 
