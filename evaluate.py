@@ -27,14 +27,10 @@ import numpy as np
 
 import diagnostics
 import losses
-from data_gen.windows import arrays, free_run, segments, with_history
+from data_gen.windows import arrays, as_predictor, segments, with_history
 
 ACF_LAGS = 40
 LB_LAGS = 5
-# Free runs up to this long call the model eagerly, as every committed run did; longer ones (a
-# CSV log's whole test file) go through Keras' compiled `predict_on_batch`: 30-50x faster for the
-# recurrent models on a CPU (an eager RNN call runs its time loop in Python), equal to ~1e-6.
-EAGER_FREE_RUN = 500
 
 
 def _rrse(err, truth):
@@ -63,11 +59,14 @@ def evaluate_split(
     prewhiten=None,
 ):
     """Metrics dict for one split (see the module docstring): a model's window predictions and
-    its free run, through `window_metrics` and `free_run_scores` (the same for every model).
+    its free run (`model.free_run`, or `lf` samples per call for a model of windows only:
+    `data_gen.windows.as_predictor`), through `window_metrics` and `free_run_scores` (the same
+    for every model).
     With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
     `segment` (`free_run_segment`'s) and `sim` (the free run, or None). `prewhiten`: per input,
     its `diagnostics.prewhitening_filter` (from the training input), for `ccf_white`."""
     w = first_windows(w, max_windows)
+    model = as_predictor(model)
     history = max(spec.lb, int(getattr(model, "look_back", spec.lb)))
     dt = float(df["t"].iloc[1] - df["t"].iloc[0])
     w_in, spec_in = with_history(w, df, inputs, outputs, dt, spec, history, relative)
@@ -83,21 +82,11 @@ def evaluate_split(
         pad = history - spec.lb  # a longer look-back repeats the first sample before it
         y0 = np.concatenate([np.repeat(y[:1], pad, axis=0), y[: spec.lb]])
         u = np.concatenate([np.repeat(u[:1], pad, axis=0), u])
-        if hasattr(model, "free_run"):  # a model that simulates a record in one call
-            sim = model.free_run(y0, u, norm, spec_in, rel, steps)
-        else:
-            sim = free_run(free_run_predictor(model, steps), y0, u, norm, spec_in, rel, steps)
+        sim = model.free_run(y0, u, norm, spec_in, rel, steps)
         out["free_run"] = free_run_scores(sim, y[spec.lb :])
     if keep is not None:
         keep.update(pred_norm=np.asarray(pred_norm), segment=segment, sim=sim)
     return out
-
-
-def free_run_predictor(model, steps: int):
-    """How a free run of `steps` samples calls the model (see `EAGER_FREE_RUN`)."""
-    if steps > EAGER_FREE_RUN and hasattr(model, "predict_on_batch"):
-        return model.predict_on_batch
-    return lambda x: model(x, training=False)
 
 
 def first_windows(w, max_windows=None):

@@ -3,20 +3,21 @@ for the run that trains it (`tasks.Task.scored`), predict.py and the Python API.
 
     predictor, norm = scored_model(cfg, system, keras_model, normalization)  # normalization.json
     predictor.predict(x)              # normalized windows (N, lb [+ lf], F) -> (N, lf, C)
-    predictor.free_run(y0, u, ...)    # only where the model simulates a record in one call
+    predictor.free_run(y0, u, norm, spec, relative_mask, steps)  # (steps, C), physical units
 
 Every predictor has `predict` and `__call__` over the normalized windows of `data_gen.windows`
-(`predict_on_batch`, `count_params` where it has them), so `evaluate.evaluate_split` scores them
-all alike: a window model as it is (its free run: lf samples per call), a one-step network run
-recursively with its own scaler (`onestep.OneStepPredictor`), the state-space model with its
-one-call free run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
+and `free_run` over a record (`predict_on_batch`, `count_params` where it has them), so
+`evaluate.evaluate_split` scores them all alike: a window model as it is and a one-step network
+run recursively with its own scaler (`onestep.OneStepPredictor`), both freely run `lf` samples
+per call (`data_gen.windows.WindowPredictor`), and the state-space model with its one-call
+free run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from data_gen.windows import Normalizer
+from data_gen.windows import Normalizer, WindowPredictor
 from recipe import Config
 
 
@@ -37,8 +38,8 @@ def _normalizer(d: dict) -> Normalizer:
 
 
 def window_predictor(cfg: Config, system, model, normalization: dict):
-    """A window model is scored as it is (its free run: `lf` samples per call, `evaluate`)."""
-    return model, _normalizer(normalization)
+    """A window model (or a peer) is scored as it is; its free run: `lf` samples per call."""
+    return WindowPredictor(model), _normalizer(normalization)
 
 
 def one_step_predictor(cfg: Config, system, model, normalization: dict):
@@ -50,7 +51,7 @@ def one_step_predictor(cfg: Config, system, model, normalization: dict):
     scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in one_step.items()})
     mask = np.array([o in cfg.relative(system) for o in system.outputs])
     core = onestep.core_of(model)
-    return onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask), norm
+    return WindowPredictor(onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask)), norm
 
 
 def simulation_predictor(cfg: Config, system, model, normalization: dict):

@@ -3,9 +3,10 @@
     python benchmarks/bench_free_run_call.py [--calls 50]
 
 A free run calls the model once per lf samples on a batch of one window. Eager calls of the
-recurrent models run their time loop in Python; `evaluate.free_run_predictor` therefore uses
-`predict_on_batch` for free runs longer than `evaluate.EAGER_FREE_RUN` samples. Prints ms per call
-of both, their ratio, and the largest difference of the outputs, measured side by side here.
+recurrent models run their time loop in Python; `data_gen.windows.free_run_predictor` therefore
+uses `predict_on_batch` for free runs longer than `data_gen.windows.EAGER_FREE_RUN` samples.
+Prints ms per call of both, their ratio, and the largest difference of the outputs, measured
+side by side here.
 """
 
 import argparse

@@ -172,6 +172,47 @@ def arrays(w: Windows, norm: Normalizer, spec: WindowSpec):
     return x, y
 
 
+# Free runs up to this long call the model eagerly, as every committed run did; longer ones (a
+# CSV log's whole test file) go through Keras' compiled `predict_on_batch`: 30-50x faster for the
+# recurrent models on a CPU (an eager RNN call runs its time loop in Python), equal to ~1e-6.
+EAGER_FREE_RUN = 500
+
+
+def free_run_predictor(model, steps: int):
+    """How a free run of `steps` samples calls the model (see `EAGER_FREE_RUN`)."""
+    if steps > EAGER_FREE_RUN and hasattr(model, "predict_on_batch"):
+        return model.predict_on_batch
+    return lambda x: model(x, training=False)
+
+
+class WindowPredictor:
+    """A model of windows (a Keras window network, a peer, the one-step network run recursively)
+    as every predictor is scored: its windows as they are (`predict`, `__call__` and every other
+    attribute are the model's), and `free_run`, `lf` samples per call (module `free_run`)."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def __getattr__(self, name):  # predict, predict_on_batch, count_params, look_back, ...
+        if name == "model":
+            raise AttributeError(name)
+        return getattr(self.model, name)
+
+    def __call__(self, x, training=False):
+        return self.model(x, training=training)
+
+    def free_run(self, y0, u, norm, spec: WindowSpec, relative_mask, steps: int) -> np.ndarray:
+        """`(steps, C)` outputs simulated on the model's own predictions (module `free_run`)."""
+        call = free_run_predictor(self.model, steps)
+        return free_run(call, y0, u, norm, spec, relative_mask, steps)
+
+
+def as_predictor(model):
+    """The model itself where it simulates a record in one call (it has `free_run`), else the
+    model as a `WindowPredictor`."""
+    return model if hasattr(model, "free_run") else WindowPredictor(model)
+
+
 def free_run(predict, y0, u, norm: Normalizer, spec: WindowSpec, relative_mask, steps: int):
     """Simulate a model on its own predictions, lf samples per call.
 

@@ -83,13 +83,13 @@ def test_free_run_segment_and_its_error_by_hand(case):
 def test_a_long_free_run_uses_the_compiled_model_and_agrees_with_the_eager_one():
     import keras
 
-    from data_gen.windows import free_run
+    from data_gen.windows import free_run, free_run_predictor
     from models import MODELS, ModelConfig
 
     keras.utils.set_random_seed(0)
     model = MODELS["rnn"](ModelConfig(), (20, 3), (10, 1))
-    assert evaluate.free_run_predictor(model, 600) == model.predict_on_batch
-    eager = evaluate.free_run_predictor(model, 500)
+    assert free_run_predictor(model, 600) == model.predict_on_batch
+    eager = free_run_predictor(model, 500)
     assert eager != model.predict_on_batch
     rng = np.random.default_rng(0)
     norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))

@@ -69,7 +69,8 @@ class ExactCore:
             :, None, None
         ]
 
-    predict = __call__
+    def predict(self, x, batch_size=None, verbose=0):
+        return self(x)
 
 
 def test_recursive_forecast_equals_a_hand_rolled_recursion():
@@ -87,6 +88,36 @@ def test_recursive_forecast_equals_a_hand_rolled_recursion():
         for j in range(LF):  # feed each prediction back, with the known u_{t+j}
             y_hat = 0.9 * y_hat + 0.5 * df.u[t + j]
             np.testing.assert_allclose(got[n, j, 0], y_hat, rtol=1e-5, atol=1e-6)
+
+
+def test_free_run_of_the_recursive_forecast_is_the_systems_own_simulation():
+    """The scored one-step model's free run (`WindowPredictor`: lf samples per call, each fed
+    back) over a whole record is the toy simulated from its first lb samples, sample for sample."""
+    from data_gen.windows import WindowPredictor
+
+    df = toy(n=120)
+    xr, yr = onestep.sequences(df, SYSTEM, (), LB, LF)
+    scaler = onestep.OneStepScaler.fit(xr, yr, 1)
+    spec = WindowSpec(LB, LF, True)
+    w = make_windows(df, ("u",), ("y",), 1.0, spec)
+    norm = Normalizer.fit(w.y_next, df[["u"]].to_numpy())
+    core = onestep.OneStepPredictor(ExactCore(scaler), scaler, norm, LB, LF, np.array([False]))
+    predictor = WindowPredictor(core)
+    steps = 110  # not a multiple of lf: the last call is cut
+    u = df[["u"]].to_numpy()[: LB + steps]
+    sim = predictor.free_run(df[["y"]].to_numpy()[:LB], u, norm, spec, np.array([False]), steps)
+    assert sim.shape == (steps, 1)
+    y_hat, ref = df.y[LB - 1], []
+    for k in range(LB - 1, LB - 1 + steps):  # on its own outputs from y_{lb-1}: u alone drives it
+        y_hat = 0.9 * y_hat + 0.5 * df.u[k]
+        ref.append(y_hat)
+    np.testing.assert_allclose(sim[:, 0], ref, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(sim[:, 0], df.y[LB : LB + steps], rtol=1e-5, atol=1e-6)
+    assert predictor.lb == LB and predictor.predict(x := arrays(w, norm, spec)[0]).shape == (
+        len(x),
+        LF,
+        1,
+    )  # the model's own attributes and windows, as they are
 
 
 def drifting(n=80, seed=1):
