@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -329,6 +330,15 @@ class Config:
     jit_compile: bool = opt(
         False, "XLA-compile the training step (slower on CPU here, see benchmarks/)"
     )
+    workers: int | None = opt(
+        None,
+        "network runs trained at once, each in a process of its own with the CPUs shared out "
+        "(pools.py; ~1.6x the runs per hour on 2 cores); default: a CSV log's quick and paper "
+        "profiles, the CPUs; else 1, in this process (the committed runs of the built-in "
+        "systems were made so). The thread count changes the last digits of the numbers: the "
+        "same command on the same machine gives the same numbers",
+        type=int,
+    )
     noise: float = opt(
         0.0, "cifar10: sigma of Gaussian noise on the inputs (denoising; the paper: 0.1)"
     )
@@ -365,7 +375,7 @@ class Config:
             f"--ljb-weight must be a finite number >= 0, got {w}",
         )
         for name in ("lb", "lf", "spatial_lag", "batch_size", "epochs", "es_patience",
-                     "lr_patience", "nx", "horizon", "width"):  # fmt: skip
+                     "lr_patience", "nx", "horizon", "width", "workers"):  # fmt: skip
             v = getattr(self, name)
             _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
         if not self.image:
@@ -505,6 +515,8 @@ class Config:
             es_patience=self.es_patience or p.es_patience,
             lr_patience=self.lr_patience or p.lr_patience,
             seeds=parse_seeds(self.seeds or p.seeds),
+            workers=self.workers or (os.cpu_count() or 1 if self.system == CSV
+                                     and self.profile != "smoke" else 1),
         )  # fmt: skip
 
     @property
@@ -543,6 +555,7 @@ class Resolved:
     es_patience: int
     lr_patience: int
     seeds: tuple
+    workers: int
 
 
 DESCRIPTION = (

@@ -29,11 +29,11 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
+import pools
 import recipe
 import report
 import run_folders
@@ -204,33 +204,8 @@ def execute(argv, cwd: str | None = None) -> dict:
     }
 
 
-def _exit_with_parent(parent: int):
-    """A pool worker outlives a driver killed by SIGTERM/SIGKILL and would go on training (and
-    race a restarted sweep); this thread ends the worker within a second of the driver."""
-    while os.getppid() == parent:
-        time.sleep(1.0)
-    os._exit(1)
-
-
-def _init_worker(threads: int, parent: int):
-    import threading
-
-    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
-    os.environ["TF_NUM_INTRAOP_THREADS"] = str(threads)
-    os.environ["TF_NUM_INTEROP_THREADS"] = "1"
-    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
-    import tensorflow as tf
-
-    tf.config.threading.set_intra_op_parallelism_threads(threads)
-    tf.config.threading.set_inter_op_parallelism_threads(1)
-
-
 def run_local(todo, workers, progress):
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    ctx = get_context("spawn")  # TensorFlow does not survive fork
-    with ProcessPoolExecutor(
-        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads, os.getpid())
-    ) as pool:
+    with pools.pool(workers) as pool:
         futures = [pool.submit(execute, argv) for argv in todo]
         for fut in as_completed(futures):
             yield progress(fut.result())

@@ -9,7 +9,8 @@ Each run writes `<out>/runs/<system>/<model>/<loss>/seed<k>/` with config.json, 
 metrics.json, model.keras and normalization.json. A run is built in `seed<k>.partial/` and renamed
 when complete; a finished run is skipped when run again, an interrupted one resumes from its last
 epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
-atomically), and a run whose loss became NaN is kept, marked failed.
+atomically), and a run whose loss became NaN is kept, marked failed. A CSV log's runs train
+`--workers` at a time (default one per CPU), each in a process of its own (`pools.py`).
 
 It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
 `tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its
@@ -68,14 +69,7 @@ def run(cfg: Config) -> list:
     _check_conflicts(plans)
     jobs = [(sub, task, m, lo, s) for sub, task in zip(plans, tasks, strict=True)
             for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
-    results = []
-    for i, (sub, task, model, loss, seed) in enumerate(jobs, 1):
-        print(
-            f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, model)} "
-            f"{loss_variant(sub, loss)} seed {seed}",
-            flush=True,
-        )
-        results.append(train_one(sub, model, loss, seed, task))
+    results = train_all(jobs, cfg.resolved.workers)
     if cfg.references and not cfg.image:
         plain = dataclasses.replace(plans[0], delta=False, formulation="window")  # plain windows
         same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
@@ -84,6 +78,53 @@ def run(cfg: Config) -> list:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
     return results
+
+
+def train_all(jobs: list, workers: int) -> list:
+    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order: in this process, or
+    the unfinished ones `workers` at a time in a pool of processes (`pools.py`), each of which
+    makes the task again from its config and prints one labelled line per epoch."""
+    labels = [
+        f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, m)} {loss_variant(sub, lo)} "
+        f"seed {s}"
+        for i, (sub, _, m, lo, s) in enumerate(jobs, 1)
+    ]
+    todo = [i for i, (sub, _, m, lo, s) in enumerate(jobs) if not _finished(run_dir(sub, m, lo, s))]
+    workers = min(workers, len(todo))
+    results = [None] * len(jobs)
+    if workers > 1:
+        import pools
+
+        with pools.pool(workers) as pool:
+            futures = {
+                i: pool.submit(_train_in_worker, *_job_args(jobs[i]), labels[i]) for i in todo
+            }
+            try:
+                for i, fut in futures.items():
+                    results[i] = fut.result()
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    for i, (sub, task, model, loss, seed) in enumerate(jobs):
+        if results[i] is None:
+            print(labels[i], flush=True)
+            results[i] = train_one(sub, model, loss, seed, task)
+    return results
+
+
+def _job_args(job) -> tuple:
+    sub, _, model, loss, seed = job
+    return sub, model, loss, seed
+
+
+_WORKER_TASK: list = []  # (config, task) of a pool worker's last run: its next run may share it
+
+
+def _train_in_worker(cfg: Config, model: str, loss: str, seed: int, label: str) -> dict:
+    print(label, flush=True)
+    if not _WORKER_TASK or _WORKER_TASK[0] != cfg:
+        _WORKER_TASK[:] = [cfg, make_task(cfg)]
+    return train_one(cfg, model, loss, seed, _WORKER_TASK[1], label=label.split("] ", 1)[-1])
 
 
 def formulation_plans(cfg: Config) -> list:
@@ -106,8 +147,11 @@ def _check_conflicts(plans):
                         raise UsageError(conflict)
 
 
-def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task) -> dict:
-    """Train, evaluate and save one run; returns its metrics (skips a finished run).
+def train_one(
+    cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, label: str | None = None
+) -> dict:
+    """Train, evaluate and save one run; returns its metrics (skips a finished run). With a
+    `label` (a run of a pool), progress is one line per epoch that begins with it.
 
     The run is locked (`seed<k>.lock`, an advisory flock beside the run folder) so that two
     processes never train, resume or publish the same run at once; the second one gets a
@@ -124,12 +168,12 @@ def train_one(cfg: Config, model_name: str, loss_name: str, seed: int, task: Tas
                 f"{final} is being trained by another process; wait for it or stop it"
             ) from None
         try:
-            return _train_one_locked(cfg, model_name, loss_name, seed, task, final)
+            return _train_one_locked(cfg, model_name, loss_name, seed, task, final, label)
         finally:
             lock_path.unlink(missing_ok=True)
 
 
-def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, final: Path) -> dict:
+def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, label) -> dict:
     done = _finished(final)
     if done:
         print(f"skip   {final} (finished)", flush=True)
@@ -142,7 +186,7 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task: Task, fina
     write_json(config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
 
-    model, ckpt, seconds = fit(cfg, model_name, loss_name, seed, task, partial)
+    model, ckpt, seconds = fit(cfg, model_name, loss_name, seed, task, partial, label)
 
     losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
     key = RunKey.of(cfg, model_name, loss_name, seed)
@@ -336,7 +380,7 @@ def _stored(folder: Path) -> dict:
         return {}
 
 
-def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, folder: Path):
+def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, label=None):
     """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, seconds).
 
     Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
@@ -367,15 +411,33 @@ def fit(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, fol
     ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
     data = task.fit_data(seed, cfg.resolved.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
+    if label is not None and not cfg.quiet:
+        callbacks.append(_epoch_lines(label, cfg.resolved.epochs))
     start = time.perf_counter()  # ckpt last: see its doc
     model.fit(
         **data,
         validation_data=(task.xv, task.yv),
         epochs=cfg.resolved.epochs,
         callbacks=callbacks,
-        verbose=_verbosity(cfg),
+        verbose=0 if label is not None else _verbosity(cfg),
     )
     return model, ckpt, time.perf_counter() - start
+
+
+def _epoch_lines(label: str, epochs: int):
+    """A callback printing one line per epoch that names its run (the runs of a pool share
+    the output): `LABEL: epoch 12/80, loss 0.0123, val_loss 0.0145 (0.9 s)`."""
+    import keras
+
+    clock = [time.perf_counter()]
+
+    def line(epoch, logs):
+        now = time.perf_counter()
+        seconds, clock[0] = now - clock[0], now
+        shown = "".join(f", {k} {logs[k]:.4g}" for k in ("loss", "val_loss") if k in (logs or {}))
+        print(f"{label}: epoch {epoch + 1}/{epochs}{shown} ({seconds:.1f} s)", flush=True)
+
+    return keras.callbacks.LambdaCallback(on_epoch_end=line)
 
 
 def _verbosity(cfg: Config) -> int:

@@ -8,16 +8,19 @@ temporary folder and `train.py --system csv --data LOG --inputs u --outputs y` r
 process with nothing else given (the defaults: simulation and one-step MLP, MSE and MSE+LJB, the
 quick profile's seeds, the size rule's batch and epochs, the ARX and NARX peers), `--no-report`
 aside. Printed per size: the whole command's wall time, the sum of the networks'
-`train_seconds` and of the peers' selection time, gradient steps per network run, and the
-process's peak resident memory; then time and memory relative to the smallest size, measured
-side by side in this one invocation. Targets (issue: networks that win): 10,000 samples within
-10 minutes, 150,000 within 60, memory growing at most linearly.
+`train_seconds` and of the peers' selection time, gradient steps per network run, and the peak
+resident memory: the command's own process plus, where its runs train in a pool (`--workers`,
+by default one per CPU), the largest worker's times the workers (an upper bound); then time
+and memory relative to the smallest size, measured side by side in this one invocation.
+Targets (issue: networks that win): 10,000 samples within 10 minutes, 150,000 within 60,
+memory growing at most linearly.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -27,7 +30,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_long_log import CHILD, make_log  # noqa: E402
+from bench_long_log import make_log  # noqa: E402
+
+# The command in a fresh process; its peak memory: its own and its largest pool worker's.
+CHILD = """
+import resource, sys
+sys.path.insert(0, {root!r})
+import train
+rc = train.main({argv!r})
+print("PEAK_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+      resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, "RC", rc)
+"""
 
 
 def measure(log: Path, out: Path, seeds: str) -> dict:
@@ -53,9 +66,11 @@ def measure(log: Path, out: Path, seeds: str) -> dict:
         nets += m["train_seconds"]
         per_epoch = -(-config["n_train_windows"] // config["batch_size"])
         steps.append(per_epoch * m["epochs_run"])
-    peak = int(line[0].split()[1]) / 1024
+    driver, worker = (int(v) / 1024 for v in line[0].split()[1:3])
+    workers = min(os.cpu_count() or 1, len(steps)) if worker else 0  # train.py's default
     return {"wall_s": wall, "nets_s": nets, "peers_s": peers, "runs": len(steps),
-            "steps": (min(steps), max(steps)), "peak_mib": peak}  # fmt: skip
+            "steps": (min(steps), max(steps)), "driver_mib": driver, "worker_mib": worker,
+            "workers": workers, "peak_mib": driver + workers * worker}  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -73,7 +88,8 @@ def main(argv=None) -> int:
             print(
                 f"{n:>7} samples: {r['wall_s']:.0f} s whole command ({r['runs']} network runs, "
                 f"{r['nets_s']:.0f} s training, {r['steps'][0]}-{r['steps'][1]} gradient steps "
-                f"each; peers' selection {r['peers_s']:.0f} s), peak {r['peak_mib']:.0f} MiB",
+                f"each; peers' selection {r['peers_s']:.0f} s), peak {r['peak_mib']:.0f} MiB "
+                f"(driver {r['driver_mib']:.0f} + {r['workers']} x worker {r['worker_mib']:.0f})",
                 flush=True,
             )
     base = rows[sizes[0]]

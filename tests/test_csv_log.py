@@ -469,6 +469,49 @@ def test_sweep_takes_a_log(tmp_path):
     assert {sweep.run_path(r).parts[-4] for r in runs} == {"mine"}
 
 
+# ---- runs trained at once (--workers) -----------------------------------------------------------
+
+
+def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path, capfd):
+    """`--workers 2`: the runs go to a pool of two processes (pools.py) that print one labelled
+    line per epoch; they give the same numbers again when run again, and those of the runs made
+    one by one in this process up to the last digits that the thread count changes."""
+    arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
+    common = ["--formulation", "simulation,onestep", "--model", "mlp", "--horizon", "8",
+              "--seeds", "0", "--no-references", "--no-report", "--epochs", "3"]  # fmt: skip
+    outs = {}
+    for name, extra in (("pool", ["--workers", "2"]), ("again", ["--workers", "2"]),
+                        ("here", ["--workers", "1", "--quiet"])):  # fmt: skip
+        argv = [a for a in args(tmp_path / "mine.csv", tmp_path / name, *common, *extra)
+                if name != "pool" or a != "--quiet"]  # fmt: skip
+        capfd.readouterr()
+        assert train.main(argv) == 0
+        outs[name] = capfd.readouterr().out
+    assert "mine mlp-sim-T8 mse seed 0: epoch 3/3, loss " in outs["pool"]
+    assert "mine mlp-onestep mse+ljb-w0.001 seed 0: epoch 1/3" in outs["pool"]
+    runs = [("mlp-sim-T8", "mse"), ("mlp-sim-T8", "mse+ljb-w0.001"), ("mlp-onestep", "mse"),
+            ("mlp-onestep", "mse+ljb-w0.001")]  # fmt: skip
+    for model, loss in runs:
+        pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
+                             for k in ("pool", "again", "here"))  # fmt: skip
+        assert pool == again
+        for split in pool:
+            np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
+
+
+def test_a_logs_runs_train_on_every_cpu_by_default(monkeypatch):
+    import pools
+
+    log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
+    monkeypatch.setattr(pools.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
+    assert recipe.parse_args(log).resolved.workers == 8
+    assert recipe.parse_args([*log, "--profile", "smoke"]).resolved.workers == 1
+    assert recipe.parse_args([]).resolved.workers == 1  # a built-in system: one process
+    assert recipe.parse_args([*log, "--workers", "3"]).resolved.workers == 3
+    assert [pools.threads(w) for w in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
+
+
 # ---- REPORT.md's rules ----------------------------------------------------------------------
 
 

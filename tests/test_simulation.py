@@ -193,6 +193,7 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
     "extra, message",
     [
         (["--nx", "0"], "--nx must be >= 1"),
+        (["--workers", "0"], "--workers must be >= 1"),
         (["--horizon", "3"], "--horizon must be > --lags = 5"),
         (["--no-future-inputs"], "needs the future inputs"),
         (
