@@ -2,22 +2,31 @@
 
     with pools.pool(workers) as pool:   # spawned processes, `threads(workers)` CPU threads each
         futures = [pool.submit(fn, ...) for ...]
+        for fut in as_completed(futures): ...   # an error or Ctrl-C here ends every worker
 
 Each worker sets TensorFlow's thread pools before it imports anything else (one inter-op
-thread, `threads(workers)` intra-op threads: the CPUs shared out, at least one), and ends within
-a second of the process that started it, so that a driver killed by SIGKILL leaves no worker
-training on (and holding a run's lock). A small network's training step keeps about 1.2 of two
-cores busy, so two runs of one thread each train about 1.6x as many epochs per second as one
-run of two (`benchmarks/bench_steps_per_execution.py` measures the steps).
+thread, `threads(workers)` intra-op threads: the CPUs shared out, at least one; GPU memory
+grown as needed, so that several workers share a GPU), ignores Ctrl-C (the driver's to
+handle), and ends within a second of the process that started it, so that a driver killed by
+SIGKILL leaves no worker training on (and holding a run's lock). When the block raises (a run's
+error, Ctrl-C, a worker that died), every worker is terminated at once rather than left to
+finish its run: each run's checkpoint is written atomically per epoch, so the same command
+resumes it. TensorFlow's threads gain little on a small network's step: two runs of one
+thread each, at once, finish 1.8x (the simulation model) to 2.1x (the one-step MLP) sooner
+than one after the other with two threads (`benchmarks/bench_workers.py`, 2 CPUs).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+
+THREADS: int | None = None  # this process's intra-op threads, where a pool set them (else None)
 
 
 def cpus() -> int:
@@ -29,15 +38,35 @@ def threads(workers: int) -> int:
     return max(1, cpus() // max(workers, 1))
 
 
-def pool(workers: int) -> ProcessPoolExecutor:
-    """A pool of `workers` spawned processes (TensorFlow does not survive fork), set up by
-    `_init_worker`."""
-    return ProcessPoolExecutor(
+@contextlib.contextmanager
+def pool(workers: int, n_threads: int | None = None):
+    """A pool of `workers` spawned processes (TensorFlow does not survive fork), each set up by
+    `_init_worker` with `n_threads` intra-op threads (default `threads(workers)`); on leaving the
+    block by an exception, every worker is terminated first."""
+    n_threads = threads(workers) if n_threads is None else n_threads
+    executor = ProcessPoolExecutor(
         workers,
         mp_context=get_context("spawn"),
         initializer=_init_worker,
-        initargs=(threads(workers), os.getpid()),
+        initargs=(n_threads, os.getpid()),
     )
+    try:
+        yield executor
+    except BaseException:
+        terminate(executor)
+        raise
+    executor.shutdown(wait=True)
+
+
+def terminate(executor: ProcessPoolExecutor):
+    """End every worker of the pool now, and with them the runs they were training."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=10)
 
 
 def _exit_with_parent(parent: int):
@@ -49,6 +78,8 @@ def _exit_with_parent(parent: int):
 
 
 def _init_worker(n_threads: int, parent: int):
+    global THREADS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the driver's
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
     os.environ["TF_NUM_INTRAOP_THREADS"] = str(n_threads)
     os.environ["TF_NUM_INTEROP_THREADS"] = "1"
@@ -57,3 +88,6 @@ def _init_worker(n_threads: int, parent: int):
 
     tf.config.threading.set_intra_op_parallelism_threads(n_threads)
     tf.config.threading.set_inter_op_parallelism_threads(1)
+    for gpu in tf.config.list_physical_devices("GPU"):
+        tf.config.experimental.set_memory_growth(gpu, True)
+    THREADS = n_threads

@@ -333,10 +333,10 @@ class Config:
     workers: int | None = opt(
         None,
         "network runs trained at once, each in a process of its own with the CPUs shared out "
-        "(pools.py; ~1.6x the runs per hour on 2 cores); default: a CSV log's quick and paper "
+        "(pools.py; 1.8-2.1x the runs per hour on 2 cores); default: a CSV log's quick and paper "
         "profiles, the CPUs; else 1, in this process (the committed runs of the built-in "
-        "systems were made so). The thread count changes the last digits of the numbers: the "
-        "same command on the same machine gives the same numbers",
+        "systems were made so). The thread count (CPUs // workers) can change the last digits of "
+        "the numbers: the same command on the same machine gives the same numbers",
         type=int,
     )
     noise: float = opt(

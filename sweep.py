@@ -148,6 +148,8 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 "--no-references",
                 *REGULARIZERS[reg],
                 *a.train_args.split(),
+                "--workers",  # each run in its worker, never in a pool of its own
+                "1",
             ]
             if image:
                 argv += ["--noise", repr(noise)]

@@ -10,7 +10,8 @@ metrics.json, model.keras and normalization.json. A run is built in `seed<k>.par
 when complete; a finished run is skipped when run again, an interrupted one resumes from its last
 epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
 atomically), and a run whose loss became NaN is kept, marked failed. A CSV log's runs train
-`--workers` at a time (default one per CPU), each in a process of its own (`pools.py`).
+`--workers` at a time (default for its quick and paper profiles: one per CPU), each in a
+process of its own (`pools.py`).
 
 It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
 `tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its
@@ -81,35 +82,44 @@ def run(cfg: Config) -> list:
 
 
 def train_all(jobs: list, workers: int) -> list:
-    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order: in this process, or
-    the unfinished ones `workers` at a time in a pool of processes (`pools.py`), each of which
-    makes the task again from its config and prints one labelled line per epoch."""
+    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order: in this process
+    (`workers` 1), or the unfinished ones in a pool of up to `workers` processes (`pools.py`,
+    `pools.threads(workers)` CPU threads each, however many runs are left, so that a resumed
+    run trains as it began), each of which makes the task again from its config and prints one
+    labelled line per epoch. The first error (or Ctrl-C) ends every worker."""
     labels = [
         f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, m)} {loss_variant(sub, lo)} "
         f"seed {s}"
         for i, (sub, _, m, lo, s) in enumerate(jobs, 1)
     ]
     todo = [i for i, (sub, _, m, lo, s) in enumerate(jobs) if not _finished(run_dir(sub, m, lo, s))]
-    workers = min(workers, len(todo))
     results = [None] * len(jobs)
-    if workers > 1:
+    if workers > 1 and todo:
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
         import pools
 
-        with pools.pool(workers) as pool:
-            futures = {
-                i: pool.submit(_train_in_worker, *_job_args(jobs[i]), labels[i]) for i in todo
-            }
-            try:
-                for i, fut in futures.items():
-                    results[i] = fut.result()
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+        try:
+            with pools.pool(min(workers, len(todo)), pools.threads(workers)) as pool:
+                futures = {pool.submit(_train_in_worker, *_job_args(jobs[i]), labels[i]): i
+                           for i in todo}  # fmt: skip
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+        except BrokenProcessPool:
+            raise WorkerDied(
+                "a training process ended abruptly (out of memory?); the runs it left resume "
+                "when the same command is run again"
+            ) from None
     for i, (sub, task, model, loss, seed) in enumerate(jobs):
         if results[i] is None:
             print(labels[i], flush=True)
             results[i] = train_one(sub, model, loss, seed, task)
     return results
+
+
+class WorkerDied(RuntimeError):
+    """A pool worker was killed (e.g. by the kernel's out-of-memory killer): one line, exit 1."""
 
 
 def _job_args(job) -> tuple:
@@ -474,10 +484,19 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int, tas
         model_variant=model_variant(cfg, model),
         loss_variant=loss_variant(cfg, loss),
         n_train_windows=n_train,
+        cpu_threads=_cpu_threads(),
         command="python train.py " + " ".join(cfg.argv),
         **_log_config(cfg, task),
     )
     return d
+
+
+def _cpu_threads() -> int | None:
+    """The intra-op CPU threads this run trains with, where a pool set them (None: TensorFlow's
+    default, every CPU): the last digits of its numbers depend on them."""
+    import pools
+
+    return pools.THREADS
 
 
 def _log_config(cfg: Config, task: Task) -> dict:
@@ -528,6 +547,9 @@ def main(argv=None) -> int:
     except (UsageError, DataError) as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2
+    except WorkerDied as exc:
+        print(f"train.py: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("train.py: interrupted; run the same command again to resume", file=sys.stderr)
         return 130

@@ -2,6 +2,7 @@
 white residuals where the peer's structure is exact, predict.py, streamed training windows."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -495,21 +496,20 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
                              for k in ("pool", "again", "here"))  # fmt: skip
         assert pool == again
+        threads = [json.loads((tmp_path / k / "runs/mine" / model / loss / "seed0/config.json")
+                              .read_text())["cpu_threads"] for k in ("pool", "here")]  # fmt: skip
+        assert threads == [max(1, (os.cpu_count() or 1) // 2), None]
         for split in pool:
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
 
 
 def test_a_logs_runs_train_on_every_cpu_by_default(monkeypatch):
-    import pools
-
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
-    monkeypatch.setattr(pools.os, "cpu_count", lambda: 8)
     monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
     assert recipe.parse_args(log).resolved.workers == 8
     assert recipe.parse_args([*log, "--profile", "smoke"]).resolved.workers == 1
     assert recipe.parse_args([]).resolved.workers == 1  # a built-in system: one process
     assert recipe.parse_args([*log, "--workers", "3"]).resolved.workers == 3
-    assert [pools.threads(w) for w in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
 
 
 # ---- REPORT.md's rules ----------------------------------------------------------------------
