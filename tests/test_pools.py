@@ -40,7 +40,11 @@ def test_an_error_in_one_job_ends_every_worker_at_once():
             for fut in as_completed(futures):
                 fut.result()
     assert time.perf_counter() - start < 60  # not the two minutes of the long job
+    deadline = time.perf_counter() + 20  # the pool's own thread may be reaping them just now
+    while any(p.is_alive() for p in processes) and time.perf_counter() < deadline:
+        time.sleep(0.2)
     assert processes and not any(p.is_alive() for p in processes)
+    assert time.perf_counter() - start < 60
 
 
 def test_the_cpus_are_shared_out(monkeypatch):
