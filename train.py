@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import fcntl
+import functools
 import json
 import os
 import shutil
@@ -34,6 +35,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
+import pools  # noqa: E402
 import report  # noqa: E402
 from cli import UsageError  # noqa: E402
 from data_gen import DataError  # noqa: E402
@@ -98,11 +100,9 @@ def train_all(jobs: list, workers: int) -> list:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        import pools
-
         try:
             with pools.pool(min(workers, len(todo)), pools.threads(workers)) as pool:
-                futures = {pool.submit(_train_in_worker, *_job_args(jobs[i]), labels[i]): i
+                futures = {pool.submit(_train_in_worker, jobs[i][0], *jobs[i][2:], labels[i]): i
                            for i in todo}  # fmt: skip
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
@@ -122,19 +122,15 @@ class WorkerDied(RuntimeError):
     """A pool worker was killed (e.g. by the kernel's out-of-memory killer): one line, exit 1."""
 
 
-def _job_args(job) -> tuple:
-    sub, _, model, loss, seed = job
-    return sub, model, loss, seed
-
-
-_WORKER_TASK: list = []  # (config, task) of a pool worker's last run: its next run may share it
+@functools.lru_cache(maxsize=1)  # a pool worker's next run of the same formulation shares it
+def _worker_task(cfg: Config) -> Task:
+    return make_task(cfg)
 
 
 def _train_in_worker(cfg: Config, model: str, loss: str, seed: int, label: str) -> dict:
     print(label, flush=True)
-    if not _WORKER_TASK or _WORKER_TASK[0] != cfg:
-        _WORKER_TASK[:] = [cfg, make_task(cfg)]
-    return train_one(cfg, model, loss, seed, _WORKER_TASK[1], label=label.split("] ", 1)[-1])
+    task = _worker_task(cfg)
+    return train_one(cfg, model, loss, seed, task, label=label.split("] ", 1)[-1])
 
 
 def formulation_plans(cfg: Config) -> list:
@@ -484,19 +480,11 @@ def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int, tas
         model_variant=model_variant(cfg, model),
         loss_variant=loss_variant(cfg, loss),
         n_train_windows=n_train,
-        cpu_threads=_cpu_threads(),
+        cpu_threads=pools.THREADS,  # where a pool set them (None: TensorFlow's default)
         command="python train.py " + " ".join(cfg.argv),
         **_log_config(cfg, task),
     )
     return d
-
-
-def _cpu_threads() -> int | None:
-    """The intra-op CPU threads this run trains with, where a pool set them (None: TensorFlow's
-    default, every CPU): the last digits of its numbers depend on them."""
-    import pools
-
-    return pools.THREADS
 
 
 def _log_config(cfg: Config, task: Task) -> dict:
