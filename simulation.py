@@ -40,6 +40,16 @@ UNROLL_UP_TO = 128
 HIDDEN_LAYERS = 2  # of every residual MLP, as deepSI's (tanh); nx, T, width: recipe.SIM_*
 
 
+def initializer():
+    """Kernels drawn from U(-1/sqrt(fan_in), 1/sqrt(fan_in)), PyTorch's `nn.Linear` default and
+    so deepSI's. Keras' Glorot default draws them about twice as wide: the state update's
+    Jacobian at the origin then starts with a spectral radius of 0.9-1.5 (0.45-0.64 with this, 8
+    seeds), a 50-step simulation blows up before training (a first epoch's NMSE of 224 on the
+    buck converter, against 0.62) and the seeds end far apart (the DC generator record's free-run
+    RRSE 0.059-0.125 over 3 seeds, against 0.051-0.066)."""
+    return keras.initializers.VarianceScaling(1 / 3, "fan_in", "uniform")
+
+
 def residual_mlp(n_out: int, width: int, name: str):
     """A linear map plus a tanh MLP: `z -> W z + b + MLP(z)` (deepSI's `MLP_res_net`)."""
     return _ResidualMLP(n_out, width, name=name)
@@ -50,10 +60,13 @@ class _ResidualMLP(layers.Layer):
     def __init__(self, n_out: int, width: int, **kwargs):
         super().__init__(**kwargs)
         self.n_out, self.width = n_out, width
-        self.linear = layers.Dense(n_out, name="linear")
-        self.hidden = [layers.Dense(width, activation="tanh", name=f"hidden{i}")
-                       for i in range(HIDDEN_LAYERS)]  # fmt: skip
-        self.last = layers.Dense(n_out, name="nonlinear")
+
+        def dense(units, name, **kw):  # a fresh initializer each: biases zero, as deepSI's
+            return layers.Dense(units, name=name, kernel_initializer=initializer(), **kw)
+
+        self.linear = dense(n_out, "linear")
+        self.hidden = [dense(width, f"hidden{i}", activation="tanh") for i in range(HIDDEN_LAYERS)]
+        self.last = dense(n_out, "nonlinear")
 
     def build(self, input_shape):
         self.linear.build(input_shape)

@@ -68,6 +68,21 @@ def test_the_state_depends_on_the_look_back_only(model):
     assert np.all(np.abs(model.predict(past, verbose=0)[:, 0] - base[:, 0]) > 0)
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_the_state_update_starts_stable(seed):
+    """At initialization the state update's Jacobian at the origin (zero input, zero biases) has
+    a spectral radius below 0.8 with the module's initializer; Keras' Glorot default puts it
+    at 0.9-1.5, and a 50-step simulation then blows up before the first step of training."""
+    keras.utils.set_random_seed(seed)
+    nx = simulation.NX
+    f = simulation.build_simulation(LB, 1, 1, nx=nx).get_layer("state_space").f
+    eps = 1e-3
+    z = np.concatenate([np.zeros((1, nx + 1)), eps * np.eye(nx + 1)[:nx]]).astype(np.float32)
+    x_next = np.asarray(f(z))  # f(0) and f(eps e_i), i over the state's components
+    jac = ((x_next[1:] - x_next[0]) / eps).T  # d x_{k+1} / d x_k
+    assert max(abs(np.linalg.eigvals(jac))) < 0.8
+
+
 def test_any_horizon_and_a_keras_round_trip(model, tmp_path):
     x = window(2, horizon=40)
     assert model.predict(x, verbose=0).shape == (3, 40, C)
