@@ -45,8 +45,8 @@ def initializer():
     so deepSI's. Keras' Glorot default draws them about twice as wide: the state update's
     Jacobian at the origin then starts with a spectral radius of 0.9-1.5 (0.45-0.64 with this, 8
     seeds), a 50-step simulation blows up before training (a first epoch's NMSE of 224 on the
-    buck converter, against 0.62) and the seeds end far apart (the DC generator record's free-run
-    RRSE 0.059-0.125 over 3 seeds, against 0.051-0.066)."""
+    buck converter, against 0.62) and the trained models are worse (the DC generator record's
+    free-run RRSE, mean of 3 seeds: 0.085, against 0.070; results/REPRODUCTION.md)."""
     return keras.initializers.VarianceScaling(1 / 3, "fan_in", "uniform")
 
 
