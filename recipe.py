@@ -289,7 +289,9 @@ class Config:
     horizon: int = opt(
         SIM_HORIZON,
         "simulation: T, the steps simulated per training window (the loss is the simulation "
-        "error over them; evaluation uses --lf-step windows and the free run like every model)",
+        "error over them; evaluation uses --lf-step windows and the free run like every model). "
+        "The simulated systems' tables score 10-step forecasts: there 20 trains 1.1-4.3x closer "
+        "to the oracle than 50 (validation), and the committed runs train both",
     )
     width: int = opt(SIM_WIDTH, "simulation: hidden units of its residual MLPs (encoder, f, h)")
     process_noise: float = opt(
