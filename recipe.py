@@ -335,9 +335,9 @@ class Config:
     workers: int | None = opt(
         None,
         "network runs trained at once, each in a process of its own with the CPUs shared out "
-        "(pools.py; 1.8-2.1x the runs per hour on 2 cores); default: a CSV log's quick and paper "
-        "profiles, the CPUs; else 1, in this process (the committed runs of the built-in "
-        "systems were made so). The thread count (CPUs // workers) can change the last digits of "
+        "(pools.py; 1.8-2.1x the runs per hour on 2 cores); default: the CPUs, one thread per "
+        "run, as the committed runs were made (sweep.py); 1, in this process, for the smoke "
+        "profile and cifar10. The thread count (CPUs // workers) can change the last digits of "
         "the numbers: the same command on the same machine gives the same numbers",
         type=int,
     )
@@ -517,8 +517,8 @@ class Config:
             es_patience=self.es_patience or p.es_patience,
             lr_patience=self.lr_patience or p.lr_patience,
             seeds=parse_seeds(self.seeds or p.seeds),
-            workers=self.workers or (os.cpu_count() or 1 if self.system == CSV
-                                     and self.profile != "smoke" else 1),
+            workers=self.workers or (1 if self.image or self.profile == "smoke"
+                                     else os.cpu_count() or 1),
         )  # fmt: skip
 
     @property

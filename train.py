@@ -9,9 +9,9 @@ Each run writes `<out>/runs/<system>/<model>/<loss>/seed<k>/` with config.json, 
 metrics.json, model.keras and normalization.json. A run is built in `seed<k>.partial/` and renamed
 when complete; a finished run is skipped when run again, an interrupted one resumes from its last
 epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
-atomically), and a run whose loss became NaN is kept, marked failed. A CSV log's runs train
-`--workers` at a time (default for its quick and paper profiles: one per CPU), each in a
-process of its own (`pools.py`).
+atomically), and a run whose loss became NaN is kept, marked failed. The runs train
+`--workers` at a time (default for the quick and paper profiles of a time series: one per
+CPU), each in a process of its own (`pools.py`).
 
 It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
 `tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its

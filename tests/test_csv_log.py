@@ -503,12 +503,14 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
 
 
-def test_a_logs_runs_train_on_every_cpu_by_default(monkeypatch):
+def test_runs_train_on_every_cpu_by_default(monkeypatch):
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
     monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
     assert recipe.parse_args(log).resolved.workers == 8
+    assert recipe.parse_args([]).resolved.workers == 8  # a built-in system as well
+    assert recipe.parse_args(["--profile", "paper"]).resolved.workers == 8
     assert recipe.parse_args([*log, "--profile", "smoke"]).resolved.workers == 1
-    assert recipe.parse_args([]).resolved.workers == 1  # a built-in system: one process
+    assert recipe.parse_args(["--system", "cifar10"]).resolved.workers == 1  # one dataset copy
     assert recipe.parse_args([*log, "--workers", "3"]).resolved.workers == 3
 
 
