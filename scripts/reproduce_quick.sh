@@ -35,10 +35,9 @@ $S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation s
 $S --systems pendulum,dc_motor,double_pendulum --models mlp --seeds 0-1 \
    --train-args "--formulation simulation"
 # The same with a horizon of T = 20 (folder suffix -sim-T20), beside T = 50; which of the two is
-# the system's best network is chosen on validation by the report. The pendulums are undamped:
-# over 50 steps their simulation error is dominated by phase drift, whose gradients keep
-# T = 50 from fitting (the pendulum's training NMSE stayed at 0.2-0.5), while their tables score
-# 10-step forecasts.
+# the system's best network is chosen on validation by the report. These systems' tables score
+# 10-step forecasts; over T = 50 the pendulum's seed 0 never got its training loss (normalized
+# MSE) below 0.23, and T = 20 is 1.1-4.3x closer to the oracle on validation on all three.
 $S --systems pendulum,dc_motor,double_pendulum --models mlp --seeds 0-1 \
    --train-args "--formulation simulation --horizon 20"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.
