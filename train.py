@@ -72,40 +72,50 @@ def run(cfg: Config) -> list:
     _check_conflicts(plans)
     jobs = [(sub, task, m, lo, s) for sub, task in zip(plans, tasks, strict=True)
             for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
-    results = train_all(jobs, cfg.resolved.workers)
+    refs = []
     if cfg.references and not cfg.image:
         plain = dataclasses.replace(plans[0], delta=False, formulation="window")  # plain windows
         same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
-        results += run_references(plain, same or make_task(plain))
+        task = same or make_task(plain)
+        refs = [(plain, task, name) for name in reference_names(task)]
+    results = train_all(jobs, cfg.resolved.workers, refs)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
     return results
 
 
-def train_all(jobs: list, workers: int) -> list:
-    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order: in this process
-    (`workers` 1), or the unfinished ones in a pool of up to `workers` processes (`pools.py`,
-    `pools.threads(workers)` CPU threads each, however many runs are left, so that a resumed
-    run trains as it began), each of which makes the task again from its config and prints one
-    labelled line per epoch. The first error (or Ctrl-C) ends every worker."""
+def train_all(jobs: list, workers: int, refs=()) -> list:
+    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order, then the reference
+    runs `refs` (`(cfg, task, name)`, `run_references`): in this process (`workers` 1), or the
+    unfinished ones in a pool of up to `workers` processes (`pools.py`, `pools.threads(workers)`
+    CPU threads each, however many runs are left, so that a resumed run trains as it began),
+    each of which makes the task again from its config and prints one labelled line per epoch.
+    In a pool the references go first, beside the networks: the peers' lag search is the
+    longest single job of a simulated system (minutes) and would otherwise run alone on one CPU
+    after every network. The first error (or Ctrl-C) ends every worker."""
     labels = [
         f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, m)} {loss_variant(sub, lo)} "
         f"seed {s}"
         for i, (sub, _, m, lo, s) in enumerate(jobs, 1)
     ]
     todo = [i for i, (sub, _, m, lo, s) in enumerate(jobs) if not _finished(run_dir(sub, m, lo, s))]
-    results = [None] * len(jobs)
-    if workers > 1 and todo:
+    ref_todo = [i for i, (sub, _, name) in enumerate(refs) if not _reference_kept(sub, name)]
+    results, ref_results = [None] * len(jobs), [None] * len(refs)
+    if workers > 1 and todo + ref_todo:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
         try:
-            with pools.pool(min(workers, len(todo)), pools.threads(workers)) as pool:
-                futures = {pool.submit(_train_in_worker, jobs[i][0], *jobs[i][2:], labels[i]): i
-                           for i in todo}  # fmt: skip
+            n = min(workers, len(todo) + len(ref_todo))
+            with pools.pool(n, pools.threads(workers)) as pool:
+                futures = {pool.submit(_reference_in_worker, refs[i][0], refs[i][2]):
+                           (ref_results, i) for i in ref_todo}  # fmt: skip
+                futures.update({pool.submit(_train_in_worker, jobs[i][0], *jobs[i][2:],
+                                            labels[i]): (results, i) for i in todo})  # fmt: skip
                 for fut in as_completed(futures):
-                    results[futures[fut]] = fut.result()
+                    out, i = futures[fut]
+                    out[i] = fut.result()
         except BrokenProcessPool:
             raise WorkerDied(
                 "a training process ended abruptly (out of memory?); the runs it left resume "
@@ -115,7 +125,10 @@ def train_all(jobs: list, workers: int) -> list:
         if results[i] is None:
             print(labels[i], flush=True)
             results[i] = train_one(sub, model, loss, seed, task)
-    return results
+    for i, (sub, task, name) in enumerate(refs):
+        if ref_results[i] is None:
+            ref_results[i] = run_references(sub, task, names=(name,))[0]
+    return results + ref_results
 
 
 class WorkerDied(RuntimeError):
@@ -125,6 +138,10 @@ class WorkerDied(RuntimeError):
 @functools.lru_cache(maxsize=1)  # a pool worker's next run of the same formulation shares it
 def _worker_task(cfg: Config) -> Task:
     return make_task(cfg)
+
+
+def _reference_in_worker(cfg: Config, name: str) -> dict:
+    return run_references(cfg, _worker_task(cfg), names=(name,))[0]
 
 
 def _train_in_worker(cfg: Config, model: str, loss: str, seed: int, label: str) -> dict:
@@ -282,13 +299,16 @@ def run_references(cfg: Config, task: Task, names=None) -> list:
         )
         return {"oracle": kind, "state": how}, 0, lambda folder: oracle.evaluate_all(kind, task)
 
-    jobs = [(name, fit_peer) for name in PEERS]
-    if system.oracle is not None:
-        jobs += [(name, run_oracle) for name in ORACLES]
-    for name, make in jobs:
+    makers = {**{name: fit_peer for name in PEERS}, **{name: run_oracle for name in ORACLES}}
+    for name in reference_names(task):
         if names is None or name in names:
-            results.append(_reference(cfg, task, name, make))
+            results.append(_reference(cfg, task, name, makers[name]))
     return results
+
+
+def reference_names(task: Task) -> list[str]:
+    """The references of a task's system: the peers and, for a simulated system, the oracles."""
+    return [*PEERS, *(ORACLES if task.series["system"].oracle is not None else ())]
 
 
 def peer_scorer(cfg: Config, task: Task):
@@ -314,11 +334,9 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     """Make (or keep) one reference run: `make(name) -> (about, n_params, evaluate(folder))`."""
     final = reference_dir(cfg, name)
     settings = asdict(cfg.profile_settings)
-    done = _finished(final)
-    stored = _stored(final)
-    if done and stored.get("profile_settings") == settings and same_log(cfg, stored):
+    if _reference_kept(cfg, name):
         print(f"skip   {final} (finished)", flush=True)
-        return done
+        return _finished(final)
     print(f"[ref]  {cfg.system_name} {name}", flush=True)
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
@@ -368,6 +386,17 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     _publish(partial, final)
     _summary(final, metrics)
     return metrics
+
+
+def _reference_kept(cfg: Config, name: str) -> bool:
+    """A finished reference run made with the same profile settings, on the same log."""
+    final = reference_dir(cfg, name)
+    stored = _stored(final)
+    return bool(
+        _finished(final)
+        and stored.get("profile_settings") == asdict(cfg.profile_settings)
+        and same_log(cfg, stored)
+    )
 
 
 def _finished(folder: Path) -> dict | None:

@@ -503,6 +503,32 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
 
 
+def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd):
+    """With `--workers 2` the peers' runs go to the pool first, so the lag search runs beside
+    the networks instead of after them, and they give the numbers of the peers made in this
+    process; a second call keeps them."""
+    arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
+    common = ["--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0,1",
+              "--no-report", "--epochs", "2"]  # fmt: skip
+    outs = {}
+    for name, extra in (("pool", ["--workers", "2"]), ("here", ["--workers", "1"])):
+        capfd.readouterr()
+        assert train.main(args(tmp_path / "mine.csv", tmp_path / name, *common, *extra)) == 0
+        outs[name] = capfd.readouterr().out
+    lines = outs["pool"].splitlines()
+    first_ref = next(i for i, line in enumerate(lines) if line.startswith("[ref]"))
+    last_run = max(i for i, line in enumerate(lines) if line.startswith("[2/2] mine"))
+    assert first_ref < last_run, "the peers waited for the networks"
+    for peer in ("arx", "narx"):
+        pool, here = (metrics(tmp_path / k, "mine", peer)["splits"] for k in ("pool", "here"))
+        for split in pool:
+            np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-6)
+    capfd.readouterr()
+    again = args(tmp_path / "mine.csv", tmp_path / "pool", *common, "--workers", "2")
+    assert train.main(again) == 0
+    assert "[ref]" not in capfd.readouterr().out
+
+
 def test_runs_train_on_every_cpu_by_default(monkeypatch):
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
     monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
