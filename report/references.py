@@ -186,39 +186,42 @@ def models_against_oracle(res: Results, systems) -> list[str]:
 
 
 def best_against_oracle(res: Results, systems) -> list[str]:
-    """Per system: the best network by validation (any formulation or option on the system's own
-    data and inputs), per state against the estimated-state oracle and the best peer."""
+    """Per system: every network trained on MSE (any formulation or option on the system's own
+    data and inputs) and every peer, per state against the estimated-state oracle, in the order
+    of their normalized validation RMSE; the network chosen on validation (any loss) in bold."""
     lines = [
-        "The best network of each system, picked by its normalized validation RMSE (mean over "
-        "outputs and seeds) among every formulation and option run on the system's own data, "
-        "and the best peer; per state, RMSE / RMSE of the estimated-state oracle on the "
-        "interpolating set:",
+        "Every formulation against the best possible: each network trained on MSE (every family, "
+        "formulation and option run on the system's own data) and each peer, ordered by its "
+        "normalized validation RMSE (mean over outputs and seeds); per state, RMSE / RMSE of "
+        "the estimated-state oracle on the interpolating and the extrapolating set. In bold: "
+        "the network chosen on validation among every loss.",
         "",
-        "| system | best network | seeds | per state: RMSE / oracle | best peer | per state: "
-        "RMSE / oracle |",
+        "| system | model | seeds | val RMSE (normalized) | interp: RMSE / oracle per state "
+        "| extrap: RMSE / oracle per state |",
         "|---|---|---|---|---|---|",
     ]
     for s in systems:
         groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
         est = next(k for k in groups if k.model == "oracle_est")
         nets = [k for k in groups if k.network]
-        peer = best_peer(groups)
         if not nets:
             continue
-        best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
-        lines.append(
-            f"| {s} | {row_label(best)} | {len(groups[best])} | "
-            f"{_per_state(groups[best], groups[est])} | "
-            + (
-                f"{row_label(peer)} | {_per_state(groups[peer], groups[est])} |"
-                if peer
-                else "– | – |"
+        chosen = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        rows = [k for k in groups if (k.network and k.loss == "mse") or k.model in PEERS]
+        rows += [chosen] if chosen not in rows else []
+        for key in sorted(rows, key=lambda k: group_mean(groups[k], "val", "rmse_norm")):
+            ms = groups[key]
+            name = f"**{row_label(key)}**" if key == chosen else row_label(key)
+            lines.append(
+                f"| {s} | {name} | {len(ms)} | {fmt(group_mean(ms, 'val', 'rmse_norm'))} | "
+                f"{_per_state(ms, groups[est])} | {_per_state(ms, groups[est], 'test_extrap')} |"
             )
-        )
     return lines + [""]
 
 
 def _per_state(ms, ref_ms, split="test_interp") -> str:
+    if any(split not in m["splits"] for m in (*ms, *ref_ms)):
+        return "–"
     a = np.mean([m["splits"][split]["rmse"] for m in ms], axis=0)
     b = np.mean([m["splits"][split]["rmse"] for m in ref_ms], axis=0)
     return ", ".join(f"{v:.2f}" for v in a / b)

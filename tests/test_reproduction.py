@@ -339,6 +339,31 @@ def test_oracle_and_not_white_sections_follow_their_runs(tmp_path):
     assert "the true-state oracle's interp ΣAutoCorr is 1.9" in section
 
 
+def test_every_formulation_against_the_oracle_in_the_order_of_validation(tmp_path):
+    """One row per MSE network and per peer, by validation RMSE, each state's RMSE over the
+    estimated-state oracle's on both test sets; the network chosen on validation (here an
+    MSE+LJB one, shown beside the MSE rows) in bold; an MSE+LJB one not chosen left out."""
+    from report.references import best_against_oracle
+
+    def rmse(val, interp, extrap):
+        return {"val": val, "test_interp": interp, "test_extrap": extrap}
+
+    fake_run(tmp_path, "pendulum", "oracle_est", "none", 0, rmse(0.01, 0.05, 0.1), 2.0)
+    fake_run(tmp_path, "pendulum", "dense", "mse", 0, rmse(0.3, 0.2, 0.5), 2.0)
+    fake_run(tmp_path, "pendulum", "dense", LJB, 0, rmse(0.4, 0.2, 0.5), 2.0)
+    fake_run(tmp_path, "pendulum", "mlp-onestep", "mse", 0, rmse(0.1, 0.1, 0.2), 2.0)
+    fake_run(tmp_path, "pendulum", "mlp-onestep", LJB, 0, rmse(0.05, 0.15, 0.3), 2.0)
+    fake_run(tmp_path, "pendulum", "arx", "mse", 0, rmse(0.2, 0.06, 0.4), 2.0)
+    rows = [r for r in best_against_oracle(cl.Results.load(tmp_path), ["pendulum"])
+            if r.startswith("| pendulum")]  # fmt: skip
+    assert rows == [
+        "| pendulum | **MLP [onestep] (LJB)** | 1 | 0.05 | 3.00, 3.00 | 3.00, 3.00 |",
+        "| pendulum | MLP [onestep] | 1 | 0.1 | 2.00, 2.00 | 2.00, 2.00 |",
+        "| pendulum | ARX | 1 | 0.2 | 1.20, 1.20 | 4.00, 4.00 |",
+        "| pendulum | Dense | 1 | 0.3 | 4.00, 4.00 | 5.00, 5.00 |",
+    ]
+
+
 def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path):
     """The section pairs the MSE model of the lowest validation error (here the one-step MLP,
     not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule; (a) on
