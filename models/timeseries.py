@@ -1,6 +1,7 @@
 """The paper's time-series models: Dense, SimpleRNN, 1D-CNN, LSTM (5 hidden layers each), a
-linear baseline and a small MLP (two tanh layers, not the paper's: for small records and the
-one-step formulation). Each maps a `(T_in, F)` window to `(lf, n_outputs)`.
+linear baseline and a small residual MLP (a linear map plus two tanh layers, not the paper's:
+for small records and the one-step formulation). Each maps a `(T_in, F)` window to
+`(lf, n_outputs)`.
 
 Sizes from the paper: Dense 256 units, RNN/LSTM 50 units, 1D-CNN 128 filters with kernel 2;
 Batch Normalization after every layer but the last. Options: input and recurrent dropout (the
@@ -70,15 +71,24 @@ MLP_LAYERS = 2
 
 
 def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
-    """Not the paper's: two tanh layers of 64 units, no BatchNorm (a one-step model for small
-    records, where the paper's five layers of 256 with BatchNorm do not train)."""
+    """Not the paper's: a residual MLP, `z -> W z + b + head(tanh(tanh(z)))` on the flattened
+    window z, two tanh layers of 64 units, no BatchNorm (a one-step model for small records,
+    where the paper's five layers of 256 with BatchNorm do not train). The linear map is the
+    structure of the simulation model's networks (deepSI's `MLP_res_net`) and of a NARX with a
+    linear part: without it the double pendulum's one-step MLP was 2.0 / 1.3 / 1.1x the
+    estimated-state oracle on validation and 8.8x on the extrapolating set's first state, with
+    it 1.3 / 1.0 / 0.95x and 2.0x (seed 0)."""
     inputs = keras.Input(input_shape)
     x = layers.Flatten()(inputs)
     for i in range(MLP_LAYERS):
         x = layers.Dense(MLP_UNITS, "tanh", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
-    return keras.Model(inputs, _head(x, cfg, output_shape), name="mlp")
+    lf, n_out = output_shape
+    linear = layers.Dense(lf * n_out, kernel_regularizer=_reg(cfg), name="linear")
+    skip = layers.Reshape((lf, n_out), name="linear_forecast")(linear(layers.Flatten()(inputs)))
+    out = layers.Add(name="residual")([_head(x, cfg, output_shape), skip])
+    return keras.Model(inputs, out, name="mlp")
 
 
 def build_cnn(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
