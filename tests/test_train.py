@@ -66,6 +66,23 @@ def test_models_build_with_paper_sizes_and_map_shapes(name):
     assert not isinstance(model.layers[-2], keras.layers.BatchNormalization) or name == "linear"
 
 
+def test_the_mlp_is_a_linear_map_plus_its_tanh_layers():
+    """`z -> W z + b + head(tanh(tanh(z)))` on the flattened window z, recomputed from the
+    layers' weights; with the head zeroed the MLP is exactly the linear map (an ARX)."""
+    model = MODELS["mlp"](ModelConfig(), (6, 3), (4, 2))
+    x = np.random.default_rng(0).standard_normal((5, 6, 3)).astype("float32")
+    z = x.reshape(5, -1)
+    h1, h2 = (model.get_layer(f"dense_{i}").get_weights() for i in (0, 1))
+    tanh_net = np.tanh(np.tanh(z @ h1[0] + h1[1]) @ h2[0] + h2[1])
+    w, b = model.get_layer("linear").get_weights()
+    hw, hb = model.get_layer("head").get_weights()
+    np.testing.assert_allclose(
+        model(x), (z @ w + b + tanh_net @ hw + hb).reshape(5, 4, 2), rtol=1e-5, atol=1e-5
+    )
+    model.get_layer("head").set_weights([0 * hw, 0 * hb])
+    np.testing.assert_allclose(model(x), (z @ w + b).reshape(5, 4, 2), rtol=1e-5, atol=1e-6)
+
+
 def train_units(name):
     return {"dense": 256, "rnn": 50, "lstm": 50, "cnn": 128}[name]
 
