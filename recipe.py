@@ -222,7 +222,8 @@ class Config:
     model: str = opt(
         "all",
         f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}; autoencoder for "
-        f"cifar10); one of {','.join(MODEL_NAMES)}",
+        f"cifar10); one of {','.join(MODEL_NAMES)}. mlp (not the paper's): a linear map of "
+        "the window plus two tanh layers of 64",
     )
     loss: str = opt(
         "mse,mse+ljb",
