@@ -15,8 +15,9 @@ $S --systems pendulum --models lstm --losses mse+ljb-scaled --ljb-weights 1 --se
 # Real DC motor/generator logs (1,000 samples after decimation: small batches, more epochs).
 $S --systems dc_generator --models lstm,dense --seeds 0-2 \
    --train-args "--batch-size 32 --epochs 150 --es-patience 15 --lr-patience 5"
-# The same record with the one-step formulation and a small MLP (not the paper's; look-backs 2-4,
-# the best is picked on validation in REPRODUCTION.md): what 400 training samples need.
+# The same record with the one-step formulation and a small residual MLP (a linear map plus two
+# tanh layers, not the paper's; look-backs 2-4, the best is picked on validation in
+# REPRODUCTION.md): what 400 training samples need.
 for LB in 2 3 4; do
   $S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation onestep \
      --lb $LB --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003"
