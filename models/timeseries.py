@@ -75,9 +75,10 @@ def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     window z, two tanh layers of 64 units, no BatchNorm (a one-step model for small records,
     where the paper's five layers of 256 with BatchNorm do not train). The linear map is the
     structure of the simulation model's networks (deepSI's `MLP_res_net`) and of a NARX with a
-    linear part: without it the double pendulum's one-step MLP was 2.0 / 1.3 / 1.1x the
-    estimated-state oracle on validation and 8.8x on the extrapolating set's first state, with
-    it 1.3 / 1.0 / 0.95x and 2.0x (seed 0)."""
+    linear part. With it the one-step MLP went from 1.94 / 1.39 / 1.30x the estimated-state
+    oracle per state to 1.55 / 1.19 / 1.21x on the double pendulum's interpolating set (3
+    seeds), and from free-run RRSE 0.096 to 0.064 on the DC generator record
+    (results/REPRODUCTION.md)."""
     inputs = keras.Input(input_shape)
     x = layers.Flatten()(inputs)
     for i in range(MLP_LAYERS):
