@@ -194,7 +194,9 @@ def best_against_oracle(res: Results, systems) -> list[str]:
         "formulation and option run on the system's own data) and each peer, ordered by its "
         "normalized validation RMSE (mean over outputs and seeds); per state, RMSE / RMSE of "
         "the estimated-state oracle on the interpolating and the extrapolating set. In bold: "
-        "the network chosen on validation among every loss.",
+        "the network chosen on validation among every loss (the claims on each system's best "
+        "network, below, take the MSE network of the lowest validation error and its MSE+LJB "
+        "twin).",
         "",
         "| system | model | seeds | val RMSE (normalized) | interp: RMSE / oracle per state "
         "| extrap: RMSE / oracle per state |",
@@ -202,9 +204,9 @@ def best_against_oracle(res: Results, systems) -> list[str]:
     ]
     for s in systems:
         groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
-        est = next(k for k in groups if k.model == "oracle_est")
+        est = next((k for k in groups if k.model == "oracle_est" and k.plain), None)
         nets = [k for k in groups if k.network]
-        if not nets:
+        if not nets or est is None:
             continue
         chosen = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
         rows = [k for k in groups if (k.network and k.loss == "mse") or k.model in PEERS]

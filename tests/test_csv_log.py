@@ -503,26 +503,41 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
 
 
-def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd):
-    """With `--workers 2` the peers' runs go to the pool first, so the lag search runs beside
-    the networks instead of after them, and they give the numbers of the peers made in this
-    process; a second call keeps them."""
+def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, monkeypatch):
+    """With `--workers 2` the peers' runs go to the pool's (spawned) workers first, so the lag
+    search runs beside the networks instead of after them: the driver's own `run_references`
+    is never called, the first peer starts before the last network, and the peers give the
+    numbers of those made in this process (where they follow the networks); a second call keeps
+    them without starting a pool."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     common = ["--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0,1",
               "--no-report", "--epochs", "2"]  # fmt: skip
+
+    def not_here(*a, **k):
+        raise AssertionError("a reference was made in the driver")
+
     outs = {}
     for name, extra in (("pool", ["--workers", "2"]), ("here", ["--workers", "1"])):
         capfd.readouterr()
-        assert train.main(args(tmp_path / "mine.csv", tmp_path / name, *common, *extra)) == 0
+        with monkeypatch.context() as m:
+            if name == "pool":
+                m.setattr(train, "run_references", not_here)
+            assert train.main(args(tmp_path / "mine.csv", tmp_path / name, *common, *extra)) == 0
         outs[name] = capfd.readouterr().out
-    lines = outs["pool"].splitlines()
-    first_ref = next(i for i, line in enumerate(lines) if line.startswith("[ref]"))
-    last_run = max(i for i, line in enumerate(lines) if line.startswith("[2/2] mine"))
-    assert first_ref < last_run, "the peers waited for the networks"
+    for name, peers_first in (("pool", True), ("here", False)):
+        lines = outs[name].splitlines()
+        first_ref = next(i for i, line in enumerate(lines) if line.startswith("[ref]"))
+        last_run = max(i for i, line in enumerate(lines) if line.startswith("[2/2] mine"))
+        assert (first_ref < last_run) == peers_first, name
     for peer in ("arx", "narx"):
         pool, here = (metrics(tmp_path / k, "mine", peer)["splits"] for k in ("pool", "here"))
         for split in pool:
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-6)
+
+    def no_pool(*a, **k):
+        raise AssertionError("a pool was started for finished runs")
+
+    monkeypatch.setattr(train.pools, "pool", no_pool)
     capfd.readouterr()
     again = args(tmp_path / "mine.csv", tmp_path / "pool", *common, "--workers", "2")
     assert train.main(again) == 0
