@@ -74,21 +74,20 @@ def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     """Not the paper's: a residual MLP on the flattened window z,
     `z -> W z + b + V tanh(W2 tanh(W1 z + b1) + b2) + c`, two tanh layers of 64 units, no
     BatchNorm (a one-step model for small records, where the paper's five layers of 256 with
-    BatchNorm do not train). The linear map is the
-    structure of the simulation model's networks (deepSI's `MLP_res_net`) and of a NARX with a
-    linear part. With it the one-step MLP went from 1.94 / 1.39 / 1.30x the estimated-state
-    oracle per state to 1.55 / 1.19 / 1.21x on the double pendulum's interpolating set (3
-    seeds each; the committed runs before and after the change), and from free-run RRSE 0.096
-    to 0.064 on the DC generator record."""
+    BatchNorm do not train). The linear map is the structure of the simulation model's
+    networks (deepSI's `MLP_res_net`) and of a NARX with a linear part. With it the one-step
+    MLP went from 1.94 / 1.39 / 1.30x the estimated-state oracle per state to 1.55 / 1.19 /
+    1.21x on the double pendulum's interpolating set (3 seeds each; the committed runs before
+    and after the change), and from free-run RRSE 0.096 to 0.064 on the DC generator record."""
     inputs = keras.Input(input_shape)
-    x = layers.Flatten()(inputs)
+    z = x = layers.Flatten()(inputs)
     for i in range(MLP_LAYERS):
         x = layers.Dense(MLP_UNITS, "tanh", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
     lf, n_out = output_shape
     linear = layers.Dense(lf * n_out, kernel_regularizer=_reg(cfg), name="linear")
-    skip = layers.Reshape((lf, n_out), name="linear_forecast")(linear(layers.Flatten()(inputs)))
+    skip = layers.Reshape((lf, n_out), name="linear_forecast")(linear(z))
     out = layers.Add(name="residual")([_head(x, cfg, output_shape), skip])
     return keras.Model(inputs, out, name="mlp")
 
