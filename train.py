@@ -93,7 +93,9 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
     each of which makes the task again from its config and prints one labelled line per epoch.
     In a pool the references go first, beside the networks: the peers' lag search is the
     longest single job of a simulated system (minutes) and would otherwise run alone on one CPU
-    after every network. The first error (or Ctrl-C) ends every worker."""
+    after every network. A network's error (or Ctrl-C) ends every worker at once; a
+    reference's error is raised once every network has finished, so that a peer
+    that cannot be fitted costs no network its training."""
     labels = [
         f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, m)} {loss_variant(sub, lo)} "
         f"seed {s}"
@@ -113,9 +115,17 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
                            (ref_results, i) for i in ref_todo}  # fmt: skip
                 futures.update({pool.submit(_train_in_worker, jobs[i][0], *jobs[i][2:],
                                             labels[i]): (results, i) for i in todo})  # fmt: skip
+                failed = None  # a reference's error, raised once the networks are done
                 for fut in as_completed(futures):
                     out, i = futures[fut]
-                    out[i] = fut.result()
+                    try:
+                        out[i] = fut.result()
+                    except Exception as exc:
+                        if out is results:
+                            raise
+                        failed = failed or exc
+                if failed is not None:
+                    raise failed
         except BrokenProcessPool:
             raise WorkerDied(
                 "a training process ended abruptly (out of memory?); the runs it left resume "

@@ -544,6 +544,22 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
     assert "[ref]" not in capfd.readouterr().out
 
 
+def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, monkeypatch):
+    """A reference that raises in a pool worker (here one the worker does not know, so its
+    `run_references` returns nothing) is reported only after every network has finished: both
+    networks' runs are complete, though the failing reference was the pool's second job."""
+    arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
+    monkeypatch.setattr(train, "reference_names", lambda task: ["arx", "no-such-peer"])
+    argv = args(tmp_path / "mine.csv", tmp_path, "--model", "mlp", "--formulation", "onestep",
+                "--loss", "mse", "--seeds", "0,1", "--no-report", "--epochs", "2",
+                "--workers", "2")  # fmt: skip
+    with pytest.raises(IndexError):
+        train.main(argv)
+    for seed in (0, 1):
+        assert (tmp_path / "runs/mine/mlp-onestep/mse" / f"seed{seed}" / "metrics.json").is_file()
+    assert metrics(tmp_path, "mine", "arx")["splits"]
+
+
 def test_runs_train_on_every_cpu_by_default(monkeypatch):
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
     monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
