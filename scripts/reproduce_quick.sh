@@ -29,6 +29,13 @@ done
 $S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
    --train-args "--formulation onestep \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
+# The same MLP predicting every output as its change from the last observation (--delta; folder
+# suffix -onestep-delta), on the double pendulum and the DC motor; which of the two is a
+# system's best network is chosen on validation by the report. Not on the pendulum, where a
+# seed-0 run was 1.5 / 2.5 / 2.2x the plain one's validation RMSE per output.
+$S --systems double_pendulum,dc_motor --models mlp --seeds 0-2 \
+   --train-args "--formulation onestep --delta \
+   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # The simulation formulation (not the paper's): a neural state-space model trained on its
 # simulation error over T = 50 steps (SUBNET's structure), batch, epochs and patience by the size
 # rule (recipe.training_budget), MSE and MSE+LJB.
