@@ -34,8 +34,10 @@ from report.runs import (
     fmt,
     load_runs,
     model_label,
+    plain_scales,
     plural,
     row_label,
+    val_error,
 )
 from report.tables import _sort_key, by_variant, paired
 
@@ -72,7 +74,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
     """One row per model and loss: test metrics averaged over seeds, per output; validation
     error (normalized RMSE, output mean) for the choice of a model; residual tests."""
     out = []
-    val = by_variant(ok, "val")
+    val, scales = by_variant(ok, "val"), plain_scales(ok)
     for key, ms in by_variant(ok, split).items():
         s = [m["splits"][split] for m in ms]
         fr = [x.get("free_run", {}) for x in s]
@@ -83,9 +85,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "loss": ms[0]["loss"],
             "seeds": len(ms),
             "outputs": ms[0]["outputs"],
-            "val_rmse_norm": float(np.mean([m["splits"]["val"]["rmse_norm"] for m in val[key]]))
-            if key in val
-            else np.nan,
+            "val_rmse_norm": val_error(val[key], scales) if key in val else np.nan,
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
             "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
             "rrse_lf": np.mean([x["rrse_lf"] for x in s], axis=0),

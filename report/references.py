@@ -24,8 +24,10 @@ from report.runs import (
     ljb_twin,
     model_label,
     model_rank,
+    plain_scales,
     plural,
     row_label,
+    val_error,
 )
 from run_folders import RunKey
 
@@ -208,14 +210,15 @@ def best_against_oracle(res: Results, systems) -> list[str]:
         nets = [k for k in groups if k.network]
         if not nets or est is None:
             continue
-        chosen = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        scales = plain_scales(res.ok(s))
+        chosen = min(nets, key=lambda k: val_error(groups[k], scales))
         rows = [k for k in groups if (k.network and k.loss == "mse") or k.model in PEERS]
         rows += [chosen] if chosen not in rows else []
-        for key in sorted(rows, key=lambda k: group_mean(groups[k], "val", "rmse_norm")):
+        for key in sorted(rows, key=lambda k: val_error(groups[k], scales)):
             ms = groups[key]
             name = f"**{row_label(key)}**" if key == chosen else row_label(key)
             lines.append(
-                f"| {s} | {name} | {len(ms)} | {fmt(group_mean(ms, 'val', 'rmse_norm'))} | "
+                f"| {s} | {name} | {len(ms)} | {fmt(val_error(ms, scales))} | "
                 f"{_per_state(ms, groups[est])} | {_per_state(ms, groups[est], 'test_extrap')} |"
             )
     return lines + [""]
@@ -480,7 +483,8 @@ def best_formulation_claims(res: Results) -> Claim:
         nets = [k for k in nets if twin[k] in groups]
         if not nets:
             continue
-        best = min(nets, key=lambda k: group_mean(groups[k], "val", "rmse_norm"))
+        scales = plain_scales(res.ok(s))
+        best = min(nets, key=lambda k: val_error(groups[k], scales))
         a_ms, b_ms = groups[best], groups[twin[best]]
         sac = _output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
         sac_time = _time_sac_ratio(b_ms, a_ms, "test_interp", twin[best].lags)

@@ -39,6 +39,38 @@ def load_runs(out: Path, system: str | None = None) -> list[dict]:
     return runs
 
 
+def plain_scales(runs) -> dict[str, np.ndarray]:
+    """Per system, the output scales its validation errors are compared in: the plain windows'
+    output std, rmse / rmse_norm of any run without `--delta` (the peers' always). A `--delta`
+    run's rmse_norm is in units of its own targets, the changes from the last observation, whose
+    std is 6x smaller than the plain one on the double pendulum's angle: ranked by its own
+    rmse_norm it would lose to a run of the same RMSE."""
+    scales = {}
+    for m in runs:
+        v = m["splits"].get("val", {})
+        if m["key"].delta or m["key"].system in scales or "rmse_norm" not in v:
+            continue
+        rmse, norm = np.asarray(v["rmse"], dtype=float), np.asarray(v["rmse_norm"], dtype=float)
+        if np.all(norm > 0) and np.all(np.isfinite(rmse / norm)):
+            scales[m["key"].system] = rmse / norm
+    return scales
+
+
+def val_error(ms, scales: dict) -> float:
+    """The validation error models are chosen by: validation RMSE over the system's plain output
+    scale (`plain_scales`; a run's own rmse_norm where the system has none), mean over outputs
+    and runs; nan when a run lacks it. For a run without `--delta` it is its rmse_norm."""
+    vals = []
+    for m in ms:
+        v = m["splits"].get("val", {})
+        if "rmse_norm" not in v:
+            return float("nan")
+        scale = scales.get(m["key"].system)
+        plain = scale is None or len(scale) != len(v["rmse"])
+        vals.append(np.mean(v["rmse_norm"] if plain else np.asarray(v["rmse"]) / scale))
+    return float(np.mean(vals))
+
+
 def finished(runs) -> list[dict]:
     return [m for m in runs if m.get("status") == "ok"]
 
