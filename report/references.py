@@ -204,6 +204,7 @@ def best_against_oracle(res: Results, systems) -> list[str]:
         "| extrap: RMSE / oracle per state |",
         "|---|---|---|---|---|---|",
     ]
+    kept = []
     for s in systems:
         groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
         est = next((k for k in groups if k.model == "oracle_est" and k.plain), None)
@@ -221,7 +222,29 @@ def best_against_oracle(res: Results, systems) -> list[str]:
                 f"| {s} | {name} | {len(ms)} | {fmt(val_error(ms, scales))} | "
                 f"{_per_state(ms, groups[est])} | {_per_state(ms, groups[est], 'test_extrap')} |"
             )
+        if len(groups[chosen]) > 1:
+            pick = best_seed(groups[chosen], scales)
+            kept.append(
+                f"- {s}, {row_label(chosen)} seed {pick['seed']}: interp "
+                f"{_per_state([pick], groups[est])}; extrap "
+                f"{_per_state([pick], groups[est], 'test_extrap')}."
+            )
+    if kept:
+        lines += ["", KEPT_TEXT, "", *kept]
     return lines + [""]
+
+
+KEPT_TEXT = (
+    "The seed a user would keep: of the chosen network's seeds (restarts of the same recipe), the "
+    "one of the lowest validation error, per state RMSE / RMSE of the estimated-state oracle as "
+    "above. The rows above are means over seeds, what the recipe gives; this is the one model a "
+    "user would deploy, chosen on validation only."
+)
+
+
+def best_seed(ms, scales):
+    """The run of `ms` (seeds of one model) of the lowest validation error (`val_error`)."""
+    return min(ms, key=lambda m: val_error([m], scales))
 
 
 def _per_state(ms, ref_ms, split="test_interp") -> str:
@@ -404,6 +427,15 @@ def dc_generator_section(res: Results) -> list[str]:
         lines.append(
             f"Free-run RRSE, best network / best peer: {fmt(a)} / {fmt(b)} = {a / b:.2f}: the "
             + ("network is better." if a < b else "peer is better.")
+        )
+    if best and len(groups[best]) > 1:
+        pick = best_seed(groups[best], plain_scales(ok))
+        t = pick["splits"]["test_interp"]
+        lines.append(
+            f"The seed a user would keep (of the best network's {len(groups[best])} seeds, the "
+            f"one of the lowest validation error): seed {pick['seed']}, 1-step / 10-step / "
+            f"free-run RRSE {fmt(np.mean(t['rrse_1step']))} / {fmt(np.mean(t['rrse_lf']))} / "
+            f"{fmt(np.mean(t['free_run']['rrse']))}; the table's rows are means over seeds."
         )
     return lines + [""]
 

@@ -386,6 +386,30 @@ def test_a_delta_run_is_ranked_by_its_rmse_in_the_plain_scale(tmp_path):
     assert rows == [["**MLP [onestep-delta]**", "1", "0.08"], ["MLP [onestep]", "1", "0.1"]]
 
 
+def test_the_seed_a_user_keeps_is_chosen_on_validation(tmp_path):
+    """Under the every-formulation table and the DC generator's: of the chosen network's seeds,
+    the one of the lowest validation error (seed 1 here), with its own test figures, although
+    another seed (0) is better on the test sets."""
+    from report.references import best_against_oracle, dc_generator_section
+
+    for system in ("pendulum", "dc_generator"):
+        fake_run(tmp_path, system, "oracle_est", "none", 0, 0.01, 2.0)
+        for seed, val, test in ((0, 0.2, 0.02), (1, 0.1, 0.04), (2, 0.3, 0.03)):
+            rmse = {"val": val, "test_interp": test, "test_extrap": 2 * test}
+            fake_run(tmp_path, system, "mlp-onestep", "mse", seed, rmse, 2.0)
+            path = tmp_path / f"runs/{system}/mlp-onestep/mse/seed{seed}/metrics.json"
+            m = json.loads(path.read_text())
+            m["splits"]["test_interp"].update(rrse_1step=[test], rrse_lf=[2 * test])
+            m["splits"]["test_interp"]["free_run"]["rrse"] = [3 * test]
+            path.write_text(json.dumps(m))
+    res = cl.Results.load(tmp_path)
+    assert "- pendulum, MLP [onestep] seed 1: interp 4.00, 4.00; extrap 8.00, 8.00." in (
+        best_against_oracle(res, ["pendulum"])
+    )
+    text = "\n".join(dc_generator_section(res))
+    assert "seed 1, 1-step / 10-step / free-run RRSE 0.04 / 0.08 / 0.12;" in text
+
+
 def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path):
     """The section pairs the MSE model of the lowest validation error (here the one-step MLP,
     not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule; (a) on
