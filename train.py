@@ -123,7 +123,9 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
                     except Exception as exc:
                         if out is results:
                             raise
-                        failed = failed or exc
+                        print(f"[ref]  {refs[i][2]} failed ({exc!r}); the networks go on, "
+                              "the error follows them", flush=True)  # fmt: skip
+                        failed = exc if failed is None else failed
                 if failed is not None:
                     raise failed
         except BrokenProcessPool:
