@@ -86,6 +86,12 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "seeds": len(ms),
             "outputs": ms[0]["outputs"],
             "val_rmse_norm": val_error(val[key], scales) if key in val else np.nan,
+            # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
+            "kept_run": "/".join(
+                Path(min(val[key], key=lambda m: val_error([m], scales))["path"]).parts[-5:]
+            )
+            if key in val
+            else None,
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
             "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
             "rrse_lf": np.mean([x["rrse_lf"] for x in s], axis=0),
@@ -234,6 +240,12 @@ def _choice_section(table) -> list[str]:
         f"({fmt(net['val_rmse_norm'])}), the best classical peer **{row_label(peer['key'])}** "
         f"({fmt(peer['val_rmse_norm'])})."
     )
+    if net["kept_run"]:
+        lines.append(
+            f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
+            "seed of the lowest validation error (the figures here are means over seeds): "
+            "`python predict.py --run <that folder> --data NEW.csv`."
+        )
     lines.append("")
     for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
         a, b = _mean(net[key]), _mean(peer[key])

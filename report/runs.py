@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from data_gen.io import DataError
-from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER
+from recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, ORACLES, PEERS
 from run_folders import RunKey
 
 
@@ -40,34 +40,39 @@ def load_runs(out: Path, system: str | None = None) -> list[dict]:
 
 
 def plain_scales(runs) -> dict[str, np.ndarray]:
-    """Per system, the output scales its validation errors are compared in: the plain windows'
-    output std, rmse / rmse_norm of any run without `--delta` (the peers' always). A `--delta`
-    run's rmse_norm is in units of its own targets, the changes from the last observation, whose
-    std is 6x smaller than the plain one on the double pendulum's angle: ranked by its own
-    rmse_norm it would lose to a run of the same RMSE."""
+    """Per system, the output scales its validation errors are compared in: rmse / rmse_norm
+    (the window normalizer's output std) of one reference run: a plain peer (ARX, NARX, made on
+    the plain windows of every system), else a plain network, else any run without `--delta`;
+    never an oracle, whose RMSE can be near zero. A `--delta` run's rmse_norm is in units of its
+    own targets, the changes from the last observation, whose std is 6x smaller than the plain
+    one on the double pendulum's angle: ranked by its own rmse_norm it would lose to a run of the
+    same RMSE."""
     scales = {}
-    for m in runs:
-        v = m["splits"].get("val", {})
-        if m["key"].delta or m["key"].system in scales or "rmse_norm" not in v:
+    order = sorted(runs, key=lambda m: (m["key"].model not in PEERS, not m["key"].plain))
+    for m in order:  # plain peers, plain networks, then networks with options other than delta
+        key, v = m["key"], m["splits"].get("val", {})
+        if key.system in scales or key.delta or key.model in ORACLES or "rmse_norm" not in v:
             continue
         rmse, norm = np.asarray(v["rmse"], dtype=float), np.asarray(v["rmse_norm"], dtype=float)
-        if np.all(norm > 0) and np.all(np.isfinite(rmse / norm)):
-            scales[m["key"].system] = rmse / norm
+        if np.all(norm > 1e-6) and np.all(np.isfinite(rmse / norm)):
+            scales[key.system] = rmse / norm
     return scales
 
 
 def val_error(ms, scales: dict) -> float:
-    """The validation error models are chosen by: validation RMSE over the system's plain output
-    scale (`plain_scales`; a run's own rmse_norm where the system has none), mean over outputs
-    and runs; nan when a run lacks it. For a run without `--delta` it is its rmse_norm."""
+    """The validation error models are chosen by: validation RMSE over the system's reference
+    output scale (`plain_scales`), mean over outputs and runs; nan when a run lacks it. It is a
+    run's own rmse_norm where the run is normalized like the reference (any plain run, any
+    option but --delta or another look-back / look-forward), and where the system has no
+    reference run."""
     vals = []
     for m in ms:
         v = m["splits"].get("val", {})
         if "rmse_norm" not in v:
             return float("nan")
         scale = scales.get(m["key"].system)
-        plain = scale is None or len(scale) != len(v["rmse"])
-        vals.append(np.mean(v["rmse_norm"] if plain else np.asarray(v["rmse"]) / scale))
+        own = scale is None or len(scale) != len(v["rmse"])
+        vals.append(np.mean(v["rmse_norm"] if own else np.asarray(v["rmse"]) / scale))
     return float(np.mean(vals))
 
 

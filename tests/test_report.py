@@ -342,3 +342,28 @@ def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
     # output 0: 0.2 / 1.0; output 1: 0.1 / mean(0.2, 0.4) = 1/3
     assert _time_sac_ratio(ljb, mse, "test_interp", 3) == pytest.approx((0.2 + 1 / 3) / 2)
     assert np.isnan(_time_sac_ratio(ljb, mse, "test_extrap", 3))
+
+
+def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path):
+    """The "Which model to use" section points at the chosen network's seed of the lowest
+    validation error (seed 1, whose predictor has the log's structure), not its first seed."""
+    from report import log_report
+
+    seeds = {0: (0.8, 0.5, 0.0), 1: (0.8, 0.5, 0.4)}  # seed 1: the log's own predictor
+    for (model, seed), coef in {**{("dense", s): c for s, c in seeds.items()},
+                                ("arx", 0): (0.5, 0.5, 0.4)}.items():  # fmt: skip
+        val, _, _ = split_metrics(coef, seed=10 + seed, prewhiten=False)
+        test, _, _ = split_metrics(coef, seed=20 + seed)
+        m = {
+            "key": run_key("mylog", model, "mse", seed), "status": "ok", "system": "mylog",
+            "model": model, "loss": "mse", "seed": seed, "model_variant": model,
+            "loss_variant": "mse", "outputs": ["y"], "profile": "smoke",
+            "splits": {"val": val, "test_interp": test},
+        }  # fmt: skip
+        path = tmp_path / "runs" / "mylog" / model / "mse" / f"seed{seed}"
+        path.mkdir(parents=True)
+        (path / "metrics.json").write_text(json.dumps(m))
+    log_report.write(tmp_path, "mylog", "python -m report")
+    text = log_report.report_path(tmp_path, "mylog").read_text()
+    assert "the best network is **Dense**" in text
+    assert "Its run to use on a new log is `runs/mylog/dense/mse/seed1/`" in text

@@ -367,20 +367,25 @@ def test_every_formulation_against_the_oracle_in_the_order_of_validation(tmp_pat
 def test_a_delta_run_is_ranked_by_its_rmse_in_the_plain_scale(tmp_path):
     """A `--delta` run's rmse_norm is in units of its own targets (here 6x smaller in std than
     the plain ones, so 6x its plain value): it is chosen by its RMSE over the plain runs' output
-    scale, where its error (0.08) is below the plain MLP's (0.1), and its row shows that value."""
+    scale (not an oracle's, whose tiny RMSE gives no scale), where its error (0.08) is below the
+    plain MLP's (0.1), and its row shows that value."""
     from report.references import best_against_oracle
 
     def rmse(val):
         return {"val": val, "test_interp": 0.1, "test_extrap": 0.2}
 
     fake_run(tmp_path, "pendulum", "oracle_est", "none", 0, rmse(0.01), 2.0)
+    fake_run(tmp_path, "pendulum", "oracle_true", "none", 0, rmse(1e-5), 2.0)
     fake_run(tmp_path, "pendulum", "mlp-onestep", "mse", 0, rmse(0.1), 2.0)
     fake_run(tmp_path, "pendulum", "mlp-onestep-delta", "mse", 0, rmse(0.08), 2.0)
-    path = tmp_path / "runs/pendulum/mlp-onestep-delta/mse/seed0/metrics.json"
-    m = json.loads(path.read_text())
-    for split in m["splits"].values():
-        split["rmse_norm"] = [6 * x for x in split["rmse_norm"]]
-    path.write_text(json.dumps(m))
+    # the delta run's own normalization; the oracles' rmse_norm of a near-zero RMSE, rounded
+    for model, factor in (("mlp-onestep-delta", 6), ("oracle_est", 3), ("oracle_true", 3)):
+        path = tmp_path / f"runs/pendulum/{model}/{'none' if 'oracle' in model else 'mse'}"
+        path = path / "seed0" / "metrics.json"
+        m = json.loads(path.read_text())
+        for split in m["splits"].values():
+            split["rmse_norm"] = [factor * x for x in split["rmse_norm"]]
+        path.write_text(json.dumps(m))
     lines = best_against_oracle(cl.Results.load(tmp_path), ["pendulum"])
     rows = [r.split(" | ")[1:4] for r in lines if r.startswith("| pendulum")]
     assert rows == [["**MLP [onestep-delta]**", "1", "0.08"], ["MLP [onestep]", "1", "0.1"]]
