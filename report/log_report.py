@@ -86,9 +86,12 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "seeds": len(ms),
             "outputs": ms[0]["outputs"],
             "val_rmse_norm": val_error(val[key], scales) if key in val else np.nan,
+            "val_score": float(np.mean([val_score(m, scales) for m in val[key]]))
+            if key in val
+            else np.nan,
             # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
             "kept_run": "/".join(
-                Path(min(val[key], key=lambda m: val_error([m], scales))["path"]).parts[-5:]
+                Path(min(val[key], key=lambda m: val_score(m, scales))["path"]).parts[-5:]
             )
             if key in val
             else None,
@@ -123,10 +126,23 @@ def ccf_pvalues(onestep: dict) -> np.ndarray:
     return np.array(out)
 
 
+def val_score(m, scales) -> float:
+    """A run's validation error as the peers choose their lags by (`peers.selection_score`): the
+    geometric mean of its normalized k-step RMSE (`val_error`) and its free-run RRSE capped at
+    1, a diverged free run counting as 1, so that a model which cannot simulate the log is not
+    the one to use however good its k-step forecasts."""
+    from peers import selection_score
+
+    free = m["splits"]["val"].get("free_run", {})
+    rrse = free.get("rrse") if free.get("finite", True) else None
+    return selection_score([val_error([m], scales)], rrse)[0]
+
+
 def best(rows_, network: bool):
-    """The row with the lowest validation error among networks (or among references)."""
-    pool = [r for r in rows_ if r["key"].network == network and np.isfinite(r["val_rmse_norm"])]
-    return min(pool, key=lambda r: r["val_rmse_norm"]) if pool else None
+    """The row with the lowest validation score (`val_score`, mean over seeds) among networks
+    (or among references)."""
+    pool = [r for r in rows_ if r["key"].network == network and np.isfinite(r["val_score"])]
+    return min(pool, key=lambda r: r["val_score"]) if pool else None
 
 
 def _p(p: float) -> str:
@@ -235,15 +251,17 @@ def _choice_section(table) -> list[str]:
     if not net or not peer:
         return [*lines, "Needs at least one network and one peer.", ""]
     lines.append(
-        "Chosen on the validation split only (normalized RMSE over the horizon, mean over "
-        f"outputs): the best network is **{row_label(net['key'])}** "
-        f"({fmt(net['val_rmse_norm'])}), the best classical peer **{row_label(peer['key'])}** "
-        f"({fmt(peer['val_rmse_norm'])})."
+        "Chosen on the validation split only, by the score the peers choose their lags by: the "
+        "geometric mean of the normalized k-step RMSE and the free-run RRSE capped at 1 (a "
+        "diverged free run counts as 1), mean over outputs and seeds, so that a model that "
+        f"cannot simulate the log is not chosen: the best network is **{row_label(net['key'])}** "
+        f"({fmt(net['val_score'])}), the best classical peer **{row_label(peer['key'])}** "
+        f"({fmt(peer['val_score'])})."
     )
     if net["kept_run"]:
         lines.append(
             f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
-            "seed of the lowest validation error (the figures here are means over seeds): "
+            "seed of the lowest validation score (the figures here are means over seeds): "
             "`python predict.py --run <that folder> --data NEW.csv`."
         )
     lines.append("")

@@ -594,7 +594,7 @@ def test_the_model_to_use_is_chosen_on_validation_not_on_test():
 
     def row(model, val, test):
         key = RunKey.from_json(run_key("mylog", model))
-        return {"key": key, "val_rmse_norm": val, "rmse": [test]}
+        return {"key": key, "val_score": val, "rmse": [test]}
 
     rows = [row("lstm", 0.2, 9.0), row("dense", 0.3, 1.0), row("arx", 0.5, 0.1),
             row("narx", 0.4, 5.0)]  # fmt: skip

@@ -367,3 +367,24 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "the best network is **Dense**" in text
     assert "Its run to use on a new log is `runs/mylog/dense/mse/seed1/`" in text
+
+
+def test_a_network_whose_free_run_diverges_is_not_the_one_to_use():
+    """The log's choice weighs the free run as the peers' lag search does: a network of the
+    better k-step error (0.05) whose validation free run diverged scores as if its RRSE were 1,
+    behind one of k-step 0.1 that simulates the log (RRSE 0.1)."""
+    from report.log_report import best, val_score
+    from run_folders import RunKey
+
+    def run(model, kstep, free):
+        key = RunKey.from_json(run_key("mylog", model))
+        return {"key": key, "splits": {"val": {"rmse": [kstep], "rmse_norm": [kstep],
+                                               "free_run": free}}}  # fmt: skip
+
+    diverged = run("dense", 0.05, {"finite": False, "rrse": None})
+    steady = run("lstm", 0.1, {"finite": True, "rrse": [0.1]})
+    scores = [val_score(m, {}) for m in (diverged, steady)]
+    assert scores == [pytest.approx(np.sqrt(0.05)), pytest.approx(0.1)]
+    rows = [{"key": diverged["key"], "val_score": scores[0]},
+            {"key": steady["key"], "val_score": scores[1]}]  # fmt: skip
+    assert best(rows, network=True)["key"].model == "lstm"
