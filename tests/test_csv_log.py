@@ -560,6 +560,25 @@ def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, m
     assert metrics(tmp_path, "mine", "arx")["splits"]
 
 
+def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
+    """Unlike a reference's, a network's error is raised as it happens: the other network of
+    the pool (300 epochs) is ended with it, not left to finish, when the first one fails (its log
+    is gone when its worker reads it)."""
+    import dataclasses
+
+    from data_gen import DataError
+
+    arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
+    cfg = recipe.parse_args(args(tmp_path / "mine.csv", tmp_path, "--model", "mlp",
+                                 "--formulation", "onestep", "--loss", "mse", "--epochs", "300",
+                                 "--workers", "2"))  # fmt: skip
+    gone = dataclasses.replace(cfg, data=str(tmp_path / "gone.csv"))
+    jobs = [(gone, None, "mlp", "mse", 0), (cfg, None, "mlp", "mse", 1)]
+    with pytest.raises(DataError):
+        train.train_all(jobs, 2, refs=[(cfg, None, "narx")])
+    assert not train._finished(train.run_dir(cfg, "mlp", "mse", 1))
+
+
 def test_runs_train_on_every_cpu_by_default(monkeypatch):
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
     monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
