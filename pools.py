@@ -27,6 +27,11 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
 THREADS: int | None = None  # this process's intra-op threads, where a pool set them (else None)
+# The BLAS libraries (numpy's and scipy's OpenBLAS: the peers' least squares and lag search) read
+# their thread count once, when they load, and a spawned worker loads them before its initializer
+# runs (it imports the driver's main module first): so the pool starts its workers from an
+# environment that holds the same count as TensorFlow's, not one BLAS thread per CPU in each.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def cpus() -> int:
@@ -41,21 +46,38 @@ def threads(workers: int) -> int:
 @contextlib.contextmanager
 def pool(workers: int, n_threads: int | None = None):
     """A pool of `workers` spawned processes (TensorFlow does not survive fork), each set up by
-    `_init_worker` with `n_threads` intra-op threads (default `threads(workers)`); on leaving the
-    block by an exception, every worker is terminated first."""
+    `_init_worker` with `n_threads` intra-op threads (default `threads(workers)`) and as many
+    BLAS threads (`BLAS_THREADS`); on leaving the block by an exception, every worker is
+    terminated first."""
     n_threads = threads(workers) if n_threads is None else n_threads
-    executor = ProcessPoolExecutor(
-        workers,
-        mp_context=get_context("spawn"),
-        initializer=_init_worker,
-        initargs=(n_threads, os.getpid()),
-    )
+    with _environment(dict.fromkeys(BLAS_THREADS, str(n_threads))):  # workers start on submit
+        executor = ProcessPoolExecutor(
+            workers,
+            mp_context=get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(n_threads, os.getpid()),
+        )
+        try:
+            yield executor
+        except BaseException:
+            terminate(executor)
+            raise
+        executor.shutdown(wait=True)
+
+
+@contextlib.contextmanager
+def _environment(values: dict):
+    """`os.environ` with `values` set inside the block, as it was after it."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
     try:
-        yield executor
-    except BaseException:
-        terminate(executor)
-        raise
-    executor.shutdown(wait=True)
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def terminate(executor: ProcessPoolExecutor):

@@ -120,10 +120,12 @@ class Profile:
     max_train_windows: int | None = None  # images: training images
     max_eval_windows: int | None = None  # images: validation images
     free_run_steps: int = 500
+    hidden_layers: int | None = None  # the window families' hidden layers (None: the paper's 5)
 
 
 PROFILES = {
-    # Seconds, for tests: a few hundred windows, two epochs.
+    # Seconds, for tests: a few hundred windows, two epochs, two hidden layers (building the
+    # graphs of five LSTM or Dense+BatchNorm layers took most of a test's run).
     "smoke": Profile(
         epochs=2,
         es_patience=2,
@@ -132,6 +134,7 @@ PROFILES = {
         max_train_windows=256,
         max_eval_windows=256,
         free_run_steps=40,
+        hidden_layers=2,
     ),
     # About 15-25 minutes per system on 2 CPU cores for 4 models x 2 losses x 2 seeds: every other
     # training window, at most 15 epochs.
@@ -255,7 +258,7 @@ class Config:
     seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
     profile: str = opt(
         "quick",
-        "smoke: seconds, for tests; quick: minutes per run on a CPU; paper: the paper's "
+        "smoke: seconds, for tests (2 hidden layers); quick: minutes per run on a CPU; paper: the paper's "
         "recipe (1000 epochs, patience 30/10, 10 seeds)",
         choices=tuple(PROFILES),
     )

@@ -440,7 +440,9 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, labe
     from models import MODELS, ModelConfig
 
     _set_seed(seed)
-    mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2)
+    layers = cfg.profile_settings.hidden_layers
+    mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2,
+                       **({"hidden_layers": layers} if layers else {}))  # fmt: skip
     model = task.model(MODELS[model_name], mcfg)
     lags = cfg.spatial_lag if cfg.image else cfg.lags
     loss = losses.get_loss(

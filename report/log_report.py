@@ -28,6 +28,7 @@ from scipy import stats
 
 import diagnostics
 from data_gen.io import atomic_write_text
+from peers import selection_score
 from report.runs import (
     default_ljb_variant,
     finished,
@@ -78,6 +79,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
     for key, ms in by_variant(ok, split).items():
         s = [m["splits"][split] for m in ms]
         fr = [x.get("free_run", {}) for x in s]
+        scores = [val_score(m, scales) for m in val.get(key, [])]
         row = {
             "key": ms[0]["key"],
             "model_variant": key[0],
@@ -86,14 +88,10 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "seeds": len(ms),
             "outputs": ms[0]["outputs"],
             "val_rmse_norm": val_error(val[key], scales) if key in val else np.nan,
-            "val_score": float(np.mean([val_score(m, scales) for m in val[key]]))
-            if key in val
-            else np.nan,
+            "val_score": float(np.mean(scores)) if scores else np.nan,
             # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
-            "kept_run": "/".join(
-                Path(min(val[key], key=lambda m: val_score(m, scales))["path"]).parts[-5:]
-            )
-            if key in val
+            "kept_run": "/".join(Path(val[key][int(np.argmin(scores))]["path"]).parts[-5:])
+            if scores
             else None,
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
             "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
@@ -131,8 +129,6 @@ def val_score(m, scales) -> float:
     geometric mean of its normalized k-step RMSE (`val_error`) and its free-run RRSE capped at
     1, a diverged free run counting as 1, so that a model which cannot simulate the log is not
     the one to use however good its k-step forecasts."""
-    from peers import selection_score
-
     free = m["splits"]["val"].get("free_run", {})
     rrse = free.get("rrse") if free.get("finite", True) else None
     return selection_score([val_error([m], scales)], rrse)[0]

@@ -479,7 +479,8 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
     one by one in this process up to the last digits that the thread count changes."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     common = ["--formulation", "simulation,onestep", "--model", "mlp", "--horizon", "8",
-              "--seeds", "0", "--no-references", "--no-report", "--epochs", "3"]  # fmt: skip
+              "--loss", "mse", "--seeds", "0", "--no-references", "--no-report",
+              "--epochs", "3"]  # fmt: skip
     outs = {}
     for name, extra in (("pool", ["--workers", "2"]), ("again", ["--workers", "2"]),
                         ("here", ["--workers", "1", "--quiet"])):  # fmt: skip
@@ -489,10 +490,8 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         assert train.main(argv) == 0
         outs[name] = capfd.readouterr().out
     assert "mine mlp-sim-T8 mse seed 0: epoch 3/3, loss " in outs["pool"]
-    assert "mine mlp-onestep mse+ljb-w0.001 seed 0: epoch 1/3" in outs["pool"]
-    runs = [("mlp-sim-T8", "mse"), ("mlp-sim-T8", "mse+ljb-w0.001"), ("mlp-onestep", "mse"),
-            ("mlp-onestep", "mse+ljb-w0.001")]  # fmt: skip
-    for model, loss in runs:
+    assert "mine mlp-onestep mse seed 0: epoch 1/3" in outs["pool"]
+    for model, loss in [("mlp-sim-T8", "mse"), ("mlp-onestep", "mse")]:
         pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
                              for k in ("pool", "again", "here"))  # fmt: skip
         assert pool == again

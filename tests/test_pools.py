@@ -2,6 +2,7 @@
 workers' thread setting, and an error in one job ending every worker at once."""
 
 import os
+import sys
 import time
 from concurrent.futures import as_completed
 
@@ -20,15 +21,43 @@ def train_long():
     return "finished"
 
 
+def blas_threads():
+    """The thread count numpy's OpenBLAS holds, asked of the loaded library itself (None where
+    no OpenBLAS is mapped into this process: not Linux, or another BLAS)."""
+    import ctypes
+
+    import numpy as np
+
+    np.ones((2, 2)) @ np.ones((2, 2))
+    try:
+        maps = open("/proc/self/maps").read().splitlines()
+    except OSError:
+        return None
+    names = ("scipy_openblas_get_num_threads64_", "openblas_get_num_threads64_",
+             "openblas_get_num_threads")  # fmt: skip
+    for path in sorted({m.split()[-1] for m in maps if "openblas" in m.lower()}):
+        lib = ctypes.CDLL(path)
+        for name in names:
+            if hasattr(lib, name):
+                return getattr(lib, name)()
+    return None
+
+
 def worker_state():
-    return os.getpid(), pools.THREADS, os.environ["TF_NUM_INTRAOP_THREADS"]
+    return os.getpid(), pools.THREADS, os.environ["TF_NUM_INTRAOP_THREADS"], blas_threads()
 
 
 def test_workers_get_the_threads_they_are_given():
+    """TensorFlow's and the BLAS library's (the peers' least squares), the latter as the loaded
+    library holds it (on 2 CPUs OpenBLAS would take 2 in each worker)."""
+    before = {k: os.environ.get(k) for k in pools.BLAS_THREADS}
     with pools.pool(2, n_threads=1) as pool:
         states = [f.result() for f in [pool.submit(worker_state) for _ in range(2)]]
-    assert all(threads == 1 and env == "1" for _, threads, env in states)
-    assert os.getpid() not in {pid for pid, _, _ in states} and pools.THREADS is None
+    assert all(threads == 1 and env == "1" for _, threads, env, _ in states)
+    assert os.getpid() not in {s[0] for s in states} and pools.THREADS is None
+    if sys.platform.startswith("linux"):
+        assert [s[3] for s in states] == [1, 1]
+    assert {k: os.environ.get(k) for k in pools.BLAS_THREADS} == before  # the driver's, again
 
 
 def test_an_error_in_one_job_ends_every_worker_at_once():
