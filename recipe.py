@@ -258,8 +258,8 @@ class Config:
     seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
     profile: str = opt(
         "quick",
-        "smoke: seconds, for tests (2 hidden layers); quick: minutes per run on a CPU; paper: "
-        "the paper's recipe (1000 epochs, patience 30/10, 10 seeds)",
+        "smoke: seconds, for tests (window families of 2 hidden layers); quick: minutes per "
+        "run on a CPU; paper: the paper's recipe (1000 epochs, patience 30/10, 10 seeds)",
         choices=tuple(PROFILES),
     )
     data_dir: str | None = opt(

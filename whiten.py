@@ -64,7 +64,8 @@ class Identifier:
             "rnn", "cnn", "lstm", "linear"), or a peer: "arx", "narx".
         loss: "mse", "mse+ljb" or "mse+ljb-scaled" (the networks; peers are least squares).
         seed: the run's seed (the same seed gives the same numbers on CPU).
-        profile: "quick" (the default, sized by the log), "smoke" (seconds) or "paper".
+        profile: "quick" (the default, sized by the log), "smoke" (seconds: two epochs, and
+            the window families with 2 hidden layers) or "paper".
         verbose: print Keras' per-epoch progress.
         **options: any of `OPTIONS`, as train.py's flags of the same name (`lb=10`,
             `horizon=50`, `ljb_weight=1e-3`, `future_inputs=False`, ...).

@@ -479,8 +479,7 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
     one by one in this process up to the last digits that the thread count changes."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     common = ["--formulation", "simulation,onestep", "--model", "mlp", "--horizon", "8",
-              "--loss", "mse", "--seeds", "0", "--no-references", "--no-report",
-              "--epochs", "3"]  # fmt: skip
+              "--seeds", "0", "--no-references", "--no-report", "--epochs", "3"]  # fmt: skip
     outs = {}
     for name, extra in (("pool", ["--workers", "2"]), ("again", ["--workers", "2"]),
                         ("here", ["--workers", "1", "--quiet"])):  # fmt: skip
@@ -490,8 +489,11 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         assert train.main(argv) == 0
         outs[name] = capfd.readouterr().out
     assert "mine mlp-sim-T8 mse seed 0: epoch 3/3, loss " in outs["pool"]
-    assert "mine mlp-onestep mse seed 0: epoch 1/3" in outs["pool"]
-    for model, loss in [("mlp-sim-T8", "mse"), ("mlp-onestep", "mse")]:
+    assert "mine mlp-onestep mse+ljb-w0.001 seed 0: epoch 1/3" in outs["pool"]
+    # 4 runs on 2 workers: a worker trains a second run in the same process
+    runs = [("mlp-sim-T8", "mse"), ("mlp-sim-T8", "mse+ljb-w0.001"), ("mlp-onestep", "mse"),
+            ("mlp-onestep", "mse+ljb-w0.001")]  # fmt: skip
+    for model, loss in runs:
         pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
                              for k in ("pool", "again", "here"))  # fmt: skip
         assert pool == again
@@ -507,7 +509,8 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
     search runs beside the networks instead of after them: the driver's own `run_references`
     is never called, the first peer starts before the last network, and the peers give the
     numbers of those made in this process (where they follow the networks); a second call keeps
-    them without starting a pool."""
+    them without starting a pool, also when their config.json was stored before a profile
+    setting (the smoke profile's `hidden_layers`) existed."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     common = ["--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0,1",
               "--no-report", "--epochs", "2"]  # fmt: skip
@@ -536,6 +539,12 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
     def no_pool(*a, **k):
         raise AssertionError("a pool was started for finished runs")
 
+    peers = sorted((tmp_path / "pool/runs/mine").glob("[an]*x/mse/seed0/config.json"))
+    assert len(peers) == 2
+    for path in peers:
+        config = json.loads(path.read_text())
+        del config["profile_settings"]["hidden_layers"]  # as stored before the setting existed
+        path.write_text(json.dumps(config))
     monkeypatch.setattr(train.pools, "pool", no_pool)
     capfd.readouterr()
     again = args(tmp_path / "mine.csv", tmp_path / "pool", *common, "--workers", "2")

@@ -183,7 +183,9 @@ def test_dc_motor_extrapolating_duty_switches_faster():
 
 @pytest.mark.parametrize("system", data_gen.SIMULATED)
 def test_same_seed_gives_byte_identical_files_and_round_trips(tmp_path, system):
-    sizes = {"train": 400, "val": 200, "test_interp": 200, "test_extrap": 200}
+    # train and val hold several episodes (500 samples) and a shorter last one; the test splits
+    # are smaller than SMALL's, for time
+    sizes = {"train": 1100, "val": 600, "test_interp": 200, "test_extrap": 200}
     a = generate_dataset(system, tmp_path / "a", seed=7, sizes=sizes)
     b = generate_dataset(system, tmp_path / "b", seed=7, sizes=sizes)
     c = generate_dataset(system, tmp_path / "c", seed=8, sizes=sizes)

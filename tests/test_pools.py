@@ -2,7 +2,6 @@
 workers' thread setting, and an error in one job ending every worker at once."""
 
 import os
-import sys
 import time
 from concurrent.futures import as_completed
 
@@ -55,8 +54,9 @@ def test_workers_get_the_threads_they_are_given():
         states = [f.result() for f in [pool.submit(worker_state) for _ in range(2)]]
     assert all(threads == 1 and env == "1" for _, threads, env, _ in states)
     assert os.getpid() not in {s[0] for s in states} and pools.THREADS is None
-    if sys.platform.startswith("linux"):
-        assert [s[3] for s in states] == [1, 1]
+    blas = [s[3] for s in states]
+    if None not in blas:  # (no OpenBLAS in this numpy: nothing to ask)
+        assert blas == [1, 1]
     assert {k: os.environ.get(k) for k in pools.BLAS_THREADS} == before  # the driver's, again
 
 

@@ -86,9 +86,8 @@ def test_bad_sweep_exits_2_before_running(data_root, tmp_path, capsys):
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed")
 def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
-    one = ["--losses", "mse"]  # one run each: Ray's start is most of the time
-    assert sweep.main(args(data_root, tmp_path / "local", *one, "--workers", "1")) == 0
-    assert sweep.main(args(data_root, tmp_path / "ray", *one, "--executor", "ray")) == 0
+    assert sweep.main(args(data_root, tmp_path / "local", "--workers", "1")) == 0
+    assert sweep.main(args(data_root, tmp_path / "ray", "--executor", "ray")) == 0
     assert tables(tmp_path / "ray") == tables(tmp_path / "local")
 
 
