@@ -287,6 +287,15 @@ def same_log(cfg: Config, stored: dict) -> bool:
     return _part(stored.get("log"), want) == want
 
 
+def same_reference_settings(cfg: Config, stored: dict) -> bool:
+    """Whether a stored reference run (oracle or peer) was made with this config's profile
+    settings, less the networks' size (`hidden_layers`, no setting of a reference's); a key that
+    a run stored before its setting existed lacks is compared as None (`_part`)."""
+    want = dataclasses.asdict(cfg.profile_settings)
+    want.pop("hidden_layers")
+    return _part(stored.get("profile_settings"), want) == want
+
+
 def _part(stored, want):
     """The part of a stored recipe entry that `want` names: a run's config.json may add what
     an entry resolved to (a log's sampling time and split sizes) beside it."""

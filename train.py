@@ -51,6 +51,7 @@ from run_folders import (  # noqa: E402
     reference_dir,
     run_dir,
     same_log,
+    same_reference_settings,
 )
 from tasks import Task, make_task  # noqa: E402
 
@@ -401,16 +402,10 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
 
 
 def _reference_kept(cfg: Config, name: str) -> bool:
-    """A finished reference run made with the same profile settings, on the same log. The
-    networks' size (`hidden_layers`) is no setting of a reference's, and a run stored before a
-    setting existed lacks its key: a missing key is compared as the setting's None."""
+    """A finished reference run made with the same profile settings, on the same log."""
     final = reference_dir(cfg, name)
     stored = _stored(final)
-    want = {k: v for k, v in asdict(cfg.profile_settings).items() if k != "hidden_layers"}
-    have = stored.get("profile_settings") or {}
-    return bool(
-        _finished(final) and {k: have.get(k) for k in want} == want and same_log(cfg, stored)
-    )
+    return bool(_finished(final) and same_reference_settings(cfg, stored) and same_log(cfg, stored))
 
 
 def _finished(folder: Path) -> dict | None:
