@@ -86,8 +86,9 @@ def test_bad_sweep_exits_2_before_running(data_root, tmp_path, capsys):
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed")
 def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
-    assert sweep.main(args(data_root, tmp_path / "local", "--workers", "1")) == 0
-    assert sweep.main(args(data_root, tmp_path / "ray", "--executor", "ray")) == 0
+    one = ("--losses", "mse+ljb")  # one run each way: Ray's start is most of the time
+    assert sweep.main(args(data_root, tmp_path / "local", "--workers", "1", *one)) == 0
+    assert sweep.main(args(data_root, tmp_path / "ray", "--executor", "ray", *one)) == 0
     assert tables(tmp_path / "ray") == tables(tmp_path / "local")
 
 
