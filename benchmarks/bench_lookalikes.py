@@ -52,8 +52,9 @@ def multisine(n: int, dt: float, f_max: float, mean: float, std: float, rng) -> 
 
 def tanks(u, level0, rng, dt: float = 4.0, sub: int = 40) -> np.ndarray:
     """Lower tank level (noise std 0.03) of x1' = -k1 sqrt(x1) + k4 u,
-    x2' = k2 sqrt(x1) - k3 sqrt(x2) (+ the upper tank's overflow above 10 and k5 u while it
-    overflows), both levels in [0, 10], Euler steps of dt / sub, input held."""
+    x2' = k2 sqrt(x1) - k3 sqrt(x2) (+ half of what the upper tank holds above 10, and k5 u
+    while it overflows), both levels in [0, 10], u clipped at 0; Euler steps of dt / sub, the
+    input held over a sample."""
     k1, k2, k3, k4, k5 = 0.055, 0.05, 0.05, 0.035, 0.01
     x1, x2 = level0
     h, out = dt / sub, []
