@@ -1,17 +1,22 @@
-"""One free-run step of each model: an eager Keras call against the compiled `predict_on_batch`.
+"""A free run's model calls: an eager Keras call against the compiled `predict_on_batch`.
 
     python benchmarks/bench_free_run_call.py [--calls 50]
+    python benchmarks/bench_free_run_call.py --run results/runs/pendulum/lstm/mse/seed0 [...]
 
 A free run calls the model once per lf samples on a batch of one window. Eager calls of the
-recurrent models run their time loop in Python; `data_gen.windows.free_run_predictor` therefore
-uses `predict_on_batch` for free runs longer than `data_gen.windows.EAGER_FREE_RUN` samples.
-Prints ms per call of both, their ratio, and the largest difference of the outputs, measured
-side by side here.
+recurrent models run their time loop in Python, so `data_gen.windows.free_run_predictor` calls
+`predict_on_batch`. Without `--run`: ms per call of both for each family (untrained, batch of
+one window), their ratio and the largest difference of the outputs, side by side in one
+process. With `--run`: each finished window or one-step run folder (one that keeps its
+model.keras; the committed ones do not) is evaluated twice on its own data as training
+evaluated it, every free run once eager and once compiled, and the script prints how many of
+its metrics.json values are equal, the largest relative difference and both evaluation times.
 """
 
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -32,21 +37,88 @@ def ms_per_call(fn, x, calls):
     return 1e3 * (time.perf_counter() - start) / calls
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--calls", type=int, default=50)
-    p.add_argument("--models", default="dense,rnn,cnn,lstm,mlp,linear")
-    a = p.parse_args()
+def per_family(calls: int, models: str):
     x = np.random.default_rng(0).standard_normal((1, 20, 3)).astype(np.float32)
     print("| model | eager ms/call | compiled ms/call | eager / compiled | max |difference| |")
     print("|---|---|---|---|---|")
-    for name in a.models.split(","):
+    for name in models.split(","):
         keras.utils.set_random_seed(0)
         model = MODELS[name](ModelConfig(), (20, 3), (10, 1))
-        eager = ms_per_call(lambda z: model(z, training=False), x, a.calls)  # noqa: B023
-        compiled = ms_per_call(model.predict_on_batch, x, a.calls)
+        eager = ms_per_call(lambda z: model(z, training=False), x, calls)  # noqa: B023
+        compiled = ms_per_call(model.predict_on_batch, x, calls)
         diff = np.abs(np.asarray(model(x, training=False)) - model.predict_on_batch(x)).max()
         print(f"| {name} | {eager:.2f} | {compiled:.2f} | {eager / compiled:.0f} | {diff:.1e} |")
+
+
+class Eager:
+    """The model without `predict_on_batch`, so that its free runs call it eagerly."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def __call__(self, x, training=False):
+        return self.model(x, training=training)
+
+    def __getattr__(self, name):
+        if name in ("predict_on_batch", "model"):
+            raise AttributeError(name)
+        return getattr(self.model, name)
+
+
+def leaves(tree, path=""):
+    """Every number (or string) of a metrics dict, by its path."""
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from leaves(v, f"{path}/{k}")
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            yield from leaves(v, f"{path}[{i}]")
+    else:
+        yield path, tree
+
+
+def relative_difference(a, b) -> float:
+    if not (isinstance(a, float) and isinstance(b, float)) or a == b:
+        return 0.0 if a == b else float("inf")
+    return abs(a - b) / max(abs(a), abs(b))
+
+
+def per_run(folders):
+    import predict
+    import tasks
+    from data_gen.windows import WindowPredictor
+
+    print("| run | metric values | equal | max relative difference | eager s | compiled s |")
+    print("|---|---|---|---|---|---|")
+    for folder in map(Path, folders):
+        cfg, _, _ = predict.load_run(folder)
+        task = tasks.make_task(cfg)
+        scored = task.scored(keras.models.load_model(folder / "model.keras", compile=False))
+        if not isinstance(scored, WindowPredictor):
+            sys.exit(f"{folder}: not a window or one-step run (a simulation run has one call)")
+        found, seconds = {}, {}
+        for name, model in (("eager", WindowPredictor(Eager(scored.model))), ("compiled", scored)):
+            start = time.perf_counter()
+            with tempfile.TemporaryDirectory() as scratch:
+                found[name] = dict(leaves(task.evaluate(model, Path(scratch))))
+            seconds[name] = time.perf_counter() - start
+        a, b = found["eager"], found["compiled"]
+        equal = sum(a[k] == b.get(k) for k in a)
+        worst = max(relative_difference(a[k], b.get(k)) for k in a)
+        print(f"| {folder} | {len(a)} | {equal} | {worst:.1e} | {seconds['eager']:.1f} "
+              f"| {seconds['compiled']:.1f} |")  # fmt: skip
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--calls", type=int, default=50, help="timed calls per family (default: 50)")
+    p.add_argument("--models", default="dense,rnn,cnn,lstm,mlp,linear", help="families")
+    p.add_argument("--run", nargs="+", help="finished run folders to evaluate both ways")
+    a = p.parse_args()
+    if a.run:
+        per_run(a.run)
+    else:
+        per_family(a.calls, a.models)
 
 
 if __name__ == "__main__":

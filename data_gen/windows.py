@@ -172,15 +172,12 @@ def arrays(w: Windows, norm: Normalizer, spec: WindowSpec):
     return x, y
 
 
-# Free runs up to this long call the model eagerly, as every committed run did; longer ones (a
-# CSV log's whole test file) go through Keras' compiled `predict_on_batch`: 30-50x faster for the
-# recurrent models on a CPU (an eager RNN call runs its time loop in Python), equal to ~1e-6.
-EAGER_FREE_RUN = 500
-
-
-def free_run_predictor(model, steps: int):
-    """How a free run of `steps` samples calls the model (see `EAGER_FREE_RUN`)."""
-    if steps > EAGER_FREE_RUN and hasattr(model, "predict_on_batch"):
+def free_run_predictor(model):
+    """How a free run calls the model: Keras' compiled `predict_on_batch` where the model has one
+    (30-60x faster than an eager call for the recurrent models on a CPU, whose eager call runs
+    its time loop in Python; the same outputs bit for bit on the CPUs measured in
+    benchmarks/RESULTS.md), else the model itself."""
+    if hasattr(model, "predict_on_batch"):
         return model.predict_on_batch
     return lambda x: model(x, training=False)
 
@@ -203,7 +200,7 @@ class WindowPredictor:
 
     def free_run(self, y0, u, norm, spec: WindowSpec, relative_mask, steps: int) -> np.ndarray:
         """`(steps, C)` outputs simulated on the model's own predictions (module `free_run`)."""
-        call = free_run_predictor(self.model, steps)
+        call = free_run_predictor(self.model)
         return free_run(call, y0, u, norm, spec, relative_mask, steps)
 
 

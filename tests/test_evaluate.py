@@ -80,7 +80,7 @@ def test_free_run_segment_and_its_error_by_hand(case):
     assert evaluate.free_run_segment(df.iloc[: LB + LF - 1], SPEC, ("u",), ("y",), (), 9) is None
 
 
-def test_a_long_free_run_uses_the_compiled_model_and_agrees_with_the_eager_one():
+def test_a_free_run_calls_the_compiled_model_and_agrees_with_the_eager_one():
     import keras
 
     from data_gen.windows import free_run, free_run_predictor
@@ -88,15 +88,16 @@ def test_a_long_free_run_uses_the_compiled_model_and_agrees_with_the_eager_one()
 
     keras.utils.set_random_seed(0)
     model = MODELS["rnn"](ModelConfig(), (20, 3), (10, 1))
-    assert free_run_predictor(model, 600) == model.predict_on_batch
-    eager = free_run_predictor(model, 500)
-    assert eager != model.predict_on_batch
+    assert free_run_predictor(model) == model.predict_on_batch
+    calls = []
+    plain = free_run_predictor(lambda x, training: calls.append(training) or x[:, :10, :1])
+    assert plain(np.zeros((1, 20, 3))).shape == (1, 10, 1) and calls == [False]
     rng = np.random.default_rng(0)
     norm = Normalizer(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1))
     y0, u = rng.standard_normal((10, 1)), rng.standard_normal((110, 1))
     spec, mask = WindowSpec(10, 10), np.array([False])
-    a = free_run(eager, y0, u, norm, spec, mask, 100)
-    b = free_run(model.predict_on_batch, y0, u, norm, spec, mask, 100)
+    a = free_run(lambda x: model(x, training=False), y0, u, norm, spec, mask, 100)
+    b = free_run(free_run_predictor(model), y0, u, norm, spec, mask, 100)
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5)
 
 

@@ -72,6 +72,9 @@ class ExactCore:
     def predict(self, x, batch_size=None, verbose=0):
         return self(x)
 
+    def predict_on_batch(self, x):  # a free run's call
+        return self(x)
+
 
 def test_recursive_forecast_equals_a_hand_rolled_recursion():
     df = toy()
@@ -144,6 +147,9 @@ class DriftCore:
         return ((step - self.s.target_mean[0]) / self.s.target_std[0])[:, None, None]
 
     def predict(self, x, batch_size=None, verbose=0):
+        return self(x)
+
+    def predict_on_batch(self, x):  # a free run's call
         return self(x)
 
 
