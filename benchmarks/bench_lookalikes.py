@@ -27,7 +27,6 @@ are not the benchmarks' data: their published figures cannot be compared with th
 from __future__ import annotations
 
 import argparse
-import csv
 import subprocess
 import sys
 import tempfile
@@ -97,11 +96,11 @@ def duffing(u, rng, sub: int = 20) -> np.ndarray:
 
 
 def write(path: Path, u, y) -> Path:
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["u", "y"])
-        w.writerows(zip(u.tolist(), y.tolist(), strict=True))
-    return path
+    import pandas as pd
+
+    from data_gen.io import write_csv
+
+    return write_csv(pd.DataFrame({"u": u, "y": y}), path)
 
 
 def make(name: str, folder: Path) -> list[str]:
