@@ -136,7 +136,7 @@ class OneStepPredictor:
         return self(x)
 
     def predict_on_batch(self, x):
-        """`self(x)` with the network's compiled predict function (long free runs)."""
+        """`self(x)` with the network's compiled predict function (free runs)."""
         return self(x, compiled=True)
 
     def __call__(self, x, training=False, compiled=False):

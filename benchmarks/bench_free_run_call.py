@@ -1,16 +1,18 @@
 """A free run's model calls: an eager Keras call against the compiled `predict_on_batch`.
 
     python benchmarks/bench_free_run_call.py [--calls 50]
-    python benchmarks/bench_free_run_call.py --run results/runs/pendulum/lstm/mse/seed0 [...]
+    python benchmarks/bench_free_run_call.py --run mine/runs/pendulum/lstm/mse/seed0 [...]
 
 A free run calls the model once per lf samples on a batch of one window. Eager calls of the
 recurrent models run their time loop in Python, so `data_gen.windows.free_run_predictor` calls
 `predict_on_batch`. Without `--run`: ms per call of both for each family (untrained, batch of
 one window), their ratio and the largest difference of the outputs, side by side in one
-process. With `--run`: each finished window or one-step run folder (one that keeps its
-model.keras; the committed ones do not) is evaluated twice on its own data as training
-evaluated it, every free run once eager and once compiled, and the script prints how many of
-its metrics.json values are equal, the largest relative difference and both evaluation times.
+process. With `--run`: each finished window or one-step run folder that keeps its model.keras
+(one you trained, e.g. by `train.py --out mine`; the committed ones keep no weights) is
+evaluated twice on its own data as training evaluates it, every free run compiled and then
+eager, and the script prints how many of the metric values (as metrics.json holds them) are
+equal in the two, the largest relative difference and both evaluation times. The compiled pass
+runs first, so it alone pays for building Keras' predict function.
 """
 
 import argparse
@@ -83,21 +85,32 @@ def relative_difference(a, b) -> float:
     return abs(a - b) / max(abs(a), abs(b))
 
 
+def fail(message: str):
+    """One line on stderr and exit code 2, as the project's commands do for bad input."""
+    print(f"bench_free_run_call.py: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def per_run(folders):
     import predict
     import tasks
     from data_gen.windows import WindowPredictor
 
+    runs = {}
+    for folder in map(Path, folders):  # every folder checked before anything is printed
+        try:
+            runs[folder] = predict.load_run(folder)[0]
+        except predict.UsageError as exc:
+            fail(f"{exc} (--run needs a run you trained)")
     print("| run | metric values | equal | max relative difference | eager s | compiled s |")
     print("|---|---|---|---|---|---|")
-    for folder in map(Path, folders):
-        cfg, _, _ = predict.load_run(folder)
+    for folder, cfg in runs.items():
         task = tasks.make_task(cfg)
         scored = task.scored(keras.models.load_model(folder / "model.keras", compile=False))
         if not isinstance(scored, WindowPredictor):
-            sys.exit(f"{folder}: not a window or one-step run (a simulation run has one call)")
+            fail(f"{folder}: not a window or one-step run (a simulation run has one call)")
         found, seconds = {}, {}
-        for name, model in (("eager", WindowPredictor(Eager(scored.model))), ("compiled", scored)):
+        for name, model in (("compiled", scored), ("eager", WindowPredictor(Eager(scored.model)))):
             start = time.perf_counter()
             with tempfile.TemporaryDirectory() as scratch:
                 found[name] = dict(leaves(task.evaluate(model, Path(scratch))))

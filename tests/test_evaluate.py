@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 import evaluate
-from data_gen.windows import Normalizer, WindowSpec, make_windows
+from data_gen.windows import Normalizer, WindowPredictor, WindowSpec, make_windows
 
 LB, LF, B = 2, 3, 0.5
 SPEC = WindowSpec(LB, LF, True)
@@ -99,6 +99,22 @@ def test_a_free_run_calls_the_compiled_model_and_agrees_with_the_eager_one():
     a = free_run(lambda x: model(x, training=False), y0, u, norm, spec, mask, 100)
     b = free_run(free_run_predictor(model), y0, u, norm, spec, mask, 100)
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5)
+
+    class Spy:  # how a scored window model's free run calls it: compiled, lf samples a call
+        def __init__(self):
+            self.calls = []
+
+        def __call__(self, x, training=False):
+            self.calls.append("eager")
+            return np.zeros((len(x), 10, 1), np.float32)
+
+        def predict_on_batch(self, x):
+            self.calls.append("compiled")
+            return np.zeros((len(x), 10, 1), np.float32)
+
+    spy = Spy()
+    assert WindowPredictor(spy).free_run(y0, u, norm, spec, mask, 25).shape == (25, 1)
+    assert spy.calls == ["compiled"] * 3
 
 
 # ---- every window metric against an independent computation -----------------------------------
