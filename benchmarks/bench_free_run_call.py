@@ -80,9 +80,12 @@ def leaves(tree, path=""):
 
 
 def relative_difference(a, b) -> float:
-    if not (isinstance(a, float) and isinstance(b, float)) or a == b:
-        return 0.0 if a == b else float("inf")
-    return abs(a - b) / max(abs(a), abs(b))
+    """0 for equal values, |a - b| / max(|a|, |b|) for two floats, inf for anything else."""
+    if a == b:
+        return 0.0
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) / max(abs(a), abs(b))
+    return float("inf")
 
 
 def fail(message: str):
