@@ -187,7 +187,7 @@ def test_a_time_column_in_epoch_seconds_keeps_its_samples(log):
 
 def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
     data, val, _ = log
-    m = Identifier(formulation="simulation", epochs=3).fit(data, "u1", "y1", val=val)
+    m = Identifier(formulation="simulation", epochs=3, horizon=8).fit(data, "u1", "y1", val=val)
     assert m.config_.resolved.batch_size == 16 and "batch_size" in m.config_.sized_keys
     assert m.metrics_["epochs_run"] <= 3
     back = Identifier.load(m.save(tmp_path / "m.whiten"))

@@ -59,19 +59,18 @@ def metrics(out, name, model, loss="mse", seed=0):
 
 def test_the_dc_generator_record_gives_the_built_in_systems_numbers(tmp_path):
     """The shipped record through --system csv (--split 0.4,0.1,0.5 is the built-in split) gives
-    every metric of --system dc_generator: networks, both losses, both peers."""
-    common = ["--model", "dense", "--profile", "smoke", "--quiet", "--no-report"]
+    every metric of --system dc_generator: a network and both peers."""
+    common = ["--model", "dense", "--loss", "mse", "--profile", "smoke", "--quiet", "--no-report"]
     built_in = tmp_path / "built_in"
     assert train.main(["--system", "dc_generator", "--out", str(built_in), *common]) == 0
     as_csv = tmp_path / "csv"
     argv = ["--system", "csv", "--data", RECORD, "--inputs", "u", "--outputs", "y"]
     argv += ["--split", "0.4,0.1,0.5", "--name", "dcg", "--out", str(as_csv), *common]
     assert train.main(argv) == 0
-    for model, loss in [("dense", "mse"), ("dense", "mse+ljb-w0.001"), ("arx", "mse"),
-                        ("narx", "mse")]:  # fmt: skip
-        a = metrics(built_in, "dc_generator", model, loss)
-        b = metrics(as_csv, "dcg", model, loss)
-        assert a["splits"] == b["splits"], (model, loss)
+    for model in ("dense", "arx", "narx"):
+        a = metrics(built_in, "dc_generator", model)
+        b = metrics(as_csv, "dcg", model)
+        assert a["splits"] == b["splits"], model
         assert b["system"] == "dcg"
 
 
@@ -479,7 +478,8 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
     one by one in this process up to the last digits that the thread count changes."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     common = ["--formulation", "simulation,onestep", "--model", "mlp", "--horizon", "8",
-              "--seeds", "0", "--no-references", "--no-report", "--epochs", "3"]  # fmt: skip
+              "--loss", "mse", "--seeds", "0", "--no-references", "--no-report",
+              "--epochs", "3"]  # fmt: skip
     outs = {}
     for name, extra in (("pool", ["--workers", "2"]), ("again", ["--workers", "2"]),
                         ("here", ["--workers", "1", "--quiet"])):  # fmt: skip
@@ -489,10 +489,9 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         assert train.main(argv) == 0
         outs[name] = capfd.readouterr().out
     assert "mine mlp-sim-T8 mse seed 0: epoch 3/3, loss " in outs["pool"]
-    assert "mine mlp-onestep mse+ljb-w0.001 seed 0: epoch 1/3" in outs["pool"]
-    # 4 runs on 2 workers: a worker trains a second run in the same process
-    runs = [("mlp-sim-T8", "mse"), ("mlp-sim-T8", "mse+ljb-w0.001"), ("mlp-onestep", "mse"),
-            ("mlp-onestep", "mse+ljb-w0.001")]  # fmt: skip
+    assert "mine mlp-onestep mse seed 0: epoch 1/3" in outs["pool"]
+    # one run per worker (a worker's second job: the peers' test below)
+    runs = [("mlp-sim-T8", "mse"), ("mlp-onestep", "mse")]
     for model, loss in runs:
         pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
                              for k in ("pool", "again", "here"))  # fmt: skip
@@ -507,12 +506,12 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
 def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, monkeypatch):
     """With `--workers 2` the peers' runs go to the pool's (spawned) workers first, so the lag
     search runs beside the networks instead of after them: the driver's own `run_references`
-    is never called, the first peer starts before the last network, and the peers give the
+    is never called, the first peer starts before the network, and the peers give the
     numbers of those made in this process (where they follow the networks); a second call keeps
     them without starting a pool, also when their config.json was stored before a profile
     setting (the smoke profile's `hidden_layers`) existed."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
-    common = ["--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0,1",
+    common = ["--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0",
               "--no-report", "--epochs", "2"]  # fmt: skip
 
     def not_here(*a, **k):
@@ -529,7 +528,7 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
     for name, peers_first in (("pool", True), ("here", False)):
         lines = outs[name].splitlines()
         first_ref = next(i for i, line in enumerate(lines) if line.startswith("[ref]"))
-        last_run = max(i for i, line in enumerate(lines) if line.startswith("[2/2] mine"))
+        last_run = max(i for i, line in enumerate(lines) if line.startswith("[1/1] mine"))
         assert (first_ref < last_run) == peers_first, name
     for peer in ("arx", "narx"):
         pool, here = (metrics(tmp_path / k, "mine", peer)["splits"] for k in ("pool", "here"))

@@ -188,14 +188,14 @@ def test_same_seed_gives_byte_identical_files_and_round_trips(tmp_path, system):
     sizes = {"train": 1100, "val": 600, "test_interp": 200, "test_extrap": 200}
     a = generate_dataset(system, tmp_path / "a", seed=7, sizes=sizes)
     b = generate_dataset(system, tmp_path / "b", seed=7, sizes=sizes)
-    c = generate_dataset(system, tmp_path / "c", seed=8, sizes=sizes)
     for split in sizes:
         assert (a / f"{split}.csv").read_bytes() == (b / f"{split}.csv").read_bytes()
-    assert (a / "train.csv").read_bytes() != (c / "train.csv").read_bytes()
     frames = load_splits(system, a)
     direct = data_gen.SYSTEMS[system].generate("val", sizes["val"], data_gen.split_rng(7, "val"))
     assert {k: len(v) for k, v in frames.items()} == sizes
     np.testing.assert_allclose(frames["val"].to_numpy(), direct.to_numpy(), rtol=1e-8, atol=1e-12)
+    other = data_gen.SYSTEMS[system].generate("val", sizes["val"], data_gen.split_rng(8, "val"))
+    assert not np.allclose(other.to_numpy(), direct.to_numpy())  # another seed, another record
 
 
 def _dataset(tmp_path):

@@ -81,8 +81,10 @@ def test_notebook_executes(path, results, data_root, monkeypatch):
     monkeypatch.setenv("WHITEN_PROFILE", "smoke")  # python_api: seconds per model
     nb = nbformat.read(path, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs"
+    # The timeout guards against a hung kernel only (a cell of python_api trains three models:
+    # about a minute alone, several on a busy CI machine); speed is not asserted in tests.
     client = nbclient.NotebookClient(
-        nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
+        nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
     )
     client.execute(env=dict(os.environ))
     images = [

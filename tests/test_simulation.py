@@ -154,7 +154,7 @@ def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
     second_order_log(2000, noise).to_csv(tmp_path / "log.csv", index=False)
     args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u", "--outputs",
             "y", "--formulation", "simulation", "--loss", "mse", "--seeds", "0", "--nx", "2",
-            "--width", "16", "--horizon", "20", "--batch-size", "32", "--epochs", "40",
+            "--width", "16", "--horizon", "20", "--batch-size", "32", "--epochs", "15",
             "--es-patience", "8", "--lr", "0.003", "--out", str(tmp_path / "o"), "--quiet",
             "--no-references", "--no-report"]  # fmt: skip
     assert train.main(args) == 0

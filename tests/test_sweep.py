@@ -84,6 +84,7 @@ def test_bad_sweep_exits_2_before_running(data_root, tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.slow  # Ray's start is a minute or two of a CI run: pytest -m slow runs it
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed")
 def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
     one = ("--losses", "mse+ljb")  # one run each way: Ray's start is most of the time
@@ -142,13 +143,13 @@ def test_cifar10_runs_are_planned_per_system_and_run(data_root, tmp_path, capsys
     assert sweep.main(bad) == 2
     assert "no model for cifar10" in capsys.readouterr().err
 
-    only = args(data_root, tmp_path / "out", *cifar, "--models", "all", "--workers", "1")
+    only = args(data_root, tmp_path / "out", *cifar, "--models", "all", "--workers", "1",
+                "--losses", "mse+ljb")  # fmt: skip
     only[1] = "cifar10"
     assert sweep.main(only) == 0
-    assert "done 2, skipped 0, failed 0" in capsys.readouterr().out
+    assert "done 1, skipped 0, failed 0" in capsys.readouterr().out
     runs = tmp_path / "out/runs/cifar10/autoencoder"
-    assert (runs / "mse/seed0/metrics.json").is_file()
-    assert (runs / "mse+ljb-w1e-05/seed0/metrics.json").is_file()
+    assert (runs / "mse+ljb-w1e-05/seed0/metrics.json").is_file()  # the image system's weight
     assert "Paper, Table 6" in (tmp_path / "out/tables/cifar10_test.md").read_text()
 
 

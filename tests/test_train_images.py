@@ -32,7 +32,7 @@ def args(cifar_dir, out, *extra):
     ]
 
 
-@pytest.mark.parametrize("noise", ["0", "0.1"])
+@pytest.mark.parametrize("noise", ["0.1"])  # noise 0: tests/test_sweep.py's cifar10 runs
 def test_smoke_runs_with_both_losses_write_metrics_and_samples(cifar_dir, tmp_path, noise):
     assert train.main(args(cifar_dir, tmp_path, "--loss", "mse+ljb", "--noise", noise)) == 0
     variant = "autoencoder" if noise == "0" else "autoencoder-noise0.1"
