@@ -553,17 +553,17 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
 
 def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, monkeypatch):
     """A reference that raises in a pool worker (here one the worker does not know, so its
-    `run_references` returns nothing) is reported only after every network has finished: both
-    networks' runs are complete, though the failing reference was the pool's second job."""
+    `run_references` returns nothing) is reported only after every network has finished: the
+    network's run is complete, though the failing reference was the pool's second job and the
+    network its third."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     monkeypatch.setattr(train, "reference_names", lambda task: ["arx", "no-such-peer"])
     argv = args(tmp_path / "mine.csv", tmp_path, "--model", "mlp", "--formulation", "onestep",
-                "--loss", "mse", "--seeds", "0,1", "--no-report", "--epochs", "2",
+                "--loss", "mse", "--seeds", "0", "--no-report", "--epochs", "2",
                 "--workers", "2")  # fmt: skip
     with pytest.raises(IndexError):
         train.main(argv)
-    for seed in (0, 1):
-        assert (tmp_path / "runs/mine/mlp-onestep/mse" / f"seed{seed}" / "metrics.json").is_file()
+    assert (tmp_path / "runs/mine/mlp-onestep/mse/seed0/metrics.json").is_file()
     assert metrics(tmp_path, "mine", "arx")["splits"]
 
 

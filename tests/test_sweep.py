@@ -54,7 +54,10 @@ def test_local_sweep_runs_skips_and_reports(data_root, tmp_path, capsys):
     assert "another recipe: profile smoke (now quick)" in capsys.readouterr().err
 
 
-def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys):
+def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys, monkeypatch):
+    # The runs in this process (the pool itself: the test above and tests/test_pools.py).
+    in_process = lambda todo, workers, progress: [progress(sweep.execute(a)) for a in todo]  # noqa: E731
+    monkeypatch.setattr(sweep, "run_local", in_process)
     out = tmp_path / "fail"
     extra = ["--losses", "mse", "--train-args", "--lr 1e30 --epochs 2", "--workers", "1"]
     assert sweep.main(args(data_root, out, *extra)) == 1
@@ -93,6 +96,7 @@ def test_ray_sweep_gives_the_same_tables_as_local(data_root, tmp_path):
     assert tables(tmp_path / "ray") == tables(tmp_path / "local")
 
 
+@pytest.mark.slow  # a killed run's resume: tests/test_train.py::test_killed_run_resumes_*
 def test_interrupted_sweep_loses_only_the_run_in_flight(data_root, tmp_path):
     import json
     import os
