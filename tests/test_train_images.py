@@ -32,11 +32,10 @@ def args(cifar_dir, out, *extra):
     ]
 
 
-@pytest.mark.parametrize("noise", ["0.1"])  # noise 0: tests/test_sweep.py's cifar10 runs
-def test_smoke_runs_with_both_losses_write_metrics_and_samples(cifar_dir, tmp_path, noise):
-    assert train.main(args(cifar_dir, tmp_path, "--loss", "mse+ljb", "--noise", noise)) == 0
-    variant = "autoencoder" if noise == "0" else "autoencoder-noise0.1"
-    runs = sorted((tmp_path / "runs" / "cifar10" / variant).glob("*/seed0"))
+def test_smoke_runs_with_both_losses_write_metrics_and_samples(cifar_dir, tmp_path):
+    """Denoising (noise 0.1); without noise: tests/test_sweep.py's cifar10 run."""
+    assert train.main(args(cifar_dir, tmp_path, "--loss", "mse+ljb", "--noise", "0.1")) == 0
+    runs = sorted((tmp_path / "runs" / "cifar10" / "autoencoder-noise0.1").glob("*/seed0"))
     assert [r.parent.name for r in runs] == ["mse", "mse+ljb-w1e-05"]
     for run in runs:
         m = json.loads((run / "metrics.json").read_text())
@@ -47,8 +46,7 @@ def test_smoke_runs_with_both_losses_write_metrics_and_samples(cifar_dir, tmp_pa
         assert 0 < t["psnr"] < 60 and -1 <= t["ssim"] <= 1
         samples = np.load(run / "samples.npz")
         assert samples["reconstruction"].shape == (8, 32, 32, 3)
-        if noise != "0":
-            assert not np.array_equal(samples["input"], samples["clean"])
+        assert not np.array_equal(samples["input"], samples["clean"])
     table = (tmp_path / "tables" / "cifar10_test.md").read_text()
     assert "Paper, Table 6" in table and "| AutoEncoder+LJB (mse+ljb-w1e-05) | " in table
     assert (tmp_path / "figures" / "cifar10_reconstructions.png").is_file()
