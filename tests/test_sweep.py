@@ -55,8 +55,9 @@ def test_local_sweep_runs_skips_and_reports(data_root, tmp_path, capsys):
 
 
 def test_failed_run_is_retried_once_and_reported(data_root, tmp_path, capsys, monkeypatch):
-    # The runs in this process (the pool itself: the test above and tests/test_pools.py).
-    in_process = lambda todo, workers, progress: [progress(sweep.execute(a)) for a in todo]  # noqa: E731
+    def in_process(todo, workers, progress):  # the pool itself: the test above, test_pools.py
+        return [progress(sweep.execute(argv)) for argv in todo]
+
     monkeypatch.setattr(sweep, "run_local", in_process)
     out = tmp_path / "fail"
     extra = ["--losses", "mse", "--train-args", "--lr 1e30 --epochs 2", "--workers", "1"]
