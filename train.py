@@ -28,6 +28,7 @@ import os
 import shutil
 import sys
 import time
+import warnings
 from dataclasses import asdict
 from pathlib import Path
 
@@ -333,11 +334,13 @@ def peer_scorer(cfg: Config, task: Task):
     system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
 
     def score(peer):
-        m = evaluate.evaluate_split(
-            peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec, system.inputs,
-            system.outputs, cfg.relative(system), cfg.lags, cfg.free_run_steps,
-            cfg.profile_settings.max_eval_windows,
-        )  # fmt: skip
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
+            m = evaluate.evaluate_split(
+                peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec,
+                system.inputs, system.outputs, cfg.relative(system), cfg.lags,
+                cfg.free_run_steps, cfg.profile_settings.max_eval_windows,
+            )  # fmt: skip
         return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))
 
     return score

@@ -255,3 +255,27 @@ def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
             ys = np.append(ys, coef[0] + coef[1:16] @ ys[i - 15 : i][::-1]
                            + coef[16:] @ us[i - 15 : i][::-1])  # fmt: skip
         np.testing.assert_allclose(keep["pred_norm"][n, :, 0], ys[-10:], rtol=1e-4, atol=1e-4)
+
+
+def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
+    """The lag search scores candidates whose 10-step forecasts overflow (a NARX on a short log
+    can): that is an inf score, not RuntimeWarnings printed to the user's terminal."""
+    import warnings
+
+    import tasks
+    from recipe import parse_args
+
+    df, _, _ = high_order_arx(2, 600, seed=1)
+    df.to_csv(tmp_path / "log.csv", index=False)
+    cfg = parse_args(["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
+                      "--outputs", "y", "--out", str(tmp_path / "o")])  # fmt: skip
+    task = tasks.make_task(cfg)
+    episodes = peers.training_series(
+        task.series["frames"], "train", task.series["system"], task.series["norm"]
+    )
+    peer = peers.fit_arx(episodes, LAYOUT, lag=1)
+    peer.theta[0] = np.array([0.0, 1e40, 0.0])  # y_{k+1} = 1e40 y_k: overflows within 10 steps
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        value, _ = train.peer_scorer(cfg, task)(peer)
+    assert value == np.inf
