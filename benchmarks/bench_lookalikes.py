@@ -1,11 +1,12 @@
-"""The CSV defaults on simulated stand-ins for two benchmarks of the field the defaults never saw.
+"""The CSV defaults on simulated stand-ins for three benchmarks of the field the defaults never saw.
 
-    python benchmarks/bench_lookalikes.py [--logs tanks,duffing] [--out DIR]
+    python benchmarks/bench_lookalikes.py [--logs tanks,duffing,positioner] [--out DIR]
 
 The defaults are meant to hold up on any log without anyone tuning them. The field's public
 benchmarks are not shipped (nor downloaded), so this writes two logs from the benchmarks'
 published descriptions, with parameters fixed before any run, and gives them to `train.py`
-exactly as a new user would, nothing but the files and the column names:
+exactly as a new user would, nothing but the files and the column names (each log can be run
+alone with `--logs`):
 
 - `tanks`: two cascaded water tanks (the structure of Schoukens, Mattson, Wigren, Noel,
   "Cascaded tanks benchmark", 2016): square-root outflows, the upper tank overflowing at 10 into
@@ -18,6 +19,13 @@ exactly as a new user would, nothing but the files and the column names:
   random-phase multisine below 200 Hz; 10,000 samples in one file (the time target's size),
   `--data log.csv --inputs u --outputs y` with the default split. Its output is of order 1e-3,
   so it also checks that no step depends on the units.
+- `positioner`: a prismatic joint driven by a motor in closed loop (the structure of the EMPS,
+  Janot, Gautier, Brunot 2019): M q'' = tau - Fv q' - Fc sign(q') - offset with M 95.1 kg,
+  Fv 203.5 N s/m, Fc 20.4 N, offset -3.2 N (sign smoothed over 1 mm/s), tau from a PD
+  controller (16,000 N/m, 1,500 N s/m) tracking a multisine reference below 1 Hz; fs 1 kHz,
+  position noise std 2e-5 m; the force and position logged, 24,841 samples each in `train.csv`
+  and `test.csv`. `--data train.csv --test test.csv --inputs tau --outputs q`. The plant is an
+  integrator sampled far faster than its dynamics (M / Fv = 0.47 s is 470 samples).
 
 Printed per log: the command's wall time, the network the log's REPORT.md chooses on
 validation, and the test k-step RMSE and free-run RRSE of every model (means over seeds). These
@@ -95,27 +103,55 @@ def duffing(u, rng, sub: int = 20) -> np.ndarray:
     return y + 0.01 * y.std() * rng.standard_normal(len(y))
 
 
-def write(path: Path, u, y) -> Path:
+M, FV, FC, OFFSET = 95.1, 203.5, 20.4, -3.2
+KP, KD = 1.6e4, 1.5e3
+
+
+def positioner(q_ref, rng, dt: float = 1e-3, sub: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Force and measured position (both logged) of M q'' = tau - Fv q' - Fc tanh(q' / 1e-3)
+    - offset under tau = Kp (q_ref - q_measured) - Kd q', starting at rest at q_ref[0]; Euler
+    steps of dt / sub, the force held over a sample, position noise std 2e-5 m."""
+    h, q, v, tau_log, q_log = dt / sub, float(q_ref[0]), 0.0, [], []
+    for r in q_ref:
+        tau = KP * (r - q - 2e-5 * rng.standard_normal()) - KD * v
+        for _ in range(sub):
+            v += h * (tau - FV * v - FC * np.tanh(v / 1e-3) - OFFSET) / M
+            q += h * v
+        tau_log.append(tau)
+        q_log.append(q)
+    return np.array(tau_log), np.array(q_log) + 2e-5 * rng.standard_normal(len(q_log))
+
+
+def write(path: Path, u, y, columns=("u", "y")) -> Path:
     import pandas as pd
 
     from data_gen.io import write_csv
 
-    return write_csv(pd.DataFrame({"u": u, "y": y}), path)
+    return write_csv(pd.DataFrame({columns[0]: u, columns[1]: y}), path)
 
 
 def make(name: str, folder: Path) -> list[str]:
-    """Writes the log's files into `folder`; returns its `train.py` data options."""
+    """Writes the log's files into `folder`; returns its `train.py` data and column options."""
     folder.mkdir(parents=True, exist_ok=True)
+    columns = ["--inputs", "u", "--outputs", "y"]
     if name == "tanks":
         rng = np.random.default_rng(7)
         files = []
         for part, level0 in (("train", (4.0, 4.0)), ("test", (6.0, 7.0))):
             u = multisine(1024, 4.0, 0.0144, 4.0, 1.5, rng)
             files.append(write(folder / f"{part}.csv", u, tanks(u, level0, rng)))
-        return ["--data", str(files[0]), "--test", str(files[1])]
+        return ["--data", str(files[0]), "--test", str(files[1]), *columns]
+    if name == "positioner":
+        rng = np.random.default_rng(5)
+        files = []
+        for part in ("train", "test"):
+            tau, q = positioner(multisine(24_841, 1e-3, 1.0, 0.1, 0.04, rng), rng)
+            files.append(write(folder / f"{part}.csv", tau, q, ("tau", "q")))
+        return ["--data", str(files[0]), "--test", str(files[1]),
+                "--inputs", "tau", "--outputs", "q"]  # fmt: skip
     rng = np.random.default_rng(3)
     u = multisine(10_000, 1 / FS, 200.0, 0.0, 0.1, rng)
-    return ["--data", str(write(folder / "log.csv", u, duffing(u, rng)))]
+    return ["--data", str(write(folder / "log.csv", u, duffing(u, rng))), *columns]
 
 
 def measure(name: str, folder: Path) -> dict:
@@ -123,8 +159,7 @@ def measure(name: str, folder: Path) -> dict:
     from report.runs import finished, load_runs
 
     argv = [sys.executable, "train.py", "--system", "csv", *make(name, folder / "data"),
-            "--inputs", "u", "--outputs", "y", "--name", name, "--out", str(folder / "out"),
-            "--quiet"]  # fmt: skip
+            "--name", name, "--out", str(folder / "out"), "--quiet"]  # fmt: skip
     start = time.perf_counter()
     done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
@@ -136,7 +171,8 @@ def measure(name: str, folder: Path) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--logs", default="tanks,duffing", help="comma list of tanks, duffing")
+    p.add_argument("--logs", default="tanks,duffing,positioner",
+                   help="comma list of tanks, duffing, positioner")
     p.add_argument("--out", default=None, help="keep the logs and runs here (default: a temp dir)")
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
