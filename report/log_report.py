@@ -254,7 +254,15 @@ def _choice_section(table) -> list[str]:
         f"({fmt(net['val_score'])}), the best classical peer **{row_label(peer['key'])}** "
         f"({fmt(peer['val_score'])})."
     )
-    if net["kept_run"]:
+    if peer["val_score"] < net["val_score"]:
+        lines.append(
+            f"**On this log the peer is the model to use:** its validation score is "
+            f"{net['val_score'] / peer['val_score']:.2f}x lower than the best network's. Its run "
+            f"is `{peer['kept_run']}/`: its terms are in the run's config.json (`terms`), its "
+            "coefficients in peer.json (`predict.py` applies network runs only). The best "
+            f"network's run, the seed of the lowest validation score, is `{net['kept_run']}/`."
+        )
+    elif net["kept_run"]:
         lines.append(
             f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
             "seed of the lowest validation score (the figures here are means over seeds): "

@@ -344,14 +344,10 @@ def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
     assert np.isnan(_time_sac_ratio(ljb, mse, "test_extrap", 3))
 
 
-def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path):
-    """The "Which model to use" section points at the chosen network's seed of the lowest
-    validation error (seed 1, whose predictor has the log's structure), not its first seed."""
-    from report import log_report
-
-    seeds = {0: (0.8, 0.5, 0.0), 1: (0.8, 0.5, 0.4)}  # seed 1: the log's own predictor
-    for (model, seed), coef in {**{("dense", s): c for s, c in seeds.items()},
-                                ("arx", 0): (0.5, 0.5, 0.4)}.items():  # fmt: skip
+def _log_runs(tmp_path, coefs):
+    """metrics.json files of `{(model, seed): predictor coefficients}` on the log of
+    `split_metrics` (whose own predictor is (0.8, 0.5, 0.4))."""
+    for (model, seed), coef in coefs.items():
         val, _, _ = split_metrics(coef, seed=10 + seed, prewhiten=False)
         test, _, _ = split_metrics(coef, seed=20 + seed)
         m = {
@@ -363,10 +359,34 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
         path = tmp_path / "runs" / "mylog" / model / "mse" / f"seed{seed}"
         path.mkdir(parents=True)
         (path / "metrics.json").write_text(json.dumps(m))
+
+
+def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path):
+    """The "Which model to use" section points at the chosen network's seed of the lowest
+    validation error (seed 1, whose predictor has the log's structure), not its first seed."""
+    from report import log_report
+
+    _log_runs(tmp_path, {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.8, 0.5, 0.4),
+                         ("arx", 0): (0.5, 0.5, 0.4)})  # seed 1: the log's own predictor
     log_report.write(tmp_path, "mylog", "python -m report")
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "the best network is **Dense**" in text
     assert "Its run to use on a new log is `runs/mylog/dense/mse/seed1/`" in text
+
+
+def test_a_log_report_says_when_the_peer_is_the_model_to_use(tmp_path):
+    """When a peer scores better on validation than every network (here the ARX holds the log's
+    own predictor), the report tells the user to use the peer and names its run; the network's
+    run is named as the best network's, not as the one to use."""
+    from report import log_report
+
+    _log_runs(tmp_path, {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.5, 0.5, 0.4),
+                         ("arx", 0): (0.8, 0.5, 0.4)})  # fmt: skip
+    log_report.write(tmp_path, "mylog", "python -m report")
+    text = log_report.report_path(tmp_path, "mylog").read_text()
+    assert "**On this log the peer is the model to use:**" in text
+    assert "Its run is `runs/mylog/arx/mse/seed0/`" in text
+    assert "Its run to use on a new log" not in text
 
 
 def test_a_network_whose_free_run_diverges_is_not_the_one_to_use():
