@@ -3,7 +3,7 @@
     python -m venv ../deepsi-venv
     ../deepsi-venv/bin/pip install torch==2.13.0 deepSI==0.4.4 pandas
     python benchmarks/bench_deepsi.py --deepsi-python ../deepsi-venv/bin/python \\
-        [--buck DIR] [--f16 PATH/f16.csv] [--seeds 0]
+        [--buck DIR] [--f16 PATH/f16.csv] [--positioner DIR] [--seeds 0]
 
 deepSI (PyTorch) is never a dependency of the project: it runs in its own virtual environment,
 through `benchmarks/deepsi_subnet.py`, with its defaults (nx 10, na = nb = 20, T 50, batch 256,
@@ -19,7 +19,9 @@ initialization windows), and the training wall time. The logs:
 - `--buck DIR`: the buck converter (`buck_id.csv`: train, its last 20% validation;
   `buck_valid.csv`: test), 1,000 + 1,000 samples;
 - `--f16 PATH`: the F-16 ground-vibration record, 0.4 / 0.1 / 0.5 (SysIdentPy's halves), two
-  inputs, 32,768 samples.
+  inputs, 32,768 samples;
+- `--positioner DIR`: the EMPS-like log of `bench_lookalikes.py` (`train.csv`: train, its last
+  20% validation, as the CSV path splits it; `test.csv`: test), 24,841 + 24,841 samples at 1 kHz.
 
 The development logs are not shipped: pass their paths. Both tools run one after the other on
 the same cores; nothing else should run meanwhile.
@@ -59,6 +61,11 @@ def logs(a) -> dict:
         cut = int(0.8 * len(ident))
         test = pd.read_csv(Path(a.buck) / "buck_valid.csv")
         out["buck_converter"] = (ident.iloc[:cut], ident.iloc[cut:], test, ["input"], ["y"])
+    if a.positioner:
+        ident = pd.read_csv(Path(a.positioner) / "train.csv")
+        cut = int(0.8 * len(ident))
+        test = pd.read_csv(Path(a.positioner) / "test.csv")
+        out["positioner"] = (ident.iloc[:cut], ident.iloc[cut:], test, ["tau"], ["q"])
     if a.f16:
         f16 = pd.read_csv(a.f16)
         n = len(f16)
@@ -107,6 +114,8 @@ def main(argv=None) -> int:
     p.add_argument("--deepsi-python", required=True, help="python of a venv with deepSI 0.4.4")
     p.add_argument("--buck", help="folder with buck_id.csv and buck_valid.csv")
     p.add_argument("--f16", help="the F-16 record f16.csv")
+    p.add_argument("--positioner", help="folder with bench_lookalikes.py's positioner train.csv "
+                   "and test.csv (written by its --out DIR, under DIR/positioner/data)")
     p.add_argument("--seeds", default="0", help="comma list of seeds (each tool, each log)")
     p.add_argument("--skip-record", action="store_true", help="leave out the DC-generator record")
     a = p.parse_args(argv)
