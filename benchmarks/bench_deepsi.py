@@ -63,7 +63,7 @@ def logs(a) -> dict:
         out["buck_converter"] = (ident.iloc[:cut], ident.iloc[cut:], test, ["input"], ["y"])
     if a.positioner:
         ident = pd.read_csv(Path(a.positioner) / "train.csv")
-        cut = int(0.8 * len(ident))
+        cut = round(0.8 * len(ident))  # as csv_log cuts the last 20% off for validation
         test = pd.read_csv(Path(a.positioner) / "test.csv")
         out["positioner"] = (ident.iloc[:cut], ident.iloc[cut:], test, ["tau"], ["q"])
     if a.f16:
@@ -114,8 +114,11 @@ def main(argv=None) -> int:
     p.add_argument("--deepsi-python", required=True, help="python of a venv with deepSI 0.4.4")
     p.add_argument("--buck", help="folder with buck_id.csv and buck_valid.csv")
     p.add_argument("--f16", help="the F-16 record f16.csv")
-    p.add_argument("--positioner", help="folder with bench_lookalikes.py's positioner train.csv "
-                   "and test.csv (written by its --out DIR, under DIR/positioner/data)")
+    p.add_argument(
+        "--positioner",
+        help="folder with bench_lookalikes.py's positioner train.csv "
+        "and test.csv (written by its --out DIR, under DIR/positioner/data)",
+    )
     p.add_argument("--seeds", default="0", help="comma list of seeds (each tool, each log)")
     p.add_argument("--skip-record", action="store_true", help="leave out the DC-generator record")
     a = p.parse_args(argv)

@@ -3,7 +3,7 @@
     python benchmarks/bench_lookalikes.py [--logs tanks,duffing,positioner] [--out DIR]
 
 The defaults are meant to hold up on any log without anyone tuning them. The field's public
-benchmarks are not shipped (nor downloaded), so this writes two logs from the benchmarks'
+benchmarks are not shipped (nor downloaded), so this writes three logs from the benchmarks'
 published descriptions, with parameters fixed before any run, and gives them to `train.py`
 exactly as a new user would, nothing but the files and the column names (each log can be run
 alone with `--logs`):
@@ -25,10 +25,11 @@ alone with `--logs`):
   controller (16,000 N/m, 1,500 N s/m) tracking a multisine reference below 1 Hz; fs 1 kHz,
   position noise std 2e-5 m; the force and position logged, 24,841 samples each in `train.csv`
   and `test.csv`. `--data train.csv --test test.csv --inputs tau --outputs q`. The plant is an
-  integrator sampled far faster than its dynamics (M / Fv = 0.47 s is 470 samples).
+  integrator sampled far faster than its dynamics (M / Fv = 0.47 s is 467 samples).
 
-Printed per log: the command's wall time, the network the log's REPORT.md chooses on
-validation, and the test k-step RMSE and free-run RRSE of every model (means over seeds). These
+Printed per log: the command's wall time, the network chosen on validation and the model
+the log's REPORT.md says to use (that network, or a peer of lower validation score), and the
+test k-step RMSE and free-run RRSE of every model (means over seeds). These
 are not the benchmarks' data: their published figures cannot be compared with these numbers.
 """
 
@@ -108,9 +109,11 @@ KP, KD = 1.6e4, 1.5e3
 
 
 def positioner(q_ref, rng, dt: float = 1e-3, sub: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Force and measured position (both logged) of M q'' = tau - Fv q' - Fc tanh(q' / 1e-3)
-    - offset under tau = Kp (q_ref - q_measured) - Kd q', starting at rest at q_ref[0]; Euler
-    steps of dt / sub, the force held over a sample, position noise std 2e-5 m."""
+    """Force and position of M q'' = tau - Fv q' - Fc tanh(q' / 1e-3) - offset under
+    tau = Kp (q_ref - q_sensed) - Kd q', starting at rest at q_ref[0]: the controller senses the
+    position at the start of each sample (noise std 2e-5 m), the force is held over the sample
+    (semi-implicit Euler steps of dt / sub), and the log holds the force and the position at
+    the sample's end with a noise draw of its own (std 2e-5 m)."""
     h, q, v, tau_log, q_log = dt / sub, float(q_ref[0]), 0.0, [], []
     for r in q_ref:
         tau = KP * (r - q - 2e-5 * rng.standard_normal()) - KD * v
@@ -166,22 +169,28 @@ def measure(name: str, folder: Path) -> dict:
     if done.returncode:
         raise SystemExit(f"{name}: train.py failed:\n{done.stderr[-2000:]}")
     table = rows(finished(load_runs(folder / "out", name)))
-    return {"wall_s": wall, "rows": table, "chosen": best(table, network=True)}
+    net, peer = best(table, network=True), best(table, network=False)
+    use = peer if peer["val_score"] < net["val_score"] else net  # as REPORT.md recommends
+    return {"wall_s": wall, "rows": table, "chosen": net, "use": use}
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--logs", default="tanks,duffing,positioner",
-                   help="comma list of tanks, duffing, positioner")
+    p.add_argument(
+        "--logs",
+        default="tanks,duffing,positioner",
+        help="comma list of tanks, duffing, positioner",
+    )
     p.add_argument("--out", default=None, help="keep the logs and runs here (default: a temp dir)")
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(a.out) if a.out else Path(tmp)
         for name in a.logs.split(","):
             r = measure(name, root / name)
-            chosen = r["chosen"]
-            print(f"\n{name}: {r['wall_s'] / 60:.1f} min whole command; chosen on validation: "
-                  f"{chosen['model_variant']} {chosen['loss_variant']}")  # fmt: skip
+            chosen, use = r["chosen"], r["use"]
+            print(f"\n{name}: {r['wall_s'] / 60:.1f} min whole command; network chosen on "
+                  f"validation: {chosen['model_variant']} {chosen['loss_variant']}; REPORT.md's "
+                  f"model to use: {use['model_variant']} {use['loss_variant']}")  # fmt: skip
             print("| model | loss | seeds | test k-step RMSE | test free-run RRSE | val score |")
             print("|---|---|---|---|---|---|")
             for row in r["rows"]:

@@ -255,12 +255,14 @@ def _choice_section(table) -> list[str]:
         f"({fmt(peer['val_score'])})."
     )
     if peer["val_score"] < net["val_score"]:
+        lower = (f"{net['val_score'] / peer['val_score']:.3g}x lower than the best network's"
+                 if peer["val_score"] > 0 else "0")  # fmt: skip
         lines.append(
-            f"**On this log the peer is the model to use:** its validation score is "
-            f"{net['val_score'] / peer['val_score']:.2f}x lower than the best network's. Its run "
-            f"is `{peer['kept_run']}/`: its terms are in the run's config.json (`terms`), its "
-            "coefficients in peer.json (`predict.py` applies network runs only). The best "
-            f"network's run, the seed of the lowest validation score, is `{net['kept_run']}/`."
+            f"**On this log the peer is the model to use:** its validation score is {lower}. "
+            f"Its run is `{peer['kept_run']}/`: its terms are in the run's config.json "
+            "(`terms`), its coefficients in peer.json (`predict.py` applies network runs "
+            "only). The best network's run, the seed of the lowest validation score, is "
+            f"`{net['kept_run']}/`."
         )
     elif net["kept_run"]:
         lines.append(

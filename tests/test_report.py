@@ -366,8 +366,10 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
     validation error (seed 1, whose predictor has the log's structure), not its first seed."""
     from report import log_report
 
-    _log_runs(tmp_path, {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.8, 0.5, 0.4),
-                         ("arx", 0): (0.5, 0.5, 0.4)})  # seed 1: the log's own predictor
+    _log_runs(
+        tmp_path,
+        {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.8, 0.5, 0.4), ("arx", 0): (0.5, 0.5, 0.4)},
+    )  # seed 1: the log's own predictor
     log_report.write(tmp_path, "mylog", "python -m report")
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "the best network is **Dense**" in text
@@ -386,6 +388,12 @@ def test_a_log_report_says_when_the_peer_is_the_model_to_use(tmp_path):
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "**On this log the peer is the model to use:**" in text
     assert "Its run is `runs/mylog/arx/mse/seed0/`" in text
+    lower = float(text.split("its validation score is ")[1].split("x lower")[0])
+    assert lower > 1
+    assert (
+        "The best network's run, the seed of the lowest validation score, is "
+        "`runs/mylog/dense/mse/seed0/`" in text
+    )
     assert "Its run to use on a new log" not in text
 
 
