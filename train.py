@@ -334,7 +334,7 @@ def peer_scorer(cfg: Config, task: Task):
     system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
 
     def score(peer):
-        with np.errstate(all="ignore"), warnings.catch_warnings():
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
             m = evaluate.evaluate_split(
                 peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec,

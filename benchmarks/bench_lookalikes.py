@@ -158,7 +158,7 @@ def make(name: str, folder: Path) -> list[str]:
 
 
 def measure(name: str, folder: Path) -> dict:
-    from report.log_report import best, rows
+    from report.log_report import best, peer_is_better, rows
     from report.runs import finished, load_runs
 
     argv = [sys.executable, "train.py", "--system", "csv", *make(name, folder / "data"),
@@ -170,7 +170,7 @@ def measure(name: str, folder: Path) -> dict:
         raise SystemExit(f"{name}: train.py failed:\n{done.stderr[-2000:]}")
     table = rows(finished(load_runs(folder / "out", name)))
     net, peer = best(table, network=True), best(table, network=False)
-    use = peer if peer["val_score"] < net["val_score"] else net  # as REPORT.md recommends
+    use = peer if peer_is_better(net, peer) else net  # as REPORT.md recommends
     return {"wall_s": wall, "rows": table, "chosen": net, "use": use}
 
 

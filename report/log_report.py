@@ -141,6 +141,12 @@ def best(rows_, network: bool):
     return min(pool, key=lambda r: r["val_score"]) if pool else None
 
 
+def peer_is_better(net, peer) -> bool:
+    """Whether the best peer row scores lower on validation than the best network row: the
+    report then says to use the peer."""
+    return peer["val_score"] < net["val_score"]
+
+
 def _p(p: float) -> str:
     """A p-value: two digits; below 1e-16 (what double precision resolves) as '< 1e-16'."""
     return "< 1e-16" if p < 1e-16 else f"{p:.2g}"
@@ -254,7 +260,7 @@ def _choice_section(table) -> list[str]:
         f"({fmt(net['val_score'])}), the best classical peer **{row_label(peer['key'])}** "
         f"({fmt(peer['val_score'])})."
     )
-    if peer["val_score"] < net["val_score"]:
+    if peer_is_better(net, peer):
         lower = (f"{net['val_score'] / peer['val_score']:.3g}x lower than the best network's"
                  if peer["val_score"] > 0 else "0")  # fmt: skip
         lines.append(
