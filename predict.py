@@ -3,8 +3,11 @@
     python predict.py --run results/runs/mylog/lstm/mse/seed0 --data new_log.csv
     python predict.py --run results/runs/dc_generator/mlp-onestep/mse/seed0 --data log.csv \\
         --out evaluations/dcg
+    python predict.py --run results/runs/mylog/narx/mse/seed0 --data new_log.csv   # a peer
 
-Nothing is retrained: the run's `model.keras` and `normalization.json` (training statistics) are
+The run is a network's (its `model.keras`) or a classical peer's, ARX or NARX (its `peer.json`:
+the fitted terms and coefficients; REPORT.md names the peer's run when it is the model to use).
+Nothing is retrained: the model and the run's `normalization.json` (training statistics) are
 applied to the new file, which must have the run's input and output columns (others are ignored)
 and its sampling time after the run's `--decimate`; otherwise the command stops with one line
 (exit code 2) and writes nothing. The whole file is one test split. Written, into `--out`
@@ -24,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -41,13 +45,16 @@ from cli import UsageError, from_argv, opt  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from data_gen.windows import make_windows  # noqa: E402
-from recipe import CSV, Config  # noqa: E402
+from recipe import CSV, ORACLES, Config  # noqa: E402
 
 
 @dataclass(frozen=True)
 class PredictConfig:
     run: str | None = opt(
-        None, "required: a finished network run folder (holds model.keras, config.json)", type=str
+        None,
+        "required: a finished run folder: a network's (holds model.keras) or a peer's, ARX or "
+        "NARX (holds peer.json)",
+        type=str,
     )
     data: str | None = opt(
         None, "required: the new log (CSV with the run's input and output columns)", type=str
@@ -61,23 +68,57 @@ class PredictConfig:
 
 
 def load_run(folder: Path):
-    """(Config, metrics.json, normalization.json) of a finished network run."""
+    """(Config, config.json, normalization.json) of a finished network or peer run; the stored
+    config carries the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
     for name in ("config.json", "metrics.json", "normalization.json"):
         if not (folder / name).is_file():
             raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
     stored = json.loads((folder / "config.json").read_text())
     metrics = json.loads((folder / "metrics.json").read_text())
-    if stored.get("reference") or not (folder / "model.keras").is_file():
-        raise UsageError(
-            f"{folder}: not a trained network (peers and oracles are refitted by train.py)"
-        )
     if metrics.get("status") != "ok":
         raise UsageError(f"{folder}: the run failed ({metrics.get('reason')}); nothing to use")
+    if stored.get("reference"):
+        if stored.get("model") in ORACLES:
+            raise UsageError(
+                f"{folder}: an oracle run (the system's own simulator started from the "
+                "dataset's states), not a model to apply to a new log"
+            )
+        if not (folder / "peer.json").is_file():
+            raise UsageError(
+                f"{folder}: a peer run made before its fitted model was stored (no peer.json); "
+                "fit it again with its train.py command (config.json) into another --out"
+            )
+        stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
+        return peer_config(folder, stored), stored, _normalization(folder)
+    if not (folder / "model.keras").is_file():
+        raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
     cfg = Config(**{k: v for k, v in stored.items() if k in names and k not in ("model", "loss")})
     if cfg.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
-    return cfg, stored, json.loads((folder / "normalization.json").read_text())
+    return cfg, stored, _normalization(folder)
+
+
+def peer_config(folder: Path, stored: dict) -> Config:
+    """The config a peer run was fitted under: its train.py command parsed again, less every
+    network option (`run_folders.reference_config`), as train.py made it. The command's words
+    are stored as `argv` (runs made before that keep only the command line)."""
+    from recipe import parse_args
+    from run_folders import reference_config
+
+    argv = stored.get("argv") or shlex.split(stored["command"])[2:]  # after "python train.py"
+    try:
+        cfg = reference_config(parse_args(argv))
+    except UsageError as exc:
+        raise UsageError(f"{folder}: its train.py command no longer parses ({exc})") from None
+    made = (cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs)
+    if made != (stored["system"], stored["lb"], stored["lf"], stored["future_inputs"]):
+        raise UsageError(f"{folder}: its train.py command does not make this run")
+    return cfg
+
+
+def _normalization(folder: Path) -> dict:
+    return json.loads((folder / "normalization.json").read_text())
 
 
 def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):

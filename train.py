@@ -375,6 +375,7 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
         "data_dir": cfg.data_dir,
         "out": cfg.out,
         "command": "python train.py " + " ".join(argv),
+        "argv": argv,  # the command's words exactly: predict.py rebuilds a peer's recipe from them
     }
     key = RunKey.of(reference_config(cfg), name, "none" if name in ORACLES else "mse")
     metrics = {

@@ -266,9 +266,9 @@ def _choice_section(table) -> list[str]:
         lines.append(
             f"**On this log the peer is the model to use:** its validation score is {lower}. "
             f"Its run is `{peer['kept_run']}/`: its terms are in the run's config.json "
-            "(`terms`), its coefficients in peer.json (`predict.py` applies network runs "
-            "only). The best network's run, the seed of the lowest validation score, is "
-            f"`{net['kept_run']}/`."
+            "(`terms`), its coefficients in peer.json; `python predict.py --run <that folder> "
+            "--data NEW.csv` applies it to a new log. The best network's run, the seed of the "
+            f"lowest validation score, is `{net['kept_run']}/`."
         )
     elif net["kept_run"]:
         lines.append(

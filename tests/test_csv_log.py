@@ -3,6 +3,7 @@ white residuals where the peer's structure is exact, predict.py, streamed traini
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -383,6 +384,47 @@ def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
     assert fr["t"].iloc[0] == pytest.approx(k["t"].iloc[10])  # the first sample after lb = 10
     for name in ("residual_acf.png", "input_ccf.png", "free_run.png"):
         assert (tmp_path / "ev" / name).is_file()
+
+
+def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
+    """An ARX and a NARX run (fitted beside a network, their log under a folder whose name has
+    a space) through predict.py: the metrics they stored for the test file, every horizon of
+    predictions_kstep.csv at its stored RMSE, the free run over the whole file; a peer run
+    without its fitted model is refused in one line, nothing written."""
+    d, _ = trained
+    logs = tmp_path / "my logs"
+    logs.mkdir()
+    for name in ("train", "val", "test"):
+        shutil.copy(d / f"{name}.csv", logs / f"{name}.csv")
+    out = tmp_path / "out"
+    files = ["--val", str(logs / "val.csv"), "--test", str(logs / "test.csv")]
+    argv = args(logs / "train.csv", out, *files, "--model", "linear", "--loss", "mse")
+    argv.append("--no-report")
+    assert train.main(argv) == 0
+    for peer in ("arx", "narx"):
+        run = out / "runs" / "train" / peer / "mse" / "seed0"
+        ev = tmp_path / f"ev-{peer}"
+        assert predict.main(["--run", str(run), "--data", str(logs / "test.csv"), "--out",
+                             str(ev)]) == 0  # fmt: skip
+        about = json.loads((ev / "metrics.json").read_text())
+        new, old = about["splits"]["test"], metrics(out, "train", peer)["splits"]["test_interp"]
+        assert (about["model"], about["loss"], about["seed"]) == (peer, "mse", 0)
+        for key in ("rmse", "rmse_per_step", "rrse_1step", "n_windows"):
+            assert new[key] == old[key], (peer, key)
+        assert_kstep_csv_is_the_stored_rmse(pd.read_csv(ev / "predictions_kstep.csv"), new, "y1")
+        fr = pd.read_csv(ev / "predictions_free_run.csv")  # the whole file (training: 40 steps)
+        assert new["free_run"]["steps"] == len(fr) == 240
+        rmse_sim = np.sqrt(np.mean((fr["y1"] - fr["y1_sim"]) ** 2))
+        assert rmse_sim == pytest.approx(new["free_run"]["rmse"][0], rel=1e-5)
+    bare = tmp_path / "bare"
+    shutil.copytree(out / "runs" / "train" / "narx" / "mse" / "seed0", bare)
+    (bare / "peer.json").unlink()
+    capsys.readouterr()
+    assert predict.main(["--run", str(bare), "--data", str(logs / "test.csv"), "--out",
+                         str(tmp_path / "ev-bare")]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "no peer.json" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "ev-bare").exists()
 
 
 @pytest.mark.parametrize(
