@@ -7,6 +7,7 @@
     m.residuals(df_test).plot()      # 1-step error ACF and error-input CCF, with 95% bands
     m.score(df_test)                 # every metric of the tables (RMSE per step, RRSE, free run)
     m.save("m.whiten"); m = Identifier.load("m.whiten")
+    m = Identifier.from_run("mine/runs/mylog/narx/mse/seed0")  # a run folder train.py made
     Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
 
 It is `train.py --system csv` as a function. `fit` writes the frames as a CSV log into a working
@@ -315,6 +316,25 @@ class Identifier:
             },
             "config": {**fields, **resolved},
         }
+
+    @classmethod
+    def from_run(cls, folder) -> Identifier:
+        """A finished run folder that train.py made on a CSV log, ready to predict (nothing is
+        retrained): a network's, or a peer's, such as the run a log's REPORT.md says to use.
+        It is read as predict.py reads it (`predict.load_run`)."""
+        import predict
+
+        folder = Path(folder)
+        cfg, stored, _ = predict.load_run(folder)
+        if cfg.system != "csv":
+            raise InputError(
+                f"{folder}: a run of the built-in system {cfg.system}; the API takes runs on a "
+                "CSV log (predict.py --run takes both)"
+            )
+        m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
+                profile=cfg.profile)  # fmt: skip
+        m._load(folder, cfg)
+        return m
 
     @classmethod
     def load(cls, path) -> Identifier:

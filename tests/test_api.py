@@ -166,6 +166,30 @@ def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
     assert m.config_.delta is False and m.config_.dropout == 0.0
 
 
+def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
+    """The run a log's REPORT.md names, a network's or a peer's, loads from its folder and
+    predicts as the same run fitted through the API; a folder that is not a run is one line."""
+    data, val, test = log
+    files = Path(fitted.config_.data).parent
+    argv = [
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--test", str(files / "test.csv"), "--inputs", "u1", "--outputs", "y1", "--name", "log",
+        "--model", "mlp", "--formulation", "onestep", "--loss", "mse", "--seeds", "0",
+        "--profile", "smoke", "--out", str(tmp_path / "cli"), "--no-report", "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    runs = tmp_path / "cli" / "runs" / "log"
+    net = Identifier.from_run(runs / "mlp-onestep" / "mse" / "seed0")
+    pd.testing.assert_frame_equal(net.predict(test, steps=10), fitted.predict(test, steps=10))
+    assert net.command == "python train.py " + " ".join(argv)
+    narx = Identifier.from_run(runs / "narx" / "mse" / "seed0")
+    api = Identifier(model="narx", profile="smoke").fit(data, inputs="u1", outputs="y1", val=val)
+    assert repr(narx) == repr(api)
+    pd.testing.assert_frame_equal(narx.simulate(test), api.simulate(test))
+    with pytest.raises(InputError, match="no config.json"):
+        Identifier.from_run(tmp_path)
+
+
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
     data, val, _ = log
     Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val, out=tmp_path)

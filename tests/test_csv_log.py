@@ -387,10 +387,10 @@ def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
 
 
 def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
-    """An ARX and a NARX run (fitted beside a network, their log under a folder whose name has
-    a space) through predict.py: the metrics they stored for the test file, every horizon of
-    predictions_kstep.csv at its stored RMSE, the free run over the whole file; a peer run
-    without its fitted model is refused in one line, nothing written."""
+    """An ARX and a NARX run (fitted beside a `--delta` network, their log under a folder whose
+    name has a space) through predict.py: the metrics they stored for the test file, every
+    horizon of predictions_kstep.csv at its stored RMSE, the free run over the whole file; a
+    peer run without its fitted model is refused in one line, nothing written."""
     d, _ = trained
     logs = tmp_path / "my logs"
     logs.mkdir()
@@ -399,7 +399,7 @@ def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
     out = tmp_path / "out"
     files = ["--val", str(logs / "val.csv"), "--test", str(logs / "test.csv")]
     argv = args(logs / "train.csv", out, *files, "--model", "linear", "--loss", "mse")
-    argv.append("--no-report")
+    argv += ["--delta", "--no-report"]  # a network option that no peer takes
     assert train.main(argv) == 0
     for peer in ("arx", "narx"):
         run = out / "runs" / "train" / peer / "mse" / "seed0"
