@@ -267,14 +267,16 @@ def _choice_section(table) -> list[str]:
             f"**On this log the peer is the model to use:** its validation score is {lower}. "
             f"Its run is `{peer['kept_run']}/`: its terms are in the run's config.json "
             "(`terms`), its coefficients in peer.json; `python predict.py --run <that folder> "
-            "--data NEW.csv` applies it to a new log. The best network's run, the seed of the "
-            f"lowest validation score, is `{net['kept_run']}/`."
+            "--data NEW.csv` applies it to a new log (in Python: "
+            "`whiten.Identifier.from_run(<that folder>)`). The best network's run, the seed of "
+            f"the lowest validation score, is `{net['kept_run']}/`."
         )
     elif net["kept_run"]:
         lines.append(
             f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
             "seed of the lowest validation score (the figures here are means over seeds): "
-            "`python predict.py --run <that folder> --data NEW.csv`."
+            "`python predict.py --run <that folder> --data NEW.csv` (in Python: "
+            "`whiten.Identifier.from_run(<that folder>)`)."
         )
     lines.append("")
     for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
