@@ -27,6 +27,17 @@ def kind(cfg: Config) -> str:
     return cfg.formulation if cfg.formulation in PREDICTORS else "window"
 
 
+def load_model(path):
+    """A run's saved `model.keras` (uncompiled: scoring needs no loss). Keras finds a custom
+    layer only once its registering decorator has run, so the simulation model's module is
+    imported first, in a fresh process too."""
+    import keras
+
+    import simulation  # noqa: F401  registers NeuralStateSpace and its residual MLPs
+
+    return keras.models.load_model(path, compile=False)
+
+
 def scored_model(cfg: Config, system, model, normalization: dict):
     """`(predictor, window Normalizer)`: a trained model of cfg's formulation as `evaluate` scores
     it, from the model and its normalization.json (`Task.normalization`)."""

@@ -156,9 +156,7 @@ def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
 
         peer = peers.from_json(json.loads((folder / "peer.json").read_text()))
         return formulations.window_predictor(cfg, system, peer, norm_json)
-    import keras
-
-    model = keras.models.load_model(folder / "model.keras", compile=False)
+    model = formulations.load_model(folder / "model.keras")
     return formulations.scored_model(cfg, system, model, norm_json)
 
 

@@ -95,6 +95,7 @@ def fail(message: str):
 
 
 def per_run(folders):
+    import formulations
     import predict
     import tasks
     from data_gen.windows import WindowPredictor
@@ -109,7 +110,7 @@ def per_run(folders):
     print("|---|---|---|---|---|---|")
     for folder, cfg in runs.items():
         task = tasks.make_task(cfg)
-        scored = task.scored(keras.models.load_model(folder / "model.keras", compile=False))
+        scored = task.scored(formulations.load_model(folder / "model.keras"))
         if not isinstance(scored, WindowPredictor):
             fail(f"{folder}: not a window or one-step run (a simulation run has one call)")
         found, seconds = {}, {}

@@ -4,6 +4,8 @@ white residuals where the peer's structure is exact, predict.py, streamed traini
 import json
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -748,16 +750,20 @@ def test_a_streamed_one_step_run_trains_and_is_reproducible(tmp_path):
 
 
 def test_predict_takes_a_simulation_run(trained, tmp_path):
-    """A --formulation simulation run through predict.py: the stored metrics again, every
-    horizon's column of predictions_kstep.csv at its stored per-step RMSE, the one-call free run."""
+    """A --formulation simulation run through predict.py, in a process of its own as a user runs
+    it (its model's layers are found without train.py having imported them): the stored
+    metrics again, every horizon's column of predictions_kstep.csv at its stored per-step RMSE,
+    the one-call free run."""
     d, _ = trained
     out = tmp_path / "out"
     argv = args(d / "train.csv", out, "--val", str(d / "val.csv"), "--test", str(d / "test.csv"))
     argv += ["--formulation", "simulation", "--horizon", "12", "--nx", "3", "--width", "8"]
     assert train.main([*argv, "--loss", "mse", "--no-references"]) == 0
     run = out / "runs" / "train" / "mlp-sim-nx3-T12-wd8" / "mse" / "seed0"
-    assert predict.main(["--run", str(run), "--data", str(d / "test.csv"), "--out",
-                         str(tmp_path / "ev")]) == 0  # fmt: skip
+    cmd = [sys.executable, "predict.py", "--run", str(run), "--data", str(d / "test.csv"),
+           "--out", str(tmp_path / "ev")]  # fmt: skip
+    done = subprocess.run(cmd, cwd=Path(__file__).parents[1], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
     new = json.loads((tmp_path / "ev" / "metrics.json").read_text())["splits"]["test"]
     old = json.loads((run / "metrics.json").read_text())["splits"]["test_interp"]
     for key in ("rmse", "rmse_per_step", "rrse_1step"):
