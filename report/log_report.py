@@ -64,7 +64,8 @@ def write(out: Path, system: str, command: str) -> list[Path]:
         "ccf": input_figure(shown, log, system, out / "figures" / f"{system}_input_ccf.png"),
     }
     path = report_path(out, system)
-    atomic_write_text(path, document(ok, table, log, system, command, figures))
+    paired_table = (out / "tables" / f"{system}_paired.md").is_file()  # window networks only
+    atomic_write_text(path, document(ok, table, log, system, command, figures, paired_table))
     return [*(p for p in figures.values() if p), path]
 
 
@@ -159,7 +160,9 @@ def _mean(a) -> float:
 # ---- the document -------------------------------------------------------------------------------
 
 
-def document(ok, table, log: dict, system: str, command: str, figures: dict) -> str:
+def document(
+    ok, table, log: dict, system: str, command: str, figures: dict, paired_table: bool = False
+) -> str:
     outputs = table[0]["outputs"]
     lines = [f"# {system}: your log, MSE vs MSE+LJB, networks vs classical peers", ""]
     lines += [f"Built by `{command}` from the runs' metrics.json files.", ""]
@@ -176,9 +179,10 @@ def document(ok, table, log: dict, system: str, command: str, figures: dict) -> 
         "## Tables",
         "",
         f"Every table of this system is in `tables/{system}_*.md` (and `.csv`): "
-        f"`{system}_<split>.md` (RMSE, Std over seeds, ΣAutoCorr, free run per output), "
-        f"`{system}_<split>_steps.md` (RMSE at every look-forward step, Ljung-Box p) and "
-        f"`{system}_paired.md` (MSE vs MSE+LJB by seed).",
+        f"`{system}_<split>.md` (RMSE, Std over seeds, ΣAutoCorr, free run per output)"
+        + (", " if paired_table else " and ")
+        + f"`{system}_<split>_steps.md` (RMSE at every look-forward step, Ljung-Box p)"
+        + (f" and `{system}_paired.md` (MSE vs MSE+LJB by seed)." if paired_table else "."),
         "",
     ]
     return "\n".join(lines)

@@ -191,6 +191,7 @@ def test_several_inputs_and_outputs(tmp_path):
     assert set(m["splits"]) == {"val", "test_interp", "test_extrap"}
     for name in ("mimo_test_interp.md", "mimo_paired.md", "mimo_test_interp_steps.md"):
         assert (out / "tables" / name).is_file()
+    assert "`mimo_paired.md` (MSE vs MSE+LJB by seed)" in report  # window networks: pairs
     for name in ("mimo_residual_acf.png", "mimo_input_ccf.png"):
         assert (out / "figures" / name).is_file()
     assert not (out / "REPRODUCTION.md").exists()  # the paper's claims: no runs of its systems

@@ -89,3 +89,18 @@ def test_no_committed_report_holds_an_unformatted_placeholder():
     found = {str(p.relative_to(ROOT)): m.group(0) for p in texts
              for m in [placeholder.search(p.read_text())] if m}  # fmt: skip
     assert not found, found
+
+
+def test_every_table_a_committed_report_names_exists():
+    """A CSV log's REPORT.md points its reader at table files by name: each exists (a log whose
+    networks are not window models has no `<log>_paired.md`, and its report must not name one)."""
+    import re
+
+    reports = [p for root in ROOTS for p in _committed(root) if p.name == "REPORT.md"]
+    for rel in reports:
+        root = ROOT / rel.parents[2]  # <root>/reports/<log>/REPORT.md
+        named = re.findall(r"`([\w.<>-]+_[\w<>]+\.md)`", (ROOT / rel).read_text())
+        assert named, rel
+        files = [n.replace("<split>", s) for n in named for s in ("val", "test_interp")]
+        missing = [n for n in dict.fromkeys(files) if not (root / "tables" / n).is_file()]
+        assert not missing, f"{rel} names {missing}"
