@@ -85,6 +85,7 @@ def summarize(runs, split):
             row[f"{name}_std"] = rmse[:, c].std(ddof=1) if len(ms) > 1 else np.nan
             row[f"{name}_sumac"] = sac[:, c].mean()
             row[f"{name}_freerun"] = np.mean([f[c] for f in fr_rmse]) if fr_rmse else np.nan
+        row["freerun_diverged"] = sum(f.get("finite") is False for f in fr)  # left out above
         rows.append(row)
     return rows
 
@@ -161,7 +162,8 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
         "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
         "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
-        "free-run: RMSE of the model simulated on its own predictions."
+        "free-run: RMSE of the model simulated on its own predictions, over the seeds whose "
+        "free run stayed finite (the others are counted: k of n diverged)."
         + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else "")
         + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else "")
         + (SIM_TEXT if any("sim" in r["key"].options for r in rows) else ""),
@@ -180,13 +182,22 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
                 fmt(r[f"{o}_rmse"]),
                 fmt(r[f"{o}_std"]),
                 fmt(r[f"{o}_sumac"]),
-                fmt(r[f"{o}_freerun"]),
+                _free_run_cell(r[f"{o}_freerun"], r.get("freerun_diverged", 0), r["seeds"]),
             ]
         lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(vals) + " |")
     lines.append("")
     if paper_table:
         lines.append(_paper_markdown(paper_table, len(outputs)))
     return "\n".join(lines)
+
+
+def _free_run_cell(rmse, diverged: int, seeds: int) -> str:
+    """The free-run RMSE over the finite seeds, and how many seeds diverged."""
+    if not diverged:
+        return fmt(rmse)
+    if diverged == seeds:
+        return "diverged"
+    return f"{fmt(rmse)} ({diverged} of {seeds} diverged)"
 
 
 def paired(runs, split, ljb_variant, metric="rmse"):

@@ -80,6 +80,24 @@ def test_tables_show_means_std_over_seeds_and_the_paper_side_by_side(results):
     assert cells[-1] == "0.5 - 0.5" and len(cells) == 2 + 10 + 1
 
 
+def test_a_seed_whose_free_run_diverged_is_counted_not_averaged_away(results):
+    """The free-run column is the mean over the seeds whose free run stayed finite and says how
+    many did not: LSTM seed 1 diverges (row: the mean of seeds 0 and 2), Dense's three all do."""
+    for model, seeds in (("lstm", (1,)), ("dense", (0, 1, 2))):
+        for seed in seeds:
+            path = results / "runs" / "pendulum" / model / "mse" / f"seed{seed}" / "metrics.json"
+            m = json.loads(path.read_text())
+            m["splits"]["test_interp"]["free_run"] = {"finite": False, "rmse": None, "rrse": None}
+            path.write_text(json.dumps(m))
+    tables.build_tables(results, ["pendulum"], "cmd")
+    md = (results / "tables" / "pendulum_test_interp.md").read_text()
+    ours = md.split("Paper, Table")[0]  # not the paper's rows below
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[1:-1]]
+            for line in ours.splitlines() if line.startswith("| ")}  # fmt: skip
+    assert rows["LSTM"][5] == "0.11 (1 of 3 diverged)"  # output a: seeds 0.10 and 0.12
+    assert rows["Dense"][5] == "diverged" and rows["Dense (LJB)"][5] == "0.12"
+
+
 def test_paired_ratio_and_p_value(results):
     runs = load_runs(results, "pendulum")
     rows = tables.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "sum_autocorr")
