@@ -194,8 +194,9 @@ def main(argv=None) -> int:
             print("| model | loss | seeds | test k-step RMSE | test free-run RRSE | val score |")
             print("|---|---|---|---|---|---|")
             for row in r["rows"]:
-                free = row["free_run_rrse"]
+                free, k = row["free_run_rrse"], row["free_run_diverged"]
                 free = f"{float(np.mean(free)):.4g}" if free is not None else "diverged"
+                free += f" ({k} of {row['seeds']} diverged)" if 0 < k < row["seeds"] else ""
                 rmse = float(np.mean(row["rmse"]))
                 print(f"| {row['model_variant']} | {row['loss_variant']} | {row['seeds']} | "
                       f"{rmse:.4g} | {free} | {row['val_score']:.4g} |")  # fmt: skip

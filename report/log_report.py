@@ -40,7 +40,7 @@ from report.runs import (
     row_label,
     val_error,
 )
-from report.tables import _sort_key, by_variant, paired
+from report.tables import _sort_key, by_variant, free_run_cell, paired
 
 ALPHA = 0.05
 SPLIT = "test_interp"  # residual tests and figures; accuracy and LJB also on test_extrap if given
@@ -81,6 +81,9 @@ def rows(ok, split=SPLIT) -> list[dict]:
         s = [m["splits"][split] for m in ms]
         fr = [x.get("free_run", {}) for x in s]
         scores = [val_score(m, scales) for m in val.get(key, [])]
+        kept = val[key][int(np.argmin(scores))] if scores else None
+        diverged = sum(f.get("finite") is False for f in fr)
+        finite = [f["rrse"] for f in fr if f.get("rrse")]
         row = {
             "key": ms[0]["key"],
             "model_variant": key[0],
@@ -91,16 +94,17 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "val_rmse_norm": val_error(val[key], scales) if key in val else np.nan,
             "val_score": float(np.mean(scores)) if scores else np.nan,
             # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
-            "kept_run": "/".join(Path(val[key][int(np.argmin(scores))]["path"]).parts[-5:])
-            if scores
-            else None,
+            "kept_run": "/".join(Path(kept["path"]).parts[-5:]) if kept else None,
+            "kept_split": kept["splits"].get(split) if kept else None,  # that seed's metrics
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
             "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
             "rrse_lf": np.mean([x["rrse_lf"] for x in s], axis=0),
             "sum_autocorr": np.mean([x["sum_autocorr"] for x in s], axis=0),
-            "free_run_rrse": np.mean([f["rrse"] for f in fr], axis=0)
-            if all(f.get("rrse") for f in fr)
+            # over the seeds whose free run stayed finite; None where a seed has none at all
+            "free_run_rrse": np.mean(finite, axis=0)
+            if finite and len(finite) + diverged == len(fr)
             else None,
+            "free_run_diverged": diverged,
             "free_run_steps": fr[0].get("steps", 0),
             "lb_p_min": np.min([x["onestep"]["lb_pvalue"] for x in s], axis=0),
             "ccf_p_min": np.min([ccf_pvalues(x["onestep"]) for x in s], axis=0),
@@ -230,7 +234,8 @@ def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
         "1-step and of the last-step predictions, RRSE of the free run (the model simulated on "
         f"its own outputs over {steps:,} test samples, from the true first window only), and "
         "ΣAutoCorr (sum of |ACF| at lags 1-5 along the horizon, what LJB minimizes). RRSE = "
-        "sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. Means over seeds.",
+        "sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. Means over seeds "
+        "(the free run's over the seeds whose free run stayed finite; the others are counted).",
         "",
     ]
     cols = ["RMSE", "RRSE 1-step", "RRSE last step", "RRSE free run", "ΣAC"]
@@ -244,7 +249,7 @@ def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
                 fmt(r["rmse"][c]),
                 fmt(r["rrse_1step"][c]),
                 fmt(r["rrse_lf"][c]),
-                fmt(fr) if fr is not None else "diverged",
+                free_run_cell(fr, r["free_run_diverged"], r["seeds"]),
                 fmt(r["sum_autocorr"][c]),
             ]
         lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(cells) + " |")
@@ -272,15 +277,16 @@ def _choice_section(table) -> list[str]:
             f"Its run is `{peer['kept_run']}/`: its terms are in the run's config.json "
             "(`terms`), its coefficients in peer.json; `python predict.py --run <that folder> "
             "--data NEW.csv` applies it to a new log (in Python: "
-            "`whiten.Identifier.from_run(<that folder>)`). The best network's run, the seed of "
-            f"the lowest validation score, is `{net['kept_run']}/`."
+            "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(peer) + " The best "
+            f"network's run, the seed of the lowest validation score, is `{net['kept_run']}/`"
+            + _kept_figures(net)
         )
     elif net["kept_run"]:
         lines.append(
             f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
-            "seed of the lowest validation score (the figures here are means over seeds): "
+            "seed of the lowest validation score (the figures below are means over seeds): "
             "`python predict.py --run <that folder> --data NEW.csv` (in Python: "
-            "`whiten.Identifier.from_run(<that folder>)`)."
+            "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(net)
         )
     lines.append("")
     for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
@@ -289,10 +295,28 @@ def _choice_section(table) -> list[str]:
             continue
         verdict = "better" if a < b else "worse"
         lines.append(
-            f"- test {what}: network {fmt(a)}, peer {fmt(b)}: the network is "
-            f"{max(a, b) / min(a, b):.2f}x {verdict}."
+            f"- test {what}, means over seeds: network {fmt(a)}, peer {fmt(b)}: the network is "
+            f"{max(a, b) / min(a, b):.2f}x {verdict}"
+            + (_diverged_note(net) if key == "free_run_rrse" else "")
+            + "."
         )
     return [*lines, ""]
+
+
+def _kept_figures(row) -> str:
+    """The kept seed's own test figures, what predict.py gives on the test file."""
+    m = row["kept_split"]
+    if not m:
+        return "."
+    free = m.get("free_run", {})
+    rrse = " / ".join(map(fmt, free["rrse"])) if free.get("rrse") else "diverged"
+    rmse = " / ".join(map(fmt, m["rmse"]))
+    return f"; that run's own test figures: k-step RMSE {rmse}, free-run RRSE {rrse}."
+
+
+def _diverged_note(row) -> str:
+    k = row["free_run_diverged"]
+    return f" ({k} of the network's {row['seeds']} seeds diverged, left out)" if k else ""
 
 
 def _ljb_section(ok, system, split=SPLIT) -> list[str]:

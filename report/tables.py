@@ -182,7 +182,7 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
                 fmt(r[f"{o}_rmse"]),
                 fmt(r[f"{o}_std"]),
                 fmt(r[f"{o}_sumac"]),
-                _free_run_cell(r[f"{o}_freerun"], r.get("freerun_diverged", 0), r["seeds"]),
+                free_run_cell(r[f"{o}_freerun"], r.get("freerun_diverged", 0), r["seeds"]),
             ]
         lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(vals) + " |")
     lines.append("")
@@ -191,8 +191,8 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
     return "\n".join(lines)
 
 
-def _free_run_cell(rmse, diverged: int, seeds: int) -> str:
-    """The free-run RMSE over the finite seeds, and how many seeds diverged."""
+def free_run_cell(rmse, diverged: int, seeds: int) -> str:
+    """A free-run figure over the finite seeds, and how many seeds diverged (tables, REPORT.md)."""
     if not diverged:
         return fmt(rmse)
     if diverged == seeds:

@@ -392,6 +392,12 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "the best network is **Dense**" in text
     assert "Its run to use on a new log is `runs/mylog/dense/mse/seed1/`" in text
+    from report.runs import fmt  # that seed's own test figures, not the means over seeds
+
+    kept = json.loads((tmp_path / "runs/mylog/dense/mse/seed1/metrics.json").read_text())
+    test = kept["splits"]["test_interp"]
+    own = f"k-step RMSE {fmt(test['rmse'][0])}, free-run RRSE {fmt(test['free_run']['rrse'][0])}"
+    assert f"that run's own test figures: {own}." in text
 
 
 def test_a_log_report_says_when_the_peer_is_the_model_to_use(tmp_path):
