@@ -226,7 +226,8 @@ class Config:
         "all",
         f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}; autoencoder for "
         f"cifar10); one of {','.join(MODEL_NAMES)}. mlp (not the paper's): a linear map of "
-        "the window plus two tanh layers of 64",
+        "the window plus two tanh layers of 64. A CSV log given neither --model nor "
+        "--formulation trains mlp in the formulations of --formulation auto",
     )
     loss: str = opt(
         "mse,mse+ljb",
@@ -316,16 +317,24 @@ class Config:
     )
     batch_size: int | None = opt(
         None,
-        f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE})",
+        f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE}; in the "
+        "quick profile, a CSV log's runs and the simulation formulation's follow the size "
+        "rule, recipe.training_budget: about 64 batches an epoch, 16-256, as do --epochs and "
+        "the patiences: ~5,000 gradient steps)",
         type=int,
     )
-    epochs: int | None = opt(None, "maximum epochs (default: the profile's)", type=int)
+    epochs: int | None = opt(
+        None, "maximum epochs (default: the profile's, or the size rule's: see --batch-size)",
+        type=int,
+    )  # fmt: skip
     es_patience: int | None = opt(
-        None, "EarlyStopping patience in epochs (default: the profile's; paper 30)", type=int
-    )
+        None, "EarlyStopping patience in epochs (default: the profile's or the size rule's; "
+        "paper 30)", type=int,
+    )  # fmt: skip
     lr_patience: int | None = opt(
-        None, "ReduceLROnPlateau patience in epochs (default: the profile's; paper 10)", type=int
-    )
+        None, "ReduceLROnPlateau patience in epochs (default: the profile's or the size rule's; "
+        "paper 10)", type=int,
+    )  # fmt: skip
     stream: str = opt(
         "auto",
         "time series: cut each training batch (windows, or one-step sequences) from the series "
