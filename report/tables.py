@@ -24,6 +24,7 @@ import pandas as pd
 from scipy import stats
 
 from data_gen.io import atomic_write_text
+from recipe import ORACLES
 from report import figures
 from report.runs import (
     default_ljb_variant,
@@ -131,12 +132,23 @@ def _paper_markdown(table: int, n_states: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-REFERENCE_TEXT = (
+ORACLE_TEXT = (
     " Oracle rows: the system's own simulator from the true state (the measurement-noise floor) "
-    "or from a state estimated from the look-back (`oracle.py`); ARX and NARX: classical peers "
-    "(`peers.py`), one-step models iterated over the horizon with the known input, orders chosen "
-    "on validation. Every row is evaluated by the same code on the same windows."
+    "or from a state estimated from the look-back (`oracle.py`);"
 )
+PEER_TEXT = (
+    " ARX and NARX: classical peers (`peers.py`), one-step models iterated over the horizon with "
+    "the known input, orders chosen on validation. Every row is evaluated by the same code on "
+    "the same windows."
+)
+
+
+def reference_text(rows) -> str:
+    """What the reference rows of a table are: the oracles (a simulated system's), the peers."""
+    models = {r["key"].model for r in rows if not r["key"].network}
+    if not models:
+        return ""
+    return (ORACLE_TEXT if models & set(ORACLES) else "") + PEER_TEXT
 
 
 ONESTEP_TEXT = (
@@ -164,7 +176,7 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
         "free-run: RMSE of the model simulated on its own predictions, over the seeds whose "
         "free run stayed finite (the others are counted: k of n diverged)."
-        + (REFERENCE_TEXT if any(not r["key"].network for r in rows) else "")
+        + reference_text(rows)
         + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else "")
         + (SIM_TEXT if any("sim" in r["key"].options for r in rows) else ""),
         "",
