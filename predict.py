@@ -131,7 +131,8 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
     else:
         system = SYSTEMS[cfg.system]
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
-    df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label)
+    time = cfg.time if cfg.system == CSV else None
+    df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label, time)
     path = label or path
     got = csv_log.sampling_time(df)
     if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):

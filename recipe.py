@@ -216,6 +216,13 @@ class Config:
         type=str,
     )
     decimate: int = opt(1, "csv: keep every K-th sample of every file")
+    time: str | None = opt(
+        None,
+        "csv: the time column of every file (default: t, where a file has one); its median "
+        "step is the sampling time, a step over 1.5 of it starts a new episode; without a time "
+        "column the rows are consecutive samples, 1 apart",
+        type=str,
+    )
     split: str | None = opt(
         None,
         "csv: train,validation,test fractions of --data in time order, summing to 1 "
@@ -451,6 +458,7 @@ class Config:
         _check(not both, f"--inputs and --outputs share {', '.join(sorted(both))}")
         for kind, cols in (("--inputs", spec.inputs), ("--outputs", spec.outputs)):
             _check("t" not in cols, f"{kind}: 't' is the time column")
+            _check(self.time not in cols, f"{kind}: {self.time!r} is the --time column")
             _check(len(set(cols)) == len(cols), f"{kind}: a column is named twice")
 
     # ---- resolved values: every default that depends on the system or the profile ----
@@ -483,6 +491,7 @@ class Config:
             test_extrap=self.test_extrap,
             decimate=self.decimate,
             split=split,
+            time=self.time,
         )
 
     @property
@@ -627,7 +636,9 @@ def sized(cfg: Config, n_examples: int) -> Config:
     return dataclasses.replace(cfg, **rule, sized_keys=tuple(rule))
 
 
-_LOG_OPTIONS = ("data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split")
+_LOG_OPTIONS = (
+    "data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split", "time",
+)  # fmt: skip
 
 
 def _columns(text: str) -> tuple:

@@ -266,6 +266,7 @@ def _log_recipe(spec: csv_log.LogSpec) -> dict:
         "outputs": list(spec.outputs),
         "decimate": spec.decimate,
         "split": list(spec.split),
+        **({"time": spec.time} if spec.time else {}),  # runs made before --time: t
     }
 
 

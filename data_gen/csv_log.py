@@ -5,8 +5,8 @@
 
 Columns are picked by name (any others are ignored). A `t` column, if present, must increase; its
 median step is the sampling time `dt`, and a step over 1.5 dt starts a new episode (windows never
-straddle one). Without `t` the rows are consecutive samples, `dt` = 1. `--decimate K` keeps every
-K-th row (and multiplies `dt` by K).
+straddle one); `--time NAME` reads another column as `t`. Without a time column the rows are
+consecutive samples, `dt` = 1. `--decimate K` keeps every K-th row (and multiplies `dt` by K).
 
 Splits, all in time order:
 - `--data` alone: train / validation / test by `--split` fractions (default 0.6, 0.2, 0.2);
@@ -53,6 +53,7 @@ class LogSpec:
     test_extrap: str | None = None
     decimate: int = 1
     split: tuple = DEFAULT_SPLIT
+    time: str | None = None  # the time column, if not `t`
 
     @property
     def files(self) -> dict:
@@ -78,14 +79,21 @@ def parse_split(text: str) -> tuple:
 
 
 def read_log(
-    path, inputs, outputs, decimate: int = 1, increasing_t: bool = True, label: str | None = None
+    path,
+    inputs,
+    outputs,
+    decimate: int = 1,
+    increasing_t: bool = True,
+    label: str | None = None,
+    time: str | None = None,
 ) -> pd.DataFrame:
     """One log file: columns `t`, inputs, outputs (float), checked, decimated.
 
     `path` may also be a DataFrame already in memory (the Python API's), checked the same way
     and named `label` in the messages. `increasing_t=False` accepts a `t` that restarts at each
     episode (the built-in systems' files, which `windows.segments` cuts where `t` does not
-    advance by dt).
+    advance by dt). `time`: the file's time column, read as `t` (default: `t` if present; a
+    time column that is named must be there).
 
     Raises:
         DataError: one line naming the file and the problem.
@@ -106,12 +114,15 @@ def read_log(
     if len(raw) < 2:
         raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
     wanted = [*inputs, *outputs]
-    missing = [c for c in wanted if c not in raw.columns]
+    missing = [c for c in [*wanted, *([time] if time else [])] if c not in raw.columns]
     if missing:
         raise DataError(
             f"{path}: no column {', '.join(repr(c) for c in missing)}; "
             f"the file has {', '.join(raw.columns)}"
         )
+    tname = time or "t"
+    if time and time != "t":  # the named time column is read as t (a column t is not time)
+        raw = raw.drop(columns=["t"], errors="ignore").rename(columns={time: "t"})
     columns = (["t"] if "t" in raw.columns else []) + wanted
     frame = {}
     for c in columns:
@@ -119,19 +130,22 @@ def read_log(
         bad = np.flatnonzero(np.isnan(values) & raw[c].notna().to_numpy())
         if bad.size:
             raise DataError(
-                f"{path}: non-numeric value {str(raw[c].iloc[bad[0]])!r} in column {c!r} "
-                f"at data row {bad[0] + 1}"
+                f"{path}: non-numeric value {str(raw[c].iloc[bad[0]])!r} in column "
+                f"{tname if c == 't' else c!r} at data row {bad[0] + 1}"
             )
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            raise DataError(f"{path}: NaN or inf in column {c!r} at data row {bad[0] + 1}")
+            raise DataError(
+                f"{path}: NaN or inf in column {tname if c == 't' else c!r} at data row "
+                f"{bad[0] + 1}"
+            )
         frame[c] = values
     if "t" in frame and increasing_t:
         steps = np.diff(frame["t"])
         bad = np.flatnonzero(steps <= 0)
         if bad.size:
             raise DataError(
-                f"{path}: column 't' does not increase at data row {bad[0] + 2} "
+                f"{path}: column {tname!r} does not increase at data row {bad[0] + 2} "
                 f"({frame['t'][bad[0]]:g} then {frame['t'][bad[0] + 1]:g})"
             )
     elif "t" not in frame:
@@ -172,7 +186,7 @@ def _cut(df, fractions):
 def load(spec: LogSpec) -> tuple[System, dict]:
     """(the log's `System`, {split: DataFrame}) for a `LogSpec` (see the module docstring)."""
     read = {
-        role: read_log(path, spec.inputs, spec.outputs, spec.decimate)
+        role: read_log(path, spec.inputs, spec.outputs, spec.decimate, time=spec.time)
         for role, path in spec.files.items()
     }
     train_file = read["data"]
@@ -238,6 +252,7 @@ def system(spec: LogSpec, dt: float, splits: tuple) -> System:
             "decimate": spec.decimate,
             "split": list(spec.split),
             "dt": dt,
+            **({"time": spec.time} if spec.time else {}),
         }
 
     return System(

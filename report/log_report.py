@@ -211,7 +211,8 @@ def _data_section(log: dict, ok) -> list[str]:
         lines += [
             f"- files: {files}",
             f"- inputs: {', '.join(log['inputs'])}; outputs: {', '.join(log['outputs'])}",
-            f"- sampling time: {log.get('dt', float('nan')):g} (time unit of `t`, or samples), "
+            f"- sampling time: {log.get('dt', float('nan')):g} (time unit of "
+            f"`{log.get('time', 't')}`, or samples), "
             f"decimated by {log['decimate']}",
             f"- samples per split: {samples} (split in time order; normalization from the "
             "training part only)",

@@ -197,6 +197,35 @@ def test_several_inputs_and_outputs(tmp_path):
     assert not (out / "REPRODUCTION.md").exists()  # the paper's claims: no runs of its systems
 
 
+def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
+    """`--time time` reads that column as t: the same runs as the file with the column named t
+    (its sampling time, its episodes), and predict.py reads a new file the same way; a named
+    time column a file lacks, or --time on a built-in system, is one line and exit code 2."""
+    df = arx_log(1000, seed=5)
+    df.loc[600:, "t"] += 3.0  # a gap: two episodes
+    df.to_csv(tmp_path / "t.csv", index=False)
+    df.rename(columns={"t": "time"}).assign(t=-1.0).to_csv(tmp_path / "time.csv", index=False)
+    found = {}
+    for name, extra in (("t", []), ("time", ["--time", "time"])):
+        out = tmp_path / f"out-{name}"
+        argv = args(tmp_path / f"{name}.csv", out, "--name", "log", "--model", "linear",
+                    "--loss", "mse", "--no-references", "--no-report", *extra)  # fmt: skip
+        assert train.main(argv) == 0
+        found[name] = metrics(out, "log", "linear")["splits"]
+    assert found["time"] == found["t"]
+    run = tmp_path / "out-time" / "runs" / "log" / "linear" / "mse" / "seed0"
+    assert json.loads((run / "config.json").read_text())["log"]["dt"] == pytest.approx(0.01)
+    assert predict.main(["--run", str(run), "--data", str(tmp_path / "time.csv"), "--out",
+                         str(tmp_path / "ev")]) == 0  # fmt: skip
+    capsys.readouterr()
+    builtin = ["--system", "pendulum", "--time", "time", "--out", str(tmp_path / "o")]
+    for argv in (args(tmp_path / "t.csv", tmp_path / "o", "--time", "time"), builtin):
+        assert train.main(argv) == 2
+        err = capsys.readouterr().err
+        assert "no column 'time'" in err or "--time is an option of --system csv" in err
+        assert len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
 # ---- bad logs: one line, exit code 2, nothing written -------------------------------------------
 
 
