@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shlex
 import shutil
 import sys
 import tempfile
@@ -107,13 +106,19 @@ def peer_config(folder: Path, stored: dict) -> Config:
     from recipe import parse_args
     from run_folders import reference_config
 
-    argv = stored.get("argv") or shlex.split(stored["command"])[2:]  # after "python train.py"
+    # the command line was stored joined by spaces: its words, unless a path had a space
+    argv = stored.get("argv") or stored["command"].split()[2:]  # after "python train.py"
     try:
         cfg = reference_config(parse_args(argv))
     except UsageError as exc:
         raise UsageError(f"{folder}: its train.py command no longer parses ({exc})") from None
-    made = (cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs)
-    if made != (stored["system"], stored["lb"], stored["lf"], stored["future_inputs"]):
+    made = [cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs]
+    was = [stored["system"], stored["lb"], stored["lf"], stored["future_inputs"]]
+    if cfg.system == CSV:  # the log's columns and reading, not its files (which may be gone)
+        spec, log = cfg.log_spec, stored.get("log", {})
+        made += [list(spec.inputs), list(spec.outputs), spec.decimate, spec.time]
+        was += [log.get("inputs"), log.get("outputs"), log.get("decimate"), log.get("time")]
+    if made != was:
         raise UsageError(f"{folder}: its train.py command does not make this run")
     return cfg
 

@@ -326,7 +326,7 @@ class Config:
         None,
         f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE}; in the "
         "quick profile, a CSV log's runs and the simulation formulation's follow the size "
-        "rule, recipe.training_budget: about 64 batches an epoch, 16-256, as do --epochs and "
+        "rule, recipe.training_budget: n/64 to a power of two within 16-256, as do --epochs and "
         "the patiences: ~5,000 gradient steps)",
         type=int,
     )
@@ -458,7 +458,7 @@ class Config:
         _check(not both, f"--inputs and --outputs share {', '.join(sorted(both))}")
         for kind, cols in (("--inputs", spec.inputs), ("--outputs", spec.outputs)):
             _check("t" not in cols, f"{kind}: 't' is the time column")
-            _check(self.time not in cols, f"{kind}: {self.time!r} is the --time column")
+            _check(spec.time not in cols, f"{kind}: {spec.time!r} is the --time column")
             _check(len(set(cols)) == len(cols), f"{kind}: a column is named twice")
 
     # ---- resolved values: every default that depends on the system or the profile ----
@@ -491,7 +491,7 @@ class Config:
             test_extrap=self.test_extrap,
             decimate=self.decimate,
             split=split,
-            time=self.time,
+            time=self.time if self.time != "t" else None,  # --time t: the default
         )
 
     @property

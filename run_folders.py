@@ -266,7 +266,7 @@ def _log_recipe(spec: csv_log.LogSpec) -> dict:
         "outputs": list(spec.outputs),
         "decimate": spec.decimate,
         "split": list(spec.split),
-        **({"time": spec.time} if spec.time else {}),  # runs made before --time: t
+        "time": spec.time,  # None: t (a run made before --time stored none: the same)
     }
 
 

@@ -252,7 +252,7 @@ def system(spec: LogSpec, dt: float, splits: tuple) -> System:
             "decimate": spec.decimate,
             "split": list(spec.split),
             "dt": dt,
-            **({"time": spec.time} if spec.time else {}),
+            "time": spec.time,
         }
 
     return System(

@@ -212,7 +212,7 @@ def _data_section(log: dict, ok) -> list[str]:
             f"- files: {files}",
             f"- inputs: {', '.join(log['inputs'])}; outputs: {', '.join(log['outputs'])}",
             f"- sampling time: {log.get('dt', float('nan')):g} (time unit of "
-            f"`{log.get('time', 't')}`, or samples), "
+            f"`{log.get('time') or 't'}`, or samples), "
             f"decimated by {log['decimate']}",
             f"- samples per split: {samples} (split in time order; normalization from the "
             "training part only)",
@@ -310,7 +310,8 @@ def _kept_figures(row) -> str:
     if not m:
         return "."
     free = m.get("free_run", {})
-    rrse = " / ".join(map(fmt, free["rrse"])) if free.get("rrse") else "diverged"
+    rrse = "diverged" if free.get("finite") is False else fmt(None)  # or: no free run
+    rrse = " / ".join(map(fmt, free["rrse"])) if free.get("rrse") else rrse
     rmse = " / ".join(map(fmt, m["rmse"]))
     return f"; that run's own test figures: k-step RMSE {rmse}, free-run RRSE {rrse}."
 

@@ -198,32 +198,44 @@ def test_several_inputs_and_outputs(tmp_path):
 
 
 def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
-    """`--time time` reads that column as t: the same runs as the file with the column named t
-    (its sampling time, its episodes), and predict.py reads a new file the same way; a named
-    time column a file lacks, or --time on a built-in system, is one line and exit code 2."""
-    df = arx_log(1000, seed=5)
-    df.loc[600:, "t"] += 3.0  # a gap: two episodes
-    df.to_csv(tmp_path / "t.csv", index=False)
-    df.rename(columns={"t": "time"}).assign(t=-1.0).to_csv(tmp_path / "time.csv", index=False)
+    """`--time time` reads that column as t, in the training and the test file: the same runs
+    as the files with the column named t (their sampling time, their episodes), REPORT.md
+    names it, predict.py reads a new file the same way, and the same command without --time
+    is another recipe. A named time column a file lacks, or --time on a built-in system, is one
+    line and exit code 2."""
+    df = arx_log(1300, seed=5)
+    df.loc[600:, "t"] += 3.0  # a gap: two episodes in the training file
+    named = df.rename(columns={"t": "time"}).assign(t=2.0 * np.arange(len(df)))  # not time
+    for name, frame in (("t", df), ("time", named)):
+        frame.iloc[:1000].to_csv(tmp_path / f"{name}.csv", index=False)
+        frame.iloc[1000:].to_csv(tmp_path / f"{name}-test.csv", index=False)
     found = {}
-    for name, extra in (("t", []), ("time", ["--time", "time"])):
+    for name, extra in (("t", ["--no-report"]), ("time", ["--time", "time"])):
         out = tmp_path / f"out-{name}"
-        argv = args(tmp_path / f"{name}.csv", out, "--name", "log", "--model", "linear",
-                    "--loss", "mse", "--no-references", "--no-report", *extra)  # fmt: skip
+        argv = args(tmp_path / f"{name}.csv", out, "--test", str(tmp_path / f"{name}-test.csv"),
+                    "--name", "log", "--model", "linear", "--loss", "mse", "--no-references",
+                    *extra)  # fmt: skip
         assert train.main(argv) == 0
         found[name] = metrics(out, "log", "linear")["splits"]
     assert found["time"] == found["t"]
     run = tmp_path / "out-time" / "runs" / "log" / "linear" / "mse" / "seed0"
     assert json.loads((run / "config.json").read_text())["log"]["dt"] == pytest.approx(0.01)
-    assert predict.main(["--run", str(run), "--data", str(tmp_path / "time.csv"), "--out",
+    report = (tmp_path / "out-time" / "reports" / "log" / "REPORT.md").read_text()
+    assert "- sampling time: 0.01 (time unit of `time`, or samples)" in report
+    assert predict.main(["--run", str(run), "--data", str(tmp_path / "time-test.csv"), "--out",
                          str(tmp_path / "ev")]) == 0  # fmt: skip
     capsys.readouterr()
+    again = argv[: argv.index("--time")]  # the same command without --time
     builtin = ["--system", "pendulum", "--time", "time", "--out", str(tmp_path / "o")]
-    for argv in (args(tmp_path / "t.csv", tmp_path / "o", "--time", "time"), builtin):
+    for argv, message in (
+        (again, "was made with another recipe: log"),
+        (args(tmp_path / "t.csv", tmp_path / "o", "--time", "time"), "no column 'time'"),
+        (builtin, "--time is an option of --system csv"),
+    ):
         assert train.main(argv) == 2
         err = capsys.readouterr().err
-        assert "no column 'time'" in err or "--time is an option of --system csv" in err
-        assert len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+        assert message in err and len(err.strip().splitlines()) == 1, err
+        assert not (tmp_path / "o").exists()
 
 
 # ---- bad logs: one line, exit code 2, nothing written -------------------------------------------
@@ -421,8 +433,9 @@ def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
 def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
     """An ARX and a NARX run (fitted beside a `--delta` network, their log under a folder whose
     name has a space) through predict.py: the metrics they stored for the test file, every
-    horizon of predictions_kstep.csv at its stored RMSE, the free run over the whole file; a
-    peer run without its fitted model is refused in one line, nothing written."""
+    horizon of predictions_kstep.csv at its stored RMSE, the free run over the whole file. A
+    peer run without its fitted model, an oracle run and a run its command does not make are
+    refused in one line, nothing written."""
     d, _ = trained
     logs = tmp_path / "my logs"
     logs.mkdir()
@@ -448,15 +461,27 @@ def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
         assert new["free_run"]["steps"] == len(fr) == 240
         rmse_sim = np.sqrt(np.mean((fr["y1"] - fr["y1_sim"]) ** 2))
         assert rmse_sim == pytest.approx(new["free_run"]["rmse"][0], rel=1e-5)
-    bare = tmp_path / "bare"
-    shutil.copytree(out / "runs" / "train" / "narx" / "mse" / "seed0", bare)
-    (bare / "peer.json").unlink()
+
+    def edited(name, change):  # a copy of the NARX run with one thing changed
+        folder = tmp_path / name
+        shutil.copytree(out / "runs" / "train" / "narx" / "mse" / "seed0", folder)
+        config = json.loads((folder / "config.json").read_text())
+        change(folder, config)
+        (folder / "config.json").write_text(json.dumps(config))
+        return folder
+
+    refused = {
+        "no peer.json": edited("bare", lambda f, c: (f / "peer.json").unlink()),
+        "an oracle run": edited("oracle", lambda f, c: c.update(model="oracle_est")),
+        "does not make this run": edited("other", lambda f, c: c["log"].update(outputs=["u1"])),
+    }
     capsys.readouterr()
-    assert predict.main(["--run", str(bare), "--data", str(logs / "test.csv"), "--out",
-                         str(tmp_path / "ev-bare")]) == 2  # fmt: skip
-    err = capsys.readouterr().err
-    assert "no peer.json" in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "ev-bare").exists()
+    for message, folder in refused.items():
+        assert predict.main(["--run", str(folder), "--data", str(logs / "test.csv"), "--out",
+                             str(tmp_path / "ev-refused")]) == 2  # fmt: skip
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+        assert not (tmp_path / "ev-refused").exists()
 
 
 @pytest.mark.parametrize(

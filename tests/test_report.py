@@ -400,6 +400,30 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
     assert f"that run's own test figures: {own}." in text
 
 
+def test_a_log_report_counts_a_seed_whose_free_run_diverged(tmp_path):
+    """REPORT.md's accuracy table and its free-run comparison use the seeds whose free run stayed
+    finite and say how many did not (Dense seed 0 diverges: the figures are seed 1's)."""
+    from report import log_report
+    from report.runs import fmt
+
+    _log_runs(
+        tmp_path,
+        {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.8, 0.5, 0.4), ("arx", 0): (0.5, 0.5, 0.4)},
+    )
+    path = tmp_path / "runs/mylog/dense/mse/seed0/metrics.json"
+    m = json.loads(path.read_text())
+    m["splits"]["test_interp"]["free_run"] = {"finite": False, "rmse": None, "rrse": None}
+    path.write_text(json.dumps(m))
+    kept = json.loads((tmp_path / "runs/mylog/dense/mse/seed1/metrics.json").read_text())
+    rrse = kept["splits"]["test_interp"]["free_run"]["rrse"][0]
+    log_report.write(tmp_path, "mylog", "python -m report")
+    text = log_report.report_path(tmp_path, "mylog").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| Dense |"))
+    assert row.split("|")[6].strip() == f"{fmt(rrse)} (1 of 2 diverged)"
+    assert f"network {fmt(rrse)}, peer " in text
+    assert "(1 of the network's 2 seeds diverged, left out)." in text
+
+
 def test_a_log_report_says_when_the_peer_is_the_model_to_use(tmp_path):
     """When a peer scores better on validation than every network (here the ARX holds the log's
     own predictor), the report tells the user to use the peer and names its run; the network's
