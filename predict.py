@@ -15,8 +15,9 @@ and its sampling time after the run's `--decimate`; otherwise the command stops 
 
 - `metrics.json`: the metrics of `evaluate.evaluate_split` (RMSE per step, ΣAutoCorr, Ljung-Box,
   RRSE, free run over the file's longest episode), as a run's metrics.json holds per split;
-- `predictions_kstep.csv`: per sample t, the measured outputs and `<y>_pred_<j>`, the prediction
-  of that sample made j steps earlier (j = 1..lf), empty where no window ends j steps before;
+- `predictions_kstep.csv`: per sample t (a log's time column, by the log's name for it), the
+  measured outputs and `<y>_pred_<j>`, the prediction of that sample made j steps earlier
+  (j = 1..lf), empty where no window ends j steps before;
 - `predictions_free_run.csv`: t, the measured outputs and `<y>_sim`, the model simulated on its
   own outputs from the first window of the longest episode;
 - `residual_acf.png`, `input_ccf.png`, `free_run.png`.
@@ -197,10 +198,11 @@ def predict(a: PredictConfig) -> Path:
             "command": "python predict.py " + " ".join(a.argv),
         }
         write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
-        write_csv(kstep, tmp / "predictions_kstep.csv")
+        time = {"t": cfg.time} if cfg.system == CSV and cfg.time else {}  # the log's name
+        write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
-            write_csv(free, tmp / "predictions_free_run.csv")
-            free_run_figure(free, system.outputs, tmp / "free_run.png", a.data)
+            write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")
+            free_run_figure(free, system.outputs, tmp / "free_run.png", a.data, time.get("t"))
         figures(metrics, system, tmp, a.data)
         tmp.rename(out)
     except BaseException:
@@ -264,7 +266,7 @@ def figures(metrics, system, folder: Path, data: str):
         )  # fmt: skip
 
 
-def free_run_figure(frame, outputs, path, data):
+def free_run_figure(frame, outputs, path, data, time: str | None = None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -276,7 +278,7 @@ def free_run_figure(frame, outputs, path, data):
         ax.plot(frame["t"], frame[f"{name}_sim"], color="C0", lw=1, label="free run")
         ax.set_ylabel(name)
     axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("t")
+    axes[-1, 0].set_xlabel(time or "t")
     fig.suptitle(f"{Path(data).name}: free-run simulation", fontsize=10)
     save_figure(fig, path)
 

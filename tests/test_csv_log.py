@@ -224,6 +224,11 @@ def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
     assert "- sampling time: 0.01 (time unit of `time`, or samples)" in report
     assert predict.main(["--run", str(run), "--data", str(tmp_path / "time-test.csv"), "--out",
                          str(tmp_path / "ev")]) == 0  # fmt: skip
+    for name in ("predictions_kstep.csv", "predictions_free_run.csv"):  # the log's own name
+        frame = pd.read_csv(tmp_path / "ev" / name)
+        assert frame.columns[0] == "time" and "t" not in frame.columns
+        first = 1000 + (10 if name == "predictions_free_run.csv" else 0)  # after lb = 10
+        assert frame["time"].iloc[0] == pytest.approx(named["time"].iloc[first])
     capsys.readouterr()
     again = argv[: argv.index("--time")]  # the same command without --time
     builtin = ["--system", "pendulum", "--time", "time", "--out", str(tmp_path / "o")]
