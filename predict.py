@@ -137,7 +137,7 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
     else:
         system = SYSTEMS[cfg.system]
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
-    time = cfg.time if cfg.system == CSV else None
+    time = cfg.log_spec.time if cfg.system == CSV else None
     df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label, time)
     path = label or path
     got = csv_log.sampling_time(df)
@@ -198,7 +198,8 @@ def predict(a: PredictConfig) -> Path:
             "command": "python predict.py " + " ".join(a.argv),
         }
         write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
-        time = {"t": cfg.time} if cfg.system == CSV and cfg.time else {}  # the log's name
+        named = cfg.log_spec.time if cfg.system == CSV else None
+        time = {"t": named} if named else {}  # the log's name for its time column
         write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
             write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")

@@ -31,6 +31,7 @@ from data_gen.io import atomic_write_text
 from peers import selection_score
 from report.runs import (
     default_ljb_variant,
+    diverged,
     finished,
     fmt,
     load_runs,
@@ -82,7 +83,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
         fr = [x.get("free_run", {}) for x in s]
         scores = [val_score(m, scales) for m in val.get(key, [])]
         kept = val[key][int(np.argmin(scores))] if scores else None
-        diverged = sum(f.get("finite") is False for f in fr)
+        n_diverged = sum(map(diverged, fr))
         finite = [f["rrse"] for f in fr if f.get("rrse")]
         row = {
             "key": ms[0]["key"],
@@ -102,9 +103,9 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "sum_autocorr": np.mean([x["sum_autocorr"] for x in s], axis=0),
             # over the seeds whose free run stayed finite; None where a seed has none at all
             "free_run_rrse": np.mean(finite, axis=0)
-            if finite and len(finite) + diverged == len(fr)
+            if finite and len(finite) + n_diverged == len(fr)
             else None,
-            "free_run_diverged": diverged,
+            "free_run_diverged": n_diverged,
             "free_run_steps": fr[0].get("steps", 0),
             "lb_p_min": np.min([x["onestep"]["lb_pvalue"] for x in s], axis=0),
             "ccf_p_min": np.min([ccf_pvalues(x["onestep"]) for x in s], axis=0),
@@ -310,7 +311,7 @@ def _kept_figures(row) -> str:
     if not m:
         return "."
     free = m.get("free_run", {})
-    rrse = "diverged" if free.get("finite") is False else fmt(None)  # or: no free run
+    rrse = "diverged" if diverged(free) else fmt(None)  # or: no free run
     rrse = " / ".join(map(fmt, free["rrse"])) if free.get("rrse") else rrse
     rmse = " / ".join(map(fmt, m["rmse"]))
     return f"; that run's own test figures: k-step RMSE {rmse}, free-run RRSE {rrse}."

@@ -127,6 +127,12 @@ def model_rank(key: RunKey) -> int:
     return MODEL_ORDER.index(key.model) if key.model in MODEL_ORDER else len(MODEL_ORDER)
 
 
+def diverged(free_run: dict) -> bool:
+    """Whether a split's free run (its metrics.json entry) left the finite numbers: it counts as
+    diverged, not as missing (a split too short for one has no free run at all)."""
+    return free_run.get("finite") is False
+
+
 def fmt(x) -> str:
     """Three significant digits; small numbers in exponent form; a dash for missing values."""
     if x is None or (isinstance(x, float) and not np.isfinite(x)):

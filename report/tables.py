@@ -28,6 +28,7 @@ from recipe import ORACLES
 from report import figures
 from report.runs import (
     default_ljb_variant,
+    diverged,
     finished,
     fmt,
     load_runs,
@@ -86,7 +87,7 @@ def summarize(runs, split):
             row[f"{name}_std"] = rmse[:, c].std(ddof=1) if len(ms) > 1 else np.nan
             row[f"{name}_sumac"] = sac[:, c].mean()
             row[f"{name}_freerun"] = np.mean([f[c] for f in fr_rmse]) if fr_rmse else np.nan
-        row["freerun_diverged"] = sum(f.get("finite") is False for f in fr)  # left out above
+        row["freerun_diverged"] = sum(map(diverged, fr))  # left out above
         rows.append(row)
     return rows
 
