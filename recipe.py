@@ -38,7 +38,8 @@ PEERS = ("arx", "narx")
 # the built-in systems (the double pendulum has 4 states, the DC motor with backlash 5).
 SIM_NX = 8  # state dimension
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
-SIM_WIDTH = 64  # hidden units of the encoder, state update and output map
+MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
+# encoder, state update and output map
 SIM_LR = 0.001  # Adam's (and deepSI's) on every system: the pendulums' 0.01 makes it diverge
 FORMULATIONS = ("window", "onestep", "simulation")
 SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"
@@ -305,7 +306,12 @@ class Config:
         "The simulated systems' tables score 10-step forecasts: there 20 trains 1.1-4.3x closer "
         "to the oracle than 50 (validation), and the committed runs train both",
     )
-    width: int = opt(SIM_WIDTH, "simulation: hidden units of its residual MLPs (encoder, f, h)")
+    width: int = opt(
+        MLP_WIDTH,
+        "--model mlp: hidden units of its two tanh layers (window and onestep) or of the "
+        "simulation model's residual MLPs (encoder, f, h); a width other than the default "
+        "is a folder suffix -wd<N>",
+    )
     process_noise: float = opt(
         0.0,
         "pendulum: std (N m) of a random disturbance torque added at every step and not "
@@ -410,6 +416,10 @@ class Config:
         _check(
             self.formulations == ("window",) or not self.image,
             f"--formulation {self.formulation}: time series",
+        )
+        _check(
+            self.width == MLP_WIDTH or "mlp" in self.models,
+            f"--width acts on --model mlp only (got --model {self.model})",
         )
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "

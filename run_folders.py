@@ -17,7 +17,7 @@ from pathlib import Path
 
 from cli import UsageError
 from data_gen import csv_log
-from recipe import CSV, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, SIM_WIDTH, Config
+from recipe import CSV, MLP_WIDTH, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, Config
 
 
 def model_variant(cfg: Config, model: str) -> str:
@@ -77,7 +77,7 @@ class RunKey:
     future_inputs: bool = True  # False: the paper-literal inputs (a system with inputs only)
     nx: int = SIM_NX  # the simulation formulation's
     horizon: int = SIM_HORIZON
-    width: int = SIM_WIDTH
+    width: int = MLP_WIDTH  # the mlp family's (every formulation)
     process_noise: float = 0.0
     delta: bool = False
     image: bool = False
@@ -110,7 +110,7 @@ class RunKey:
             future_inputs=cfg.future_inputs or not cfg.inputs_of_system,
             nx=cfg.nx if sim else SIM_NX,
             horizon=cfg.horizon if sim else SIM_HORIZON,
-            width=cfg.width if sim else SIM_WIDTH,
+            width=cfg.width if model == "mlp" else MLP_WIDTH,
             process_noise=_named(cfg.process_noise),
             delta=cfg.delta,
         )
@@ -142,9 +142,10 @@ class RunKey:
             out.append("onestep")
         if self.formulation == "simulation":
             out.append("sim")
-            sim = (("nx", self.nx, SIM_NX), ("T", self.horizon, SIM_HORIZON),
-                   ("wd", self.width, SIM_WIDTH))  # fmt: skip
+            sim = (("nx", self.nx, SIM_NX), ("T", self.horizon, SIM_HORIZON))
             out += [f"{tag}{v}" for tag, v, default in sim if v != default]
+        if self.width != MLP_WIDTH:
+            out.append(f"wd{self.width}")
         if self.process_noise:
             out.append(f"pn{self.process_noise:g}")
         if self.delta:

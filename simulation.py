@@ -30,8 +30,8 @@ import numpy as np
 from keras import layers, ops
 
 from data_gen.windows import WindowSpec, model_inputs
+from recipe import MLP_WIDTH as WIDTH
 from recipe import SIM_NX as NX
-from recipe import SIM_WIDTH as WIDTH
 
 # A horizon known when the step is traced and at most this long is unrolled (the training
 # windows: a static graph, faster on a CPU, see benchmarks/bench_simulation_step.py); a longer

@@ -443,6 +443,7 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, labe
     _set_seed(seed)
     layers = cfg.profile_settings.hidden_layers
     mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2,
+                       width=cfg.width,
                        **({"hidden_layers": layers} if layers else {}))  # fmt: skip
     model = task.model(MODELS[model_name], mcfg)
     lags = cfg.spatial_lag if cfg.image else cfg.lags

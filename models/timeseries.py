@@ -30,6 +30,7 @@ class ModelConfig:
     recurrent_dropout: float = 0.0  # recurrent layers only
     l2: float = 0.0  # L2 weight decay on every kernel (and recurrent kernel)
     hidden_layers: int = HIDDEN_LAYERS
+    width: int = 64  # the mlp family's hidden units (recipe.MLP_WIDTH, --width)
 
 
 def _reg(cfg):
@@ -66,13 +67,13 @@ def build_dense(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     return keras.Model(inputs, _head(x, cfg, output_shape), name="dense")
 
 
-MLP_UNITS = 64  # a small network for small records (the DC generator's 400 training samples)
 MLP_LAYERS = 2
 
 
 def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     """Not the paper's: a residual MLP on the flattened window z,
-    `z -> W z + b + V tanh(W2 tanh(W1 z + b1) + b2) + c`, two tanh layers of 64 units, no
+    `z -> W z + b + V tanh(W2 tanh(W1 z + b1) + b2) + c`, two tanh layers of `cfg.width` units
+    (64 by default: a small network for the DC generator's 400 training samples), no
     BatchNorm (a one-step model for small records, where the paper's five layers of 256 with
     BatchNorm do not train). The linear map is the structure of the simulation model's
     networks (deepSI's `MLP_res_net`) and of a NARX with a linear part. With it the one-step
@@ -82,7 +83,7 @@ def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     inputs = keras.Input(input_shape)
     z = x = layers.Flatten()(inputs)
     for i in range(MLP_LAYERS):
-        x = layers.Dense(MLP_UNITS, "tanh", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
+        x = layers.Dense(cfg.width, "tanh", kernel_regularizer=_reg(cfg), name=f"dense_{i}")(x)
         if cfg.dropout > 0:
             x = layers.Dropout(cfg.dropout)(x)
     lf, n_out = output_shape

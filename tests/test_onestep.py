@@ -209,3 +209,18 @@ def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_pat
     assert (runs / "dense-delta/mse/seed0/metrics.json").is_file()
     assert (runs / "oracle_est/none/seed0/metrics.json").is_file()  # not oracle_est-delta
     assert [p.name for p in runs.glob("*-delta")] == ["dense-delta"]  # no reference in delta
+
+
+def test_width_sizes_the_one_step_mlp_and_names_its_folder(tmp_path):
+    import keras
+
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
+    assert train.main([*args, "--loss", "mse", "--width", "16", "--no-report"]) == 0
+    (saved,) = (tmp_path / "out/runs/pendulum/mlp-onestep-wd16/mse/seed0").glob("*.keras")
+    model = keras.models.load_model(saved, compile=False)
+    dense = [lay for lay in model._flatten_layers() if lay.name.startswith("dense_")]
+    assert [lay.units for lay in dense] == [16, 16]

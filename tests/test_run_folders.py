@@ -35,6 +35,11 @@ ROOT = Path(__file__).resolve().parents[1]
         (["--formulation", "simulation", "--nx", "4", "--horizon", "20"], "mlp", "mse",
          ("mlp-sim-nx4-T20", "mse")),
         (["--nx", "4"], "lstm", "mse", ("lstm", "mse")),  # nx is the simulation model's
+        (["--model", "mlp", "--formulation", "onestep", "--width", "128", "--delta"], "mlp",
+         "mse", ("mlp-onestep-wd128-delta", "mse")),
+        (["--formulation", "simulation", "--horizon", "20", "--width", "32"], "mlp", "mse",
+         ("mlp-sim-T20-wd32", "mse")),
+        (["--model", "mlp,lstm", "--width", "32"], "lstm", "mse", ("lstm", "mse")),  # mlp's
         (["--system", "cifar10", "--noise", "0.1", "--spatial-lag", "3"], "autoencoder", "mse+ljb",
          ("autoencoder-noise0.1", "mse+ljb-w1e-05-K3")),
         (["--system", "double_pendulum", "--no-future-inputs"], "lstm", "mse", ("lstm", "mse")),

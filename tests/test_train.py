@@ -264,6 +264,7 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--process-noise", "-0.1"], "--process-noise"),
         (["--process-noise", "0.3"], "made with process noise 0, not 0.3"),  # the data's own
         (["--system", "dc_motor", "--process-noise", "0.1"], "pendulum option"),
+        (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
     ],
 )
 def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, extra, match):
