@@ -175,6 +175,8 @@ def measure(name: str, folder: Path) -> dict:
 
 
 def main(argv=None) -> int:
+    from report.tables import free_run_cell
+
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument(
         "--logs",
@@ -194,9 +196,9 @@ def main(argv=None) -> int:
             print("| model | loss | seeds | test k-step RMSE | test free-run RRSE | val score |")
             print("|---|---|---|---|---|---|")
             for row in r["rows"]:
-                free, k = row["free_run_rrse"], row["free_run_diverged"]
-                free = f"{float(np.mean(free)):.4g}" if free is not None else "diverged"
-                free += f" ({k} of {row['seeds']} diverged)" if 0 < k < row["seeds"] else ""
+                finite = row["free_run_rrse"]  # None: every seed diverged
+                rrse = float(np.mean(finite)) if finite is not None else float("nan")
+                free = free_run_cell(rrse, row["free_run_diverged"], row["seeds"])
                 rmse = float(np.mean(row["rmse"]))
                 print(f"| {row['model_variant']} | {row['loss_variant']} | {row['seeds']} | "
                       f"{rmse:.4g} | {free} | {row['val_score']:.4g} |")  # fmt: skip
