@@ -17,7 +17,10 @@ rule; `Identifier.command` is that command line) and trains it with `train.train
 the peer with `train.run_references`. Predictions, the free run and every metric come from
 `predict.score_log`, the code of `predict.py`. Data conventions are the CSV path's: a `t` column
 (if any) is the time, and a step of more than 1.5 sampling times starts a new episode; without
-it the rows are consecutive samples.
+it the rows are consecutive samples. The API has no `--time`: a time column of another name is
+renamed first (`df.rename(columns={"sampling_time": "t"})`), in the frames given to `fit` and
+to `predict` alike. A train.py run made with `--time`, loaded by `Identifier.from_run`, reads
+the time column under the log's own name, as predict.py does.
 
 Bad input raises `InputError` (a `ValueError`) with the one line the CLI would print; a run
 whose loss became NaN raises `RuntimeError`.
