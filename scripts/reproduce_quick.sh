@@ -29,17 +29,20 @@ done
 $S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
    --train-args "--formulation onestep \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
-# The same one-step MLP with hidden layers of 128 (--width 128; folder suffix -onestep-wd128)
-# beside the 64 above; which is a system's best network is chosen on validation by the report.
-$S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
-   --train-args "--formulation onestep --width 128 \
-   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # The same MLP predicting every output as its change from the last observation (--delta; folder
 # suffix -onestep-delta), on the double pendulum and the DC motor; which of the two is a
 # system's best network is chosen on validation by the report. Not on the pendulum, where a
 # seed-0 run was 1.5 / 2.5 / 2.2x the plain one's validation RMSE per output.
 $S --systems double_pendulum,dc_motor --models mlp --seeds 0-2 \
    --train-args "--formulation onestep --delta \
+   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
+# Both again with hidden layers of 128 (--width 128; folder suffix -onestep-wd128, and
+# -onestep-wd128-delta) beside the 64 above; the report chooses among them on validation.
+$S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
+   --train-args "--formulation onestep --width 128 \
+   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
+$S --systems double_pendulum,dc_motor --models mlp --seeds 0-2 \
+   --train-args "--formulation onestep --delta --width 128 \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # The simulation formulation (not the paper's): a neural state-space model trained on its
 # simulation error over T = 50 steps (SUBNET's structure), batch, epochs and patience by the size
