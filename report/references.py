@@ -77,6 +77,23 @@ def _output_ratio(ms, ref_ms, split, metric="rmse") -> float:
     return float(np.mean(a / b))
 
 
+def _seed_ratios(ms, ref_ms, split, metric="rmse") -> list[float]:
+    """Per seed that both have: mean over outputs of the metric / the reference's, the spread
+    of which says whether a ratio of means is more than seed noise."""
+    ref = {m["seed"]: m for m in ref_ms if split in m["splits"]}
+    pairs = [(m["splits"][split][metric], ref[m["seed"]]["splits"][split][metric])
+             for m in sorted(ms, key=lambda m: m["seed"])
+             if m["seed"] in ref and split in m["splits"]]  # fmt: skip
+    return [float(np.mean(np.divide(a, b))) for a, b in pairs]
+
+
+def _range_cell(values) -> str:
+    if not values or not np.all(np.isfinite(values)):
+        return "–"
+    lo, hi = min(values), max(values)
+    return f"{lo:.3f}" if lo == hi else f"{lo:.3f}-{hi:.3f}"
+
+
 def _time_sac_ratio(ms, ref_ms, split, lags: int) -> float:
     """Mean over outputs of the ratio of `sum_{k=1..lags} |ACF_k|` of the 1-step residual series
     in time (its `onestep.acf`, the axis of the classical whiteness test), means over seeds."""
@@ -504,8 +521,8 @@ def best_formulation_claims(res: Results) -> Claim:
     table = [
         "| system | best network (validation) | seeds | ΣAC interp ratio (look-forward) | "
         "1-step ΣAC interp ratio (time) | RMSE interp ratio | RMSE extrap ratio | "
-        "extrap excess over oracle, ratio |",
-        "|---|---|---|---|---|---|---|---|",
+        "RMSE extrap ratio per seed (range) | extrap excess over oracle, ratio |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     checks = {"a": [], "b": [], "c": [], "c_oracle": []}
     for s in (*res.simulated, "dc_generator"):
@@ -536,6 +553,7 @@ def best_formulation_claims(res: Results) -> Claim:
                 checks[name].append(value)
         cells = [f"{v:.3f}" if np.isfinite(v) else "–"
                  for v in (sac, sac_time, interp, extrap, excess)]  # fmt: skip
+        cells.insert(4, _range_cell(_seed_ratios(b_ms, a_ms, "test_extrap")))
         table.append(
             f"| {s} | {model_label(best)} | {min(len(a_ms), len(b_ms))} | "
             + " | ".join(cells)
@@ -556,7 +574,9 @@ def best_formulation_claims(res: Results) -> Claim:
         "residual series in time, lags 1 to --lags; the others': along the look-forward "
         f"horizon, as everywhere else); (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "
         f"extrapolating RMSE ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% "
-        f"and none above {EXTRAP_RATIO_WORSE:g}; the last column is (c) against the "
+        f"and none above {EXTRAP_RATIO_WORSE:g}; the per-seed column is the extrapolating "
+        "ratio of each seed's MSE+LJB run to the same seed's MSE run, its range over seeds (where "
+        "it straddles 1, (c) is within seed noise); the last column is (c) against the "
         "estimated-state oracle (excess = RMSE / oracle RMSE - 1)."
     )
     verdicts = (

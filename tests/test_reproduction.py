@@ -424,13 +424,16 @@ def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path)
     val_rmse = {"mlp-onestep": 0.05, "dense": 0.2}
     for model, ljb_ratio in (("mlp-onestep", 1.5), ("dense", 0.5)):
         for seed in (0, 1, 2):
-            rmse = {"val": val_rmse[model], "test_interp": 0.1, "test_extrap": 0.1}
+            extrap = 0.2 if seed == 2 else 0.1  # seed 2's pair: 0.2 both, ratio 1
+            rmse = {"val": val_rmse[model], "test_interp": 0.1, "test_extrap": extrap}
             fake_run(tmp_path, "pendulum", model, "mse", seed, rmse, 2.0)
-            ljb_rmse = {**rmse, "test_interp": 0.1 * ljb_ratio, "test_extrap": 0.1 * ljb_ratio}
+            extrap = 0.2 if seed == 2 else 0.1 * ljb_ratio
+            ljb_rmse = {**rmse, "test_interp": 0.1 * ljb_ratio, "test_extrap": extrap}
             fake_run(tmp_path, "pendulum", model, LJB, seed, ljb_rmse, 2.0, time_sac=2.0 * 0.4)
     claim = best_formulation_claims(cl.Results.load(tmp_path))
     row = next(line for line in claim.table if line.startswith("| pendulum"))
-    assert row == "| pendulum | MLP [onestep] | 3 | 1.000 | 0.400 | 1.500 | 1.500 | – |"
+    cells = "| 1.000 | 0.400 | 1.500 | 1.250 | 1.000-1.500 | – |"  # per seed: 1.5, 1.5, 1
+    assert row == "| pendulum | MLP [onestep] | 3 " + cells
     assert "(a) **reproduced** (1 of 1 whiter" in claim.verdict
     assert "(b) **not reproduced** (0 of 1 within 20%)" in claim.verdict
     assert "(c) **not reproduced** (0 of 1 better by 5% or more, 1 worse" in claim.verdict
