@@ -93,7 +93,7 @@ def load_run(folder: Path):
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
-    kept = {k: v for k, v in stored.items() if k in names and k not in ("model", "loss")}
+    kept = {k: v for k, v in stored.items() if k in names and k != "loss"}  # model: its family
     cfg = Config(**kept, argv=tuple(stored.get("argv", ())))
     if cfg.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")

@@ -234,7 +234,7 @@ class Config:
         "all",
         f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}; autoencoder for "
         f"cifar10); one of {','.join(MODEL_NAMES)}. mlp (not the paper's): a linear map of "
-        "the window plus two tanh layers of 64. A CSV log given neither --model nor "
+        "the window plus two tanh layers of --width units. A CSV log given neither --model nor "
         "--formulation trains mlp in the formulations of --formulation auto",
     )
     loss: str = opt(
@@ -417,8 +417,9 @@ class Config:
             self.formulations == ("window",) or not self.image,
             f"--formulation {self.formulation}: time series",
         )
-        _check(
-            self.width == MLP_WIDTH or "mlp" in self.models,
+        log_default = self.formulation == "auto" and self.formulations != ("window",)
+        _check(  # a CSV log's default formulations train mlp (train.formulation_plans)
+            self.width == MLP_WIDTH or "mlp" in self.models or log_default,
             f"--width acts on --model mlp only (got --model {self.model})",
         )
         if "simulation" in self.formulations:

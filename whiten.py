@@ -176,7 +176,7 @@ class Identifier:
             references=self.peer,
             report=False,
             quiet=not self.verbose,
-            **self.options,
+            **{k: v for k, v in self.options.items() if not (self.peer and k == "width")},
         )
         cfg = Config(**fields, argv=tuple(_flags(fields)))
         if self.peer:  # fitted as train.py fits the peers: no network option acts on them

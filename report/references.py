@@ -90,8 +90,8 @@ def _seed_ratios(ms, ref_ms, split, metric="rmse") -> list[float]:
 def _range_cell(values) -> str:
     if not values or not np.all(np.isfinite(values)):
         return "–"
-    lo, hi = min(values), max(values)
-    return f"{lo:.3f}" if lo == hi else f"{lo:.3f}-{hi:.3f}"
+    lo, hi = f"{min(values):.3f}", f"{max(values):.3f}"
+    return lo if lo == hi else f"{lo}-{hi}"
 
 
 def _time_sac_ratio(ms, ref_ms, split, lags: int) -> float:

@@ -732,19 +732,35 @@ def test_the_model_to_use_is_chosen_on_validation_not_on_test():
     assert best(rows, network=False)["key"].model == "narx"
 
 
+def test_width_sizes_a_logs_default_networks(tmp_path):
+    """--width on a CSV log's default run (--model all, --formulation auto) is the MLP's, in
+    both formulations it trains; a family that has no width refuses it."""
+    from run_folders import RunKey
+
+    arx_log(300).to_csv(tmp_path / "log.csv", index=False)
+    cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
+    plans = train.formulation_plans(cfg)
+    assert [RunKey.of(p, "mlp", "mse").model_variant for p in plans] == [
+        "mlp-sim-wd32", "mlp-onestep-wd32"
+    ]  # fmt: skip
+    with pytest.raises(recipe.UsageError, match="--width acts on --model mlp"):
+        recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--model", "lstm", "--width", "32"))
+
+
 def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):
-    """A pendulum run scored on the pendulum's own test file (episodes where t restarts) gives
-    the window metrics the run stored for it."""
+    """A pendulum run (a one-step MLP of another width than the default, which its stored
+    config must rebuild) scored on the pendulum's own test file (episodes where t restarts)
+    gives the metrics the run stored for it."""
     from data_gen import generate_dataset
 
     sizes = {"train": 600, "val": 300, "test_interp": 200, "test_extrap": 200}
     data = generate_dataset("pendulum", tmp_path / "pendulum", 0, sizes)
     out = tmp_path / "out"
     argv = ["--system", "pendulum", "--data-dir", str(data), "--out", str(out), "--model",
-            "dense", "--loss", "mse", "--profile", "smoke", "--quiet", "--no-report",
-            "--no-references"]  # fmt: skip
+            "mlp", "--formulation", "onestep", "--width", "16", "--loss", "mse", "--profile",
+            "smoke", "--quiet", "--no-report", "--no-references"]  # fmt: skip
     assert train.main(argv) == 0
-    run = out / "runs" / "pendulum" / "dense" / "mse" / "seed0"
+    run = out / "runs" / "pendulum" / "mlp-onestep-wd16" / "mse" / "seed0"
     ev = tmp_path / "ev"
     assert predict.main(["--run", str(run), "--data", str(data / "test_interp.csv"),
                          "--out", str(ev)]) == 0  # fmt: skip

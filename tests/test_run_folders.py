@@ -98,6 +98,7 @@ COMMITTED = [
     "results/runs/dc_motor/lstm-do0.1-rd0.25/mse/seed0",
     "results/runs/dc_generator/mlp-sim/mse+ljb-w0.001/seed1",
     "results/runs/dc_generator/narx-lb2-lf10/mse/seed0",
+    "results/runs/double_pendulum/mlp-onestep-wd128-delta/mse/seed1",  # a one-step MLP's width
     "results/runs/cifar10/autoencoder-noise0.1/mse+ljb-w1e-05/seed0",
 ]
 
