@@ -524,7 +524,7 @@ def best_formulation_claims(res: Results) -> Claim:
         "RMSE extrap ratio per seed (range) | extrap excess over oracle, ratio |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    checks = {"a": [], "b": [], "c": [], "c_oracle": []}
+    checks = {"a": [], "b": [], "c": [], "c_oracle": [], "c_every_seed": []}
     for s in (*res.simulated, "dc_generator"):
         groups = groups_of([m for m in res.ok(s) if not _setting(m["key"])])
         nets = [k for k in groups if k.network and k.loss == "mse"]
@@ -553,7 +553,10 @@ def best_formulation_claims(res: Results) -> Claim:
                 checks[name].append(value)
         cells = [f"{v:.3f}" if np.isfinite(v) else "–"
                  for v in (sac, sac_time, interp, extrap, excess)]  # fmt: skip
-        cells.insert(4, _range_cell(_seed_ratios(b_ms, a_ms, "test_extrap")))
+        per_seed = _seed_ratios(b_ms, a_ms, "test_extrap")
+        cells.insert(4, _range_cell(per_seed))
+        if per_seed and np.all(np.isfinite(per_seed)):
+            checks["c_every_seed"].append(all(r < EXTRAP_RATIO_BETTER for r in per_seed))
         table.append(
             f"| {s} | {model_label(best)} | {min(len(a_ms), len(b_ms))} | "
             + " | ".join(cells)
@@ -584,8 +587,9 @@ def best_formulation_claims(res: Results) -> Claim:
         f"({sum(checks['a'])} of {len(checks['a'])} whiter by 2x or more); (b) "
         f"{verdict_of(checks['b'])} ({sum(checks['b'])} of {len(checks['b'])} within 20%); (c) "
         f"{c_v} ({c_pass} of {len(checks['c'])} better by 5% or more, {c_worse} worse by more "
-        f"than 5%); (c) against the oracle {o_v} ({o_pass} of {len(checks['c_oracle'])} closer, "
-        f"{o_worse} farther)."
+        f"than 5%; better by 5% or more in every seed: {sum(checks['c_every_seed'])} of "
+        f"{len(checks['c_every_seed'])}); (c) against the oracle {o_v} ({o_pass} of "
+        f"{len(checks['c_oracle'])} closer, {o_worse} farther)."
     )
     return Claim("The claims on each system's best network", rule, table, verdicts)
 

@@ -437,3 +437,23 @@ def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path)
     assert "(a) **reproduced** (1 of 1 whiter" in claim.verdict
     assert "(b) **not reproduced** (0 of 1 within 20%)" in claim.verdict
     assert "(c) **not reproduced** (0 of 1 better by 5% or more, 1 worse" in claim.verdict
+    assert "better by 5% or more in every seed: 0 of 1)" in claim.verdict
+
+
+@pytest.mark.parametrize("seed2_ratio, every_seed", [(0.9, 1), (1.0, 0)])
+def test_the_best_networks_extrapolation_counts_the_pairs_better_in_every_seed(
+    tmp_path, seed2_ratio, every_seed
+):
+    """A mean ratio below 0.95 (0.8, 0.8 and seed 2's) passes (c) on the mean; the count of
+    pairs better by 5% in every seed takes it only where seed 2 is better too."""
+    from report.references import best_formulation_claims
+
+    for seed in (0, 1, 2):
+        ratio = seed2_ratio if seed == 2 else 0.8
+        rmse = {"val": 0.05, "test_interp": 0.1, "test_extrap": 0.1}
+        fake_run(tmp_path, "pendulum", "mlp-onestep", "mse", seed, rmse, 2.0)
+        ljb_rmse = {**rmse, "test_extrap": 0.1 * ratio}
+        fake_run(tmp_path, "pendulum", "mlp-onestep", LJB, seed, ljb_rmse, 2.0)
+    claim = best_formulation_claims(cl.Results.load(tmp_path))
+    assert "(c) **reproduced** (1 of 1 better by 5% or more, 0 worse" in claim.verdict
+    assert f"better by 5% or more in every seed: {every_seed} of 1)" in claim.verdict
