@@ -73,8 +73,7 @@ class RunCheckpoint(keras.callbacks.Callback):
             s = state["early_stopping"]
             es.wait, es.best_epoch, es.best = s["wait"], s["best_epoch"], _num(s["best"])
             if state.get("best_weights"):
-                with np.load(self.directory / state["best_weights"]) as z:
-                    es.best_weights = [z[f"w{i}"] for i in range(len(z.files))]
+                es.best_weights = load_npz(self.directory / state["best_weights"])
         if lr is not None and state.get("plateau"):
             s = state["plateau"]
             lr.wait, lr.cooldown_counter = s["wait"], s["cooldown_counter"]
@@ -109,7 +108,7 @@ class RunCheckpoint(keras.callbacks.Callback):
             if es.best_weights is not None:
                 best = f"best{int(es.best_epoch) + 1:05d}.npz"
                 if not (self.directory / best).is_file():
-                    _save_npz(self.directory / best, es.best_weights)
+                    save_npz(self.directory / best, es.best_weights)
                 state["best_weights"] = best
         if self.plateau is not None:
             p = self.plateau
@@ -140,18 +139,31 @@ class RunCheckpoint(keras.callbacks.Callback):
         lines += [",".join(_csv(r.get(c)) for c in cols) for r in self.rows]
         atomic_write_text(self.history_csv, "\n".join(lines) + "\n")
 
+    def restore_history(self):
+        """The committed epochs' history alone (a finished stage that is not fitted again)."""
+        state_path = self.directory / STATE
+        if state_path.is_file():
+            self.rows = json.loads(state_path.read_text())["history"]
+            self.resumed_from = len(self.rows)
+
     def history(self, key: str) -> np.ndarray:
         """All epochs' values of one logged quantity, e.g. "val_loss" (NaN where missing)."""
         return np.array([_num(r.get(key, math.nan)) for r in self.rows], dtype=float)
 
 
-def _save_npz(path: Path, arrays):
+def save_npz(path: Path, arrays):
     """np.savez through a temporary name, so a torn file never carries the final name."""
     buf = io.BytesIO()
     np.savez(buf, **{f"w{i}": a for i, a in enumerate(arrays)})
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_bytes(buf.getvalue())
     os.replace(tmp, path)
+
+
+def load_npz(path: Path) -> list:
+    """The arrays `save_npz` wrote, in their order (a model's `get_weights()`)."""
+    with np.load(path) as z:
+        return [z[f"w{i}"] for i in range(len(z.files))]
 
 
 def _json_num(x):

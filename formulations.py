@@ -33,8 +33,10 @@ def load_model(path):
     imported first, in a fresh process too."""
     import keras
 
+    import onestep
     import simulation  # noqa: F401  registers NeuralStateSpace and its residual MLPs
 
+    onestep.Rollout  # noqa: B018  registers the one-step rollout layer
     return keras.models.load_model(path, compile=False)
 
 

@@ -18,6 +18,7 @@ recursive lf-step forecast, so `evaluate.evaluate_split` scores it like any wind
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -115,9 +116,89 @@ def sequence_model(core, length: int):
     return keras.Model(inputs, outputs, name=f"{core.name}_onestep")
 
 
+def rollout_model(core, length: int, scaler: OneStepScaler, relative):
+    """The training model of `--rollout`: the one-step `core` run on its own predictions over
+    a sequence, `(length, lb, F) -> (length, C)`, scored against the teacher-forced targets
+    (`Rollout`), so the loss is the simulation error over `length` steps."""
+    import keras
+
+    lb, f = core.input_shape[1:]
+    inputs = keras.Input((length, lb, f))
+    outputs = _rollout_layer()(core, scaler, relative, name="one_step")(inputs)
+    return keras.Model(inputs, outputs, name=f"{core.name}_rollout")
+
+
 def core_of(model):
-    """The one-step network inside a `sequence_model`."""
+    """The one-step network inside a `sequence_model` or a `rollout_model`."""
     return model.get_layer("one_step").layer
+
+
+def __getattr__(name):
+    if name == "Rollout":  # the Keras layer, defined (and registered) on first use
+        return _rollout_layer()
+    raise AttributeError(name)
+
+
+@functools.cache
+def _rollout_layer():
+    import keras
+    from keras import ops
+
+    @keras.saving.register_keras_serializable(package="whiten")
+    class Rollout(keras.layers.Wrapper):
+        """A teacher-forced sequence `(B, S, lb, C + U)` (scaled: `OneStepScaler.inputs`) ->
+        `(B, S, C)`: the core run on its own predictions from the first look-back, in the
+        coordinates of the teacher-forced targets, so that the loss on those targets is the
+        scaled simulation error (output-error, "parallel" training).
+
+            h_0 = the measured look-back of sample 0 (relative outputs relative to y_k0)
+            y^_{k0+j+1} = core(h_j, u-look-back of sample j) + o_j,  j = 0 .. S-1
+            h_{j+1} = h_j shifted by one row, y^_{k0+j+1} appended
+            out_j = (y^_{k0+j+1} - m_j - target_mean) / target_std
+
+        where o_j = y^_{k0+j} (predicted) and m_j = y_{k0+j} (measured) for a relative output,
+        0 for the others; m_j is summed from the measured look-backs' last increments. Then
+        out_j - target_j = (y^_{k0+j+1} - y_{k0+j+1}) / target_std: the simulation error."""
+
+        def __init__(self, layer, scaler, relative, **kwargs):
+            super().__init__(layer, **kwargs)
+            if isinstance(scaler, dict):
+                scaler = OneStepScaler(**{k: np.asarray(v) for k, v in scaler.items()})
+            self.scaler = scaler
+            self.relative = [bool(r) for r in np.asarray(relative)]
+
+        def build(self, input_shape):
+            if not self.layer.built:
+                self.layer.build((input_shape[0], *input_shape[2:]))
+            self.built = True
+
+        def call(self, x):
+            s, c = self.scaler, len(self.relative)
+            rel = ops.convert_to_tensor(np.asarray(self.relative, "float32"))
+            hm, hs, tm, ts = (ops.convert_to_tensor(np.asarray(a, "float32")) for a in (
+                s.hist_mean, s.hist_std, s.target_mean, s.target_std))  # fmt: skip
+            steps, lb = x.shape[1], x.shape[2]
+            hist = x[:, 0, :, :c] * hs + hm  # raw; relative outputs relative to y_k0
+            measured = ops.zeros_like(hist[:, -1])  # m_0 = 0 (relative ones)
+            out = []
+            for j in range(steps):
+                if j and lb > 1:  # y_{k0+j} - y_{k0+j-1} = -(row lb-2 of sample j)
+                    measured = measured - (x[:, j, lb - 2, :c] * hs + hm)
+                offset = rel * hist[:, -1]
+                inputs = ops.concatenate([(hist - offset[:, None] - hm) / hs, x[:, j, :, c:]], -1)
+                y_next = self.layer(inputs)[:, 0] * ts + tm + offset
+                out.append((y_next - rel * measured - tm) / ts)
+                hist = ops.concatenate([hist[:, 1:], y_next[:, None]], axis=1)
+            return ops.stack(out, axis=1)
+
+        def compute_output_shape(self, input_shape):
+            return (input_shape[0], input_shape[1], len(self.relative))
+
+        def get_config(self):
+            return {**super().get_config(), "scaler": self.scaler.to_dict(),
+                    "relative": self.relative}  # fmt: skip
+
+    return Rollout
 
 
 @dataclass

@@ -41,6 +41,11 @@ SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gra
 MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
 # encoder, state update and output map
 SIM_LR = 0.001  # Adam's (and deepSI's) on every system: the pendulums' 0.01 makes it diverge
+# --rollout's second stage refines weights that are already good, at a tenth of the run's rate
+# (the DC generator record's 0.003 -> 3e-4). Trained from scratch on its simulation error
+# instead, the same one-step MLP ended worse than with teacher forcing on the pendulum, the
+# double pendulum and the DC generator record (probes at the run's rate and at 1e-3).
+ROLLOUT_LR_FACTOR = 0.1
 FORMULATIONS = ("window", "onestep", "simulation")
 SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"
 ORACLES = ("oracle_true", "oracle_est")
@@ -317,6 +322,14 @@ class Config:
         "pendulum: std (N m) of a random disturbance torque added at every step and not "
         "recorded (the oracle does not know it either); its data go to data/pendulum-pn<SIGMA>",
     )
+    rollout: bool = opt(
+        False,
+        "onestep: after the teacher-forced training, fine-tune the same network on its own "
+        "recursive predictions over the lf steps of each sequence (the loss, LJB included, "
+        "is its simulation error over them: output-error refinement), at a tenth of the "
+        "learning rate with the same epochs and patience; its weights are kept only where "
+        "they beat the teacher-forced ones on that validation loss. Folder suffix -rollout",
+    )
     delta: bool = opt(
         False,
         "predict every output as its change from the last observation (outputs that drift, "
@@ -422,6 +435,9 @@ class Config:
             self.width == MLP_WIDTH or "mlp" in self.models or log_default,
             f"--width acts on --model mlp only (got --model {self.model})",
         )
+        if self.rollout:
+            _check(self.formulations == ("onestep",), "--rollout acts on --formulation onestep")
+            _check(self.lb >= 2, "--rollout needs --lb >= 2 (a relative output's increments)")
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip

@@ -78,6 +78,7 @@ class RunKey:
     nx: int = SIM_NX  # the simulation formulation's
     horizon: int = SIM_HORIZON
     width: int = MLP_WIDTH  # the mlp family's (every formulation)
+    rollout: bool = False  # the one-step formulation's output-error training
     process_noise: float = 0.0
     delta: bool = False
     image: bool = False
@@ -111,6 +112,7 @@ class RunKey:
             nx=cfg.nx if sim else SIM_NX,
             horizon=cfg.horizon if sim else SIM_HORIZON,
             width=cfg.width if model == "mlp" else MLP_WIDTH,
+            rollout=cfg.rollout and formulation == "onestep",
             process_noise=_named(cfg.process_noise),
             delta=cfg.delta,
         )
@@ -140,6 +142,8 @@ class RunKey:
             out.append("pastinputs")
         if self.formulation == "onestep":
             out.append("onestep")
+            if self.rollout:
+                out.append("rollout")
         if self.formulation == "simulation":
             out.append("sim")
             sim = (("nx", self.nx, SIM_NX), ("T", self.horizon, SIM_HORIZON))

@@ -54,6 +54,7 @@ class Task:
     series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
     build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
     stream: object | None = None  # streaming.WindowBatches of the training windows, or None
+    refine: Callable | None = None  # refine(model) -> the second stage's model (--rollout), or None
 
     @property
     def n_train(self) -> int:
@@ -186,12 +187,17 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
         core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
         return onestep.sequence_model(core, cfg.lf)
 
+    def refine(model):  # --rollout: the same network on its own recursive predictions
+        return onestep.rollout_model(onestep.core_of(model), cfg.lf, scaler, mask)
+
     normalization = {"windows": base.normalization, "one_step": scaler.to_dict()}
     x, y = (None, None) if stream else (scaler.inputs(xr), scaler.targets(yr))
     xv, yv = scaler.inputs(xvr), scaler.targets(yvr)
-    return Task(
+    task = Task(
         x, y, xv, yv, base.outputs, normalization, base.evaluate, base.series, build, stream
     )
+    task.refine = refine if cfg.rollout else None
+    return task
 
 
 def time_series_task(cfg: Config, system, frames: dict) -> Task:

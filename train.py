@@ -41,7 +41,7 @@ import report  # noqa: E402
 from cli import UsageError  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
-from recipe import CSV, ORACLES, PEERS, Config, parse_args, sized  # noqa: E402
+from recipe import CSV, ORACLES, PEERS, ROLLOUT_LR_FACTOR, Config, parse_args, sized  # noqa: E402
 from run_folders import (  # noqa: E402
     RunKey,
     loss_variant,
@@ -223,7 +223,8 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
     write_json(config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
 
-    model, ckpt, seconds = fit(cfg, model_name, loss_name, seed, task, partial, label)
+    model, ckpt, refined, seconds = fit(cfg, model_name, loss_name, seed, task, partial, label)
+    stage = refined.pop("_ckpt") if refined else None
 
     losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
     key = RunKey.of(cfg, model_name, loss_name, seed)
@@ -240,8 +241,10 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         "outputs": task.outputs,
         "train_seconds": round(seconds, 2),
         "epochs_run": int(len(losses_seen)),
-        "resumed": ckpt.resumed_from > 0,
+        "resumed": ckpt.resumed_from > 0 or bool(stage and stage.resumed_from > 0),
     }
+    if refined:
+        metrics["rollout"] = refined  # the second stage (--rollout): kept or not, and why
     if not np.all(np.isfinite(losses_seen)):
         metrics.update(status="failed", reason=f"loss became NaN/inf at epoch {len(losses_seen)}")
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
@@ -256,6 +259,9 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
     ckpt.discard()
+    if stage:
+        stage.discard()
+        (partial / FIRST_STAGE).unlink(missing_ok=True)
     _publish(partial, final)
     if metrics["status"] == "ok":
         _summary(final, metrics)
@@ -429,14 +435,12 @@ def _stored(folder: Path) -> dict:
 
 
 def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, label=None):
-    """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, seconds).
+    """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, refined,
+    seconds): `refined` is the `--rollout` stage's summary (`refine`), or None.
 
     Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
     restored) on the validation loss, TerminateOnNaN, and the crash-safe checkpoint (last).
     """
-    import keras
-
-    import losses
     from checkpoint import RunCheckpoint
     from models import MODELS, ModelConfig
 
@@ -446,33 +450,94 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, labe
                        width=cfg.width,
                        **({"hidden_layers": layers} if layers else {}))  # fmt: skip
     model = task.model(MODELS[model_name], mcfg)
-    lags = cfg.spatial_lag if cfg.image else cfg.lags
-    loss = losses.get_loss(
-        loss_name, cfg.resolved.ljb_weight, lags, cfg.estimator, spatial=cfg.image
-    )
-    model.compile(
-        keras.optimizers.Adam(cfg.resolved.lr), loss, metrics=["mse"], jit_compile=cfg.jit_compile
-    )
+    start = time.perf_counter()
+    first = folder / FIRST_STAGE
+    if task.refine is not None and first.is_file():  # killed while refining: stage 1 is done
+        from checkpoint import load_npz
+
+        ckpt = RunCheckpoint(folder / "backup", folder / "history.csv")
+        ckpt.restore_history()
+        model.set_weights(load_npz(first))
+    else:
+        ckpt = fit_stage(cfg, loss_name, cfg.resolved.lr, model, seed, task, folder, "", label)
+    refined = None
+    if task.refine is not None and np.all(np.isfinite(ckpt.history("loss"))):
+        model, refined = refine(cfg, loss_name, model, seed, task, folder, label)
+    return model, ckpt, refined, time.perf_counter() - start
+
+
+FIRST_STAGE = "first_stage.npz"  # the teacher-forced weights, while --rollout refines them
+
+
+def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path, stage: str,
+              label=None):  # fmt: skip
+    """Compile and fit `model` (one stage of a run: "" or "rollout"); returns its checkpoint,
+    kept in `backup[_STAGE]/`, with one line per epoch in `history[_STAGE].csv`."""
+    import keras
+
+    from checkpoint import RunCheckpoint
+
+    model.compile(keras.optimizers.Adam(lr), _loss(cfg, loss_name), metrics=["mse"],
+                  jit_compile=cfg.jit_compile)  # fmt: skip
     plateau = keras.callbacks.ReduceLROnPlateau(
         "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
     )
     early = keras.callbacks.EarlyStopping(
         "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
     )
-    ckpt = RunCheckpoint(folder / "backup", folder / "history.csv", early, plateau)
+    suffix = f"_{stage}" if stage else ""
+    ckpt = RunCheckpoint(folder / f"backup{suffix}", folder / f"history{suffix}.csv", early,
+                         plateau)  # fmt: skip
     data = task.fit_data(seed, cfg.resolved.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
     if label is not None and not cfg.quiet:
-        callbacks.append(_epoch_lines(label, cfg.resolved.epochs))
-    start = time.perf_counter()  # ckpt last: see its doc
-    model.fit(
+        callbacks.append(_epoch_lines(f"{label} {stage}".strip(), cfg.resolved.epochs))
+    model.fit(  # ckpt last: see its doc
         **data,
         validation_data=(task.xv, task.yv),
         epochs=cfg.resolved.epochs,
         callbacks=callbacks,
         verbose=0 if label is not None else _verbosity(cfg),
     )
-    return model, ckpt, time.perf_counter() - start
+    return ckpt
+
+
+def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=None):
+    """`--rollout`'s second stage: the teacher-forced network refined on its own recursive
+    predictions (`task.refine(model)`, the same weights), at `ROLLOUT_LR_FACTOR` times the run's
+    learning rate, with the same epochs and patience. Its best weights are kept only where their
+    validation loss (the simulation error) is below the teacher-forced weights' on the same
+    loss, else those come back (a diverging refinement included). Returns (the refined model,
+    a summary for metrics.json)."""
+    from checkpoint import load_npz, save_npz
+
+    first = folder / FIRST_STAGE
+    if not first.is_file():
+        save_npz(first, model.get_weights())
+    model = task.refine(model)
+    model.compile(loss=_loss(cfg, loss_name))  # the teacher-forced weights' simulation error
+    before = float(model.evaluate(task.xv, task.yv, batch_size=cfg.resolved.batch_size, verbose=0))
+    lr = cfg.resolved.lr * ROLLOUT_LR_FACTOR
+    ckpt = fit_stage(cfg, loss_name, lr, model, seed, task, folder, "rollout", label)
+    val = ckpt.history("val_loss")
+    best = float(np.nanmin(val)) if np.isfinite(val).any() else float("nan")
+    kept = bool(np.isfinite(best) and best < before)
+    if not kept:
+        model.set_weights(load_npz(first))
+    summary = {"epochs_run": int(val.size), "lr": lr, "val_loss_teacher_forced": before,
+               "val_loss_refined": best, "kept": kept,
+               "diverged": bool(not np.all(np.isfinite(ckpt.history("loss"))))}  # fmt: skip
+    return model, {**summary, "_ckpt": ckpt}
+
+
+def _loss(cfg: Config, loss_name):
+    """The run's loss (`losses.get_loss`: the one place a CLI string becomes a loss)."""
+    import losses
+
+    lags = cfg.spatial_lag if cfg.image else cfg.lags
+    return losses.get_loss(
+        loss_name, cfg.resolved.ljb_weight, lags, cfg.estimator, spatial=cfg.image
+    )
 
 
 def _epoch_lines(label: str, epochs: int):

@@ -6,7 +6,8 @@ A network run's key is made from its config.json (every option of the run); a re
 (peer, oracle) from the train.py command stored in its config.json, as `train.py` makes it.
 Each key must give back the run's folder names and the model and loss variants its
 metrics.json already records, or the script stops and writes nothing. `--check`: write nothing,
-exit 1 if a run lacks its key or holds another one. Run once; running it again changes nothing.
+exit 1 if a run lacks its key or holds another one (a key stored before a field of RunKey existed
+reads that field's default, and is left as it is). Run once; running it again changes nothing.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def main(argv=None) -> int:
         recorded = (m["system"], m["model_variant"], m["loss_variant"])
         if names != want or recorded != want or key.seed != m["seed"]:
             bad.append(f"{folder}: the key gives {'/'.join(names)} seed {key.seed}")
-        elif m.get("key") != key.to_json():
+        elif "key" not in m or RunKey.from_json(m["key"]) != key:  # a field added later: default
             updates.append((path, {"key": key.to_json(), **{k: v for k, v in m.items()
                                                             if k != "key"}}))  # fmt: skip
     for line in bad:

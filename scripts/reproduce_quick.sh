@@ -22,6 +22,10 @@ for LB in 2 3 4; do
   $S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation onestep \
      --lb $LB --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003"
 done
+# The same MLP at lb 2, refined on its own 10-step simulation error after the teacher-forced
+# training (--rollout; folder suffix -onestep-rollout); the report chooses on validation.
+$S --systems dc_generator --models mlp --seeds 0-2 --train-args "--formulation onestep \
+   --lb 2 --batch-size 32 --epochs 400 --es-patience 40 --lr-patience 10 --lr 0.003 --rollout"
 # The simulated systems with the one-step formulation and the small MLP (not the paper's),
 # trained long enough for its updates: batch 64, up to 300 epochs (at 100 the pendulum's
 # validation loss still fell at the last epoch), seeds 0-2; the same batch, epochs and patience

@@ -175,14 +175,61 @@ def test_recursive_forecast_of_a_relative_output_equals_a_hand_rolled_recursion(
             np.testing.assert_allclose(got[n, j, 0], y_hat - df.y[t], rtol=1e-5, atol=1e-5)
 
 
-def test_a_one_step_run_is_trained_and_scored(tmp_path):
+def test_rollout_scores_the_simulation_error_of_a_hand_rolled_recursion(tmp_path):
+    """`--rollout`'s training model, minus the teacher-forced targets, times their std, is the
+    core's own recursion from each sequence's first look-back minus the measured outputs, for an
+    absolute and a relative output; it saves and loads with its core."""
+    import keras
+
+    import formulations
+
+    rng = np.random.default_rng(0)
+    n, lb, steps = 120, 3, 5
+    y = np.stack([np.sin(np.arange(n) / 7), 100 + np.cumsum(rng.normal(size=n))], axis=1)
+    u = rng.normal(size=(n, 1))
+    rel = np.array([False, True])
+    start = np.arange(lb - 1, n - steps - 1, 4)
+    xr, yr = onestep.cut_sequences(y, u, rel, start, lb, steps)
+    scaler = onestep.OneStepScaler.fit(xr, yr, 2)
+    keras.utils.set_random_seed(0)
+    inputs = keras.Input((lb, 3))
+    h = keras.layers.Dense(8, activation="tanh")(keras.layers.Flatten()(inputs))
+    core = keras.Model(inputs, keras.layers.Reshape((1, 2))(keras.layers.Dense(2)(h)))
+    model = onestep.rollout_model(core, steps, scaler, rel)
+    got = (np.asarray(model(scaler.inputs(xr))) - scaler.targets(yr)) * scaler.target_std
+    for i, k0 in enumerate(start):
+        traj = list(y[k0 - lb + 1 : k0 + 1])
+        for j in range(steps):  # each prediction fed back, the measured inputs
+            hist = np.array(traj[-lb:])
+            offset = np.where(rel, hist[-1], 0.0)
+            raw = np.concatenate([hist - offset, u[k0 + j - lb + 1 : k0 + j + 1]], axis=-1)
+            step = np.asarray(core(scaler.inputs(raw[None])))[0, 0]
+            traj.append(step * scaler.target_std + scaler.target_mean + offset)
+        np.testing.assert_allclose(got[i], np.array(traj[lb:]) - y[k0 + 1 : k0 + steps + 1],
+                                   rtol=1e-4, atol=2e-4)  # fmt: skip
+    assert np.abs(got[:, 1:]).max() > np.abs(got[:, 0]).max()  # the error builds up
+    model.save(tmp_path / "model.keras")
+    loaded = formulations.load_model(tmp_path / "model.keras")
+    np.testing.assert_allclose(
+        np.asarray(loaded(scaler.inputs(xr))), np.asarray(model(scaler.inputs(xr))), atol=1e-6
+    )
+    x1 = scaler.inputs(xr[:, 0])
+    np.testing.assert_allclose(
+        np.asarray(onestep.core_of(loaded)(x1)), np.asarray(core(x1)), atol=1e-6
+    )
+
+
+@pytest.mark.parametrize(
+    "extra, folder", [((), "mlp-onestep"), (("--rollout",), "mlp-onestep-rollout")]
+)
+def test_a_one_step_run_is_trained_and_scored(tmp_path, extra, folder):
     from data_gen import generate_dataset
     from tests.test_train import SIZES
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
-    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep", *extra)
     assert train.main([*args, "--loss", "mse+ljb", "--no-report"]) == 0
-    runs = tmp_path / "out/runs/pendulum/mlp-onestep"
+    runs = tmp_path / "out/runs/pendulum" / folder
     for loss in ("mse", "mse+ljb-w0.001"):
         m = json.loads((runs / loss / "seed0/metrics.json").read_text())
         assert m["status"] == "ok" and m["splits"]["test_interp"]["n_windows"] > 0
@@ -190,6 +237,16 @@ def test_a_one_step_run_is_trained_and_scored(tmp_path):
         assert m["splits"]["val"]["free_run"]["steps"] > 0
     norm = json.loads((runs / "mse/seed0/normalization.json").read_text())
     assert set(norm) == {"windows", "one_step"}
+    for loss in ("mse", "mse+ljb-w0.001"):  # the second stage, its history, no leftovers
+        folder = runs / loss / "seed0"
+        m = json.loads((folder / "metrics.json").read_text())
+        assert ("rollout" in m) == bool(extra)
+        assert (folder / "history_rollout.csv").is_file() == bool(extra)
+        assert not [p.name for p in folder.iterdir() if p.name.startswith(("backup", "first"))]
+        if extra:
+            r = m["rollout"]
+            assert r["kept"] == (r["val_loss_refined"] < r["val_loss_teacher_forced"])
+            assert r["epochs_run"] == len((folder / "history_rollout.csv").read_text().split()) - 1
 
 
 def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_path):

@@ -37,6 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
         (["--nx", "4"], "lstm", "mse", ("lstm", "mse")),  # nx is the simulation model's
         (["--model", "mlp", "--formulation", "onestep", "--width", "128", "--delta"], "mlp",
          "mse", ("mlp-onestep-wd128-delta", "mse")),
+        (["--model", "mlp", "--formulation", "onestep", "--rollout", "--width", "128"], "mlp",
+         "mse", ("mlp-onestep-rollout-wd128", "mse")),
         (["--formulation", "simulation", "--horizon", "20", "--width", "32"], "mlp", "mse",
          ("mlp-sim-T20-wd32", "mse")),
         (["--model", "mlp,lstm", "--width", "32"], "lstm", "mse", ("lstm", "mse")),  # mlp's
@@ -118,8 +120,10 @@ def test_the_backfill_rebuilds_the_committed_keys(tmp_path):
         (dest / "metrics.json").write_text(json.dumps(m))
     assert backfill_run_keys.main(["--out", str(tmp_path / "results"), "--check"]) == 1
     assert backfill_run_keys.main(["--out", str(tmp_path / "results")]) == 0
-    for rel in present:
-        assert (tmp_path / rel / "metrics.json").read_text() == (
-            ROOT / rel / "metrics.json"
-        ).read_text(), rel
+    for rel in present:  # the same metrics, the same key (a field added since: its default)
+        written = json.loads((tmp_path / rel / "metrics.json").read_text())
+        committed = json.loads((ROOT / rel / "metrics.json").read_text())
+        key = RunKey.from_json(written.pop("key"))
+        assert key == RunKey.from_json(committed.pop("key")) and written == committed, rel
+        assert list(written) == list(committed), rel  # in the same order
     assert backfill_run_keys.main(["--out", str(tmp_path / "results"), "--check"]) == 0

@@ -265,6 +265,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--process-noise", "0.3"], "made with process noise 0, not 0.3"),  # the data's own
         (["--system", "dc_motor", "--process-noise", "0.1"], "pendulum option"),
         (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
+        (["--rollout"], "--rollout acts on --formulation onestep"),
+        (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
     ],
 )
 def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, extra, match):
