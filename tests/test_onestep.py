@@ -281,3 +281,63 @@ def test_width_sizes_the_one_step_mlp_and_names_its_folder(tmp_path):
     model = keras.models.load_model(saved, compile=False)
     dense = [lay for lay in model._flatten_layers() if lay.name.startswith("dense_")]
     assert [lay.units for lay in dense] == [16, 16]
+
+
+class Killed(BaseException):
+    """The process dying (no `except Exception` catches it)."""
+
+
+def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(tmp_path, monkeypatch):
+    """Killed after the refinement's last checkpoint: the rerun does not train the first stage
+    again (its weights and history are kept), finishes the second from its checkpoint, and
+    publishes one run with both histories and no checkpoint files."""
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
+                      "--rollout", "--loss", "mse", "--epochs", "3", "--no-report")  # fmt: skip
+    real, stages = train.fit_stage, []
+
+    def dies_once_refined(*a, **kw):
+        ckpt = real(*a, **kw)
+        stages.append(a[7])  # the stage's name
+        if stages == ["", "rollout"]:
+            raise Killed
+        return ckpt
+
+    monkeypatch.setattr(train, "fit_stage", dies_once_refined)
+    with pytest.raises(Killed):
+        train.main(args)
+    partial = tmp_path / "out/runs/pendulum/mlp-onestep-rollout/mse/seed0.partial"
+    assert (partial / train.FIRST_STAGE).is_file() and (partial / "backup_rollout").is_dir()
+    first_history = (partial / "history.csv").read_text()
+    assert train.main(args) == 0
+    assert stages == ["", "rollout", "rollout"]  # the first stage was not fitted again
+    run = partial.with_name("seed0")
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["resumed"] is True and m["epochs_run"] == 3
+    assert (run / "history.csv").read_text() == first_history
+    assert m["rollout"]["epochs_run"] == 3
+    assert not [p.name for p in run.iterdir() if p.name.startswith(("backup", "first"))]
+
+
+def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_path, monkeypatch):
+    """At a learning rate that wrecks it, the second stage's validation loss never beats the
+    teacher-forced weights': those are kept, so the run scores exactly as the same run without
+    --rollout (same seed, same first stage)."""
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
+                      "--loss", "mse", "--no-report")  # fmt: skip
+    assert train.main(args) == 0
+    monkeypatch.setattr(train, "ROLLOUT_LR_FACTOR", 1e4)
+    assert train.main([*args, "--rollout"]) == 0
+    runs = tmp_path / "out/runs/pendulum"
+    plain, refined = (json.loads((runs / f / "mse/seed0/metrics.json").read_text())
+                      for f in ("mlp-onestep", "mlp-onestep-rollout"))  # fmt: skip
+    r = refined["rollout"]
+    assert r["kept"] is False and not r["val_loss_refined"] < r["val_loss_teacher_forced"]
+    assert refined["splits"] == plain["splits"]
