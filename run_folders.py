@@ -40,7 +40,13 @@ def reference_config(cfg: Config) -> Config:
     """The config of the references beside `cfg`'s networks: the window formulation, none of
     the networks' options."""
     return dataclasses.replace(
-        cfg, dropout=0.0, recurrent_dropout=0.0, l2=0.0, delta=False, formulation="window"
+        cfg,
+        dropout=0.0,
+        recurrent_dropout=0.0,
+        l2=0.0,
+        delta=False,
+        rollout=False,
+        formulation="window",
     )
 
 

@@ -240,7 +240,7 @@ def run_references(runs):
     for argv in runs:
         cfg = recipe.parse_args(argv)
         if not cfg.image:
-            plain = dataclasses.replace(cfg, delta=False, formulation="window")
+            plain = dataclasses.replace(cfg, delta=False, rollout=False, formulation="window")
             first.setdefault(run_folders.reference_dir(cfg, "arx").parent.parent, plain)
     for cfg in first.values():
         train.run_references(cfg, tasks.make_task(cfg))

@@ -76,7 +76,7 @@ def run(cfg: Config) -> list:
             for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
     refs = []
     if cfg.references and not cfg.image:
-        plain = dataclasses.replace(plans[0], delta=False, formulation="window")  # plain windows
+        plain = dataclasses.replace(plans[0], delta=False, rollout=False, formulation="window")
         same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
         task = same or make_task(plain)
         refs = [(plain, task, name) for name in reference_names(task)]

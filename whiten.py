@@ -52,9 +52,10 @@ __all__ = ["Identifier", "InputError", "Residuals"]
 # The Config fields an Identifier takes as keyword options (the rest are set by fit).
 OPTIONS = (
     "lb", "lf", "lags", "ljb_weight", "estimator", "dropout", "recurrent_dropout", "l2",
-    "future_inputs", "nx", "horizon", "width", "delta", "lr", "batch_size", "epochs",
+    "future_inputs", "nx", "horizon", "width", "rollout", "delta", "lr", "batch_size", "epochs",
     "es_patience", "lr_patience", "stream", "jit_compile",
 )  # fmt: skip
+NETWORK_ONLY = ("width", "rollout")  # options a peer's config cannot even hold
 SAVED = "identifier.json"  # what `save` adds to the run's files: how to rebuild the Identifier
 
 
@@ -176,7 +177,9 @@ class Identifier:
             references=self.peer,
             report=False,
             quiet=not self.verbose,
-            **{k: v for k, v in self.options.items() if not (self.peer and k == "width")},
+            **{
+                k: v for k, v in self.options.items() if not (self.peer and k in NETWORK_ONLY)
+            },  # fmt: skip
         )
         cfg = Config(**fields, argv=tuple(_flags(fields)))
         if self.peer:  # fitted as train.py fits the peers: no network option acts on them

@@ -151,7 +151,7 @@ def test_predict_refuses_a_horizon_past_lf(log, fitted):
 
 def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
     data, val, _ = log
-    m = Identifier(model="arx", profile="smoke", delta=True, dropout=0.1, width=32)
+    m = Identifier(model="arx", profile="smoke", delta=True, dropout=0.1, width=32, rollout=True)
     m.fit(data, inputs="u1", outputs="y1", val=val, out=tmp_path / "api")
     files = tmp_path / "api" / "logs" / "log"
     argv = [
@@ -164,6 +164,7 @@ def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
     cli = json.loads((tmp_path / "cli/runs/log/arx/mse/seed0/metrics.json").read_text())
     assert m.metrics_["splits"] == cli["splits"]
     assert m.config_.delta is False and m.config_.dropout == 0.0 and m.config_.width == 64
+    assert m.config_.rollout is False
 
 
 def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):

@@ -341,3 +341,22 @@ def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_
     r = refined["rollout"]
     assert r["kept"] is False and not r["val_loss_refined"] < r["val_loss_teacher_forced"]
     assert refined["splits"] == plain["splits"]
+
+
+def test_the_references_beside_a_rollout_run_use_the_plain_windows(tmp_path):
+    """train.py and sweep.py fit the peers and the oracle beside a --rollout run, in the
+    window formulation and without the option (which only a one-step network takes)."""
+    import sweep
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = [a for a in smoke_args(data, tmp_path / "out", "--model", "mlp", "--loss", "mse",
+                                  "--formulation", "onestep", "--rollout", "--no-report")
+            if a != "--no-references"]  # fmt: skip
+    assert train.main(args) == 0
+    runs = tmp_path / "out/runs/pendulum"
+    assert (runs / "mlp-onestep-rollout/mse/seed0/metrics.json").is_file()
+    assert (runs / "oracle_est/none/seed0/metrics.json").is_file()
+    assert sorted(p.name for p in runs.glob("*rollout*")) == ["mlp-onestep-rollout"]
+    sweep.run_references([args])  # the sweep's references: the same folders, already there
