@@ -14,6 +14,10 @@ output with `--delta`) are expressed relative to y_k in both. Inputs and targets
 with statistics of the training split only (`OneStepScaler`, saved in normalization.json).
 For evaluation, `OneStepPredictor` takes the window input of `data_gen.windows` and returns the
 recursive lf-step forecast, so `evaluate.evaluate_split` scores it like any window model.
+
+`--rollout` adds a second stage (`train.refine`): the trained core inside `rollout_model`, which
+feeds each prediction back over the S steps of the same sequences (`Rollout`), so the loss on
+the same targets becomes the scaled simulation error (output-error refinement).
 """
 
 from __future__ import annotations

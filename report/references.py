@@ -546,7 +546,8 @@ def best_formulation_claims(res: Results) -> Claim:
             e_b = _output_ratio(b_ms, groups[est], "test_extrap") - 1
             excess = e_b / e_a
         # (a) on the axis LJB acts on: time for a one-step model, the horizon for the others
-        checks["a"].append((sac_time if best.formulation == "onestep" else sac) <= SAC_RATIO_MAX)
+        in_time = best.formulation == "onestep" and not best.rollout  # else along the horizon
+        checks["a"].append((sac_time if in_time else sac) <= SAC_RATIO_MAX)
         checks["b"].append(interp <= INTERP_RATIO_MAX)
         for name, value in (("c", extrap), ("c_oracle", excess)):
             if np.isfinite(value):
@@ -572,7 +573,9 @@ def best_formulation_claims(res: Results) -> Claim:
         "lowest validation error, against its MSE+LJB twin; ratio = MSE+LJB / MSE of the mean "
         "over seeds (mean over outputs). LJB acts where it belongs for that formulation: along "
         "the look-forward horizon (window models), along time (one-step models), along the "
-        "simulated horizon (simulation models). Rules as above: (a) ΣAC ratio <= "
+        "simulated horizon (simulation models, and one-step models refined on their own "
+        "recursive predictions, `--rollout`, whose lf simulated steps are the look-forward "
+        "horizon). Rules as above: (a) ΣAC ratio <= "
         f"{SAC_RATIO_MAX:g} on the axis LJB acts on (a one-step model's: the ΣAC of its 1-step "
         "residual series in time, lags 1 to --lags; the others': along the look-forward "
         f"horizon, as everywhere else); (b) interpolating RMSE ratio <= {INTERP_RATIO_MAX:g}; (c) "

@@ -157,6 +157,11 @@ ONESTEP_TEXT = (
     "known input; their LJB term acts on consecutive one-step residuals in time (the axis of the "
     "classical whiteness test), the window models' along the look-forward horizon."
 )
+ROLLOUT_TEXT = (
+    " Rows [onestep-rollout]: the same networks refined after that training on their own "
+    "recursive predictions over the lf steps (`--rollout`; kept where the validation simulation "
+    "error fell), whose LJB term then acts on those simulated residuals."
+)
 
 
 SIM_TEXT = (
@@ -179,6 +184,7 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "free run stayed finite (the others are counted: k of n diverged)."
         + reference_text(rows)
         + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else "")
+        + (ROLLOUT_TEXT if any(r["key"].rollout for r in rows) else "")
         + (SIM_TEXT if any("sim" in r["key"].options for r in rows) else ""),
         "",
     ]

@@ -22,8 +22,8 @@ def run_key(system: str, model_variant: str, loss_variant: str = "mse", seed: in
             fields["formulation"] = "onestep" if o == "onestep" else "simulation"
         elif o == "pastinputs":
             fields["future_inputs"] = False
-        elif o == "delta":
-            fields["delta"] = True
+        elif o in ("delta", "rollout"):
+            fields[o] = True
         else:
             tag = next(t for t in (*FLOAT_OPTIONS, *INT_OPTIONS) if o.startswith(t))
             kind = FLOAT_OPTIONS if tag in FLOAT_OPTIONS else INT_OPTIONS

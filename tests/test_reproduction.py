@@ -457,3 +457,18 @@ def test_the_best_networks_extrapolation_counts_the_pairs_better_in_every_seed(
     claim = best_formulation_claims(cl.Results.load(tmp_path))
     assert "(c) **reproduced** (1 of 1 better by 5% or more, 0 worse" in claim.verdict
     assert f"better by 5% or more in every seed: {every_seed} of 1)" in claim.verdict
+
+
+@pytest.mark.parametrize("variant, whiter", [("mlp-onestep", True), ("mlp-onestep-rollout", False)])
+def test_a_rollout_models_whiteness_is_judged_along_the_horizon(tmp_path, variant, whiter):
+    """(a) on the axis LJB acts on: a one-step model's 1-step residuals in time (ratio 0.4
+    here), but a --rollout model's simulated residuals, i.e. the look-forward horizon (1.0)."""
+    from report.references import best_formulation_claims
+
+    for seed in (0, 1, 2):
+        rmse = {"val": 0.05, "test_interp": 0.1, "test_extrap": 0.1}
+        fake_run(tmp_path, "pendulum", variant, "mse", seed, rmse, 2.0)
+        fake_run(tmp_path, "pendulum", variant, LJB, seed, rmse, 2.0, time_sac=2.0 * 0.4)
+    claim = best_formulation_claims(cl.Results.load(tmp_path))
+    expected = "(a) **reproduced** (1 of 1" if whiter else "(a) **not reproduced** (0 of 1"
+    assert expected in claim.verdict
