@@ -438,6 +438,8 @@ class Config:
         if self.rollout:
             _check(self.formulations == ("onestep",), "--rollout acts on --formulation onestep")
             _check(self.lb >= 2, "--rollout needs --lb >= 2 (a relative output's increments)")
+            _check(self.future_inputs, "--rollout recurses with the known future inputs, as "
+                   "the evaluation does; leave out --no-future-inputs")  # fmt: skip
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip

@@ -258,10 +258,10 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         )
         model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
-    ckpt.discard()
-    if stage:
+    if stage:  # the second stage's files first: a kill in between resumes a consistent state
         stage.discard()
         (partial / FIRST_STAGE).unlink(missing_ok=True)
+    ckpt.discard()
     _publish(partial, final)
     if metrics["status"] == "ok":
         _summary(final, metrics)
@@ -452,7 +452,8 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, labe
     model = task.model(MODELS[model_name], mcfg)
     start = time.perf_counter()
     first = folder / FIRST_STAGE
-    if task.refine is not None and first.is_file():  # killed while refining: stage 1 is done
+    if task.refine is not None and first.is_file() and (folder / "backup/state.json").is_file():
+        # killed while refining: the first stage is done
         from checkpoint import load_npz
 
         ckpt = RunCheckpoint(folder / "backup", folder / "history.csv")
@@ -516,15 +517,21 @@ def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=
         save_npz(first, model.get_weights())
     model = task.refine(model)
     model.compile(loss=_loss(cfg, loss_name))  # the teacher-forced weights' simulation error
-    before = float(model.evaluate(task.xv, task.yv, batch_size=cfg.resolved.batch_size, verbose=0))
+    # in the batches fit validates in (streamed data: Keras' default), as the pooled LJB term
+    # depends on the batch
+    batch = cfg.resolved.batch_size if task.stream is None else None
+    before = float(model.evaluate(task.xv, task.yv, batch_size=batch, verbose=0))
     lr = cfg.resolved.lr * ROLLOUT_LR_FACTOR
     ckpt = fit_stage(cfg, loss_name, lr, model, seed, task, folder, "rollout", label)
     val = ckpt.history("val_loss")
-    best = float(np.nanmin(val)) if np.isfinite(val).any() else float("nan")
-    kept = bool(np.isfinite(best) and best < before)
+    finite = np.isfinite(val)
+    best_epoch = int(np.argmin(np.where(finite, val, np.inf))) if finite.any() else None
+    best = float(val[best_epoch]) if best_epoch is not None else None
+    kept = best is not None and (not np.isfinite(before) or best < before)
     if not kept:
         model.set_weights(load_npz(first))
-    summary = {"epochs_run": int(val.size), "lr": lr, "val_loss_teacher_forced": before,
+    summary = {"epochs_run": int(val.size), "best_epoch": None if best is None else best_epoch + 1,
+               "lr": lr, "val_loss_teacher_forced": before if np.isfinite(before) else None,
                "val_loss_refined": best, "kept": kept,
                "diverged": bool(not np.all(np.isfinite(ckpt.history("loss"))))}  # fmt: skip
     return model, {**summary, "_ckpt": ckpt}

@@ -61,7 +61,11 @@ def main(argv=None) -> int:
         recorded = (m["system"], m["model_variant"], m["loss_variant"])
         if names != want or recorded != want or key.seed != m["seed"]:
             bad.append(f"{folder}: the key gives {'/'.join(names)} seed {key.seed}")
-        elif "key" not in m or RunKey.from_json(m["key"]) != key:  # a field added later: default
+        elif (
+            "key" not in m
+            or RunKey.from_json(m["key"]) != key  # a field added since reads its default
+            or m["key"].get("seed") != key.seed  # the seed is stored, not compared
+        ):
             updates.append((path, {"key": key.to_json(), **{k: v for k, v in m.items()
                                                             if k != "key"}}))  # fmt: skip
     for line in bad:

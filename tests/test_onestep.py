@@ -246,6 +246,7 @@ def test_a_one_step_run_is_trained_and_scored(tmp_path, extra, folder):
         if extra:
             r = m["rollout"]
             assert r["kept"] == (r["val_loss_refined"] < r["val_loss_teacher_forced"])
+            assert 1 <= r["best_epoch"] <= r["epochs_run"]
             assert r["epochs_run"] == len((folder / "history_rollout.csv").read_text().split()) - 1
 
 
@@ -288,37 +289,50 @@ class Killed(BaseException):
 
 
 def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(tmp_path, monkeypatch):
-    """Killed after the refinement's last checkpoint: the rerun does not train the first stage
-    again (its weights and history are kept), finishes the second from its checkpoint, and
-    publishes one run with both histories and no checkpoint files."""
+    """Killed right after the refinement's second epoch was committed: the rerun does not
+    train the first stage again (its weights and history are kept), continues the second
+    from its checkpoint (the epochs before the kill unchanged, no epoch twice), and publishes
+    one run with both histories and no checkpoint files."""
+    import checkpoint
     from data_gen import generate_dataset
     from tests.test_train import SIZES
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
-                      "--rollout", "--loss", "mse", "--epochs", "3", "--no-report")  # fmt: skip
-    real, stages = train.fit_stage, []
+                      "--rollout", "--loss", "mse", "--epochs", "4", "--es-patience", "100",
+                      "--no-report")  # fmt: skip
+    real_fit, stages = train.fit_stage, []
 
-    def dies_once_refined(*a, **kw):
-        ckpt = real(*a, **kw)
+    def counted(*a, **kw):
         stages.append(a[7])  # the stage's name
-        if stages == ["", "rollout"]:
-            raise Killed
-        return ckpt
+        return real_fit(*a, **kw)
 
-    monkeypatch.setattr(train, "fit_stage", dies_once_refined)
+    real_end = checkpoint.RunCheckpoint.on_epoch_end
+
+    def dies_after_two_refining_epochs(self, epoch, logs=None):
+        real_end(self, epoch, logs)
+        if self.directory.name == "backup_rollout" and epoch == 1 and len(stages) == 2:
+            raise Killed
+
+    monkeypatch.setattr(train, "fit_stage", counted)
+    monkeypatch.setattr(checkpoint.RunCheckpoint, "on_epoch_end", dies_after_two_refining_epochs)
     with pytest.raises(Killed):
         train.main(args)
     partial = tmp_path / "out/runs/pendulum/mlp-onestep-rollout/mse/seed0.partial"
     assert (partial / train.FIRST_STAGE).is_file() and (partial / "backup_rollout").is_dir()
     first_history = (partial / "history.csv").read_text()
+    refined_before = (partial / "history_rollout.csv").read_text().splitlines()
+    assert len(refined_before) == 3  # header and epochs 0, 1
     assert train.main(args) == 0
     assert stages == ["", "rollout", "rollout"]  # the first stage was not fitted again
     run = partial.with_name("seed0")
     m = json.loads((run / "metrics.json").read_text())
-    assert m["status"] == "ok" and m["resumed"] is True and m["epochs_run"] == 3
+    assert m["status"] == "ok" and m["resumed"] is True and m["epochs_run"] == 4
     assert (run / "history.csv").read_text() == first_history
-    assert m["rollout"]["epochs_run"] == 3
+    refined = (run / "history_rollout.csv").read_text().splitlines()
+    assert refined[:3] == refined_before
+    assert [int(r.split(",")[0]) for r in refined[1:]] == [0, 1, 2, 3]
+    assert m["rollout"]["epochs_run"] == 4
     assert not [p.name for p in run.iterdir() if p.name.startswith(("backup", "first"))]
 
 
@@ -339,7 +353,8 @@ def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_
     plain, refined = (json.loads((runs / f / "mse/seed0/metrics.json").read_text())
                       for f in ("mlp-onestep", "mlp-onestep-rollout"))  # fmt: skip
     r = refined["rollout"]
-    assert r["kept"] is False and not r["val_loss_refined"] < r["val_loss_teacher_forced"]
+    assert r["kept"] is False and r["val_loss_teacher_forced"] is not None
+    assert r["val_loss_refined"] is None or r["val_loss_refined"] >= r["val_loss_teacher_forced"]
     assert refined["splits"] == plain["splits"]
 
 
@@ -359,4 +374,31 @@ def test_the_references_beside_a_rollout_run_use_the_plain_windows(tmp_path):
     assert (runs / "mlp-onestep-rollout/mse/seed0/metrics.json").is_file()
     assert (runs / "oracle_est/none/seed0/metrics.json").is_file()
     assert sorted(p.name for p in runs.glob("*rollout*")) == ["mlp-onestep-rollout"]
+    before = sorted(p.relative_to(runs) for p in runs.rglob("metrics.json"))
     sweep.run_references([args])  # the sweep's references: the same folders, already there
+    assert sorted(p.relative_to(runs) for p in runs.rglob("metrics.json")) == before
+
+
+def test_a_rollout_run_loads_in_a_fresh_process(tmp_path):
+    """A --rollout run's model.keras holds the training wrapper (`Rollout`): a new process loads
+    it through `formulations.load_model` with nothing imported first, as predict.py does."""
+    import subprocess
+    import sys
+
+    import keras
+
+    from tests.test_train import ROOT
+
+    scaler = onestep.OneStepScaler(*(np.ones(1),) * 6)
+    inputs = keras.Input((3, 2))
+    core = keras.Model(inputs, keras.layers.Reshape((1, 1))(keras.layers.Dense(1)(
+        keras.layers.Flatten()(inputs))))  # fmt: skip
+    onestep.rollout_model(core, 4, scaler, [True]).save(tmp_path / "model.keras")
+    code = (
+        "import formulations, onestep; m = formulations.load_model('model.keras'); "
+        "print(type(m.get_layer('one_step')).__name__, onestep.core_of(m).count_params())"
+    )
+    env = {"PYTHONPATH": str(ROOT), "TF_CPP_MIN_LOG_LEVEL": "3", "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert out.stdout.split() == ["Rollout", "7"]  # the core's 6 weights and a bias

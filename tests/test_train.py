@@ -267,6 +267,10 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
         (["--rollout"], "--rollout acts on --formulation onestep"),
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
+        (
+            ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
+            "--rollout recurses with the known future inputs",
+        ),
     ],
 )
 def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, extra, match):
