@@ -48,6 +48,11 @@ $S --systems pendulum,double_pendulum,dc_motor --models mlp --seeds 0-2 \
 $S --systems double_pendulum,dc_motor --models mlp --seeds 0-2 \
    --train-args "--formulation onestep --delta --width 128 \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
+# The pendulum's width-128 MLP refined on its own 10-step simulation error after that training
+# (--rollout; folder suffix -onestep-rollout-wd128), chosen against the others on validation.
+$S --systems pendulum --models mlp --seeds 0-2 \
+   --train-args "--formulation onestep --width 128 --rollout \
+   --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 # The simulation formulation (not the paper's): a neural state-space model trained on its
 # simulation error over T = 50 steps (SUBNET's structure), batch, epochs and patience by the size
 # rule (recipe.training_budget), MSE and MSE+LJB.
