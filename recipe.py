@@ -41,10 +41,8 @@ SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gra
 MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
 # encoder, state update and output map
 SIM_LR = 0.001  # Adam's (and deepSI's) on every system: the pendulums' 0.01 makes it diverge
-# --rollout's second stage refines weights that are already good, at a tenth of the run's rate
-# (the DC generator record's 0.003 -> 3e-4). Trained from scratch on its simulation error
-# instead, the same one-step MLP ended worse than with teacher forcing on the pendulum, the
-# double pendulum and the DC generator record (probes at the run's rate and at 1e-3).
+# --rollout's second stage refines weights that are already good: a tenth of the run's rate
+# (the DC generator record's 0.003 -> 3e-4).
 ROLLOUT_LR_FACTOR = 0.1
 FORMULATIONS = ("window", "onestep", "simulation")
 SIM_MODELS = ("mlp",)  # the state-space model is made of residual MLPs: its family is "mlp"

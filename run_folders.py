@@ -36,18 +36,16 @@ def reference_dir(cfg: Config, name: str) -> Path:
     return run_dir(reference_config(cfg), name, "none" if name in ORACLES else "mse", 0)
 
 
+def plain_windows(cfg: Config) -> Config:
+    """`cfg` in the window formulation, without the options of the others' targets and
+    training (`--delta`, `--rollout`): the data the references are fitted on."""
+    return dataclasses.replace(cfg, delta=False, rollout=False, formulation="window")
+
+
 def reference_config(cfg: Config) -> Config:
-    """The config of the references beside `cfg`'s networks: the window formulation, none of
-    the networks' options."""
-    return dataclasses.replace(
-        cfg,
-        dropout=0.0,
-        recurrent_dropout=0.0,
-        l2=0.0,
-        delta=False,
-        rollout=False,
-        formulation="window",
-    )
+    """The config of the references beside `cfg`'s networks: the plain windows, none of the
+    networks' options."""
+    return dataclasses.replace(plain_windows(cfg), dropout=0.0, recurrent_dropout=0.0, l2=0.0)
 
 
 def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:

@@ -23,7 +23,6 @@ paths as the user gave them. Each run asks Ray for one CPU, and one GPU where th
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import os
@@ -240,7 +239,7 @@ def run_references(runs):
     for argv in runs:
         cfg = recipe.parse_args(argv)
         if not cfg.image:
-            plain = dataclasses.replace(cfg, delta=False, rollout=False, formulation="window")
+            plain = run_folders.plain_windows(cfg)
             first.setdefault(run_folders.reference_dir(cfg, "arx").parent.parent, plain)
     for cfg in first.values():
         train.run_references(cfg, tasks.make_task(cfg))

@@ -46,6 +46,7 @@ from run_folders import (  # noqa: E402
     RunKey,
     loss_variant,
     model_variant,
+    plain_windows,
     recipe,
     recipe_conflict,
     reference_config,
@@ -76,7 +77,7 @@ def run(cfg: Config) -> list:
             for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
     refs = []
     if cfg.references and not cfg.image:
-        plain = dataclasses.replace(plans[0], delta=False, rollout=False, formulation="window")
+        plain = plain_windows(plans[0])
         same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
         task = same or make_task(plain)
         refs = [(plain, task, name) for name in reference_names(task)]
