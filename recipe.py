@@ -326,7 +326,9 @@ class Config:
         "recursive predictions over the lf steps of each sequence (the loss, LJB included, "
         "is its simulation error over them: output-error refinement), at a tenth of the "
         "learning rate with the same epochs and patience; its weights are kept only where "
-        "they beat the teacher-forced ones on that validation loss. Folder suffix -rollout",
+        "they beat the teacher-forced ones on that validation loss. With several "
+        "formulations (a CSV log's defaults too) it acts on the onestep one. Folder suffix "
+        "-rollout",
     )
     delta: bool = opt(
         False,
@@ -434,7 +436,7 @@ class Config:
             f"--width acts on --model mlp only (got --model {self.model})",
         )
         if self.rollout:
-            _check(self.formulations == ("onestep",), "--rollout acts on --formulation onestep")
+            _check("onestep" in self.formulations, "--rollout acts on --formulation onestep")
             _check(self.lb >= 2, "--rollout needs --lb >= 2 (a relative output's increments)")
             _check(self.future_inputs, "--rollout recurses with the known future inputs, as "
                    "the evaluation does; leave out --no-future-inputs")  # fmt: skip

@@ -172,7 +172,10 @@ def formulation_plans(cfg: Config) -> list:
         return [cfg]
     log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
     model = "mlp" if log_default else cfg.model
-    return [dataclasses.replace(cfg, formulation=f, model=model) for f in cfg.formulations]
+    return [  # --rollout acts on the one-step formulation only
+        dataclasses.replace(cfg, formulation=f, model=model, rollout=cfg.rollout and f == "onestep")
+        for f in cfg.formulations
+    ]
 
 
 def _check_conflicts(plans):

@@ -56,6 +56,7 @@ OPTIONS = (
     "es_patience", "lr_patience", "stream", "jit_compile",
 )  # fmt: skip
 NETWORK_ONLY = ("width", "rollout")  # options a peer's config cannot even hold
+RESOLVED = ("ljb_weight", "batch_size")  # config.json holds what these resolved to
 SAVED = "identifier.json"  # what `save` adds to the run's files: how to rebuild the Identifier
 
 
@@ -212,11 +213,12 @@ class Identifier:
         self._check_fitted()
         return "python train.py " + " ".join(self.config_.argv)
 
-    def _load(self, folder: Path, cfg: Config):
+    def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         import predict
 
         stored = json.loads((folder / "config.json").read_text())
-        norm_json = json.loads((folder / "normalization.json").read_text())
+        if norm_json is None:
+            norm_json = json.loads((folder / "normalization.json").read_text())
         self._stored = stored
         self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
         self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
@@ -331,15 +333,15 @@ class Identifier:
         import predict
 
         folder = Path(folder)
-        cfg, stored, _ = predict.load_run(folder)
+        cfg, stored, norm_json = predict.load_run(folder)
         if cfg.system != "csv":
             raise InputError(
                 f"{folder}: a run of the built-in system {cfg.system}; the API takes runs on a "
                 "CSV log (predict.py --run takes both)"
             )
         m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
-                profile=cfg.profile)  # fmt: skip
-        m._load(folder, cfg)
+                profile=cfg.profile, **_given_options(cfg))  # fmt: skip
+        m._load(folder, cfg, norm_json)
         return m
 
     @classmethod
@@ -456,3 +458,32 @@ def _flags(fields: dict):
             continue
         flag = f.metadata["flag"] or "--" + f.name.replace("_", "-")
         yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))
+
+
+def _given_options(cfg: Config) -> dict:
+    """The `OPTIONS` a run was trained with (the values other than their defaults), so that a
+    run loaded by `from_run` is the Identifier that fits it. Left out: the size rule's values,
+    and the options config.json stores resolved (`RESOLVED`), unless its command gave them."""
+    fields = {f.name: f for f in dataclasses.fields(Config)}
+    given = {}
+    for k in OPTIONS:
+        v, f = getattr(cfg, k), fields[k]
+        if k in RESOLVED:
+            text = _argv_value(cfg.argv, "--" + k.replace("_", "-"))
+            if text is None:
+                continue
+            v = f.metadata["type"](text)
+        if v != f.default and k not in cfg.sized_keys:
+            given[k] = v
+    return given
+
+
+def _argv_value(argv, flag: str) -> str | None:
+    """The value a command line gave `flag` (`--flag V` or `--flag=V`; the last one wins)."""
+    value = None
+    for i, a in enumerate(argv):
+        if a == flag and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif a.startswith(flag + "="):
+            value = a.split("=", 1)[1]
+    return value

@@ -191,6 +191,25 @@ def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
         Identifier.from_run(tmp_path)
 
 
+def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_path):
+    """from_run gives the Identifier that fits the run: its options (here a CSV default's
+    --rollout, a width and a look-back), not the defaults."""
+    files = Path(fitted.config_.data).parent
+    argv = [
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
+        "--model", "mlp", "--rollout", "--width", "16", "--lb", "4", "--loss", "mse",
+        "--batch-size=64",
+        "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path), "--no-references",
+        "--no-report", "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    net = Identifier.from_run(tmp_path / "runs/log/mlp-lb4-lf10-onestep-rollout-wd16/mse/seed0")
+    assert repr(net) == repr(Identifier(formulation="onestep", loss="mse", lb=4, width=16,
+                                        rollout=True, batch_size=64))  # fmt: skip
+    assert net.options == {"lb": 4, "width": 16, "rollout": True, "batch_size": 64}
+
+
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
     data, val, _ = log
     Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val, out=tmp_path)

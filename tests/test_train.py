@@ -266,6 +266,7 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--system", "dc_motor", "--process-noise", "0.1"], "pendulum option"),
         (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
         (["--rollout"], "--rollout acts on --formulation onestep"),
+        (["--formulation", "window,simulation", "--rollout"], "--rollout acts on --formulation"),
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
         (
             ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
