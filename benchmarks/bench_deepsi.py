@@ -3,7 +3,8 @@
     python -m venv ../deepsi-venv
     ../deepsi-venv/bin/pip install torch==2.13.0 deepSI==0.4.4 pandas
     python benchmarks/bench_deepsi.py --deepsi-python ../deepsi-venv/bin/python \\
-        [--buck DIR] [--f16 PATH/f16.csv] [--positioner DIR] [--seeds 0]
+        [--buck DIR] [--f16 PATH/f16.csv] [--positioner DIR] [--seeds 0] [--skip-record]
+        [--ours defaults --ours epochs=200]
 
 deepSI (PyTorch) is never a dependency of the project: it runs in its own virtual environment,
 through `benchmarks/deepsi_subnet.py`, with its defaults (nx 10, na = nb = 20, T 50, batch 256,
@@ -79,14 +80,14 @@ def rmse(sim, y) -> float:
     return float(np.sqrt(np.mean((sim - y) ** 2)))
 
 
-def ours(train, val, test, inputs, outputs, seed):
+def ours(train, val, test, inputs, outputs, seed, options=None):
     from whiten import Identifier
 
     frames = [
         f.drop(columns=["t"], errors="ignore").reset_index(drop=True) for f in (train, val, test)
     ]  # fmt: skip  (rows are consecutive samples)
     start = time.perf_counter()
-    m = Identifier(formulation="simulation", seed=seed).fit(
+    m = Identifier(formulation="simulation", seed=seed, **(options or {})).fit(
         frames[0], inputs, outputs, val=frames[1]
     )
     seconds = time.perf_counter() - start
@@ -121,24 +122,51 @@ def main(argv=None) -> int:
     )
     p.add_argument("--seeds", default="0", help="comma list of seeds (each tool, each log)")
     p.add_argument("--skip-record", action="store_true", help="leave out the DC-generator record")
+    p.add_argument(
+        "--ours",
+        action="append",
+        type=options,
+        help="ours with Identifier options instead of the defaults, e.g. epochs=200 (KEY=VALUE, "
+        "comma-separated); repeat for several variants, 'defaults' for none; each is a row "
+        "beside one deepSI fit per seed",
+    )
     a = p.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",")]
-    print("| log | samples (train/val/test) | seed | free-run RMSE ours | deepSI | ratio | "
+    print("| log | samples (train/val/test) | seed | ours | free-run RMSE ours | deepSI | ratio | "
           "training s ours | deepSI | ratio |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, (train, val, test, inputs, outputs) in logs(a).items():
         if a.skip_record and name == "dc_generator":
             continue
         for seed in seeds:
-            o = ours(train, val, test, inputs, outputs, seed)
+            runs = [(o, ours(train, val, test, inputs, outputs, seed, o)) for o in a.ours or [{}]]
             d = deepsi(a.deepsi_python, train, val, test, inputs, outputs, seed)
-            print(
-                f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | {o['rmse']:.4g} | "
-                f"{d['rmse']:.4g} | {o['rmse'] / d['rmse']:.2f} | {o['train_seconds']:.0f} | "
-                f"{d['train_seconds']:.0f} | {o['train_seconds'] / d['train_seconds']:.2f} |",
-                flush=True,
-            )
+            for opts, o in runs:
+                label = ", ".join(f"{k}={v}" for k, v in opts.items()) or "defaults"
+                print(
+                    f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | {label} | "
+                    f"{o['rmse']:.4g} | {d['rmse']:.4g} | {o['rmse'] / d['rmse']:.2f} | "
+                    f"{o['train_seconds']:.0f} | {d['train_seconds']:.0f} | "
+                    f"{o['train_seconds'] / d['train_seconds']:.2f} |",
+                    flush=True,
+                )
     return 0
+
+
+def options(text: str) -> dict:
+    """`KEY=VALUE,...` -> Identifier options (numbers as numbers); 'defaults': none."""
+    if text == "defaults":
+        return {}
+    out = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise argparse.ArgumentTypeError(f"{item!r}: KEY=VALUE expected")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
 
 
 if __name__ == "__main__":

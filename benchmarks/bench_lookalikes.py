@@ -1,6 +1,7 @@
 """The CSV defaults on simulated stand-ins for three benchmarks of the field the defaults never saw.
 
     python benchmarks/bench_lookalikes.py [--logs tanks,duffing,positioner] [--out DIR]
+        [--train-args "--rollout"]
 
 The defaults are meant to hold up on any log without anyone tuning them. The field's public
 benchmarks are not shipped (nor downloaded), so this writes three logs from the benchmarks'
@@ -36,6 +37,7 @@ are not the benchmarks' data: their published figures cannot be compared with th
 from __future__ import annotations
 
 import argparse
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -157,12 +159,12 @@ def make(name: str, folder: Path) -> list[str]:
     return ["--data", str(write(folder / "log.csv", u, duffing(u, rng))), *columns]
 
 
-def measure(name: str, folder: Path) -> dict:
+def measure(name: str, folder: Path, extra: list | None = None) -> dict:
     from report.log_report import best, peer_is_better, rows
     from report.runs import finished, load_runs
 
     argv = [sys.executable, "train.py", "--system", "csv", *make(name, folder / "data"),
-            "--name", name, "--out", str(folder / "out"), "--quiet"]  # fmt: skip
+            "--name", name, "--out", str(folder / "out"), "--quiet", *(extra or ())]  # fmt: skip
     start = time.perf_counter()
     done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
@@ -184,11 +186,17 @@ def main(argv=None) -> int:
         help="comma list of tanks, duffing, positioner",
     )
     p.add_argument("--out", default=None, help="keep the logs and runs here (default: a temp dir)")
+    p.add_argument(
+        "--train-args",
+        default="",
+        help='options added to every train.py command, e.g. "--rollout" (default: none, the '
+        "defaults as a new user gets them)",
+    )
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(a.out) if a.out else Path(tmp)
         for name in a.logs.split(","):
-            r = measure(name, root / name)
+            r = measure(name, root / name, shlex.split(a.train_args))
             chosen, use = r["chosen"], r["use"]
             print(f"\n{name}: {r['wall_s'] / 60:.1f} min whole command; network chosen on "
                   f"validation: {chosen['model_variant']} {chosen['loss_variant']}; REPORT.md's "
