@@ -339,8 +339,11 @@ class Identifier:
                 f"{folder}: a run of the built-in system {cfg.system}; the API takes runs on a "
                 "CSV log (predict.py --run takes both)"
             )
+        options = _given_options(cfg)
+        if stored["model"] in PEERS:  # as `fit` does: no network option acts on a peer
+            options = {k: v for k, v in options.items() if k not in NETWORK_ONLY}
         m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
-                profile=cfg.profile, **_given_options(cfg))  # fmt: skip
+                profile=cfg.profile, **options)  # fmt: skip
         m._load(folder, cfg, norm_json)
         return m
 

@@ -200,14 +200,15 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
         "--model", "mlp", "--rollout", "--width", "16", "--lb", "4", "--loss", "mse",
         "--batch-size=64",
-        "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path), "--no-references",
-        "--no-report", "--quiet",
+        "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path), "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
     net = Identifier.from_run(tmp_path / "runs/log/mlp-lb4-lf10-onestep-rollout-wd16/mse/seed0")
     assert repr(net) == repr(Identifier(formulation="onestep", loss="mse", lb=4, width=16,
                                         rollout=True, batch_size=64))  # fmt: skip
     assert net.options == {"lb": 4, "width": 16, "rollout": True, "batch_size": 64}
+    arx = Identifier.from_run(tmp_path / "runs/log/arx-lb4-lf10/mse/seed0")  # fitted beside it
+    assert arx.options == {"lb": 4, "batch_size": 64}  # no network option acts on a peer
 
 
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
