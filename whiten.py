@@ -466,27 +466,18 @@ def _flags(fields: dict):
 def _given_options(cfg: Config) -> dict:
     """The `OPTIONS` a run was trained with (the values other than their defaults), so that a
     run loaded by `from_run` is the Identifier that fits it. Left out: the size rule's values,
-    and the options config.json stores resolved (`RESOLVED`), unless its command gave them."""
+    and the options config.json stores resolved (`RESOLVED`) unless its command gave them (read
+    back by train.py's own parser, abbreviations and all)."""
+    from recipe import parse_args
+
+    try:
+        command = parse_args(list(cfg.argv))
+    except InputError:  # a command that no longer parses: nothing to add
+        command = None
     fields = {f.name: f for f in dataclasses.fields(Config)}
     given = {}
     for k in OPTIONS:
-        v, f = getattr(cfg, k), fields[k]
-        if k in RESOLVED:
-            text = _argv_value(cfg.argv, "--" + k.replace("_", "-"))
-            if text is None:
-                continue
-            v = f.metadata["type"](text)
-        if v != f.default and k not in cfg.sized_keys:
+        v = getattr(cfg, k) if k not in RESOLVED else getattr(command, k, None)
+        if v is not None and v != fields[k].default and k not in cfg.sized_keys:
             given[k] = v
     return given
-
-
-def _argv_value(argv, flag: str) -> str | None:
-    """The value a command line gave `flag` (`--flag V` or `--flag=V`; the last one wins)."""
-    value = None
-    for i, a in enumerate(argv):
-        if a == flag and i + 1 < len(argv):
-            value = argv[i + 1]
-        elif a.startswith(flag + "="):
-            value = a.split("=", 1)[1]
-    return value

@@ -1,7 +1,7 @@
 """The CSV defaults on simulated stand-ins for three benchmarks of the field the defaults never saw.
 
     python benchmarks/bench_lookalikes.py [--logs tanks,duffing,positioner] [--out DIR]
-        [--train-args "--rollout"]
+        [--train-args=--rollout]
 
 The defaults are meant to hold up on any log without anyone tuning them. The field's public
 benchmarks are not shipped (nor downloaded), so this writes three logs from the benchmarks'
@@ -189,8 +189,9 @@ def main(argv=None) -> int:
     p.add_argument(
         "--train-args",
         default="",
-        help='options added to every train.py command, e.g. "--rollout" (default: none, the '
-        "defaults as a new user gets them)",
+        help="options added to every train.py command, e.g. --train-args=--rollout (with '=': a "
+        "value that starts with - is read as an option otherwise); default: none, the defaults "
+        "as a new user gets them",
     )
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:

@@ -199,7 +199,7 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
         "--model", "mlp", "--rollout", "--width", "16", "--lb", "4", "--loss", "mse",
-        "--batch-size=64",
+        "--batch=64",  # an abbreviation, which train.py's parser takes
         "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path), "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
@@ -208,7 +208,24 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
                                         rollout=True, batch_size=64))  # fmt: skip
     assert net.options == {"lb": 4, "width": 16, "rollout": True, "batch_size": 64}
     arx = Identifier.from_run(tmp_path / "runs/log/arx-lb4-lf10/mse/seed0")  # fitted beside it
-    assert arx.options == {"lb": 4, "batch_size": 64}  # no network option acts on a peer
+    assert arx.options == {"lb": 4, "batch_size": 64}  # the network-only options dropped
+
+
+def test_a_width_sizes_only_the_mlp_of_a_model_list(log, fitted, tmp_path):
+    """`--model mlp,linear --width 16`: the linear run loads (its stored width is the command's,
+    which no linear model takes) without the width, and predicts."""
+    files = Path(fitted.config_.data).parent
+    argv = [
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "window",
+        "--model", "mlp,linear", "--width", "16", "--loss", "mse", "--seeds", "0", "--profile",
+        "smoke", "--out", str(tmp_path), "--no-references", "--no-report", "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    linear = Identifier.from_run(tmp_path / "runs/log/linear/mse/seed0")
+    assert linear.options == {} and linear.model == "linear"
+    assert linear.predict(log[2], steps=1).notna().any().all()
+    assert Identifier.from_run(tmp_path / "runs/log/mlp-wd16/mse/seed0").options == {"width": 16}
 
 
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
@@ -237,3 +254,4 @@ def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
     assert m.metrics_["epochs_run"] <= 3
     back = Identifier.load(m.save(tmp_path / "m.whiten"))
     assert back.config_ == m.config_ and back.config_.sized_keys == m.config_.sized_keys
+    assert Identifier.from_run(m._folder).options == {"epochs": 3, "horizon": 8}  # not the rule's

@@ -191,8 +191,8 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
         ("simulation", ("mlp",), False), ("onestep", ("mlp",), False)]  # fmt: skip
     both = ["--formulation", "simulation,onestep", "--model", "mlp"]
     for extra in (["--rollout"], [*both, "--rollout"]):  # it acts on the one-step formulation
-        plans = train.formulation_plans(parse_args([*base, *extra]))
-        assert [(p.formulation, p.rollout) for p in plans] == [
+        listed = train.formulation_plans(parse_args([*base, *extra]))
+        assert [(p.formulation, p.rollout) for p in listed] == [
             ("simulation", False), ("onestep", True)]  # fmt: skip
     assert (
         sized(plans[0], 500).resolved.batch_size == 16
