@@ -346,7 +346,8 @@ class Config:
         f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE}; in the "
         "quick profile, a CSV log's runs and the simulation formulation's follow the size "
         "rule, recipe.training_budget: n/64 to a power of two within 16-256, as do --epochs and "
-        "the patiences: ~5,000 gradient steps)",
+        "the patiences: 5,000 gradient steps, growing with the log above 6,000 training "
+        "examples to 10,000 at 12,000)",
         type=int,
     )
     epochs: int | None = opt(
@@ -625,10 +626,16 @@ def parse_args(argv=None) -> Config:
 
 
 # The size rule of a CSV log's training (quick profile, where --batch-size, --epochs and the
-# patiences are not given): every log gets about SIZED_STEPS gradient steps, so that a
+# patiences are not given): every log gets at least SIZED_STEPS gradient steps, so that a
 # 1,000-sample log is not left with the few dozen steps of the built-in systems' recipe
-# (batch 512, 15 epochs) and a 150,000-sample log stays within an hour on 2 CPU cores.
+# (batch 512, 15 epochs), and a log with more training examples than SIZED_GROWS_FROM gets
+# proportionally more, up to twice as many: deepSI's 10,000 iterations, which a 32,768-sample
+# log needs to reach deepSI's free-run error (benchmarks/RESULTS.md), while a 10,000-sample log
+# keeps its 5,000 steps (10-minute target) and a 150,000-sample log stays within an hour on 2
+# CPU cores. The patiences stay those of SIZED_STEPS: a run that stops early trains the same.
 SIZED_STEPS = 5000  # gradient steps per run (early stopping usually ends it sooner)
+SIZED_GROWS_FROM = 6000  # training examples (a 10,000-sample log's), above which the steps grow
+SIZED_GROWTH = 2  # at most SIZED_GROWTH x SIZED_STEPS, from SIZED_GROWTH x SIZED_GROWS_FROM on
 SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within these bounds
 SIZED_EPOCHS = (20, 500)
 
@@ -636,18 +643,23 @@ SIZED_EPOCHS = (20, 500)
 def training_budget(n_examples: int) -> dict:
     """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
     sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
-    on a small log, deepSI's 256 on a large one); epochs to reach `SIZED_STEPS` steps, in
-    [20, 500]; early-stopping patience a fifth of them (at least 10), plateau patience half of
-    that (at least 5): halving the learning rate every few noisy epochs stalls a state-space
-    model long before it has converged."""
+    on a small log, deepSI's 256 on a large one); epochs to reach
+    `SIZED_STEPS * min(max(n / SIZED_GROWS_FROM, 1), SIZED_GROWTH)` steps, in [20, 500];
+    early-stopping patience a fifth of the epochs of `SIZED_STEPS` steps (at least 10), plateau
+    patience half of that (at least 5): halving the learning rate every few noisy epochs stalls
+    a state-space model long before it has converged."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     per_epoch = -(-max(n_examples, 1) // batch)
-    epochs = min(max(-(-SIZED_STEPS // per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
-    es = max(10, epochs // 5)
+    growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)
+
+    def epochs_for(steps: float) -> int:
+        return min(max(math.ceil(steps / per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
+
+    es = max(10, epochs_for(SIZED_STEPS) // 5)
     return {
         "batch_size": batch,
-        "epochs": epochs,
+        "epochs": epochs_for(SIZED_STEPS * growth),
         "es_patience": es,
         "lr_patience": max(5, es // 2),
     }

@@ -169,15 +169,21 @@ def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
 
 @pytest.mark.parametrize(
     "n, batch, epochs, es",
-    [(300, 16, 264, 52), (6000, 128, 107, 21), (90000, 256, 20, 10)],
+    [(300, 16, 264, 52), (6000, 128, 107, 21), (13000, 256, 197, 19), (90000, 256, 29, 10)],
 )
 def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es):
-    from recipe import SIZED_STEPS, training_budget
+    from recipe import SIZED_GROWS_FROM, SIZED_GROWTH, SIZED_STEPS, training_budget
 
     rule = training_budget(n)
     assert (rule["batch_size"], rule["epochs"], rule["es_patience"]) == (batch, epochs, es)
-    steps = rule["epochs"] * -(-n // rule["batch_size"])
+    per_epoch = -(-n // rule["batch_size"])
+    steps = rule["epochs"] * per_epoch
     assert steps >= SIZED_STEPS  # a 300-example log: 19 batches x 264 epochs, not a few dozen
+    # above a 10,000-sample log's examples the steps grow with the log, up to twice as many
+    want = SIZED_STEPS * min(max(n / SIZED_GROWS_FROM, 1), SIZED_GROWTH)
+    assert want <= steps < max(want, 20 * per_epoch) + per_epoch
+    # while the patience stays that of SIZED_STEPS steps: a run that stops early trains the same
+    assert rule["es_patience"] == max(10, max(-(-SIZED_STEPS // per_epoch), 20) // 5)
 
 
 def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp_path):
