@@ -15,6 +15,10 @@ with statistics of the training split only (`OneStepScaler`, saved in normalizat
 For evaluation, `OneStepPredictor` takes the window input of `data_gen.windows` and returns the
 recursive lf-step forecast, so `evaluate.evaluate_split` scores it like any window model.
 
+`--arx-linear` fixes the residual MLP's linear map to the least-squares one-step (ARX) fit of the
+training samples (`least_squares_linear`, set by `fix_linear` before training), so the network
+is that ARX plus what its tanh layers learn on top of it.
+
 `--rollout` adds a second stage (`train.refine`): the trained core inside `rollout_model`, which
 feeds each prediction back over the S steps of the same sequences (`Rollout`), so the loss on
 the same targets becomes the scaled simulation error (output-error refinement).
@@ -64,6 +68,51 @@ class OneStepScaler:
 
     def to_dict(self) -> dict:
         return {k: np.asarray(v, dtype=float).tolist() for k, v in asdict(self).items()}
+
+
+# The ridge of `least_squares_linear`, per sample, on standardized regressors: small enough to
+# leave a well-posed fit as it is (the one-step residuals of the DC motor's and the double
+# pendulum's fits agree with ridge 0 to 4 digits), large enough that nearly collinear regressors
+# (an input held over 10 samples, as the DC motor's) get small coefficients. Without it the DC
+# motor's fit had coefficients up to 7e4 that cancel in float64, and the float32 network ran
+# them into a recursion 2,000x the oracle's error; with it they are at most 1.4.
+ARX_RIDGE = 1e-6
+
+
+def least_squares_linear(batches, ridge: float = ARX_RIDGE):
+    """The ridge least-squares one-step linear predictor of standardized samples: for inputs
+    z_n (a look-back, flattened) and targets y_n of every batch `(x (N, ..., lb, F), y (N, ...,
+    C))`,
+
+        (W, b) = argmin  sum_n ||y_n - W^T z_n - b||^2 + ridge * N * ||W||^2,
+
+    solved from the normal equations accumulated over the batches (the bias is not
+    penalized). Returns `W (lb * F, C)` and `b (C,)`, float32."""
+    gram = cross = None
+    n = 0
+    for x, y in batches:
+        z = np.asarray(x, float).reshape(-1, int(np.prod(x.shape[-2:])))
+        z = np.concatenate([z, np.ones((len(z), 1))], axis=1)
+        t = np.asarray(y, float).reshape(len(z), -1)
+        gram = z.T @ z if gram is None else gram + z.T @ z
+        cross = z.T @ t if cross is None else cross + z.T @ t
+        n += len(z)
+    penalty = ridge * n * np.eye(len(gram))
+    penalty[-1, -1] = 0.0
+    theta = np.linalg.lstsq(gram + penalty, cross, rcond=None)[0]  # ridge 0: singular
+    return theta[:-1].astype(np.float32), theta[-1].astype(np.float32)
+
+
+def fix_linear(core, weights, bias):
+    """`--arx-linear`: the residual MLP `core`'s linear map set to `(weights, bias)` and frozen,
+    its tanh branch's output layer started at zero, so that the untrained network is exactly
+    that linear predictor and training fits only the nonlinear part on top of it."""
+    linear = core.get_layer("linear")
+    linear.set_weights([weights, bias])
+    linear.trainable = False
+    head = core.get_layer("head")
+    head.set_weights([np.zeros_like(w) for w in head.get_weights()])
+    return core
 
 
 def one_step_samples(y, u, rel, lb):

@@ -330,6 +330,14 @@ class Config:
         "formulations (a CSV log's defaults too) it acts on the onestep one. Folder suffix "
         "-rollout",
     )
+    arx_linear: bool = opt(
+        False,
+        "onestep, --model mlp: fix the residual MLP's linear map to the least-squares one-step "
+        "(ARX) fit of the training samples (a ridge of 1e-6 per sample on standardized "
+        "regressors) and train only its tanh layers, whose output starts at zero, on what "
+        "that linear predictor leaves: the linear part then extrapolates as the ARX does. "
+        "With several formulations it acts on the onestep one. Folder suffix -arxlin",
+    )
     delta: bool = opt(
         False,
         "predict every output as its change from the last observation (outputs that drift, "
@@ -441,6 +449,10 @@ class Config:
             _check(self.lb >= 2, "--rollout needs --lb >= 2 (a relative output's increments)")
             _check(self.future_inputs, "--rollout recurses with the known future inputs, as "
                    "the evaluation does; leave out --no-future-inputs")  # fmt: skip
+        if self.arx_linear:
+            _check("onestep" in self.formulations, "--arx-linear acts on --formulation onestep")
+            _check(self.models == ("mlp",) or log_default,
+                   f"--arx-linear acts on --model mlp only (got --model {self.model})")  # fmt: skip
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip

@@ -38,8 +38,10 @@ def reference_dir(cfg: Config, name: str) -> Path:
 
 def plain_windows(cfg: Config) -> Config:
     """`cfg` in the window formulation, without the options of the others' targets and
-    training (`--delta`, `--rollout`): the data the references are fitted on."""
-    return dataclasses.replace(cfg, delta=False, rollout=False, formulation="window")
+    training (`--delta`, `--rollout`, `--arx-linear`): the data the references are fitted on."""
+    return dataclasses.replace(
+        cfg, delta=False, rollout=False, arx_linear=False, formulation="window"
+    )
 
 
 def reference_config(cfg: Config) -> Config:
@@ -83,6 +85,7 @@ class RunKey:
     horizon: int = SIM_HORIZON
     width: int = MLP_WIDTH  # the mlp family's (every formulation)
     rollout: bool = False  # the one-step formulation's output-error training
+    arx_linear: bool = False  # the one-step MLP's linear map fixed to the least-squares ARX fit
     process_noise: float = 0.0
     delta: bool = False
     image: bool = False
@@ -117,6 +120,7 @@ class RunKey:
             horizon=cfg.horizon if sim else SIM_HORIZON,
             width=cfg.width if model == "mlp" else MLP_WIDTH,
             rollout=cfg.rollout and formulation == "onestep",
+            arx_linear=cfg.arx_linear and formulation == "onestep" and model == "mlp",
             process_noise=_named(cfg.process_noise),
             delta=cfg.delta,
         )
@@ -146,6 +150,8 @@ class RunKey:
             out.append("pastinputs")
         if self.formulation == "onestep":
             out.append("onestep")
+            if self.arx_linear:
+                out.append("arxlin")
             if self.rollout:
                 out.append("rollout")
         if self.formulation == "simulation":

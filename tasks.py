@@ -185,6 +185,8 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
 
     def build(builder, model_cfg):
         core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
+        if cfg.arx_linear:  # fitted on the same standardized training samples
+            onestep.fix_linear(core, *onestep.least_squares_linear(_batches(stream, x, y)))
         return onestep.sequence_model(core, cfg.lf)
 
     def refine(model):  # --rollout: the same network on its own recursive predictions
@@ -198,6 +200,18 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
     )
     task.refine = refine if cfg.rollout else None
     return task
+
+
+FIT_BATCH = 4096  # samples cut at a time from a streamed series for a fit over all of them
+
+
+def _batches(stream, x, y):
+    """The training samples `(x, y)` in batches: the arrays, or cut from the series when they
+    are streamed (in their order, not an epoch's)."""
+    if stream is None:
+        return [(x, y)]
+    n, size = stream.start.size, FIT_BATCH
+    return (stream.cut(stream.start[i : i + size]) for i in range(0, n, size))
 
 
 def time_series_task(cfg: Config, system, frames: dict) -> Task:

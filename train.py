@@ -172,8 +172,14 @@ def formulation_plans(cfg: Config) -> list:
         return [cfg]
     log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
     model = "mlp" if log_default else cfg.model
-    return [  # --rollout acts on the one-step formulation only
-        dataclasses.replace(cfg, formulation=f, model=model, rollout=cfg.rollout and f == "onestep")
+    return [  # --rollout and --arx-linear act on the one-step formulation only
+        dataclasses.replace(
+            cfg,
+            formulation=f,
+            model=model,
+            rollout=cfg.rollout and f == "onestep",
+            arx_linear=cfg.arx_linear and f == "onestep",
+        )  # fmt: skip
         for f in cfg.formulations
     ]
 

@@ -52,10 +52,10 @@ __all__ = ["Identifier", "InputError", "Residuals"]
 # The Config fields an Identifier takes as keyword options (the rest are set by fit).
 OPTIONS = (
     "lb", "lf", "lags", "ljb_weight", "estimator", "dropout", "recurrent_dropout", "l2",
-    "future_inputs", "nx", "horizon", "width", "rollout", "delta", "lr", "batch_size", "epochs",
-    "es_patience", "lr_patience", "stream", "jit_compile",
+    "future_inputs", "nx", "horizon", "width", "rollout", "arx_linear", "delta", "lr",
+    "batch_size", "epochs", "es_patience", "lr_patience", "stream", "jit_compile",
 )  # fmt: skip
-NETWORK_ONLY = ("width", "rollout")  # options a peer's config cannot even hold
+NETWORK_ONLY = ("width", "rollout", "arx_linear")  # options a peer's config cannot even hold
 RESOLVED = ("ljb_weight", "batch_size")  # config.json holds what these resolved to
 SAVED = "identifier.json"  # what `save` adds to the run's files: how to rebuild the Identifier
 

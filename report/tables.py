@@ -163,6 +163,12 @@ ROLLOUT_TEXT = (
     "error fell), whose LJB term then acts on those simulated residuals."
 )
 
+ARXLIN_TEXT = (
+    " Rows [onestep-arxlin]: one-step MLPs whose linear map is fixed to the least-squares "
+    "one-step (ARX) fit of the training samples (`--arx-linear`); only their tanh layers are "
+    "trained, on what that linear predictor leaves."
+)
+
 
 SIM_TEXT = (
     " Rows [sim]: neural state-space models (`simulation.py`: an encoder of the look-back, a "
@@ -184,6 +190,7 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         "free run stayed finite (the others are counted: k of n diverged)."
         + reference_text(rows)
         + (ONESTEP_TEXT if any("onestep" in r["key"].options for r in rows) else "")
+        + (ARXLIN_TEXT if any(r["key"].arx_linear for r in rows) else "")
         + (ROLLOUT_TEXT if any(r["key"].rollout for r in rows) else "")
         + (SIM_TEXT if any("sim" in r["key"].options for r in rows) else ""),
         "",

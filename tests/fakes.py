@@ -24,6 +24,8 @@ def run_key(system: str, model_variant: str, loss_variant: str = "mse", seed: in
             fields["future_inputs"] = False
         elif o in ("delta", "rollout"):
             fields[o] = True
+        elif o == "arxlin":
+            fields["arx_linear"] = True
         else:
             tag = next(t for t in (*FLOAT_OPTIONS, *INT_OPTIONS) if o.startswith(t))
             kind = FLOAT_OPTIONS if tag in FLOAT_OPTIONS else INT_OPTIONS

@@ -402,3 +402,107 @@ def test_a_rollout_run_loads_in_a_fresh_process(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
                          capture_output=True, text=True, check=True)  # fmt: skip
     assert out.stdout.split() == ["Rollout", "7"]  # the core's 6 weights and a bias
+
+
+def test_least_squares_linear_recovers_a_linear_map_from_batches():
+    """The normal equations summed over batches give the map that made the data, the same for
+    one batch as for three, the bias unpenalized."""
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(900, LB, 2)).astype(np.float32)
+    w_true = rng.normal(size=(LB * 2, 3))
+    y = x.reshape(900, -1) @ w_true + np.array([0.5, -1.0, 2.0])
+    w, b = onestep.least_squares_linear([(x, y)])
+    np.testing.assert_allclose(w, w_true, atol=1e-4)
+    np.testing.assert_allclose(b, [0.5, -1.0, 2.0], atol=1e-4)
+    w3, b3 = onestep.least_squares_linear([(x[i : i + 300], y[i : i + 300]) for i in (0, 300, 600)])
+    np.testing.assert_allclose(w3, w, atol=1e-5)
+    np.testing.assert_allclose(b3, b, atol=1e-5)
+
+
+def test_least_squares_linear_keeps_nearly_collinear_regressors_small():
+    """An input held over samples makes its lags nearly equal: the ridge gives them small
+    coefficients that a float32 network runs as float64 does (without it: coefficients of
+    about 1e3 that cancel, and float32 errors of their size)."""
+    rng = np.random.default_rng(1)
+    held = np.repeat(rng.normal(size=400), 10)  # 4,000 samples, each value held 10 steps
+    u = held + 1e-4 * rng.normal(size=held.size)
+    x = np.stack([u[2:], u[1:-1], u[:-2]], axis=1)[:, :, None]  # (N, 3 lags, 1)
+    y = (0.8 * held[2:] + 0.05 * rng.normal(size=held.size - 2))[:, None]
+    w, b = onestep.least_squares_linear([(x, y)])
+    assert np.abs(w).max() < 1.0
+    np.testing.assert_allclose(w.sum(), 0.8, atol=0.01)  # the gain of the held input
+    z = x.reshape(len(x), -1)
+    np.testing.assert_allclose(z.astype(np.float32) @ w + b, z @ w.astype(float) + b, atol=1e-5)
+
+
+def test_an_arx_linear_run_trains_only_the_nonlinear_part_on_the_least_squares_fit(tmp_path):
+    """`--arx-linear`: before training the network is the least-squares one-step predictor of
+    its training samples; after training its linear map is still that fit and its tanh branch
+    has learned something; the run's folder says so, and other families are refused."""
+    import keras
+
+    import formulations
+    import models
+    import recipe
+    import tasks
+    from data_gen import generate_dataset
+    from models.timeseries import ModelConfig
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
+    cfg = recipe.parse_args([*args, "--arx-linear"])
+    task = tasks.make_task(cfg)
+    w, b = onestep.least_squares_linear([(task.x, task.y)])
+    keras.utils.set_random_seed(0)
+    core = onestep.core_of(task.model(models.MODELS["mlp"], ModelConfig()))
+    z = task.x[:, 0].reshape(len(task.x), -1)
+    np.testing.assert_allclose(np.asarray(core(task.x[:, 0]))[:, 0], z @ w + b, atol=1e-5)
+
+    assert train.main([*args, "--arx-linear", "--loss", "mse", "--no-report"]) == 0
+    folder = tmp_path / "out/runs/pendulum/mlp-onestep-arxlin/mse/seed0"
+    trained = onestep.core_of(formulations.load_model(folder / "model.keras"))
+    w_run, b_run = trained.get_layer("linear").get_weights()
+    np.testing.assert_allclose(w_run, w, atol=1e-6)
+    np.testing.assert_allclose(b_run, b, atol=1e-6)
+    assert np.abs(trained.get_layer("head").get_weights()[0]).max() > 0
+    key = json.loads((folder / "metrics.json").read_text())["key"]
+    assert key["arx_linear"] is True and key["formulation"] == "onestep"
+
+
+@pytest.mark.parametrize(
+    "extra, says",
+    [(("--model", "dense", "--formulation", "onestep"), "--model mlp only"),
+     (("--model", "mlp", "--formulation", "window"), "--formulation onestep")],
+)  # fmt: skip
+def test_arx_linear_outside_the_one_step_mlp_is_refused_before_anything_is_written(
+    tmp_path, capsys, extra, says
+):
+    out = tmp_path / "out"
+    assert train.main(smoke_args(tmp_path / "data", out, *extra, "--arx-linear")) == 2
+    err = capsys.readouterr().err.strip()
+    assert says in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path, monkeypatch):
+    """A log streamed from its series (`--stream on`, cut in several batches) gets the
+    least-squares fit of the same training samples as one held in memory."""
+    import models
+    import recipe
+    import tasks
+    from data_gen import generate_dataset
+    from models.timeseries import ModelConfig
+    from tests.test_train import SIZES
+
+    monkeypatch.setattr(tasks, "FIT_BATCH", 50)
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
+    fits = []
+    for stream in ("off", "on"):
+        task = tasks.make_task(recipe.parse_args([*args, "--arx-linear", "--stream", stream]))
+        assert (task.stream is None) == (stream == "off")
+        core = onestep.core_of(task.model(models.MODELS["mlp"], ModelConfig()))
+        fits.append(core.get_layer("linear").get_weights())
+    for a, b in zip(*fits, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-4)
