@@ -278,6 +278,17 @@ def _loss_name(key: RunKey) -> str:
     return "MSE" if key.loss == "mse" else "MSE+LJB"
 
 
+def excess_ratio(ms_a, ms_b, oracle_ms, split="test_extrap") -> tuple:
+    """`(e_a, e_b, e_b / e_a)`: the excess of runs a and b over the estimated-state oracle,
+    e = RMSE / oracle RMSE - 1 (mean over outputs, means over seeds), and its ratio; the ratio
+    is NaN (undefined) where a is not worse than that oracle (e_a <= 0): it is a better
+    predictor than the physics fed a fitted state, and a ratio of two negative excesses would
+    read a b that is worse than a as closer to the best possible."""
+    e_a = _output_ratio(ms_a, oracle_ms, split) - 1
+    e_b = _output_ratio(ms_b, oracle_ms, split) - 1
+    return e_a, e_b, (e_b / e_a if e_a > 0 else float("nan"))
+
+
 def claim_c_oracle(res: Results, systems) -> Claim:
     """(c) restated: does MSE+LJB bring a model closer to the oracle on extrapolation?"""
     table = [
@@ -291,18 +302,19 @@ def claim_c_oracle(res: Results, systems) -> Claim:
             other = ljb_twin(key)
             if other not in groups or "test_extrap" not in groups[est][0]["splits"]:
                 continue
-            a = _output_ratio(groups[key], groups[est], "test_extrap") - 1
-            b = _output_ratio(groups[other], groups[est], "test_extrap") - 1
-            ratios.append(b / a)
+            a, b, ratio = excess_ratio(groups[key], groups[other], groups[est])
+            if np.isfinite(ratio):
+                ratios.append(ratio)
             table.append(
                 f"| {s} | {model_label(key)} | {len(groups[key])} | {fmt(a)} | {fmt(b)} | "
-                f"{b / a:.3f} |"
+                + (f"{ratio:.3f} |" if np.isfinite(ratio) else "– |")
             )
     passed, worse, v = extrapolation_rule(ratios)
     return Claim(
         "(c) against the oracle: does LJB bring extrapolation closer to the best possible?",
         "Excess = RMSE / RMSE of the estimated-state oracle - 1 on the extrapolating set (mean "
-        "over outputs, means over seeds); ratio = excess(MSE+LJB) / excess(MSE). Same rule as "
+        "over outputs, means over seeds); ratio = excess(MSE+LJB) / excess(MSE), – where the "
+        "MSE model is not worse than that oracle (excess <= 0; not counted). Same rule as "
         f"(c): ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% of pairs and "
         f"none above {EXTRAP_RATIO_WORSE:g}.",
         table if ratios else [],
@@ -542,9 +554,7 @@ def best_formulation_claims(res: Results) -> Claim:
         est = next((k for k in groups if k.model == "oracle_est"), None)
         excess = float("nan")
         if est is not None and np.isfinite(extrap):
-            e_a = _output_ratio(a_ms, groups[est], "test_extrap") - 1
-            e_b = _output_ratio(b_ms, groups[est], "test_extrap") - 1
-            excess = e_b / e_a
+            excess = excess_ratio(a_ms, b_ms, groups[est])[2]
         # (a) on the axis LJB acts on: time for a one-step model, the horizon for the others
         in_time = best.formulation == "onestep" and not best.rollout  # else along the horizon
         checks["a"].append((sac_time if in_time else sac) <= SAC_RATIO_MAX)
@@ -583,7 +593,8 @@ def best_formulation_claims(res: Results) -> Claim:
         f"and none above {EXTRAP_RATIO_WORSE:g}; the per-seed column is the extrapolating "
         "ratio of each seed's MSE+LJB run to the same seed's MSE run, its range over seeds (where "
         "it straddles 1, (c) is within seed noise); the last column is (c) against the "
-        "estimated-state oracle (excess = RMSE / oracle RMSE - 1)."
+        "estimated-state oracle (excess = RMSE / oracle RMSE - 1; – where the MSE network is "
+        "not worse than that oracle, excess <= 0, and then not counted)."
     )
     verdicts = (
         f"Verdicts on the best networks: (a) {verdict_of(checks['a'])} "

@@ -53,11 +53,11 @@ $S --systems double_pendulum,dc_motor --models mlp --seeds 0-2 \
 $S --systems pendulum --models mlp --seeds 0-2 \
    --train-args "--formulation onestep --width 128 --rollout \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
-# The double pendulum's and the DC motor's best one-step MLPs (width 128; the DC motor's with
-# --delta) with their linear map fixed to the least-squares one-step (ARX) fit of the training
-# samples and only the tanh layers trained (--arx-linear; folder suffix -onestep-arxlin),
-# chosen against the others on validation.
-$S --systems double_pendulum --models mlp --seeds 0-2 \
+# The width-128 one-step MLPs (the DC motor's with --delta, its best without the option) with
+# their linear map fixed to the least-squares one-step (ARX) fit of the training samples and
+# only the tanh layers trained (--arx-linear; folder suffix -onestep-arxlin), chosen against
+# the others on validation.
+$S --systems pendulum,double_pendulum --models mlp --seeds 0-2 \
    --train-args "--formulation onestep --arx-linear --width 128 \
    --batch-size 64 --epochs 300 --es-patience 20 --lr-patience 8"
 $S --systems dc_motor --models mlp --seeds 0-2 \

@@ -472,3 +472,27 @@ def test_a_rollout_models_whiteness_is_judged_along_the_horizon(tmp_path, varian
     claim = best_formulation_claims(cl.Results.load(tmp_path))
     expected = "(a) **reproduced** (1 of 1" if whiter else "(a) **not reproduced** (0 of 1"
     assert expected in claim.verdict
+
+
+@pytest.mark.parametrize("mse_extrap, cell", [(0.08, "–"), (0.2, "0.500")])
+def test_the_excess_over_the_oracle_is_undefined_for_a_model_better_than_the_oracle(
+    tmp_path, mse_extrap, cell
+):
+    """A best network below the estimated-state oracle's extrapolating RMSE (0.08 against 0.1)
+    has a negative excess: its MSE+LJB twin at 0.09 is farther from it, and the ratio of the two
+    negative excesses (0.5) must not read as closer. Above it (0.2 -> excess 1, twin 0.15 ->
+    0.5) the ratio is the excess ratio and is counted."""
+    from report.references import best_formulation_claims
+
+    ljb_extrap = 0.09 if mse_extrap < 0.1 else 0.15
+    for seed in (0, 1, 2):
+        rmse = {"val": 0.05, "test_interp": 0.1, "test_extrap": mse_extrap}
+        fake_run(tmp_path, "pendulum", "mlp-onestep", "mse", seed, rmse, 2.0)
+        fake_run(tmp_path, "pendulum", "mlp-onestep", LJB, seed,
+                 {**rmse, "test_extrap": ljb_extrap}, 2.0)  # fmt: skip
+    fake_run(tmp_path, "pendulum", "oracle_est", "none", 0, 0.1, 2.0)
+    claim = best_formulation_claims(cl.Results.load(tmp_path))
+    row = next(line for line in claim.table if line.startswith("| pendulum"))
+    assert row.endswith(f"| {cell} |")
+    counted = "(0 of 0 closer" if cell == "–" else "(1 of 1 closer"
+    assert counted in claim.verdict
