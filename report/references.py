@@ -317,7 +317,7 @@ def claim_c_oracle(res: Results, systems) -> Claim:
         "MSE model is not worse than that oracle (excess <= 0; not counted). Same rule as "
         f"(c): ratio < {EXTRAP_RATIO_BETTER:g} for >= {100 * EXTRAP_SHARE:.0f}% of pairs and "
         f"none above {EXTRAP_RATIO_WORSE:g}.",
-        table if ratios else [],
+        table if len(table) > 2 else [],
         f"Verdict: {v} ({passed} of {len(ratios)} pairs closer by 5% or more, {worse} farther "
         "by more than 5%).",
     )

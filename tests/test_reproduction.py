@@ -496,3 +496,21 @@ def test_the_excess_over_the_oracle_is_undefined_for_a_model_better_than_the_ora
     assert row.endswith(f"| {cell} |")
     counted = "(0 of 0 closer" if cell == "–" else "(1 of 1 closer"
     assert counted in claim.verdict
+
+
+def test_the_oracle_claim_leaves_out_a_pair_whose_mse_model_beats_the_oracle(tmp_path):
+    """(c) against the oracle over the paper's families: the Dense pair, below the oracle's
+    extrapolating RMSE (0.08 and 0.09 against 0.1), gets "–" and is not counted; the LSTM pair
+    (0.2 -> excess 1, 0.15 -> 0.5) is, with ratio 0.5."""
+    from report.references import claim_c_oracle
+
+    for model, mse, ljb in (("dense", 0.08, 0.09), ("lstm", 0.2, 0.15)):
+        for seed in (0, 1):
+            rmse = {"val": 0.05, "test_interp": 0.1, "test_extrap": mse}
+            fake_run(tmp_path, "pendulum", model, "mse", seed, rmse, 2.0)
+            fake_run(tmp_path, "pendulum", model, LJB, seed, {**rmse, "test_extrap": ljb}, 2.0)
+    fake_run(tmp_path, "pendulum", "oracle_est", "none", 0, 0.1, 2.0)
+    claim = claim_c_oracle(cl.Results.load(tmp_path), ["pendulum"])
+    rows = {line.split(" | ")[1]: line for line in claim.table if line.startswith("| pendulum")}
+    assert rows["Dense"].endswith("| – |") and rows["LSTM"].endswith("| 0.500 |")
+    assert "(1 of 1 pairs closer by 5% or more" in claim.verdict
