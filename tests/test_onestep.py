@@ -506,3 +506,27 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
         fits.append(core.get_layer("linear").get_weights())
     for a, b in zip(*fits, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-4)
+
+
+def test_an_arx_linear_run_keeps_its_fit_through_the_rollout_stage(tmp_path):
+    """`--arx-linear --rollout`: the second stage refines the tanh layers only; the linear map
+    of the saved network is still the least-squares fit of the training samples."""
+    import formulations
+    import recipe
+    import tasks
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    args = [*smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep"),
+            "--arx-linear", "--rollout"]  # fmt: skip
+    task = tasks.make_task(recipe.parse_args(args))
+    w, b = onestep.least_squares_linear([(task.x, task.y)])
+    assert train.main([*args, "--loss", "mse", "--no-report"]) == 0
+    folder = tmp_path / "out/runs/pendulum/mlp-onestep-arxlin-rollout/mse/seed0"
+    m = json.loads((folder / "metrics.json").read_text())
+    assert m["rollout"]["epochs_run"] >= 1
+    core = onestep.core_of(formulations.load_model(folder / "model.keras"))
+    w_run, b_run = core.get_layer("linear").get_weights()
+    np.testing.assert_allclose(w_run, w, atol=1e-6)
+    np.testing.assert_allclose(b_run, b, atol=1e-6)
