@@ -71,11 +71,13 @@ class OneStepScaler:
 
 
 # The ridge of `least_squares_linear`, per sample, on standardized regressors: small enough to
-# leave a well-posed fit as it is (the one-step residuals of the DC motor's and the double
-# pendulum's fits agree with ridge 0 to 4 digits), large enough that nearly collinear regressors
-# (an input held over 10 samples, as the DC motor's) get small coefficients. Without it the DC
-# motor's fit had coefficients up to 7e4 that cancel in float64, and the float32 network ran
-# them into a recursion 2,000x the oracle's error; with it they are at most 1.4.
+# leave a well-posed fit as it is (the one-step residuals of the DC motor's fit agree with
+# ridge 0 to 4 digits), and it keeps the normal equations definite where regressors are nearly
+# collinear (an input held over 10 samples, as the DC motor's). Solved instead by a plain
+# least-squares call on the stacked samples, the DC motor's fit had coefficients up to 7e4 that
+# cancel in float64, and the float32 network ran them into a recursion 2,000x the oracle's
+# error; from the normal equations with this ridge they are at most 1.4 (with ridge 0 there,
+# the pseudo-inverse's cut-off gave the same fit).
 ARX_RIDGE = 1e-6
 
 

@@ -420,9 +420,9 @@ def test_least_squares_linear_recovers_a_linear_map_from_batches():
 
 
 def test_least_squares_linear_keeps_nearly_collinear_regressors_small():
-    """An input held over samples makes its lags nearly equal: the ridge gives them small
-    coefficients that a float32 network runs as float64 does (without it: coefficients of
-    about 1e3 that cancel, and float32 errors of their size)."""
+    """An input held over samples makes its lags nearly equal: the fit gives them small
+    coefficients, whose sum is the held input's gain, and a float32 network runs them as
+    float64 does."""
     rng = np.random.default_rng(1)
     held = np.repeat(rng.normal(size=400), 10)  # 4,000 samples, each value held 10 steps
     u = held + 1e-4 * rng.normal(size=held.size)
