@@ -54,7 +54,9 @@ def opt(default, help: str, *, flag: str | None = None, type=None, choices=None)
     """A dataclass field that is also a CLI option: its default and its help, stated once.
 
     A bool field is a switch: `--name` when the default is False, `flag` (e.g. `--no-report`)
-    when the default is True. Other fields take a value of `type` (default: the default's type).
+    when the default is True; with `type=bool` and the default None (decided from the other
+    options), both `--name` and `--no-name`. Other fields take a value of `type` (default: the
+    default's type).
     """
     return field(
         default=default, metadata={"help": help, "flag": flag, "type": type, "choices": choices}
@@ -74,6 +76,12 @@ def build_parser(cls, prog: str, description: str) -> argparse.ArgumentParser:
         if "help" not in meta:
             continue
         flag = meta["flag"] or "--" + f.name.replace("_", "-")
+        if meta["type"] is bool:  # default None (decided from the other options): --x / --no-x
+            p.add_argument(
+                flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
+                help=meta["help"],
+            )  # fmt: skip
+            continue
         if isinstance(f.default, bool):
             action = "store_false" if f.default else "store_true"
             p.add_argument(flag, dest=f.name, action=action, default=f.default, help=meta["help"])

@@ -45,7 +45,7 @@ from cli import UsageError, from_argv, opt  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from data_gen.windows import make_windows  # noqa: E402
-from recipe import CSV, MLP_WIDTH, ORACLES, Config  # noqa: E402
+from recipe import CSV, MLP_WIDTH, ORACLES, UNSTORED, Config  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ def load_run(folder: Path):
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
-    kept = {k: v for k, v in stored.items() if k in names and k != "loss"}  # model: its family
+    kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names and k != "loss"}
     if kept.get("model") != "mlp":  # --width of a `--model mlp,lstm` command sized the mlp only
         kept["width"] = MLP_WIDTH
     cfg = Config(**kept, argv=tuple(stored.get("argv", ())))

@@ -330,13 +330,16 @@ class Config:
         "formulations (a CSV log's defaults too) it acts on the onestep one. Folder suffix "
         "-rollout",
     )
-    arx_linear: bool = opt(
-        False,
+    arx_linear: bool | None = opt(
+        None,
         "onestep, --model mlp: fix the residual MLP's linear map to the least-squares one-step "
         "(ARX) fit of the training samples (a ridge of 1e-6 per sample on standardized "
         "regressors) and train only its tanh layers, whose output starts at zero, on what "
         "that linear predictor leaves: the linear part then extrapolates as the ARX does. "
-        "With several formulations it acts on the onestep one. Folder suffix -arxlin",
+        "With several formulations it acts on the onestep one. Default: on for a CSV log's "
+        "one-step MLP (its defaults too), off for a built-in system (`arx_linear_default`); "
+        "--no-arx-linear turns it off. Folder suffix -arxlin",
+        type=bool,
     )
     delta: bool = opt(
         False,
@@ -419,6 +422,8 @@ class Config:
         _check(self.system in ALL_SYSTEMS, f"--system: unknown {self.system!r}")
         _check(self.profile in PROFILES, f"--profile: unknown {self.profile!r}")
         self.models, self.losses, self.resolved  # noqa: B018 (parsing validates them)
+        if self.arx_linear is None:  # the one option whose default the log decides
+            object.__setattr__(self, "arx_linear", arx_linear_default(self))
         w = self.ljb_weight
         _check(
             w is None or (w >= 0 and w < float("inf")),
@@ -675,6 +680,27 @@ def training_budget(n_examples: int) -> dict:
         "es_patience": es,
         "lr_patience": max(5, es // 2),
     }
+
+
+# What a run's config.json made before an option existed meant by leaving it out: read with
+# `{**UNSTORED, **stored}`, so that an old run is rebuilt as it was trained.
+UNSTORED = {"arx_linear": False}
+
+
+def arx_linear_default(cfg: Config) -> bool:
+    """Whether the one-step MLP starts from the least-squares ARX fit (`--arx-linear`) when the
+    command does not say: on a CSV log, yes, wherever the one-step formulation trains the MLP
+    (the log's defaults, `--formulation onestep`); on a built-in system, no.
+
+    Why: on a user's log the linear fit is what a reviewer compares with first, and from it the
+    tanh layers only add what the ARX misses. Measured on the development logs and the
+    stand-ins before it became the default (benchmarks/RESULTS.md, "`--arx-linear` as the
+    one-step default"). The built-in systems keep the paper's recipe, which their committed
+    tables were trained with (their `-arxlin` runs name the option)."""
+    if cfg.system != CSV or "onestep" not in cfg.formulations:
+        return False
+    log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
+    return log_default or cfg.models == ("mlp",)
 
 
 def sized(cfg: Config, n_examples: int) -> Config:

@@ -45,7 +45,7 @@ import pandas as pd  # noqa: E402
 
 from data_gen import csv_log  # noqa: E402
 from data_gen.io import InputError, atomic_write_text  # noqa: E402
-from recipe import FORMULATIONS, PEERS, Config  # noqa: E402
+from recipe import FORMULATIONS, PEERS, UNSTORED, Config  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
 
@@ -363,7 +363,7 @@ class Identifier:
             raise InputError(f"{path}: not a file written by Identifier.save") from None
         args = dict(saved["identifier"])
         m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
-        config = dict(saved["config"])
+        config = {**UNSTORED, **saved["config"]}
         config["argv"], config["sized_keys"] = tuple(config["argv"]), tuple(config["sized_keys"])
         m._keep = keep
         m._load(Path(keep.name), Config(**config))
@@ -460,6 +460,9 @@ def _flags(fields: dict):
         if "help" not in f.metadata or v == f.default:
             continue
         flag = f.metadata["flag"] or "--" + f.name.replace("_", "-")
+        if f.metadata["type"] is bool:  # --x / --no-x (default None: decided by the others)
+            yield flag if v else "--no-" + flag[2:]
+            continue
         yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))
 
 
@@ -478,6 +481,9 @@ def _given_options(cfg: Config) -> dict:
     given = {}
     for k in OPTIONS:
         v = getattr(cfg, k) if k not in RESOLVED else getattr(command, k, None)
-        if v is not None and v != fields[k].default and k not in cfg.sized_keys:
+        default = fields[k].default
+        if fields[k].metadata["type"] is bool:  # a default the other options decide
+            default = getattr(dataclasses.replace(cfg, **{k: None}), k)
+        if v is not None and v != default and k not in cfg.sized_keys:
             given[k] = v
     return given

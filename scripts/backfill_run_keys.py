@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from data_gen.io import write_json  # noqa: E402
-from recipe import ORACLES, Config, parse_args  # noqa: E402
+from recipe import ORACLES, UNSTORED, Config, parse_args  # noqa: E402
 from run_folders import RunKey, reference_config  # noqa: E402
 
 
@@ -35,7 +35,7 @@ def key_of(folder: Path) -> RunKey:
         name = stored["model"]
         return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}
-    given = {k: v for k, v in stored.items() if k in names and k != "loss"}  # model: its family
+    given = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names and k != "loss"}
     given["seeds"] = None  # the run's own seed is stored as `seed`
     cfg = Config(**given)
     return RunKey.of(cfg, stored["model"], stored["loss"], stored["seed"])

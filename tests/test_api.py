@@ -45,7 +45,8 @@ def test_fit_is_the_cli_run_on_the_same_files(log, fitted, tmp_path):
         "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
-    cli = json.loads((tmp_path / "cli/runs/log/mlp-onestep/mse/seed0/metrics.json").read_text())
+    run = tmp_path / "cli/runs/log/mlp-onestep-arxlin/mse/seed0"
+    cli = json.loads((run / "metrics.json").read_text())
     assert fitted.metrics_["splits"] == cli["splits"]
     assert fitted.metrics_["epochs_run"] == cli["epochs_run"]
     assert fitted.command.startswith("python train.py --system csv --data ")
@@ -180,7 +181,7 @@ def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
     ]  # fmt: skip
     assert train.main(argv) == 0
     runs = tmp_path / "cli" / "runs" / "log"
-    net = Identifier.from_run(runs / "mlp-onestep" / "mse" / "seed0")
+    net = Identifier.from_run(runs / "mlp-onestep-arxlin" / "mse" / "seed0")
     pd.testing.assert_frame_equal(net.predict(test, steps=10), fitted.predict(test, steps=10))
     assert net.command == "python train.py " + " ".join(argv)
     narx = Identifier.from_run(runs / "narx" / "mse" / "seed0")
@@ -203,7 +204,9 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
         "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path), "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
-    net = Identifier.from_run(tmp_path / "runs/log/mlp-lb4-lf10-onestep-rollout-wd16/mse/seed0")
+    net = Identifier.from_run(
+        tmp_path / "runs/log/mlp-lb4-lf10-onestep-arxlin-rollout-wd16/mse/seed0"
+    )
     assert repr(net) == repr(Identifier(formulation="onestep", loss="mse", lb=4, width=16,
                                         rollout=True, batch_size=64))  # fmt: skip
     assert net.options == {"lb": 4, "width": 16, "rollout": True, "batch_size": 64}

@@ -593,9 +593,9 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         assert train.main(argv) == 0
         outs[name] = capfd.readouterr().out
     assert "mine mlp-sim-T8 mse seed 0: epoch 3/3, loss " in outs["pool"]
-    assert "mine mlp-onestep mse seed 0: epoch 1/3" in outs["pool"]
+    assert "mine mlp-onestep-arxlin mse seed 0: epoch 1/3" in outs["pool"]
     # one run per worker (a worker's second job: the peers' test below)
-    runs = [("mlp-sim-T8", "mse"), ("mlp-onestep", "mse")]
+    runs = [("mlp-sim-T8", "mse"), ("mlp-onestep-arxlin", "mse")]
     for model, loss in runs:
         pool, again, here = (metrics(tmp_path / k, "mine", model, loss)["splits"]
                              for k in ("pool", "again", "here"))  # fmt: skip
@@ -667,7 +667,7 @@ def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, m
                 "--workers", "2")  # fmt: skip
     with pytest.raises(IndexError):
         train.main(argv)
-    assert (tmp_path / "runs/mine/mlp-onestep/mse/seed0/metrics.json").is_file()
+    assert (tmp_path / "runs/mine/mlp-onestep-arxlin/mse/seed0/metrics.json").is_file()
     assert metrics(tmp_path, "mine", "arx")["splits"]
 
 
@@ -741,10 +741,55 @@ def test_width_sizes_a_logs_default_networks(tmp_path):
     cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
     plans = train.formulation_plans(cfg)
     assert [RunKey.of(p, "mlp", "mse").model_variant for p in plans] == [
-        "mlp-sim-wd32", "mlp-onestep-wd32"
+        "mlp-sim-wd32", "mlp-onestep-arxlin-wd32"
     ]  # fmt: skip
     with pytest.raises(recipe.UsageError, match="--width acts on --model mlp"):
         recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--model", "lstm", "--width", "32"))
+
+
+def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path):
+    """`--arx-linear` is on by default wherever a CSV log's one-step formulation trains the MLP
+    (`recipe.arx_linear_default`), off for the simulation model, a family without that linear
+    map and a built-in system; `--no-arx-linear` turns it off, and the API writes either flag
+    back as train.py parses it."""
+    import whiten
+    from run_folders import RunKey
+
+    arx_log(300).to_csv(tmp_path / "log.csv", index=False)
+
+    def plans(*extra, data=tmp_path / "log.csv"):
+        cfg = recipe.parse_args(args(data, tmp_path / "out", *extra))
+        return {p.formulation: p.arx_linear for p in train.formulation_plans(cfg)}
+
+    assert plans() == {"simulation": False, "onestep": True}
+    assert plans("--no-arx-linear") == {"simulation": False, "onestep": False}
+    assert plans("--formulation", "onestep", "--model", "mlp") == {"onestep": True}
+    assert plans("--formulation", "onestep", "--model", "dense") == {"onestep": False}
+    assert plans("--formulation", "window", "--model", "mlp") == {"window": False}
+    pendulum = ["--system", "pendulum", "--formulation", "onestep", "--model", "mlp"]
+    assert not recipe.parse_args(pendulum).arx_linear
+    assert recipe.parse_args([*pendulum, "--arx-linear"]).arx_linear
+    cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--no-arx-linear"))
+    assert RunKey.of(train.formulation_plans(cfg)[1], "mlp", "mse").model_variant == "mlp-onestep"
+    for value in (True, False):
+        flags = list(whiten._flags({"arx_linear": value}))
+        assert recipe.parse_args([*pendulum, *flags]).arx_linear is value
+
+
+def test_a_run_stored_before_arx_linear_existed_loads_as_trained(tmp_path):
+    """A one-step MLP run whose config.json has no `arx_linear` (made before the option) was
+    trained without it: predict.py rebuilds it so, not with today's default for a log."""
+    arx_log(600).to_csv(tmp_path / "log.csv", index=False)
+    argv = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model", "mlp",
+                "--no-arx-linear", "--loss", "mse", "--seeds", "0", "--no-references",
+                "--no-report", "--epochs", "1")  # fmt: skip
+    assert train.main(argv) == 0
+    folder = tmp_path / "runs/log/mlp-onestep/mse/seed0"
+    stored = json.loads((folder / "config.json").read_text())
+    assert stored.pop("arx_linear") is False
+    (folder / "config.json").write_text(json.dumps(stored))
+    cfg, _, _ = predict.load_run(folder)
+    assert cfg.arx_linear is False
 
 
 def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):
@@ -820,7 +865,7 @@ def test_a_streamed_one_step_run_trains_and_is_reproducible(tmp_path):
                     "--no-baseline", "--formulation", "onestep", "--stream", "on",
                     "--batch-size", "32", "--no-references", "--no-report")  # fmt: skip
         assert train.main(argv) == 0
-        results.append(metrics(out, "long", "mlp-onestep", "mse+ljb-w0.001")["splits"])
+        results.append(metrics(out, "long", "mlp-onestep-arxlin", "mse+ljb-w0.001")["splits"])
     assert results[0] == results[1]
     assert np.isfinite(results[0]["test_interp"]["rmse"]).all()
 
