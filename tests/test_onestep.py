@@ -419,6 +419,25 @@ def test_least_squares_linear_recovers_a_linear_map_from_batches():
     np.testing.assert_allclose(b3, b, atol=1e-5)
 
 
+def test_least_squares_linear_is_the_ridge_solution_with_an_unpenalized_bias():
+    """With a ridge large enough to matter, the fit is the closed-form ridge solution on the
+    centered samples, W = (Zc'Zc + ridge N I)^-1 Zc'yc and b = mean(y) - mean(z)'W, which
+    leaves the bias unpenalized; and the default ridge is the one that `--arx-linear` uses."""
+    rng = np.random.default_rng(3)
+    n = 200
+    x = (rng.normal(size=(n, LB, 2)) + 1.5).astype(np.float32)  # off-centre: the bias matters
+    y = x.reshape(n, -1) @ rng.normal(size=(LB * 2, 2)) + rng.normal(size=(n, 2)) + 3.0
+    w, b = onestep.least_squares_linear([(x[:120], y[:120]), (x[120:], y[120:])], ridge=0.5)
+    z = x.reshape(n, -1).astype(float)
+    zc, yc = z - z.mean(0), y - y.mean(0)
+    w_ref = np.linalg.solve(zc.T @ zc + 0.5 * n * np.eye(z.shape[1]), zc.T @ yc)
+    np.testing.assert_allclose(w, w_ref, atol=1e-5)
+    np.testing.assert_allclose(b, y.mean(0) - z.mean(0) @ w_ref, atol=1e-5)
+    assert np.abs(w_ref).sum() < 0.8 * np.abs(np.linalg.lstsq(zc, yc, rcond=None)[0]).sum()
+    default = onestep.least_squares_linear.__defaults__[0]
+    assert default == onestep.ARX_RIDGE == 1e-6
+
+
 def test_least_squares_linear_keeps_nearly_collinear_regressors_small():
     """An input held over samples makes its lags nearly equal: the fit gives them small
     coefficients, whose sum is the held input's gain, and a float32 network runs them as
