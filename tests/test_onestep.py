@@ -549,3 +549,41 @@ def test_an_arx_linear_run_keeps_its_fit_through_the_rollout_stage(tmp_path):
     w_run, b_run = core.get_layer("linear").get_weights()
     np.testing.assert_allclose(w_run, w, atol=1e-6)
     np.testing.assert_allclose(b_run, b, atol=1e-6)
+
+
+def test_a_killed_arx_linear_run_resumes_to_the_numbers_of_one_never_killed(tmp_path, monkeypatch):
+    """An `--arx-linear` run killed after its second epoch resumes from its checkpoint with
+    the linear map still the least-squares fit and still frozen: every epoch's losses, the
+    weights and the test numbers are those of the same run trained without a kill."""
+    import checkpoint
+    import formulations
+    from data_gen import generate_dataset
+    from tests.test_train import SIZES
+
+    data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
+    common = ("--model", "mlp", "--formulation", "onestep", "--arx-linear", "--loss", "mse",
+              "--epochs", "4", "--es-patience", "100", "--no-report")  # fmt: skip
+    assert train.main(smoke_args(data, tmp_path / "whole", *common)) == 0
+    real_end = checkpoint.RunCheckpoint.on_epoch_end
+
+    def dies_after_two_epochs(self, epoch, logs=None):
+        real_end(self, epoch, logs)
+        if epoch == 1:
+            raise Killed
+
+    cut = smoke_args(data, tmp_path / "cut", *common)
+    with monkeypatch.context() as m:
+        m.setattr(checkpoint.RunCheckpoint, "on_epoch_end", dies_after_two_epochs)
+        with pytest.raises(Killed):
+            train.main(cut)
+    assert train.main(cut) == 0
+    runs = [tmp_path / k / "runs/pendulum/mlp-onestep-arxlin/mse/seed0" for k in ("whole", "cut")]
+    whole, resumed = (json.loads((r / "metrics.json").read_text()) for r in runs)
+    assert resumed["resumed"] is True and whole["epochs_run"] == resumed["epochs_run"] == 4
+    assert resumed["splits"] == whole["splits"]
+    history = [(r / "history.csv").read_text() for r in runs]
+    assert history[1] == history[0]  # every epoch's losses, those after the kill too
+    cores = [onestep.core_of(formulations.load_model(r / "model.keras")) for r in runs]
+    for a, b in zip(*(c.get_weights() for c in cores), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not cores[1].get_layer("linear").trainable
