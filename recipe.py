@@ -291,8 +291,9 @@ class Config:
     )
     formulation: str = opt(
         "auto",
-        "a formulation or a comma list. auto: simulation,onestep (each with --model mlp) for a "
-        "CSV log given no --model, window otherwise (for a log, --formulation window trains "
+        "a formulation or a comma list. auto: simulation,onestep (each with --model mlp, the "
+        "one-step one with --arx-linear) for a CSV log given no --model, window otherwise (for "
+        "a log, --formulation window trains "
         "the paper's four window families). "
         "window: the paper's direct lf-step forecast from a window; onestep: a one-step model "
         "run recursively over the horizon, trained on sequences of lf consecutive teacher-forced "
