@@ -457,7 +457,7 @@ class Config:
                    "the evaluation does; leave out --no-future-inputs")  # fmt: skip
         if self.arx_linear:
             _check("onestep" in self.formulations, "--arx-linear acts on --formulation onestep")
-            _check(self.models == ("mlp",) or log_default,
+            _check("mlp" in self.models or log_default,  # in a model list, on the mlp only
                    f"--arx-linear acts on --model mlp only (got --model {self.model})")  # fmt: skip
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
@@ -691,7 +691,8 @@ UNSTORED = {"arx_linear": False}
 def arx_linear_default(cfg: Config) -> bool:
     """Whether the one-step MLP starts from the least-squares ARX fit (`--arx-linear`) when the
     command does not say: on a CSV log, yes, wherever the one-step formulation trains the MLP
-    (the log's defaults, `--formulation onestep`); on a built-in system, no.
+    (the log's defaults, `--formulation onestep` with `--model mlp` or a list holding it, where
+    it acts on the mlp alone, as `--width` does); on a built-in system, no.
 
     Why: on a user's log the linear fit is what a reviewer compares with first, and from it the
     tanh layers only add what the ARX misses. Measured on the development logs and the
@@ -701,7 +702,7 @@ def arx_linear_default(cfg: Config) -> bool:
     if cfg.system != CSV or "onestep" not in cfg.formulations:
         return False
     log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
-    return log_default or cfg.models == ("mlp",)
+    return log_default or "mlp" in cfg.models
 
 
 def sized(cfg: Config, n_examples: int) -> Config:

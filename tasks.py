@@ -37,6 +37,7 @@ from data_gen.windows import (
     series_of,
     window_starts,
 )
+from models import MODELS
 from recipe import CSV, NOISE_SEED, STREAM_ABOVE, Config
 
 
@@ -185,7 +186,7 @@ def one_step_task(cfg: Config, system, frames: dict) -> Task:
 
     def build(builder, model_cfg):
         core = builder(model_cfg, shapes[0][1:], (1, shapes[1][-1]))
-        if cfg.arx_linear:  # fitted on the same standardized training samples
+        if cfg.arx_linear and builder is MODELS["mlp"]:  # fitted on the same training samples
             onestep.fix_linear(core, *onestep.least_squares_linear(_batches(stream, x, y)))
         return onestep.sequence_model(core, cfg.lf)
 

@@ -209,9 +209,11 @@ class Identifier:
     def command(self) -> str:
         """The train.py command line that makes the fitted run from the working folder's log
         files (keep them with `fit(out=...)`). A peer's command fits it beside the default
-        networks of that log, as train.py fits every peer."""
+        networks of that log, as train.py fits every peer. A run made before an option existed
+        (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`)."""
         self._check_fitted()
-        return "python train.py " + " ".join(self.config_.argv)
+        argv = [*self.config_.argv, *([] if self.peer else _unstored_flags(self.config_))]
+        return "python train.py " + " ".join(argv)
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         import predict
@@ -362,11 +364,15 @@ class Identifier:
             keep.cleanup()
             raise InputError(f"{path}: not a file written by Identifier.save") from None
         args = dict(saved["identifier"])
-        m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
         config = {**UNSTORED, **saved["config"]}
         config["argv"], config["sized_keys"] = tuple(config["argv"]), tuple(config["sized_keys"])
+        cfg = Config(**config)
+        for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
+            if getattr(dataclasses.replace(cfg, **{k: None}), k) != UNSTORED[k]:
+                args[k] = UNSTORED[k]
+        m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
         m._keep = keep
-        m._load(Path(keep.name), Config(**config))
+        m._load(Path(keep.name), cfg)
         return m
 
 
@@ -464,6 +470,22 @@ def _flags(fields: dict):
             yield flag if v else "--no-" + flag[2:]
             continue
         yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))
+
+
+def _unstored_flags(cfg: Config):
+    """The flags that make today's train.py train `cfg`'s run as it was trained, for the options
+    its command predates (`recipe.UNSTORED`) whose default now differs for that run."""
+    import train
+    from recipe import parse_args
+
+    try:
+        plans = train.formulation_plans(parse_args(list(cfg.argv)))
+    except InputError:  # a command that no longer parses: nothing to add
+        return
+    now = next((p for p in plans if p.formulation == cfg.formulation), None)
+    for k in UNSTORED:
+        if now is not None and getattr(now, k) != getattr(cfg, k):
+            yield from _flags({k: getattr(cfg, k)})
 
 
 def _given_options(cfg: Config) -> dict:

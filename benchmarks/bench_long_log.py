@@ -64,8 +64,7 @@ def measure(log: Path, out: Path, model: str, epochs: int, stream: str, formulat
     line = [x for x in res.stdout.splitlines() if x.startswith("PEAK_KB")]
     if res.returncode or not line or not line[0].endswith("RC 0"):
         raise SystemExit(f"run failed:\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}")
-    variant = model + ("-onestep" if formulation == "onestep" else "")
-    run = out / "runs" / f"log_{stream}" / variant / "mse" / "seed0"
+    (run,) = (out / "runs" / f"log_{stream}").glob("*/mse/seed0")  # the one run, as keyed
     metrics = json.loads((run / "metrics.json").read_text())
     config = json.loads((run / "config.json").read_text())
     windows = config["n_train_windows"] * metrics["epochs_run"]

@@ -231,6 +231,48 @@ def test_a_width_sizes_only_the_mlp_of_a_model_list(log, fitted, tmp_path):
     assert Identifier.from_run(tmp_path / "runs/log/mlp-wd16/mse/seed0").options == {"width": 16}
 
 
+def test_a_run_made_before_arx_linear_existed_keeps_it_off(log, fitted, tmp_path):
+    """A one-step MLP run or saved file whose config has no `arx_linear` (made before the
+    option, so trained without it) loads as that: `from_run` and `load` give the option off,
+    and `command` adds `--no-arx-linear` so that today's train.py, whose default for a log is
+    on, trains it as it was."""
+    import zipfile
+
+    import recipe
+
+    def drop_option(config: dict) -> dict:
+        assert config.pop("arx_linear") is True  # the fitted run has today's default
+        return config
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    for f in fitted._folder.iterdir():
+        if f.is_file():
+            (folder / f.name).write_bytes(f.read_bytes())
+    stored = json.loads((folder / "config.json").read_text())
+    (folder / "config.json").write_text(json.dumps(drop_option(stored)))
+    old = Identifier.from_run(folder)
+    assert old.options == {"arx_linear": False} and old.config_.arx_linear is False
+    assert old.command.endswith(" --no-arx-linear")
+    argv = old.command.split()[2:]
+    (plan,) = train.formulation_plans(recipe.parse_args(argv))
+    assert plan.arx_linear is False
+    assert fitted.options == {} and "arx-linear" not in fitted.command
+
+    saved = fitted.save(tmp_path / "new.whiten")
+    with zipfile.ZipFile(saved) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    meta = json.loads(files["identifier.json"])
+    meta["config"] = drop_option(meta["config"])
+    files["identifier.json"] = json.dumps(meta).encode()
+    with zipfile.ZipFile(tmp_path / "old.whiten", "w") as z:
+        for n, b in files.items():
+            z.writestr(n, b)
+    back = Identifier.load(tmp_path / "old.whiten")
+    assert back.options == {"arx_linear": False} and back.config_.arx_linear is False
+    assert Identifier.load(saved).options == {}
+
+
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
     data, val, _ = log
     Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val, out=tmp_path)

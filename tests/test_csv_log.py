@@ -771,9 +771,25 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
     assert recipe.parse_args([*pendulum, "--arx-linear"]).arx_linear
     cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--no-arx-linear"))
     assert RunKey.of(train.formulation_plans(cfg)[1], "mlp", "mse").model_variant == "mlp-onestep"
+    onestep = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model", "mlp")
     for value in (True, False):
         flags = list(whiten._flags({"arx_linear": value}))
-        assert recipe.parse_args([*pendulum, *flags]).arx_linear is value
+        assert recipe.parse_args([*onestep, *flags]).arx_linear is value
+    assert list(whiten._flags({"arx_linear": None})) == []  # left out: the default
+
+
+def test_in_a_model_list_the_arx_fit_goes_to_the_mlp_alone(tmp_path):
+    """`--formulation onestep --model mlp,linear` on a log: the MLP starts from the ARX fit by
+    default, as with `--model mlp`, and the linear model trains as it would alone."""
+    arx_log(600).to_csv(tmp_path / "log.csv", index=False)
+    argv = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model",
+                "mlp,linear", "--loss", "mse", "--seeds", "0", "--no-references",
+                "--no-report", "--epochs", "1")  # fmt: skip
+    assert train.main(argv) == 0
+    runs = sorted(p.parent.parent.name for p in (tmp_path / "runs/log").glob("*/mse/seed0"))
+    assert runs == ["linear-onestep", "mlp-onestep-arxlin"]
+    key = metrics(tmp_path, "log", "linear-onestep")["key"]
+    assert key["arx_linear"] is False and key["model"] == "linear"
 
 
 def test_a_run_stored_before_arx_linear_existed_loads_as_trained(tmp_path):
