@@ -127,3 +127,22 @@ def test_the_backfill_rebuilds_the_committed_keys(tmp_path):
         assert key == RunKey.from_json(committed.pop("key")) and written == committed, rel
         assert list(written) == list(committed), rel  # in the same order
     assert backfill_run_keys.main(["--out", str(tmp_path / "results"), "--check"]) == 0
+
+
+def test_the_backfill_keys_a_run_made_before_arx_linear_as_trained_without_it(tmp_path):
+    """A log's one-step MLP run whose config.json predates `--arx-linear` (no such field) was
+    trained without it: its backfilled key says so, though the option is a log's default now."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import backfill_run_keys
+
+    src = ROOT / "results/example_log/runs/dc_generator_log/mlp-onestep-arxlin/mse/seed0"
+    dest = tmp_path / "results/runs/dc_generator_log/mlp-onestep/mse/seed0"
+    dest.mkdir(parents=True)
+    stored = json.loads((src / "config.json").read_text())
+    assert stored.pop("arx_linear") is True
+    (dest / "config.json").write_text(json.dumps(stored))
+    m = json.loads((src / "metrics.json").read_text())
+    del m["key"]
+    (dest / "metrics.json").write_text(json.dumps(m))
+    key = backfill_run_keys.key_of(dest)
+    assert key.arx_linear is False and key.model_variant == "mlp-onestep"
