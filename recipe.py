@@ -701,8 +701,7 @@ def arx_linear_default(cfg: Config) -> bool:
     tables were trained with (their `-arxlin` runs name the option)."""
     if cfg.system != CSV or "onestep" not in cfg.formulations:
         return False
-    log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
-    return log_default or "mlp" in cfg.models
+    return cfg.formulation == "auto" or "mlp" in cfg.models  # auto with onestep: the defaults
 
 
 def sized(cfg: Config, n_examples: int) -> Config:

@@ -368,7 +368,7 @@ class Identifier:
         config["argv"], config["sized_keys"] = tuple(config["argv"]), tuple(config["sized_keys"])
         cfg = Config(**config)
         for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
-            if getattr(dataclasses.replace(cfg, **{k: None}), k) != UNSTORED[k]:
+            if _decided_default(cfg, k) != UNSTORED[k]:
                 args[k] = UNSTORED[k]
         m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
         m._keep = keep
@@ -472,6 +472,12 @@ def _flags(fields: dict):
         yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))
 
 
+def _decided_default(cfg: Config, name: str):
+    """What option `name` (one whose default None the other options decide) resolves to for
+    `cfg` when not given."""
+    return getattr(dataclasses.replace(cfg, **{name: None}), name)
+
+
 def _unstored_flags(cfg: Config):
     """The flags that make today's train.py train `cfg`'s run as it was trained, for the options
     its command predates (`recipe.UNSTORED`) whose default now differs for that run."""
@@ -505,7 +511,7 @@ def _given_options(cfg: Config) -> dict:
         v = getattr(cfg, k) if k not in RESOLVED else getattr(command, k, None)
         default = fields[k].default
         if fields[k].metadata["type"] is bool:  # a default the other options decide
-            default = getattr(dataclasses.replace(cfg, **{k: None}), k)
+            default = _decided_default(cfg, k)
         if v is not None and v != default and k not in cfg.sized_keys:
             given[k] = v
     return given
