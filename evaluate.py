@@ -31,6 +31,11 @@ from data_gen.windows import arrays, as_predictor, segments, with_history
 
 ACF_LAGS = 40
 LB_LAGS = 5
+# The fewest windows a scored part may give, so that its residual tests are defined: the
+# Ljung-Box test over LB_LAGS lags needs more than LB_LAGS + 1 one-step residuals, and the
+# cross-correlation with the input needs as many after the input's prewhitening filter has
+# dropped up to PREWHITEN_MAX_ORDER of them.
+MIN_WINDOWS = diagnostics.PREWHITEN_MAX_ORDER + LB_LAGS + 2
 
 
 def _rrse(err, truth):
@@ -140,8 +145,9 @@ def window_metrics(w, pred_norm, norm, lags, prewhiten=None) -> dict:
             coefs = [np.asarray(a, dtype=float) for a in prewhiten]
             onestep["prewhiten"] = [_list(a) for a in coefs]
             onestep["ccf_white"] = [
-                [_list(diagnostics.prewhitened_ccf(e1[:, c], u_now[:, i], coefs[i], nlags)[0])
-                 for i in range(u_now.shape[1])]
+                [_list(diagnostics.prewhitened_ccf(
+                    e1[:, c], u_now[:, i], coefs[i], min(nlags, e1.shape[0] - coefs[i].size - 1)
+                )[0]) for i in range(u_now.shape[1])]
                 for c in range(e1.shape[1])
             ]  # fmt: skip
             onestep["n_white"] = [int(e1.shape[0] - (a.size - 1)) for a in coefs]

@@ -41,7 +41,7 @@ import pandas as pd  # noqa: E402
 
 import diagnostics  # noqa: E402
 import evaluate  # noqa: E402
-from cli import UsageError, from_argv, opt  # noqa: E402
+from cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from data_gen.windows import make_windows  # noqa: E402
@@ -67,14 +67,28 @@ class PredictConfig:
             raise UsageError("--run and --data are required")
 
 
+def _json(path: Path) -> dict:
+    """A run file's JSON object, or a one-line UsageError."""
+    try:
+        out = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(
+            f"{path}: not a run's JSON ({exc}); --run must name a run folder"
+        ) from None
+    if not isinstance(out, dict):
+        raise UsageError(f"{path}: not a run's JSON object; --run must name a run folder")
+    return out
+
+
 def load_run(folder: Path):
     """(Config, config.json, normalization.json) of a finished network or peer run; the stored
     config carries the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
     for name in ("config.json", "metrics.json", "normalization.json"):
         if not (folder / name).is_file():
             raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
-    stored = json.loads((folder / "config.json").read_text())
-    metrics = json.loads((folder / "metrics.json").read_text())
+    stored, metrics = (_json(folder / name) for name in ("config.json", "metrics.json"))
+    if "system" not in stored:
+        raise UsageError(f"{folder}: config.json names no system; --run must name a run folder")
     if metrics.get("status") != "ok":
         raise UsageError(f"{folder}: the run failed ({metrics.get('reason')}); nothing to use")
     if stored.get("reference"):
@@ -150,9 +164,12 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
         )
     if len(df) < cfg.lb + cfg.lf:
         raise DataError(f"{path}: {len(df)} samples, fewer than one window ({cfg.lb + cfg.lf})")
+    if cfg.system == CSV:
+        df = csv_log.regular(df, dt)
+    csv_log.check_windows(str(path), {"": df}, dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS)
     if cfg.system != CSV:  # a built-in system's file: episodes where t restarts, exact grid
         return dataclasses.replace(SYSTEMS[cfg.system], splits=("test",)), df
-    return csv_log.system(cfg.log_spec, dt, ("test",)), csv_log.regular(df, dt)
+    return csv_log.system(cfg.log_spec, dt, ("test",)), df
 
 
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
@@ -184,6 +201,7 @@ def predict(a: PredictConfig) -> Path:
     out = Path(a.out) if a.out else folder / f"on_{Path(a.data).stem}"
     if out.exists():
         raise UsageError(f"{out} exists; remove it or pass another --out")
+    check_writable(out)
     model, norm = scored_model(folder, cfg, norm_json, system)
     metrics, kstep, free = score_log(model, norm, cfg, system, df, training_prewhitening(folder))
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -503,6 +503,8 @@ class Config:
             spec.name not in ALL_SYSTEMS,
             f"{given} {spec.name}: a built-in system has that name; pass another --name",
         )
+        for name in ("inputs", "outputs"):  # a value of commas and spaces names no column
+            _check(getattr(spec, name), f"--{name} {getattr(self, name)!r} names no column")
         both = set(spec.inputs) & set(spec.outputs)
         _check(not both, f"--inputs and --outputs share {', '.join(sorted(both))}")
         for kind, cols in (("--inputs", spec.inputs), ("--outputs", spec.outputs)):

@@ -90,10 +90,14 @@ class Task:
 def ensure_data(cfg: Config, progress: bool = True):
     """`(System, {split: DataFrame})`: the system's record and splits, generating a simulated
     dataset on first use (never overwriting); a CSV log's record is made from the log, which
-    must hold one window per split."""
+    must hold one window per split, and every part but the training one the windows its
+    residual tests need (`evaluate.MIN_WINDOWS`)."""
     if cfg.system == CSV:
         system, frames = csv_log.load(cfg.log_spec)
         csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
+        csv_log.check_windows(
+            cfg.log_spec.name, frames, system.dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS
+        )
         return system, frames
     path = cfg.data_path
     if cfg.system in SIMULATED and not path.exists():

@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 
 import pools  # noqa: E402
 import report  # noqa: E402
-from cli import UsageError  # noqa: E402
+from cli import UsageError, check_writable  # noqa: E402
 from data_gen import DataError  # noqa: E402
 from data_gen.io import write_json  # noqa: E402
 from recipe import CSV, ORACLES, PEERS, ROLLOUT_LR_FACTOR, Config, parse_args, sized  # noqa: E402
@@ -63,7 +63,7 @@ def run(cfg: Config) -> list:
 
     Bad input (an option, a log, an unwritable --out, a clash with a finished run) is found
     before anything is written."""
-    _check_writable(Path(cfg.out))
+    check_writable(Path(cfg.out))
     plans = formulation_plans(cfg)
     if cfg.system != CSV:  # before any data is made: these runs are not sized by their data
         _check_conflicts(plans)
@@ -644,16 +644,6 @@ def _summary(final: Path, m: dict):
         s = m["splits"]["test"]
         parts.append(f"test mse={s['mse']:.4g} Q2D={s['ljb_q2d']:.3g} psnr={s['psnr']:.2f}")
     print("  ".join(parts), flush=True)
-
-
-def _check_writable(out: Path):
-    """--out (or the folder it will be made in) must be writable; nothing is created here."""
-    folder = out
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
-        why = "not a folder" if folder.exists() and not folder.is_dir() else "permission denied"
-        raise UsageError(f"--out {out}: not writable ({folder}: {why})")
 
 
 def main(argv=None) -> int:

@@ -43,6 +43,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from cli import check_writable  # noqa: E402
 from data_gen import csv_log  # noqa: E402
 from data_gen.io import InputError, atomic_write_text  # noqa: E402
 from recipe import FORMULATIONS, PEERS, UNSTORED, Config  # noqa: E402
@@ -157,7 +158,6 @@ class Identifier:
         return self
 
     def _config(self, out, name, inputs, outputs, paths) -> Config:
-        import train
         from run_folders import reference_config
 
         fields = dict(
@@ -182,10 +182,13 @@ class Identifier:
                 k: v for k, v in self.options.items() if not (self.peer and k in NETWORK_ONLY)
             },  # fmt: skip
         )
-        cfg = Config(**fields, argv=tuple(_flags(fields)))
+        try:
+            cfg = Config(**fields, argv=tuple(_flags(fields)))
+        except TypeError as exc:  # e.g. lb="10": a comparison of the checks fails
+            raise InputError(f"Identifier: an option of the wrong type ({exc})") from None
         if self.peer:  # fitted as train.py fits the peers: no network option acts on them
             cfg = reference_config(cfg)
-        train._check_writable(Path(out))
+        check_writable(Path(out))
         return cfg
 
     def _train(self, cfg: Config) -> tuple[Path, Config]:
@@ -296,6 +299,12 @@ class Identifier:
         """One file (a zip archive) with the run's model, normalization, config and metrics."""
         self._check_fitted()
         path = Path(path)
+        if path.is_dir():
+            raise InputError(f"save({path}): a folder; give the path of the file to write")
+        try:
+            check_writable(path.parent)
+        except InputError as exc:
+            raise InputError(f"save({path}): {str(exc).split(': ', 1)[1]}") from None
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         os.close(fd)
@@ -360,13 +369,15 @@ class Identifier:
             with zipfile.ZipFile(path) as z:
                 z.extractall(keep.name)
             saved = json.loads((Path(keep.name) / SAVED).read_text())
-        except (zipfile.BadZipFile, FileNotFoundError, json.JSONDecodeError):
+            args = dict(saved["identifier"])
+            config = {**UNSTORED, **saved["config"]}
+            config["argv"] = tuple(config["argv"])
+            config["sized_keys"] = tuple(config["sized_keys"])
+            cfg = Config(**config)
+        except (zipfile.BadZipFile, FileNotFoundError, json.JSONDecodeError, KeyError,
+                TypeError, ValueError):  # fmt: skip
             keep.cleanup()
             raise InputError(f"{path}: not a file written by Identifier.save") from None
-        args = dict(saved["identifier"])
-        config = {**UNSTORED, **saved["config"]}
-        config["argv"], config["sized_keys"] = tuple(config["argv"]), tuple(config["sized_keys"])
-        cfg = Config(**config)
         for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
             if _decided_default(cfg, k) != UNSTORED[k]:
                 args[k] = UNSTORED[k]

@@ -33,6 +33,7 @@ import pandas as pd
 
 from data_gen.io import DataError
 from data_gen.system import System
+from data_gen.windows import segments
 
 DEFAULT_SPLIT = (0.6, 0.2, 0.2)
 VAL_FRACTION = 0.2  # of the training file, when --test is given without --val
@@ -111,6 +112,11 @@ def read_log(
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise DataError(f"{path}: not a readable CSV ({first})") from None
     raw = raw.set_axis([str(c).strip() for c in raw.columns], axis=1)
+    if isinstance(path, Path):  # a file: pandas has renamed a repeated name u to u.1
+        header = [str(c).strip() for c in pd.read_csv(path, header=None, nrows=1).iloc[0]]
+        twice = sorted({c for c in header if header.count(c) > 1} & {*inputs, *outputs, time})
+        if twice:
+            raise DataError(f"{path}: column {twice[0]!r} appears more than once in the header")
     if len(raw) < 2:
         raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
     wanted = [*inputs, *outputs]
@@ -220,9 +226,16 @@ def load(spec: LogSpec) -> tuple[System, dict]:
         frames = {"train": train_file, "val": read["val"], "test_interp": read["test"]}
     if "test_extrap" in read:
         frames["test_extrap"] = read["test_extrap"]
-    frames = {split: regular(df, dt) for split, df in frames.items()}
     check_length(spec, frames, 2, "2 (a log needs many samples in each part)")
+    frames = {split: regular(df, dt) for split, df in frames.items()}
     for c in (*spec.inputs, *spec.outputs):
+        with np.errstate(over="ignore", invalid="ignore"):
+            spread = np.std(frames["train"][c].to_numpy())
+        if not np.isfinite(spread):
+            raise DataError(
+                f"{spec.data}: column {c!r} is too large for its statistics in float64 (its "
+                "standard deviation overflows); rescale it"
+            )
         if np.ptp(frames["train"][c].to_numpy()) == 0:
             kind = "input" if c in spec.inputs else "output"
             raise DataError(
@@ -239,6 +252,27 @@ def check_length(spec: LogSpec, frames: dict, need: int, what: str | None = None
             raise DataError(
                 f"{spec.name}: the {split} part has {len(df)} samples after decimation and "
                 f"splitting, fewer than {what or f'one window (lb + lf = {need})'}"
+            )
+
+
+def check_windows(name: str, frames: dict, dt: float, lb: int, lf: int, need: int):
+    """Every part but the training one (a part named "": a whole file) must give `need` windows
+    of lb + lf samples, counted inside its episodes as the evaluation cuts them
+    (`windows.window_starts`); the message says how many samples one stretch needs."""
+    for split, df in frames.items():
+        if split == "train":
+            continue
+        stretches = [b - a for a, b in segments(df["t"].to_numpy(), dt)]
+        got = sum(max(0, n - lb - lf + 1) for n in stretches)
+        if got < need:
+            least = lb + lf + need - 1
+            where = f"{name}: the {split} part" if split else name  # "": a whole file
+            raise DataError(
+                f"{where} gives {got} window{'s' * (got != 1)} of lb + lf = "
+                f"{lb + lf} samples "
+                f"(its longest stretch has {max(stretches, default=0)} samples); its residual "
+                f"tests need {need}: at least {least} samples in one stretch, or a smaller "
+                "--lb / --lf"
             )
 
 

@@ -1,6 +1,7 @@
 """The Python API (`whiten.Identifier`) is the train.py / predict.py path on DataFrames."""
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -133,8 +134,9 @@ def test_a_peer_round_trips_through_json(log):
         (lambda d: Identifier().fit(d.assign(u1=1.0), "u1", "y1"), "fit(data=...): input"),
         (lambda d: Identifier().predict(d), "not fitted"),
         (lambda d: Identifier.load(__file__), "not a file written by Identifier.save"),
+        (lambda d: Identifier(lb="10", profile="smoke").fit(d, "u1", "y1"), "the wrong type"),
     ],
-    ids=["option", "unknown", "column", "constant", "unfitted", "load"],
+    ids=["option", "unknown", "column", "constant", "unfitted", "load", "type"],
 )
 def test_bad_input_is_a_one_line_value_error(log, make, message):
     data, _, _ = log
@@ -143,6 +145,23 @@ def test_bad_input_is_a_one_line_value_error(log, make, message):
     assert isinstance(info.value, InputError)
     text = str(info.value)
     assert message in text and "\n" not in text and "whiten-" not in text  # no working folder
+
+
+def test_save_load_and_a_short_log_are_one_line_value_errors(log, fitted, tmp_path):
+    _, _, test = log
+    with zipfile.ZipFile(tmp_path / "bare.whiten", "w") as z:  # a zip of other contents
+        z.writestr("identifier.json", json.dumps({"identifier": {}}))
+    cases = {
+        "not a file written by Identifier.save": lambda: Identifier.load(tmp_path / "bare.whiten"),
+        "a folder; give the path of the file to write": lambda: fitted.save(tmp_path),
+        "not writable": lambda: fitted.save(tmp_path / "bare.whiten" / "m.whiten"),
+        "its residual tests need 27": lambda: fitted.predict(test.iloc[:45]),
+    }
+    for message, call in cases.items():
+        with pytest.raises(InputError) as info:
+            call()
+        assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bare.whiten"]
 
 
 def test_predict_refuses_a_horizon_past_lf(log, fitted):

@@ -304,6 +304,41 @@ BAD = {
         ["--decimate", "8"],
         "after decimation and splitting",
     ),
+    "decimated to one training sample": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--decimate", "300"],
+        "the train part has 1 samples after decimation and splitting, fewer than 2",
+    ),
+    "a test part too short for the residual tests": (  # one window more than lb + lf, not 27
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--test", "SHORT"],
+        "the test_interp part gives 26 windows of lb + lf = 20 samples (its longest stretch "
+        "has 45 samples); its residual tests need 27: at least 46 samples in one stretch",
+    ),
+    "a default val part too short for the residual tests": (
+        lambda d: arx_log(110).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        [],
+        "the val part gives 3 windows",
+    ),
+    "outputs that name no column": (
+        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        ["--outputs", " , "],
+        "--outputs ' , ' names no column",
+    ),
+    "a column named twice": (
+        lambda d: _write(
+            d / "a.csv", "u1,y1,u1\n" + "".join(f"{k % 5},{k % 7},1\n" for k in range(200))
+        ),
+        [],
+        "column 'u1' appears more than once in the header",
+    ),
+    "values whose spread overflows": (
+        lambda d: _write(
+            d / "a.csv", "u1,y1\n" + "".join(f"{(-1) ** k * 1e300:g},{k % 7}\n" for k in range(200))
+        ),
+        [],
+        "column 'u1' is too large for its statistics in float64",
+    ),
     "split sum": (
         lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
         ["--split", "0.5,0.2,0.2"],
@@ -344,8 +379,9 @@ def test_a_bad_log_is_one_line_and_exit_2_and_writes_nothing(case, tmp_path, cap
     other = arx_log(400)
     other.drop(columns="note").to_csv(tmp_path / "val.csv", index=False)
     other.assign(t=0.02 * np.arange(400)).to_csv(tmp_path / "test.csv", index=False)
-    extra = [{"VAL": str(tmp_path / "val.csv"), "TEST": str(tmp_path / "test.csv")}.get(x, x)
-             for x in extra]  # fmt: skip
+    arx_log(45, seed=1).to_csv(tmp_path / "short.csv", index=False)
+    files = {"VAL": "val.csv", "TEST": "test.csv", "SHORT": "short.csv"}
+    extra = [str(tmp_path / files[x]) if x in files else x for x in extra]
     out = tmp_path / "out"
     assert train.main(args(data, out, "--model", "linear", *extra)) == 2
     err = capsys.readouterr().err
@@ -489,14 +525,41 @@ def test_predict_takes_a_peer_run(trained, tmp_path, capsys):
         assert not (tmp_path / "ev-refused").exists()
 
 
+def test_predict_refuses_a_broken_run_or_an_out_it_cannot_write(trained, tmp_path, capsys):
+    d, run = trained
+    broken = {"not a run's JSON": "{'model': dense", "config.json names no system": "{}"}
+    for message, text in broken.items():
+        folder = tmp_path / "run"
+        shutil.rmtree(folder, ignore_errors=True)
+        shutil.copytree(run, folder)
+        (folder / "config.json").write_text(text)
+        assert predict.main(["--run", str(folder), "--data", str(d / "test.csv"), "--out",
+                             str(tmp_path / "ev")]) == 2  # fmt: skip
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+    (tmp_path / "a_file").write_text("kept")
+    out = tmp_path / "a_file" / "ev"
+    assert predict.main(["--run", str(run), "--data", str(d / "test.csv"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "not writable" in err and "not a folder" in err and len(err.strip().splitlines()) == 1
+    assert (tmp_path / "a_file").read_text() == "kept" and not (tmp_path / "ev").exists()
+
+
 @pytest.mark.parametrize(
     "change, message",
     [
         (lambda df: df.drop(columns="y1"), "no column 'y1'"),
         (lambda df: df.assign(t=0.03 * np.arange(len(df))), "sampled every 0.03"),
+        (lambda df: df.iloc[:45], "new.csv gives 26 windows of lb + lf = 20 samples"),
+        (  # every stretch between two gaps is shorter than one window
+            lambda df: df.assign(t=0.01 * np.arange(len(df)) + 0.5 * (np.arange(len(df)) // 15)),
+            "new.csv gives 0 windows",
+        ),
     ],
 )
-def test_predict_refuses_a_log_unlike_the_runs(trained, tmp_path, capsys, change, message):
+def test_predict_refuses_a_log_unlike_the_runs_or_too_short(
+    trained, tmp_path, capsys, change, message
+):
     d, run = trained
     change(pd.read_csv(d / "test.csv")).to_csv(tmp_path / "new.csv", index=False)
     out = tmp_path / "ev"

@@ -214,3 +214,23 @@ def test_the_residual_input_cross_correlation_and_its_statistic_by_hand(referenc
     assert int(np.argmax(np.abs(one["ccf_white"][0][0]))) == 2  # the planted u(t-2)
     np.testing.assert_allclose(ccf_pvalues(one), p, rtol=1e-6, atol=1e-300)
     assert p[0] < 1e-6 < 0.05 < p[1]
+
+
+def test_the_fewest_windows_keep_every_residual_test_defined(reference):
+    """`MIN_WINDOWS` windows with an input filter of the largest order: the Ljung-Box test and
+    the prewhitened cross-correlation are computed (the latter at the lags its shorter series
+    holds, as the ACF's are); every statistic is finite and none raises."""
+    import diagnostics
+
+    _, w, err, _, _ = reference
+    keep = slice(0, evaluate.MIN_WINDOWS)
+    w = type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
+    norm = Normalizer(np.array([1.0, 0.5]), np.array([2.0, 0.3]), np.zeros(1), np.ones(1))
+    pred_norm = (w.y_next - err[keep] - norm.y_mean) / norm.y_std
+    order = diagnostics.PREWHITEN_MAX_ORDER
+    coef = np.concatenate([[0.0], np.full(order, 0.5 / order)])
+    m = evaluate.window_metrics(w, pred_norm, norm, 3, [coef])["onestep"]
+    n_white = evaluate.MIN_WINDOWS - order
+    assert m["n_white"] == [n_white] and np.all(np.isfinite(m["lb_pvalue"]))
+    for per_input in m["ccf_white"]:
+        assert len(per_input[0]) == n_white - 1 and np.all(np.isfinite(per_input[0]))
