@@ -23,14 +23,15 @@ class UsageError(InputError):
     """A bad option or combination of options: reported in one line, exit code 2."""
 
 
-def check_writable(out: Path):
-    """--out (or the folder it will be made in) must be writable; nothing is created here."""
+def check_writable(out: Path, flag: str = "--out"):
+    """`flag`'s path (or the folder it will be made in) must be writable; nothing is created
+    here."""
     folder = out
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
     if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
         why = "not a folder" if folder.exists() and not folder.is_dir() else "permission denied"
-        raise UsageError(f"--out {out}: not writable ({folder}: {why})")
+        raise UsageError(f"{flag} {out}: not writable ({folder}: {why})")
 
 
 def parse_seeds(text: str) -> tuple:

@@ -32,10 +32,10 @@ from data_gen.windows import arrays, as_predictor, segments, with_history
 ACF_LAGS = 40
 LB_LAGS = 5
 # The fewest windows a scored part may give, so that its residual tests are defined: the
-# Ljung-Box test over LB_LAGS lags needs more than LB_LAGS + 1 one-step residuals, and the
-# cross-correlation with the input needs as many after the input's prewhitening filter has
-# dropped up to PREWHITEN_MAX_ORDER of them.
-MIN_WINDOWS = diagnostics.PREWHITEN_MAX_ORDER + LB_LAGS + 2
+# Ljung-Box test over LB_LAGS lags needs LB_LAGS + 1 one-step residuals, and the cross-correlation
+# with the input a pair of samples left after the input's prewhitening filter has dropped up to
+# PREWHITEN_MAX_ORDER of them.
+MIN_WINDOWS = max(LB_LAGS + 1, diagnostics.PREWHITEN_MAX_ORDER + 2)
 
 
 def _rrse(err, truth):

@@ -87,8 +87,13 @@ def load_run(folder: Path):
         if not (folder / name).is_file():
             raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
     stored, metrics = (_json(folder / name) for name in ("config.json", "metrics.json"))
-    if "system" not in stored:
-        raise UsageError(f"{folder}: config.json names no system; --run must name a run folder")
+    lacking = [k for k in ("system", "model") if k not in stored]
+    lacking += [k for k in ("seed", "loss") if k not in {**metrics, **stored}]  # a peer's: metrics
+    if lacking or (stored["system"] == CSV and "log" not in stored):
+        raise UsageError(
+            f"{folder}: config.json names no {(lacking or ['log'])[0]}; --run must name a run "
+            "folder"
+        )
     if metrics.get("status") != "ok":
         raise UsageError(f"{folder}: the run failed ({metrics.get('reason')}); nothing to use")
     if stored.get("reference"):
@@ -141,7 +146,7 @@ def peer_config(folder: Path, stored: dict) -> Config:
 
 
 def _normalization(folder: Path) -> dict:
-    return json.loads((folder / "normalization.json").read_text())
+    return _json(folder / "normalization.json")
 
 
 def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
@@ -180,7 +185,7 @@ def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
     if (folder / "peer.json").is_file():  # a one-step model of its own, scored as a window model
         import peers
 
-        peer = peers.from_json(json.loads((folder / "peer.json").read_text()))
+        peer = peers.from_json(_json(folder / "peer.json"))
         return formulations.window_predictor(cfg, system, peer, norm_json)
     model = formulations.load_model(folder / "model.keras")
     return formulations.scored_model(cfg, system, model, norm_json)

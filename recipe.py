@@ -340,7 +340,8 @@ class Config:
         "With several formulations it acts on the onestep one. Default: on for a CSV log's "
         "one-step MLP (its defaults too), off for a built-in system (`arx_linear_default`); "
         "--no-arx-linear turns it off (and changes nothing where it is off already: a "
-        "built-in system, the simulation and window formulations). Folder suffix -arxlin",
+        "built-in system, the simulation and window formulations, a one-step model other "
+        "than the MLP). Folder suffix -arxlin",
         type=bool,
     )
     delta: bool = opt(

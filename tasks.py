@@ -96,7 +96,13 @@ def ensure_data(cfg: Config, progress: bool = True):
         system, frames = csv_log.load(cfg.log_spec)
         csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
         csv_log.check_windows(
-            cfg.log_spec.name, frames, system.dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS
+            cfg.log_spec.name,
+            frames,
+            system.dt,
+            cfg.lb,
+            cfg.lf,
+            evaluate.MIN_WINDOWS,
+            ", or a smaller --lb / --lf",
         )
         return system, frames
     path = cfg.data_path

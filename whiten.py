@@ -238,6 +238,8 @@ class Identifier:
     # ---- using it: predict.py's path ----
 
     def _scored(self, data, label):
+        """predict.py's scores of `data`; as there, a frame needs the windows of the residual
+        tests (`evaluate.MIN_WINDOWS`: 41 samples in one stretch with lb = lf = 10)."""
         import predict
 
         self._check_fitted()
@@ -301,10 +303,7 @@ class Identifier:
         path = Path(path)
         if path.is_dir():
             raise InputError(f"save({path}): a folder; give the path of the file to write")
-        try:
-            check_writable(path.parent)
-        except InputError as exc:
-            raise InputError(f"save({path}): {str(exc).split(': ', 1)[1]}") from None
+        check_writable(path.parent, "save")
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         os.close(fd)
@@ -374,16 +373,19 @@ class Identifier:
             config["argv"] = tuple(config["argv"])
             config["sized_keys"] = tuple(config["sized_keys"])
             cfg = Config(**config)
-        except (zipfile.BadZipFile, FileNotFoundError, json.JSONDecodeError, KeyError,
-                TypeError, ValueError):  # fmt: skip
+            for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
+                if _decided_default(cfg, k) != UNSTORED[k]:
+                    args[k] = UNSTORED[k]
+            m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
+            m._keep = keep
+            m._load(Path(keep.name), cfg)
+        except InputError:  # the saved options, refused as the CLI refuses them
+            keep.cleanup()
+            raise
+        except (zipfile.BadZipFile, OSError, json.JSONDecodeError, KeyError, TypeError,
+                ValueError):  # fmt: skip
             keep.cleanup()
             raise InputError(f"{path}: not a file written by Identifier.save") from None
-        for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
-            if _decided_default(cfg, k) != UNSTORED[k]:
-                args[k] = UNSTORED[k]
-        m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
-        m._keep = keep
-        m._load(Path(keep.name), cfg)
         return m
 
 

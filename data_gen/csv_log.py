@@ -18,13 +18,16 @@ Splits, all in time order:
 
 Every problem with a log is a `DataError` with one line naming the file: missing or unreadable
 file, an absent column (the present ones listed), a non-numeric or non-finite value (column and
-first bad row), a non-increasing `t`, a constant input or output column in the training part,
+first bad row), a wanted column named twice in the header, a non-increasing `t`, a constant input
+or output column in the training part, a column whose standard deviation overflows float64,
 another sampling time or other columns in the `--val` / `--test` files than in the training file,
-or a split too short for one window.
+a split too short for one window, or (`check_windows`) a scored part too short for its residual
+tests.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -112,11 +115,16 @@ def read_log(
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise DataError(f"{path}: not a readable CSV ({first})") from None
     raw = raw.set_axis([str(c).strip() for c in raw.columns], axis=1)
-    if isinstance(path, Path):  # a file: pandas has renamed a repeated name u to u.1
-        header = [str(c).strip() for c in pd.read_csv(path, header=None, nrows=1).iloc[0]]
-        twice = sorted({c for c in header if header.count(c) > 1} & {*inputs, *outputs, time})
-        if twice:
-            raise DataError(f"{path}: column {twice[0]!r} appears more than once in the header")
+    # the names as written (pandas has renamed a file's repeated name u to u.1)
+    names = (
+        raw.columns
+        if not isinstance(path, Path)
+        else pd.read_csv(path, header=None, nrows=1).iloc[0]
+    )
+    header = [str(c).strip() for c in names]
+    twice = sorted({c for c in header if header.count(c) > 1} & {*inputs, *outputs, time})
+    if twice:
+        raise DataError(f"{path}: column {twice[0]!r} appears more than once in the header")
     if len(raw) < 2:
         raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
     wanted = [*inputs, *outputs]
@@ -228,14 +236,15 @@ def load(spec: LogSpec) -> tuple[System, dict]:
         frames["test_extrap"] = read["test_extrap"]
     check_length(spec, frames, 2, "2 (a log needs many samples in each part)")
     frames = {split: regular(df, dt) for split, df in frames.items()}
-    for c in (*spec.inputs, *spec.outputs):
+    for (split, df), c in itertools.product(frames.items(), (*spec.inputs, *spec.outputs)):
         with np.errstate(over="ignore", invalid="ignore"):
-            spread = np.std(frames["train"][c].to_numpy())
+            spread = np.std(df[c].to_numpy())
         if not np.isfinite(spread):
             raise DataError(
-                f"{spec.data}: column {c!r} is too large for its statistics in float64 (its "
-                "standard deviation overflows); rescale it"
+                f"{spec.name}: column {c!r} of the {split} part is too large for its statistics "
+                "in float64 (its standard deviation overflows); rescale it"
             )
+    for c in (*spec.inputs, *spec.outputs):
         if np.ptp(frames["train"][c].to_numpy()) == 0:
             kind = "input" if c in spec.inputs else "output"
             raise DataError(
@@ -255,10 +264,10 @@ def check_length(spec: LogSpec, frames: dict, need: int, what: str | None = None
             )
 
 
-def check_windows(name: str, frames: dict, dt: float, lb: int, lf: int, need: int):
-    """Every part but the training one (a part named "": a whole file) must give `need` windows
-    of lb + lf samples, counted inside its episodes as the evaluation cuts them
-    (`windows.window_starts`); the message says how many samples one stretch needs."""
+def check_windows(name: str, frames: dict, dt: float, lb: int, lf: int, need: int, hint=""):
+    """Every part but the training one must give `need` windows of lb + lf samples, counted
+    inside its episodes as the evaluation cuts them (`windows.window_starts`); the message says
+    how many samples one stretch needs, then `hint`. A part named "" is a whole file."""
     for split, df in frames.items():
         if split == "train":
             continue
@@ -271,8 +280,7 @@ def check_windows(name: str, frames: dict, dt: float, lb: int, lf: int, need: in
                 f"{where} gives {got} window{'s' * (got != 1)} of lb + lf = "
                 f"{lb + lf} samples "
                 f"(its longest stretch has {max(stretches, default=0)} samples); its residual "
-                f"tests need {need}: at least {least} samples in one stretch, or a smaller "
-                "--lb / --lf"
+                f"tests need {need}: at least {least} samples in one stretch{hint}"
             )
 
 

@@ -135,8 +135,12 @@ def test_a_peer_round_trips_through_json(log):
         (lambda d: Identifier().predict(d), "not fitted"),
         (lambda d: Identifier.load(__file__), "not a file written by Identifier.save"),
         (lambda d: Identifier(lb="10", profile="smoke").fit(d, "u1", "y1"), "the wrong type"),
+        (
+            lambda d: Identifier().fit(d.assign(u2=d.u1).rename(columns={"u2": "u1"}), "u1", "y1"),
+            "fit(data=...): column 'u1' appears more than once",
+        ),
     ],
-    ids=["option", "unknown", "column", "constant", "unfitted", "load", "type"],
+    ids=["option", "unknown", "column", "constant", "unfitted", "load", "type", "twice"],
 )
 def test_bad_input_is_a_one_line_value_error(log, make, message):
     data, _, _ = log
@@ -155,7 +159,7 @@ def test_save_load_and_a_short_log_are_one_line_value_errors(log, fitted, tmp_pa
         "not a file written by Identifier.save": lambda: Identifier.load(tmp_path / "bare.whiten"),
         "a folder; give the path of the file to write": lambda: fitted.save(tmp_path),
         "not writable": lambda: fitted.save(tmp_path / "bare.whiten" / "m.whiten"),
-        "its residual tests need 27": lambda: fitted.predict(test.iloc[:45]),
+        "its residual tests need 22: at least 41 samples": lambda: fitted.predict(test.iloc[:40]),
     }
     for message, call in cases.items():
         with pytest.raises(InputError) as info:

@@ -309,11 +309,12 @@ BAD = {
         ["--decimate", "300"],
         "the train part has 1 samples after decimation and splitting, fewer than 2",
     ),
-    "a test part too short for the residual tests": (  # one window more than lb + lf, not 27
+    "a test part too short for the residual tests": (  # 21 windows of lb + lf, not 22
         lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
         ["--test", "SHORT"],
-        "the test_interp part gives 26 windows of lb + lf = 20 samples (its longest stretch "
-        "has 45 samples); its residual tests need 27: at least 46 samples in one stretch",
+        "the test_interp part gives 21 windows of lb + lf = 20 samples (its longest stretch "
+        "has 40 samples); its residual tests need 22: at least 41 samples in one stretch, or a "
+        "smaller --lb / --lf",
     ),
     "a default val part too short for the residual tests": (
         lambda d: arx_log(110).to_csv(d / "a.csv", index=False) or d / "a.csv",
@@ -337,7 +338,7 @@ BAD = {
             d / "a.csv", "u1,y1\n" + "".join(f"{(-1) ** k * 1e300:g},{k % 7}\n" for k in range(200))
         ),
         [],
-        "column 'u1' is too large for its statistics in float64",
+        "column 'u1' of the train part is too large for its statistics in float64",
     ),
     "split sum": (
         lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
@@ -379,7 +380,7 @@ def test_a_bad_log_is_one_line_and_exit_2_and_writes_nothing(case, tmp_path, cap
     other = arx_log(400)
     other.drop(columns="note").to_csv(tmp_path / "val.csv", index=False)
     other.assign(t=0.02 * np.arange(400)).to_csv(tmp_path / "test.csv", index=False)
-    arx_log(45, seed=1).to_csv(tmp_path / "short.csv", index=False)
+    arx_log(40, seed=1).to_csv(tmp_path / "short.csv", index=False)
     files = {"VAL": "val.csv", "TEST": "test.csv", "SHORT": "short.csv"}
     extra = [str(tmp_path / files[x]) if x in files else x for x in extra]
     out = tmp_path / "out"
@@ -550,7 +551,7 @@ def test_predict_refuses_a_broken_run_or_an_out_it_cannot_write(trained, tmp_pat
     [
         (lambda df: df.drop(columns="y1"), "no column 'y1'"),
         (lambda df: df.assign(t=0.03 * np.arange(len(df))), "sampled every 0.03"),
-        (lambda df: df.iloc[:45], "new.csv gives 26 windows of lb + lf = 20 samples"),
+        (lambda df: df.iloc[:40], "new.csv gives 21 windows of lb + lf = 20 samples"),
         (  # every stretch between two gaps is shorter than one window
             lambda df: df.assign(t=0.01 * np.arange(len(df)) + 0.5 * (np.arange(len(df)) // 15)),
             "new.csv gives 0 windows",

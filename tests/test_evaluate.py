@@ -217,20 +217,26 @@ def test_the_residual_input_cross_correlation_and_its_statistic_by_hand(referenc
 
 
 def test_the_fewest_windows_keep_every_residual_test_defined(reference):
-    """`MIN_WINDOWS` windows with an input filter of the largest order: the Ljung-Box test and
-    the prewhitened cross-correlation are computed (the latter at the lags its shorter series
-    holds, as the ACF's are); every statistic is finite and none raises."""
+    """`MIN_WINDOWS` windows with an input filter of the largest order: the Ljung-Box test is
+    finite and the prewhitened cross-correlation keeps a pair of samples (its lag 0, finite);
+    one window fewer would leave the filter a single sample, and no correlation."""
     import diagnostics
 
     _, w, err, _, _ = reference
-    keep = slice(0, evaluate.MIN_WINDOWS)
-    w = type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
-    norm = Normalizer(np.array([1.0, 0.5]), np.array([2.0, 0.3]), np.zeros(1), np.ones(1))
-    pred_norm = (w.y_next - err[keep] - norm.y_mean) / norm.y_std
     order = diagnostics.PREWHITEN_MAX_ORDER
     coef = np.concatenate([[0.0], np.full(order, 0.5 / order)])
-    m = evaluate.window_metrics(w, pred_norm, norm, 3, [coef])["onestep"]
-    n_white = evaluate.MIN_WINDOWS - order
-    assert m["n_white"] == [n_white] and np.all(np.isfinite(m["lb_pvalue"]))
-    for per_input in m["ccf_white"]:
-        assert len(per_input[0]) == n_white - 1 and np.all(np.isfinite(per_input[0]))
+    norm = Normalizer(np.array([1.0, 0.5]), np.array([2.0, 0.3]), np.zeros(1), np.ones(1))
+
+    def onestep(n):
+        keep = slice(0, n)
+        part = type(w)(**{k: getattr(w, k)[keep] for k in w.__dataclass_fields__})
+        pred_norm = (part.y_next - err[keep] - norm.y_mean) / norm.y_std
+        return evaluate.window_metrics(part, pred_norm, norm, 3, [coef])["onestep"]
+
+    m = onestep(evaluate.MIN_WINDOWS)
+    assert m["n_white"] == [2] and np.all(np.isfinite(m["lb_pvalue"]))
+    assert all(len(r[0]) == 1 and np.isfinite(r[0][0]) for r in m["ccf_white"])
+    assert evaluate.MIN_WINDOWS > evaluate.LB_LAGS  # Ljung-Box over its lags: defined
+    assert onestep(evaluate.MIN_WINDOWS - 1)["n_white"] == [1]
+    m = onestep(200)  # a part of normal size: every lag of the ACF, after the filter too
+    assert all(len(r[0]) == evaluate.ACF_LAGS + 1 for r in m["ccf_white"])
