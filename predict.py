@@ -167,8 +167,6 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
             f"{path}: sampled every {got:g} after decimation by {decimate}; the run was trained "
             f"on samples every {dt:g}"
         )
-    if len(df) < cfg.lb + cfg.lf:
-        raise DataError(f"{path}: {len(df)} samples, fewer than one window ({cfg.lb + cfg.lf})")
     if cfg.system == CSV:
         df = csv_log.regular(df, dt)
     csv_log.check_windows(str(path), {"": df}, dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS)

@@ -251,6 +251,11 @@ def _write(path, text):
     return path
 
 
+def _arx_file(n=400):
+    """A BAD case's log: `arx_log(n)` written to a.csv in the case's folder."""
+    return lambda d: arx_log(n).to_csv(d / "a.csv", index=False) or d / "a.csv"
+
+
 BAD = {
     "missing": (lambda d: d / "nope.csv", [], "file not found"),
     "unreadable": (
@@ -295,34 +300,34 @@ BAD = {
         "column 't' does not increase at data row 3",
     ),
     "too short": (
-        lambda d: arx_log(60).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(60),
         [],
         "fewer than one window (lb + lf = 20)",
     ),
     "too short after decimation": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--decimate", "8"],
         "after decimation and splitting",
     ),
     "decimated to one training sample": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--decimate", "300"],
         "the train part has 1 samples after decimation and splitting, fewer than 2",
     ),
     "a test part too short for the residual tests": (  # 21 windows of lb + lf, not 22
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--test", "SHORT"],
         "the test_interp part gives 21 windows of lb + lf = 20 samples (its longest stretch "
         "has 40 samples); its residual tests need 22: at least 41 samples in one stretch, or a "
         "smaller --lb / --lf",
     ),
     "a default val part too short for the residual tests": (
-        lambda d: arx_log(110).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(110),
         [],
         "the val part gives 3 windows",
     ),
     "outputs that name no column": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--outputs", " , "],
         "--outputs ' , ' names no column",
     ),
@@ -341,22 +346,22 @@ BAD = {
         "column 'u1' of the train part is too large for its statistics in float64",
     ),
     "split sum": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--split", "0.5,0.2,0.2"],
         "fractions must sum to 1",
     ),
     "split empty part": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--split", "0.8,0.2,0"],
         "none may be empty",
     ),
     "val columns differ": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--val", "VAL"],
         "differ from the training file's",
     ),
     "test sampled otherwise": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--test", "TEST"],
         "sampled every 0.02, the training file every 0.01",
     ),
@@ -366,7 +371,7 @@ BAD = {
         "the --data file's stem (the default --name) 'my log'",
     ),
     "a built-in name": (
-        lambda d: arx_log(400).to_csv(d / "a.csv", index=False) or d / "a.csv",
+        _arx_file(),
         ["--name", "pendulum"],
         "a built-in system has that name",
     ),
