@@ -641,7 +641,37 @@ DESCRIPTION = (
 
 
 def parse_args(argv=None) -> Config:
-    return from_argv(Config, argv, "train.py", DESCRIPTION)
+    return check_options_act(from_argv(Config, argv, "train.py", DESCRIPTION))
+
+
+def check_options_act(cfg: Config) -> Config:
+    """A user's config (train.py's options, an Identifier's): an option given a value that
+    acts on none of its runs (`--nx` without the simulation formulation, `--ljb-weight`
+    without an LJB loss, ...) is a UsageError, not silently dropped. Only at the entry points:
+    the configs made from this one (`train.formulation_plans`, the references' plain windows)
+    hold it for runs it does not act on, and their run keys leave it out (`RunKey.of`)."""
+    forms = cfg.formulations
+    log_default = cfg.formulation == "auto" and forms != ("window",)
+    models = ("mlp",) if log_default else cfg.models
+    ljb = any(lo != "mse" for lo in cfg.losses)
+    acts = (  # (given, acts on one of the runs, where it acts)
+        (cfg.nx != SIM_NX, "simulation" in forms, "--nx", "--formulation simulation"),
+        (cfg.horizon != SIM_HORIZON, "simulation" in forms, "--horizon",
+         "--formulation simulation"),
+        (cfg.ljb_weight is not None, ljb, "--ljb-weight", "an LJB loss (mse+ljb, mse+ljb-scaled)"),
+        (cfg.estimator != "pooled", ljb, "--estimator", "an LJB loss (mse+ljb, mse+ljb-scaled)"),
+        (cfg.recurrent_dropout > 0, bool({"rnn", "lstm"} & set(models)) and not cfg.image,
+         "--recurrent-dropout", "--model rnn or lstm"),
+        (cfg.dropout > 0, forms != ("simulation",), "--dropout",
+         "the window and one-step networks (not the simulation model)"),
+        (cfg.l2 > 0, forms != ("simulation",), "--l2",
+         "the window and one-step networks (not the simulation model)"),
+        (cfg.noise > 0, cfg.image, "--noise", "--system cifar10"),
+        (cfg.spatial_lag != 2, cfg.image, "--spatial-lag", "--system cifar10"),
+    )  # fmt: skip
+    for given, acts_here, flag, where in acts:
+        _check(not given or acts_here, f"{flag} acts on {where} only, and this command trains none")
+    return cfg
 
 
 # ---- the size rule of a log ---------------------------------------------------------------------

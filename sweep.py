@@ -50,6 +50,16 @@ REGULARIZERS = {
 }
 
 
+def _regularizer(reg: str, model: str) -> list:
+    """`REGULARIZERS[reg]`'s options for one family: its recurrent dropout only where the
+    family has recurrent layers (train.py refuses an option that acts on none of its runs)."""
+    argv = REGULARIZERS[reg]
+    if model in ("rnn", "lstm") or "--recurrent-dropout" not in argv:
+        return argv
+    i = argv.index("--recurrent-dropout")
+    return argv[:i] + argv[i + 2 :]
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     systems: str = opt(
@@ -145,7 +155,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 "--quiet",
                 "--no-report",
                 "--no-references",
-                *REGULARIZERS[reg],
+                *_regularizer(reg, model),
                 *a.train_args.split(),
                 "--workers",  # each run in its worker, never in a pool of its own
                 "1",

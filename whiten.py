@@ -46,7 +46,7 @@ import pandas as pd  # noqa: E402
 from cli import check_writable  # noqa: E402
 from data_gen import csv_log  # noqa: E402
 from data_gen.io import InputError, atomic_write_text  # noqa: E402
-from recipe import FORMULATIONS, PEERS, UNSTORED, Config  # noqa: E402
+from recipe import FORMULATIONS, PEERS, UNSTORED, Config, check_options_act  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
 
@@ -188,6 +188,8 @@ class Identifier:
             raise InputError(f"Identifier: an option of the wrong type ({exc})") from None
         if self.peer:  # fitted as train.py fits the peers: no network option acts on them
             cfg = reference_config(cfg)
+        else:  # an option that acts on none of its runs is refused, as train.py does
+            check_options_act(cfg)
         check_writable(Path(out))
         return cfg
 

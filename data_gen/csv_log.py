@@ -19,10 +19,10 @@ Splits, all in time order:
 Every problem with a log is a `DataError` with one line naming the file: missing or unreadable
 file, an absent column (the present ones listed), a non-numeric or non-finite value (column and
 first bad row), a wanted column named twice in the header, a non-increasing `t`, a constant input
-or output column in the training part, a column whose standard deviation overflows float64,
-another sampling time or other columns in the `--val` / `--test` files than in the training file,
-a split too short for one window, or (`check_windows`) a scored part too short for its residual
-tests.
+or output column in the training part (constant up to float64 rounding too), a column whose
+standard deviation overflows float64, another sampling time or other columns in the `--val` /
+`--test` files than in the training file, a split too short for one window, or
+(`check_windows`) a scored part too short for its residual tests.
 """
 
 from __future__ import annotations
@@ -245,13 +245,21 @@ def load(spec: LogSpec) -> tuple[System, dict]:
                 "in float64 (its standard deviation overflows); rescale it"
             )
     for c in (*spec.inputs, *spec.outputs):
-        if np.ptp(frames["train"][c].to_numpy()) == 0:
+        x = frames["train"][c].to_numpy()
+        if np.ptp(x) <= CONSTANT_SPREAD * np.max(np.abs(x)):  # ptp 0, or rounding of its values
             kind = "input" if c in spec.inputs else "output"
+            spread = f" up to {np.ptp(x):.1g}" if np.ptp(x) else ""
             raise DataError(
-                f"{spec.data}: {kind} column {c!r} is constant in the training part "
-                f"({frames['train'][c].iloc[0]:g}); nothing can be learned from it"
+                f"{spec.data}: {kind} column {c!r} is constant{spread} in the training part "
+                f"({x[0]:g}); nothing can be learned from it"
             )
     return system(spec, dt, tuple(frames)), frames
+
+
+# A training column whose range is within this fraction of its largest value is constant: its
+# changes are float64 rounding (eps 2.2e-16) of its values, and standardizing would blow them
+# up to unit variance. A float32 log's last bit (1.2e-7) is kept as a change.
+CONSTANT_SPREAD = 1e-12
 
 
 def check_length(spec: LogSpec, frames: dict, need: int, what: str | None = None):

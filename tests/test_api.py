@@ -130,6 +130,12 @@ def test_a_peer_round_trips_through_json(log):
     [
         (lambda d: Identifier(nx=0, profile="smoke").fit(d, "u1", "y1"), "--nx must be >= 1"),
         (lambda d: Identifier(bogus=1), "unknown option 'bogus'"),
+        (
+            lambda d: Identifier(formulation="onestep", horizon=20, profile="smoke").fit(
+                d, "u1", "y1"
+            ),
+            "--horizon acts on --formulation simulation only",
+        ),
         (lambda d: Identifier().fit(d, "u9", "y1"), "fit(data=...): no column 'u9'"),
         (lambda d: Identifier().fit(d.assign(u1=1.0), "u1", "y1"), "fit(data=...): input"),
         (lambda d: Identifier().predict(d), "not fitted"),
@@ -140,7 +146,7 @@ def test_a_peer_round_trips_through_json(log):
             "fit(data=...): column 'u1' appears more than once",
         ),
     ],
-    ids=["option", "unknown", "column", "constant", "unfitted", "load", "type", "twice"],
+    ids=["option", "unknown", "ignored", "column", "constant", "unfitted", "load", "type", "twice"],
 )
 def test_bad_input_is_a_one_line_value_error(log, make, message):
     data, _, _ = log

@@ -294,6 +294,14 @@ BAD = {
         [],
         "output column 'y1' is constant",
     ),
+    "constant up to rounding": (  # 3 and the next float64 after it: no change to learn
+        lambda d: _write(
+            d / "a.csv",
+            "u1,y1\n" + "".join(f"{k % 5},{3 + (k % 2) * 4.44e-16!r}\n" for k in range(200)),
+        ),
+        [],
+        "output column 'y1' is constant up to 4e-16",
+    ),
     "t not increasing": (
         lambda d: _write(d / "a.csv", "t,u1,y1\n0,1,2\n1,2,3\n1,3,4\n2,1,1\n"),
         [],

@@ -34,7 +34,6 @@ ROOT = Path(__file__).resolve().parents[1]
         (["--formulation", "onestep", "--delta"], "mlp", "mse", ("mlp-onestep-delta", "mse")),
         (["--formulation", "simulation", "--nx", "4", "--horizon", "20"], "mlp", "mse",
          ("mlp-sim-nx4-T20", "mse")),
-        (["--nx", "4"], "lstm", "mse", ("lstm", "mse")),  # nx is the simulation model's
         (["--model", "mlp", "--formulation", "onestep", "--width", "128", "--delta"], "mlp",
          "mse", ("mlp-onestep-wd128-delta", "mse")),
         (["--model", "mlp", "--formulation", "onestep", "--rollout", "--width", "128"], "mlp",
@@ -60,6 +59,21 @@ def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
     )  # fmt: skip
     assert RunKey.from_json(json.loads(json.dumps(key.to_json()))) == key
     assert RunKey.of(cfg, model, loss, seed=4) == key  # the seed is stored, not compared
+
+
+def test_the_runs_an_option_does_not_act_on_keep_their_folders():
+    """A command of two formulations hands `--nx`, `--horizon` and `--dropout` to both
+    sub-configs; each run's key holds only what acts on it."""
+    import train
+
+    cfg = parse_args(["--formulation", "window,simulation", "--model", "mlp", "--nx", "4",
+                      "--horizon", "20", "--dropout", "0.1", "--l2", "1e-05"])  # fmt: skip
+    window, sim = train.formulation_plans(cfg)
+    assert (window.nx, sim.dropout) == (4, 0.1)  # held by both, acting on one
+    assert model_variant(window, "mlp") == "mlp-do0.1-l21e-05"
+    assert model_variant(sim, "mlp") == "mlp-sim-nx4-T20"  # no dropout in the simulation model
+    rd = parse_args(["--model", "dense,lstm", "--recurrent-dropout", "0.25"])
+    assert (model_variant(rd, "dense"), model_variant(rd, "lstm")) == ("dense", "lstm-do0-rd0.25")
 
 
 def test_a_key_names_one_folder():

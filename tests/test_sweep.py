@@ -131,6 +131,20 @@ def test_interrupted_sweep_loses_only_the_run_in_flight(data_root, tmp_path):
     assert m["status"] == "ok" and m["resumed"] is True
 
 
+def test_the_dropout_regularizer_gives_recurrent_dropout_to_recurrent_families_only(
+    data_root, tmp_path
+):
+    """The paper's dropout study (0.1, recurrent 0.25) on a dense and an LSTM: train.py refuses
+    an option that acts on none of its runs, so the dense run gets no recurrent dropout."""
+    a = args(data_root, tmp_path, "--regularizers", "dropout")
+    a[3] = "dense,lstm"  # --models
+    plan = sweep.plan(sweep.parse_args(a))  # every run validated by train.py's parser
+    given = {argv[argv.index("--model") + 1]: argv for argv in plan}
+    assert set(given) == {"dense", "lstm"}
+    assert "--dropout" in given["dense"] and "--recurrent-dropout" not in given["dense"]
+    assert given["lstm"][given["lstm"].index("--recurrent-dropout") + 1] == "0.25"
+
+
 def test_cifar10_runs_are_planned_per_system_and_run(data_root, tmp_path, capsys):
     from tests.test_cifar10 import fake_batches
 

@@ -267,6 +267,16 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
         (["--rollout"], "--rollout acts on --formulation onestep"),
         (["--formulation", "window,simulation", "--rollout"], "--rollout acts on --formulation"),
+        # an option that acts on none of the runs is refused, not dropped (check_options_act)
+        (["--nx", "4"], "--nx acts on --formulation simulation only"),
+        (["--formulation", "onestep", "--horizon", "20"], "--horizon acts on --formulation sim"),
+        (["--loss", "mse", "--ljb-weight", "0.01"], "--ljb-weight acts on an LJB loss (mse+ljb"),
+        (["--loss", "mse", "--estimator", "window"], "--estimator acts on an LJB loss"),
+        (["--model", "dense,mlp", "--recurrent-dropout", "0.25"], "--recurrent-dropout acts"),
+        (["--formulation", "simulation", "--dropout", "0.1"], "--dropout acts on the window"),
+        (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on the window"),
+        (["--noise", "0.1"], "--noise acts on --system cifar10 only"),
+        (["--spatial-lag", "3"], "--spatial-lag acts on --system cifar10 only"),
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
         (
             ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
