@@ -131,7 +131,7 @@ def peer_config(folder: Path, stored: dict) -> Config:
     # the command line was stored joined by spaces: its words, unless a path had a space
     argv = stored.get("argv") or stored["command"].split()[2:]  # after "python train.py"
     try:
-        cfg = reference_config(parse_args(argv))
+        cfg = reference_config(parse_args(argv, check=False))
     except UsageError as exc:
         raise UsageError(f"{folder}: its train.py command no longer parses ({exc})") from None
     made = [cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs]

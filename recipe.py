@@ -262,11 +262,16 @@ class Config:
     )
     dropout: float = opt(
         0.0,
-        "input dropout (recurrent models) or Dropout rate after each hidden layer; the "
-        "paper's regularizer study uses 0.1",
+        "input dropout (recurrent models) or Dropout rate after each hidden layer (none in "
+        "the linear model, the simulation model and cifar10's autoencoder); the paper's "
+        "regularizer study uses 0.1",
     )
     recurrent_dropout: float = opt(0.0, "recurrent dropout of RNN/LSTM layers; the paper uses 0.25")
-    l2: float = opt(0.0, "L2 weight decay; the paper uses 0.001")
+    l2: float = opt(
+        0.0,
+        "L2 weight decay (not of the simulation model or cifar10's autoencoder); the paper "
+        "uses 0.001",
+    )
     seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
     profile: str = opt(
         "quick",
@@ -640,38 +645,56 @@ DESCRIPTION = (
 )
 
 
-def parse_args(argv=None) -> Config:
-    return check_options_act(from_argv(Config, argv, "train.py", DESCRIPTION))
+def parse_args(argv=None, check: bool = True) -> Config:
+    """train.py's options; `check=False` to read a stored command again (a run's `argv`),
+    whose options `check_options_act` checked when it trained, under the rules of that time."""
+    cfg = from_argv(Config, argv, "train.py", DESCRIPTION)
+    return check_options_act(cfg) if check else cfg
 
 
 def check_options_act(cfg: Config) -> Config:
     """A user's config (train.py's options, an Identifier's): an option given a value that
-    acts on none of its runs (`--nx` without the simulation formulation, `--ljb-weight`
-    without an LJB loss, ...) is a UsageError, not silently dropped. Only at the entry points:
-    the configs made from this one (`train.formulation_plans`, the references' plain windows)
-    hold it for runs it does not act on, and their run keys leave it out (`RunKey.of`)."""
+    acts on none of its runs (`ignored_options`) is a UsageError, not silently dropped."""
+    for _, message in ignored_options(cfg)[:1]:
+        raise UsageError(message)
+    return cfg
+
+
+def ignored_options(cfg: Config) -> list:
+    """`(field, one-line reason)` of each option given a value that acts on none of the
+    config's runs: `--nx` without the simulation formulation, `--ljb-weight` without an LJB
+    loss, ... Checked at the entry points only (`check_options_act`), not in `Config`: the
+    configs made from a command (`train.formulation_plans`, the references' plain windows)
+    hold its options for runs they do not act on, and their run keys leave them out
+    (`RunKey.of`); a run loaded back drops them (`whiten._given_options`)."""
     forms = cfg.formulations
     log_default = cfg.formulation == "auto" and forms != ("window",)
-    models = ("mlp",) if log_default else cfg.models
+    models = set(("mlp",) if log_default else cfg.models)
     ljb = any(lo != "mse" for lo in cfg.losses)
-    acts = (  # (given, acts on one of the runs, where it acts)
-        (cfg.nx != SIM_NX, "simulation" in forms, "--nx", "--formulation simulation"),
-        (cfg.horizon != SIM_HORIZON, "simulation" in forms, "--horizon",
+    layers = not cfg.image and forms != ("simulation",)  # the window and one-step networks
+    acts = (  # (field, given, acts on one of the runs, the runs it acts on)
+        ("nx", cfg.nx != SIM_NX, "simulation" in forms, "--formulation simulation"),
+        ("horizon", cfg.horizon != SIM_HORIZON, "simulation" in forms,
          "--formulation simulation"),
-        (cfg.ljb_weight is not None, ljb, "--ljb-weight", "an LJB loss (mse+ljb, mse+ljb-scaled)"),
-        (cfg.estimator != "pooled", ljb, "--estimator", "an LJB loss (mse+ljb, mse+ljb-scaled)"),
-        (cfg.recurrent_dropout > 0, bool({"rnn", "lstm"} & set(models)) and not cfg.image,
-         "--recurrent-dropout", "--model rnn or lstm"),
-        (cfg.dropout > 0, forms != ("simulation",), "--dropout",
-         "the window and one-step networks (not the simulation model)"),
-        (cfg.l2 > 0, forms != ("simulation",), "--l2",
-         "the window and one-step networks (not the simulation model)"),
-        (cfg.noise > 0, cfg.image, "--noise", "--system cifar10"),
-        (cfg.spatial_lag != 2, cfg.image, "--spatial-lag", "--system cifar10"),
+        ("ljb_weight", cfg.ljb_weight is not None, ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
+        ("estimator", cfg.estimator != "pooled", ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
+        ("recurrent_dropout", cfg.recurrent_dropout > 0, not cfg.image and models & {"rnn", "lstm"},
+         "--model rnn or lstm"),
+        ("dropout", cfg.dropout > 0, layers and models - {"linear"},
+         "the window and one-step networks but linear (not the simulation model or cifar10's)"),
+        ("l2", cfg.l2 > 0, layers, "the window and one-step networks (not the simulation "
+         "model or cifar10's)"),
+        ("noise", cfg.noise > 0, cfg.image, "--system cifar10"),
+        ("spatial_lag", cfg.spatial_lag != 2, cfg.image, "--system cifar10"),
     )  # fmt: skip
-    for given, acts_here, flag, where in acts:
-        _check(not given or acts_here, f"{flag} acts on {where} only, and this command trains none")
-    return cfg
+    return [
+        (
+            name,
+            f"--{name.replace('_', '-')} acts on runs of {where} only, and this command has none",
+        )  # fmt: skip
+        for name, given, acts_here, where in acts
+        if given and not acts_here
+    ]
 
 
 # ---- the size rule of a log ---------------------------------------------------------------------

@@ -64,8 +64,8 @@ class RunKey:
     `loss_variant`) and never parsed back.
 
     A field that does not act in the run holds its default (an MSE run's `lags`, a window
-    run's `nx`, a simulation run's `dropout`, a dense run's `recurrent_dropout`), so that two
-    runs are the same row exactly when they share their folder names;
+    run's `nx`, a simulation or linear run's `dropout`, a dense run's `recurrent_dropout`), so
+    that two runs are the same row exactly when they share their folder names;
     `seed` is stored but not compared (the seeds of one row)."""
 
     system: str  # a built-in system, or a CSV log's --name
@@ -111,7 +111,7 @@ class RunKey:
             **common,
             formulation=formulation,
             lags=cfg.lags if ljb else 5,
-            dropout=0.0 if sim else _named(cfg.dropout),  # the simulation model has none
+            dropout=0.0 if sim or model == "linear" else _named(cfg.dropout),  # they have none
             recurrent_dropout=_named(cfg.recurrent_dropout) if model in ("rnn", "lstm") else 0.0,
             l2=0.0 if sim else _named(cfg.l2),
             lb=cfg.lb,

@@ -46,7 +46,7 @@ import pandas as pd  # noqa: E402
 from cli import check_writable  # noqa: E402
 from data_gen import csv_log  # noqa: E402
 from data_gen.io import InputError, atomic_write_text  # noqa: E402
-from recipe import FORMULATIONS, PEERS, UNSTORED, Config, check_options_act  # noqa: E402
+from recipe import FORMULATIONS, PEERS, UNSTORED, Config, check_options_act, ignored_options  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
 
@@ -351,7 +351,7 @@ class Identifier:
                 f"{folder}: a run of the built-in system {cfg.system}; the API takes runs on a "
                 "CSV log (predict.py --run takes both)"
             )
-        options = _given_options(cfg)
+        options = _given_options(cfg, stored["loss"])
         if stored["model"] in PEERS:  # as `fit` does: no network option acts on a peer
             options = {k: v for k, v in options.items() if k not in NETWORK_ONLY}
         m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
@@ -500,7 +500,7 @@ def _unstored_flags(cfg: Config):
     from recipe import parse_args
 
     try:
-        plans = train.formulation_plans(parse_args(list(cfg.argv)))
+        plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
     except InputError:  # a command that no longer parses: nothing to add
         return
     now = next((p for p in plans if p.formulation == cfg.formulation), None)
@@ -509,15 +509,16 @@ def _unstored_flags(cfg: Config):
             yield from _flags({k: getattr(cfg, k)})
 
 
-def _given_options(cfg: Config) -> dict:
+def _given_options(cfg: Config, loss: str) -> dict:
     """The `OPTIONS` a run was trained with (the values other than their defaults), so that a
     run loaded by `from_run` is the Identifier that fits it. Left out: the size rule's values,
     and the options config.json stores resolved (`RESOLVED`) unless its command gave them (read
-    back by train.py's own parser, abbreviations and all)."""
+    back by train.py's own parser, abbreviations and all), and those of its command that act
+    on none of this run of `loss` (an MSE baseline's `ljb_weight`, a one-step run's `nx`)."""
     from recipe import parse_args
 
     try:
-        command = parse_args(list(cfg.argv))
+        command = parse_args(list(cfg.argv), check=False)
     except InputError:  # a command that no longer parses: nothing to add
         command = None
     fields = {f.name: f for f in dataclasses.fields(Config)}
@@ -529,4 +530,6 @@ def _given_options(cfg: Config) -> dict:
             default = _decided_default(cfg, k)
         if v is not None and v != default and k not in cfg.sized_keys:
             given[k] = v
-    return given
+    run = dataclasses.replace(cfg, loss=loss, baseline=False)  # `cfg` is of its model only
+    ignored = {k for k, _ in ignored_options(run)}  # its command's, acting on other runs
+    return {k: v for k, v in given.items() if k not in ignored}

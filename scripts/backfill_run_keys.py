@@ -31,7 +31,7 @@ def key_of(folder: Path) -> RunKey:
     stored = json.loads((folder / "config.json").read_text())
     if stored.get("reference"):
         argv = shlex.split(stored["command"])[2:]  # "python train.py ..."
-        cfg = reference_config(parse_args(argv))
+        cfg = reference_config(parse_args(argv, check=False))
         name = stored["model"]
         return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}

@@ -134,7 +134,7 @@ def test_a_peer_round_trips_through_json(log):
             lambda d: Identifier(formulation="onestep", horizon=20, profile="smoke").fit(
                 d, "u1", "y1"
             ),
-            "--horizon acts on --formulation simulation only",
+            "--horizon acts on runs of --formulation simulation only",
         ),
         (lambda d: Identifier().fit(d, "u9", "y1"), "fit(data=...): no column 'u9'"),
         (lambda d: Identifier().fit(d.assign(u1=1.0), "u1", "y1"), "fit(data=...): input"),
@@ -243,21 +243,28 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
     assert arx.options == {"lb": 4, "batch_size": 64}  # the network-only options dropped
 
 
-def test_a_width_sizes_only_the_mlp_of_a_model_list(log, fitted, tmp_path):
-    """`--model mlp,linear --width 16`: the linear run loads (its stored width is the command's,
-    which no linear model takes) without the width, and predicts."""
+def test_a_loaded_run_leaves_out_the_options_that_act_on_its_neighbours(log, fitted, tmp_path):
+    """`--model mlp,linear --width 16 --dropout 0.1 --loss mse+ljb --ljb-weight 0.01`: the
+    linear MSE baseline loads (its stored width, dropout and weight are the command's, which
+    act on the MLP and the LJB runs) without them, predicts, and fits again."""
     files = Path(fitted.config_.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "window",
-        "--model", "mlp,linear", "--width", "16", "--loss", "mse", "--seeds", "0", "--profile",
-        "smoke", "--out", str(tmp_path), "--no-references", "--no-report", "--quiet",
+        "--model", "mlp,linear", "--width", "16", "--dropout", "0.1", "--loss", "mse+ljb",
+        "--ljb-weight", "0.01", "--seeds", "0", "--profile", "smoke", "--out", str(tmp_path),
+        "--no-references", "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
-    linear = Identifier.from_run(tmp_path / "runs/log/linear/mse/seed0")
+    linear = Identifier.from_run(tmp_path / "runs/log/linear/mse/seed0")  # no dropout in it
     assert linear.options == {} and linear.model == "linear"
     assert linear.predict(log[2], steps=1).notna().any().all()
-    assert Identifier.from_run(tmp_path / "runs/log/mlp-wd16/mse/seed0").options == {"width": 16}
+    mlp = Identifier.from_run(tmp_path / "runs/log/mlp-do0.1-wd16/mse/seed0")
+    assert mlp.options == {"width": 16, "dropout": 0.1}  # the baseline: no LJB weight
+    ljb = Identifier.from_run(tmp_path / "runs/log/mlp-do0.1-wd16/mse+ljb-w0.01/seed0")
+    assert ljb.options == {"width": 16, "dropout": 0.1, "ljb_weight": 0.01}
+    data, val, _ = log
+    assert mlp.fit(data, "u1", "y1", val=val) is mlp  # options that act: accepted again
 
 
 def test_a_run_made_before_arx_linear_existed_keeps_it_off(log, fitted, tmp_path):

@@ -111,6 +111,19 @@ def test_a_simulated_dataset_as_csv_files_gives_the_built_in_systems_numbers(tmp
             assert not diff, (model, split, diff)
 
 
+def test_a_small_change_on_a_large_offset_is_not_constant(tmp_path):
+    """The constant check is relative: millimetres on a 1e6 offset (1e-9 of it) are a signal,
+    a change of 3e-13 of it (a few thousand float64 steps) is not."""
+    df = arx_log(400)
+    spec = csv_log.LogSpec("log", str(tmp_path / "log.csv"), ("u1",), ("y1",))
+    df.assign(y1=1e6 + 1e-3 * df.y1).to_csv(tmp_path / "log.csv", index=False)
+    _, f = csv_log.load(spec)
+    assert np.ptp(f["train"]["y1"]) > 0
+    df.assign(y1=1e6 + 3e-7 * (df.y1 > 0)).to_csv(tmp_path / "log.csv", index=False)
+    with pytest.raises(csv_log.DataError, match="'y1' is constant up to 3e-07"):
+        csv_log.load(spec)
+
+
 def test_splits_follow_the_files_given(tmp_path):
     df = arx_log(1000)
     df.to_csv(tmp_path / "log.csv", index=False)

@@ -267,16 +267,17 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--model", "lstm", "--width", "128"], "--width acts on --model mlp only"),
         (["--rollout"], "--rollout acts on --formulation onestep"),
         (["--formulation", "window,simulation", "--rollout"], "--rollout acts on --formulation"),
-        # an option that acts on none of the runs is refused, not dropped (check_options_act)
-        (["--nx", "4"], "--nx acts on --formulation simulation only"),
-        (["--formulation", "onestep", "--horizon", "20"], "--horizon acts on --formulation sim"),
-        (["--loss", "mse", "--ljb-weight", "0.01"], "--ljb-weight acts on an LJB loss (mse+ljb"),
-        (["--loss", "mse", "--estimator", "window"], "--estimator acts on an LJB loss"),
+        # an option that acts on none of the runs is refused, not dropped (ignored_options)
+        (["--nx", "4"], "--nx acts on runs of --formulation simulation only"),
+        (["--formulation", "onestep", "--horizon", "20"], "--horizon acts on runs of"),
+        (["--loss", "mse", "--ljb-weight", "0.01"], "--ljb-weight acts on runs of an LJB"),
+        (["--loss", "mse", "--estimator", "window"], "--estimator acts on runs of an LJB"),
         (["--model", "dense,mlp", "--recurrent-dropout", "0.25"], "--recurrent-dropout acts"),
-        (["--formulation", "simulation", "--dropout", "0.1"], "--dropout acts on the window"),
-        (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on the window"),
-        (["--noise", "0.1"], "--noise acts on --system cifar10 only"),
-        (["--spatial-lag", "3"], "--spatial-lag acts on --system cifar10 only"),
+        (["--formulation", "simulation", "--dropout", "0.1"], "--dropout acts on runs of"),
+        (["--model", "linear", "--dropout", "0.1"], "--dropout acts on runs of"),
+        (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on runs of the window"),
+        (["--noise", "0.1"], "--noise acts on runs of --system cifar10 only"),
+        (["--spatial-lag", "3"], "--spatial-lag acts on runs of --system cifar10 only"),
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
         (
             ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
@@ -289,6 +290,26 @@ def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, ex
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1 and err.startswith("train.py: error:")
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--formulation", "onestep", "--model", "lstm", "--recurrent-dropout", "0.25"],
+        ["--formulation", "window,simulation", "--model", "mlp", "--nx", "4", "--l2", "1e-3"],
+        ["--model", "mlp,linear", "--dropout", "0.1", "--loss", "mse+ljb", "--estimator", "window"],
+        ["--system", "cifar10", "--spatial-lag", "3", "--loss", "mse"],  # the 2-D test's lags
+    ],
+)
+def test_an_option_that_acts_on_one_of_the_runs_is_taken(argv):
+    assert recipe.ignored_options(recipe.parse_args(argv)) == []
+
+
+def test_a_stored_command_is_read_again_without_the_check():
+    """A run folder made before an option was refused keeps loading (predict.py, from_run)."""
+    with pytest.raises(recipe.UsageError, match="--nx acts on runs of"):
+        recipe.parse_args(["--nx", "4"])
+    assert recipe.parse_args(["--nx", "4"], check=False).nx == 4
 
 
 def test_missing_corrupt_data_and_unwritable_output_exit_2(pendulum_dir, tmp_path, capsys):
@@ -422,7 +443,9 @@ def test_autoencoder_has_the_papers_layer_sequence():
 
 @pytest.mark.slow
 def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path):
-    """Kill -9 at random instants (start-up, mid-epoch, mid-checkpoint) until the run finishes."""
+    """Kill -9 at random instants (start-up, mid-epoch, mid-checkpoint), then let the run
+    finish: whatever state the kills left, it resumes. On a loaded machine the 3-9 s kills may
+    all come before the 30 epochs are done; the last, unkilled run then finishes them."""
     import random
 
     args = smoke_args(
@@ -439,13 +462,14 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         "1000",
     )
     rng = random.Random(0)
-    for _ in range(60):
+    for kill in [*(rng.uniform(3, 9) for _ in range(40)), None]:
         proc = start_train(args, stderr=subprocess.PIPE)
         try:
-            rc = proc.wait(timeout=rng.uniform(3, 9))
+            rc = proc.wait(timeout=kill or 600)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+            assert kill is not None, "the unkilled run did not finish in 10 minutes"
             continue
         assert rc == 0, proc.stderr.read().decode()[-2000:]
         break
