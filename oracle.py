@@ -61,7 +61,7 @@ def evaluate_split(kind, cfg, system, meta, split, w, df, norm) -> dict:
         raise ValueError(f"{split}: {len(df)} rows but the seed re-simulates {len(states)}")
     w = first_windows(w, profile.max_eval_windows)
     pred = window_predictions(kind, system, w, states, noise, cfg.future_inputs)
-    out = window_metrics(w, (pred - norm.y_mean) / norm.y_std, norm, cfg.lags)
+    out = window_metrics(w, (pred - norm.y_mean) / norm.y_std, norm, cfg.score_lags)
     segment = free_run_segment(
         df, cfg.spec, system.inputs, system.outputs, system.relative, profile.free_run_steps
     )

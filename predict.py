@@ -245,7 +245,7 @@ def score_log(model, norm, cfg: Config, system, df, prewhiten=None):
     w = make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
     kept = {}
     metrics = evaluate.evaluate_split(
-        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.lags, 10**12,
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.score_lags, 10**12,
         keep=kept, prewhiten=prewhiten,
     )  # fmt: skip
     pred = kept["pred_norm"] * norm.y_std + norm.y_mean + w.offset[:, None, :]

@@ -36,6 +36,7 @@ PEERS = ("arx", "narx")
 # The simulation formulation (simulation.py, SUBNET's structure), defaults stated once. deepSI's
 # SUBNET defaults are T = 50 and residual MLPs of width 64; nx "about the system order": 8 covers
 # the built-in systems (the double pendulum has 4 states, the DC motor with backlash 5).
+SCORE_LAGS = 5  # the tables' ΣAutoCorr and Ljung-Box Q: lags 1-5 (the paper's L) for every run
 SIM_NX = 8  # state dimension
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
 MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
@@ -254,7 +255,11 @@ class Config:
         f"lambda, the weight of the LJB term (default: per system, {DEFAULT_LJB_WEIGHT})",
         type=float,
     )
-    lags: int = opt(5, "Ljung-Box lags L (must be < --lf)")
+    lags: int = opt(
+        5,
+        "Ljung-Box lags L of the LJB loss term (must be < --lf); every run's ΣAutoCorr and "
+        "Ljung-Box Q in the tables sum lags 1-5, whatever its L",
+    )
     estimator: str = opt(
         "pooled",
         "autocorrelation estimator of the LJB term (pooled: the paper's eq. 5)",
@@ -403,7 +408,11 @@ class Config:
     noise: float = opt(
         0.0, "cifar10: sigma of Gaussian noise on the inputs (denoising; the paper: 0.1)"
     )
-    spatial_lag: int = opt(2, "cifar10: largest 2-D lag K of the LJB term (2K(K+1) lags)")
+    spatial_lag: int = opt(
+        2,
+        "cifar10: largest 2-D lag K of the LJB loss term (2K(K+1) lags); every run's 2-D "
+        "Ljung-Box statistic in the tables uses K = 2",
+    )
     cifar_dir: str | None = opt(
         None,
         "cifar10: folder with cifar-10-batches-py/, cifar-10-python.tar.gz or an image folder "
@@ -441,7 +450,8 @@ class Config:
                      "lr_patience", "nx", "horizon", "width", "workers"):  # fmt: skip
             v = getattr(self, name)
             _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
-        if not self.image:
+        ljb = any(lo != "mse" for lo in self.losses)
+        if ljb and not self.image:  # the LJB term's lags (the scores' are `score_lags`)
             _check(
                 1 <= self.lags < self.lf,
                 f"--lags must be between 1 and --lf - 1 = {self.lf - 1}, got {self.lags}",
@@ -469,7 +479,7 @@ class Config:
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip
-            _check(self.horizon > self.lags, f"--horizon must be > --lags = {self.lags}")
+            _check(not ljb or self.horizon > self.lags, f"--horizon must be > --lags = {self.lags}")
         _check(
             not self.process_noise or self.system == "pendulum",
             "--process-noise is a pendulum option",
@@ -608,6 +618,13 @@ class Config:
         return 10**12 if self.system == CSV and self.profile != "smoke" else steps
 
     @property
+    def score_lags(self) -> int:
+        """The lags of every run's ΣAutoCorr and Ljung-Box Q along the look-forward axis
+        (`evaluate.window_metrics`): SCORE_LAGS, whatever its loss's --lags (fewer where the
+        horizon is shorter), so that the rows of one table, MSE and LJB of any L, compare."""
+        return min(SCORE_LAGS, self.lf - 1)
+
+    @property
     def spec(self) -> WindowSpec:
         return WindowSpec(self.lb, self.lf, self.future_inputs)
 
@@ -673,6 +690,7 @@ def ignored_options(cfg: Config) -> list:
     ljb = any(lo != "mse" for lo in cfg.losses)
     layers = not cfg.image and forms != ("simulation",)  # the window and one-step networks
     acts = (  # (field, given, acts on one of the runs, the runs it acts on)
+        ("lags", cfg.lags != 5, ljb and not cfg.image, "an LJB loss on a time series"),
         ("nx", cfg.nx != SIM_NX, "simulation" in forms, "--formulation simulation"),
         ("horizon", cfg.horizon != SIM_HORIZON, "simulation" in forms,
          "--formulation simulation"),
@@ -685,7 +703,7 @@ def ignored_options(cfg: Config) -> list:
         ("l2", cfg.l2 > 0, layers, "the window and one-step networks (not the simulation "
          "model or cifar10's)"),
         ("noise", cfg.noise > 0, cfg.image, "--system cifar10"),
-        ("spatial_lag", cfg.spatial_lag != 2, cfg.image, "--system cifar10"),
+        ("spatial_lag", cfg.spatial_lag != 2, cfg.image and ljb, "an LJB loss on cifar10"),
     )  # fmt: skip
     return [
         (

@@ -281,7 +281,7 @@ def time_series_task(cfg: Config, system, frames: dict) -> Task:
                 system.inputs,
                 system.outputs,
                 cfg.relative(system),
-                cfg.lags,
+                cfg.score_lags,
                 cfg.free_run_steps,
                 profile.max_eval_windows,
                 prewhiten=prewhiten or None,
@@ -333,9 +333,8 @@ def image_task(cfg: Config) -> Task:
     def evaluate_all(model, folder):
         out = {}
         for split in ("val", "test"):
-            metrics, pred = evaluate.evaluate_images(
-                model, inputs[split], clean[split], cfg.spatial_lag
-            )
+            # the 2-D Ljung-Box score at its default K = 2 for every run, as the tables say
+            metrics, pred = evaluate.evaluate_images(model, inputs[split], clean[split])
             out[split] = {**metrics, "data_source": source}
             if split == "test":  # eight fixed test images for the Figure 4 grid
                 np.savez_compressed(

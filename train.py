@@ -354,7 +354,7 @@ def peer_scorer(cfg: Config, task: Task):
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
             m = evaluate.evaluate_split(
                 peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec,
-                system.inputs, system.outputs, cfg.relative(system), cfg.lags,
+                system.inputs, system.outputs, cfg.relative(system), cfg.score_lags,
                 cfg.free_run_steps, cfg.profile_settings.max_eval_windows,
             )  # fmt: skip
         return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))

@@ -59,7 +59,7 @@ def example_structure(f16: str, out: Path) -> float:
     peer = peers.fit_narx(episodes, layout_of(task), lag=20, degree=1, input_lag=9)
     m = evaluate.evaluate_split(
         peer, task.series["windows"]["test_interp"], frames["test_interp"], norm, cfg.spec,
-        system.inputs, system.outputs, (), cfg.lags, cfg.free_run_steps,
+        system.inputs, system.outputs, (), cfg.score_lags, cfg.free_run_steps,
     )  # fmt: skip
     return float(m["free_run"]["rrse"][0]), len(peer.theta[0])
 

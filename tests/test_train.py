@@ -277,7 +277,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--model", "linear", "--dropout", "0.1"], "--dropout acts on runs of"),
         (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on runs of the window"),
         (["--noise", "0.1"], "--noise acts on runs of --system cifar10 only"),
-        (["--spatial-lag", "3"], "--spatial-lag acts on runs of --system cifar10 only"),
+        (["--spatial-lag", "3"], "--spatial-lag acts on runs of an LJB loss on cifar10 only"),
+        (["--loss", "mse", "--lags", "3"], "--lags acts on runs of an LJB loss on a time series"),
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
         (
             ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
@@ -298,11 +299,27 @@ def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, ex
         ["--formulation", "onestep", "--model", "lstm", "--recurrent-dropout", "0.25"],
         ["--formulation", "window,simulation", "--model", "mlp", "--nx", "4", "--l2", "1e-3"],
         ["--model", "mlp,linear", "--dropout", "0.1", "--loss", "mse+ljb", "--estimator", "window"],
-        ["--system", "cifar10", "--spatial-lag", "3", "--loss", "mse"],  # the 2-D test's lags
+        ["--system", "cifar10", "--spatial-lag", "3"],  # on its MSE+LJB run
+        ["--lf", "4", "--loss", "mse"],  # an MSE run's lags: none to check against --lf
     ],
 )
 def test_an_option_that_acts_on_one_of_the_runs_is_taken(argv):
     assert recipe.ignored_options(recipe.parse_args(argv)) == []
+
+
+def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
+    """The tables' ΣAutoCorr and Ljung-Box Q sum lags 1-5 for every run: the MSE baseline of
+    `--lags 3` (trained as the plain one: its loss has no lags) scores as the plain one does."""
+    scores = []
+    for out, loss in (("plain", ["--loss", "mse"]), ("l3", ["--loss", "mse+ljb", "--lags", "3"])):
+        args = smoke_args(pendulum_dir, tmp_path / out, "--model", "dense", "--no-report", *loss)
+        assert train.main(args) == 0
+        run = tmp_path / out / "runs/pendulum/dense/mse/seed0"
+        scores.append(json.loads((run / "metrics.json").read_text())["splits"]["test_interp"])
+    plain, l3 = scores
+    assert l3["rmse"] == plain["rmse"]  # the same training
+    assert l3["sum_autocorr"] == plain["sum_autocorr"] and l3["ljb_q"] == plain["ljb_q"]
+    assert recipe.parse_args(["--lf", "4", "--loss", "mse"]).score_lags == 3
 
 
 def test_a_stored_command_is_read_again_without_the_check():
