@@ -461,8 +461,10 @@ def test_autoencoder_has_the_papers_layer_sequence():
 @pytest.mark.slow
 def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path):
     """Kill -9 at random instants (start-up, mid-epoch, mid-checkpoint), then let the run
-    finish: whatever state the kills left, it resumes. On a loaded machine the 3-9 s kills may
-    all come before the 30 epochs are done; the last, unkilled run then finishes them."""
+    finish: whatever state the kills left, it resumes. The instants follow the run's own
+    progress (a random delay after its next epoch is written, or during its start-up), not the
+    clock, so that a loaded machine, whose start-up alone may take 10 s, kills it as often
+    mid-training as a quiet one."""
     import random
 
     args = smoke_args(
@@ -478,20 +480,36 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         "--es-patience",
         "1000",
     )
-    rng = random.Random(0)
-    for kill in [*(rng.uniform(3, 9) for _ in range(40)), None]:
-        proc = start_train(args, stderr=subprocess.PIPE)
+    history = tmp_path / "runs/pendulum/dense/mse/seed0.partial/history.csv"
+
+    def epochs_written():
         try:
-            rc = proc.wait(timeout=kill or 600)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            assert kill is not None, "the unkilled run did not finish in 10 minutes"
-            continue
-        assert rc == 0, proc.stderr.read().decode()[-2000:]
-        break
+            return len(history.read_text().splitlines())
+        except OSError:  # not yet written, or renamed with its folder when the run finished
+            return 0
+
+    rng, killed = random.Random(0), 0
+    for attempt in range(40):
+        proc = start_train(args, stderr=subprocess.PIPE)
+        if attempt % 4 == 0:  # during the start-up: imports, data, the model's first build
+            time.sleep(rng.uniform(0.5, 3))
+        else:  # past the next epoch, into the one after or its checkpoint
+            before = epochs_written()
+            while proc.poll() is None and epochs_written() <= before:
+                time.sleep(0.05)
+            time.sleep(rng.uniform(0, 1))
+        if proc.poll() is not None:
+            break  # it finished before its kill
+        proc.kill()
+        proc.wait()
+        killed += 1
+    else:  # every attempt was killed: the last one runs unkilled
+        proc = start_train(args, stderr=subprocess.PIPE)
+    rc = proc.wait(timeout=600)
+    assert rc == 0, proc.stderr.read().decode()[-2000:]
     m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
-    assert m["status"] == "ok" and m["epochs_run"] == 30 and m["resumed"] is True
+    assert killed >= 10 and m["status"] == "ok" and m["epochs_run"] == 30
+    assert m["resumed"] is True
 
 
 def test_a_run_locked_by_another_process_is_refused(pendulum_dir, tmp_path, capsys):
