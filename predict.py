@@ -112,7 +112,7 @@ def load_run(folder: Path):
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
-    kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names and k != "loss"}
+    kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
     if kept.get("model") != "mlp":  # --width of a `--model mlp,lstm` command sized the mlp only
         kept["width"] = MLP_WIDTH
     cfg = Config(**kept, argv=tuple(stored.get("argv", ())))

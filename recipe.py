@@ -450,6 +450,9 @@ class Config:
                      "lr_patience", "nx", "horizon", "width", "workers"):  # fmt: skip
             v = getattr(self, name)
             _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
+        _check(
+            self.image or self.lf >= 2, "--lf must be >= 2 (the residuals' scores start at lag 1)"
+        )
         ljb = any(lo != "mse" for lo in self.losses)
         if ljb and not self.image:  # the LJB term's lags (the scores' are `score_lags`)
             _check(

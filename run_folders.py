@@ -17,7 +17,7 @@ from pathlib import Path
 
 from cli import UsageError
 from data_gen import csv_log
-from recipe import CSV, MLP_WIDTH, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, Config
+from recipe import CSV, MLP_WIDTH, ORACLES, REFERENCES, SCORE_LAGS, SIM_HORIZON, SIM_NX, Config
 
 
 def model_variant(cfg: Config, model: str) -> str:
@@ -190,6 +190,12 @@ class RunKey:
         if self.loss in ("mse", "none"):
             return self.loss
         return "-".join((f"{self.loss}-w{self.weight:g}", *self.loss_options))
+
+    @property
+    def score_lags(self) -> int:
+        """The lags its residuals' ΣAutoCorr and Ljung-Box Q are taken over (`Config.score_lags`:
+        1-5, fewer for a look-forward of 5 or less)."""
+        return min(SCORE_LAGS, self.lf - 1)
 
     @property
     def network(self) -> bool:

@@ -41,7 +41,7 @@ from report.runs import (
     row_label,
     val_error,
 )
-from report.tables import _sort_key, by_variant, free_run_cell, paired
+from report.tables import _sort_key, by_variant, free_run_cell, lags_text, paired
 
 ALPHA = 0.05
 SPLIT = "test_interp"  # residual tests and figures; accuracy and LJB also on test_extrap if given
@@ -235,8 +235,9 @@ def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
         "Per output: RMSE (physical units, mean over the look-forward steps), RRSE of the "
         "1-step and of the last-step predictions, RRSE of the free run (the model simulated on "
         f"its own outputs over {steps:,} test samples, from the true first window only), and "
-        "ΣAutoCorr (sum of |ACF| at lags 1-5 along the horizon, what LJB minimizes). RRSE = "
-        "sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. Means over seeds "
+        f"ΣAutoCorr (sum of |ACF| at lags {lags_text(table)} along the horizon, what LJB "
+        "minimizes). RRSE = sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. "
+        "Means over seeds "
         "(the free run's over the seeds whose free run stayed finite; the others are counted).",
         "",
     ]

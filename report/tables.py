@@ -178,6 +178,13 @@ SIM_TEXT = (
 )
 
 
+def lags_text(rows) -> str:
+    """The lags the rows' ΣAutoCorr is taken over: "1-5", or each look-forward's where the
+    rows' differ."""
+    lags = sorted({r["key"].score_lags for r in rows})
+    return ", ".join(f"1-{n}" for n in lags)
+
+
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
     lines = [
         f"# {title}",
@@ -185,7 +192,7 @@ def table_markdown(rows, outputs, title, command, paper_table=None) -> str:
         f"Built by `{command}` from the runs' metrics.json files.",
         "RMSE: mean over the look-forward steps of the per-step RMSE, physical units, "
         "averaged over seeds; Std: standard deviation of that RMSE over seeds; ΣAC: "
-        "sum over lags 1-5 of |pooled autocorrelation| along the look-forward axis; "
+        f"sum over lags {lags_text(rows)} of |pooled autocorrelation| along the look-forward axis; "
         "free-run: RMSE of the model simulated on its own predictions, over the seeds whose "
         "free run stayed finite (the others are counted: k of n diverged)."
         + reference_text(rows)

@@ -205,6 +205,7 @@ def test_several_inputs_and_outputs(tmp_path):
     for name in ("mimo_test_interp.md", "mimo_paired.md", "mimo_test_interp_steps.md"):
         assert (out / "tables" / name).is_file()
     assert "`mimo_paired.md` (MSE vs MSE+LJB by seed)" in report  # window networks: pairs
+    assert "ΣAutoCorr (sum of |ACF| at lags 1-5 along" in report
     for name in ("mimo_residual_acf.png", "mimo_input_ccf.png"):
         assert (out / "figures" / name).is_file()
     assert not (out / "REPRODUCTION.md").exists()  # the paper's claims: no runs of its systems
@@ -227,14 +228,17 @@ def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
         out = tmp_path / f"out-{name}"
         argv = args(tmp_path / f"{name}.csv", out, "--test", str(tmp_path / f"{name}-test.csv"),
                     "--name", "log", "--model", "linear", "--loss", "mse", "--no-references",
-                    *extra)  # fmt: skip
+                    "--lf", "4", *extra)  # fmt: skip
         assert train.main(argv) == 0
-        found[name] = metrics(out, "log", "linear")["splits"]
+        found[name] = metrics(out, "log", "linear-lb10-lf4")["splits"]
     assert found["time"] == found["t"]
-    run = tmp_path / "out-time" / "runs" / "log" / "linear" / "mse" / "seed0"
+    run = tmp_path / "out-time" / "runs" / "log" / "linear-lb10-lf4" / "mse" / "seed0"
     assert json.loads((run / "config.json").read_text())["log"]["dt"] == pytest.approx(0.01)
     report = (tmp_path / "out-time" / "reports" / "log" / "REPORT.md").read_text()
     assert "- sampling time: 0.01 (time unit of `time`, or samples)" in report
+    assert "ΣAutoCorr (sum of |ACF| at lags 1-3 along" in report  # what --lf 4 scores
+    table = (tmp_path / "out-time" / "tables" / "log_test_interp.md").read_text()
+    assert "ΣAC: sum over lags 1-3 of" in table
     assert predict.main(["--run", str(run), "--data", str(tmp_path / "time-test.csv"), "--out",
                          str(tmp_path / "ev")]) == 0  # fmt: skip
     for name in ("predictions_kstep.csv", "predictions_free_run.csv"):  # the log's own name

@@ -279,6 +279,7 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--noise", "0.1"], "--noise acts on runs of --system cifar10 only"),
         (["--spatial-lag", "3"], "--spatial-lag acts on runs of an LJB loss on cifar10 only"),
         (["--loss", "mse", "--lags", "3"], "--lags acts on runs of an LJB loss on a time series"),
+        (["--loss", "mse", "--lf", "1"], "--lf must be >= 2"),  # no lag-1 score to take
         (["--formulation", "onestep", "--rollout", "--lb", "1"], "--rollout needs --lb >= 2"),
         (
             ["--formulation", "onestep", "--rollout", "--no-future-inputs"],
@@ -464,7 +465,8 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
     finish: whatever state the kills left, it resumes. The instants follow the run's own
     progress (a random delay after its next epoch is written, or during its start-up), not the
     clock, so that a loaded machine, whose start-up alone may take 10 s, kills it as often
-    mid-training as a quiet one."""
+    mid-training as a quiet one. 200 epochs: a delay of up to 1 s covers at most about ten of a
+    quiet machine's, so the run needs many attempts."""
     import random
 
     args = smoke_args(
@@ -476,7 +478,7 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         "mse",
         "--no-report",
         "--epochs",
-        "30",
+        "200",
         "--es-patience",
         "1000",
     )
@@ -488,27 +490,31 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
         except OSError:  # not yet written, or renamed with its folder when the run finished
             return 0
 
-    rng, killed = random.Random(0), 0
-    for attempt in range(40):
-        proc = start_train(args, stderr=subprocess.PIPE)
-        if attempt % 4 == 0:  # during the start-up: imports, data, the model's first build
-            time.sleep(rng.uniform(0.5, 3))
-        else:  # past the next epoch, into the one after or its checkpoint
-            before = epochs_written()
-            while proc.poll() is None and epochs_written() <= before:
-                time.sleep(0.05)
-            time.sleep(rng.uniform(0, 1))
-        if proc.poll() is not None:
-            break  # it finished before its kill
-        proc.kill()
-        proc.wait()
-        killed += 1
-    else:  # every attempt was killed: the last one runs unkilled
-        proc = start_train(args, stderr=subprocess.PIPE)
-    rc = proc.wait(timeout=600)
-    assert rc == 0, proc.stderr.read().decode()[-2000:]
+    rng, killed, deadline = random.Random(0), 0, time.monotonic() + 900
+    try:
+        for attempt in range(40):
+            proc = start_train(args)
+            if attempt % 4 == 0:  # during the start-up: imports, data, the model's first build
+                time.sleep(rng.uniform(0.5, 3))
+            else:  # past the next epoch, into the one after or its checkpoint
+                before = epochs_written()
+                while proc.poll() is None and epochs_written() <= before:
+                    assert time.monotonic() < deadline, "no epoch written for too long"
+                    time.sleep(0.02)
+                time.sleep(rng.uniform(0, 1))
+            if proc.poll() is not None:
+                break  # it finished before its kill
+            proc.kill()
+            proc.wait()
+            killed += 1
+        else:  # every attempt was killed: the last one runs unkilled
+            proc = start_train(args, stderr=subprocess.PIPE)
+        rc = proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+    finally:
+        proc.kill()  # a no-op for a process that has exited
+    assert rc == 0, proc.stderr.read().decode()[-2000:] if proc.stderr else f"rc {rc}"
     m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
-    assert killed >= 10 and m["status"] == "ok" and m["epochs_run"] == 30
+    assert killed >= 10 and m["status"] == "ok" and m["epochs_run"] == 200
     assert m["resumed"] is True
 
 
