@@ -35,7 +35,7 @@ def key_of(folder: Path) -> RunKey:
         name = stored["model"]
         return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}
-    given = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names and k != "loss"}
+    given = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
     given["seeds"] = None  # the run's own seed is stored as `seed`
     cfg = Config(**given)
     return RunKey.of(cfg, stored["model"], stored["loss"], stored["seed"])
