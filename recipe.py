@@ -292,7 +292,7 @@ class Config:
     )
     out: str = opt("results", "results root: runs/, tables/, figures/")
     lb: int = opt(10, "lookback window (samples)")
-    lf: int = opt(10, "look-forward window (samples)")
+    lf: int = opt(10, "look-forward window (samples, >= 2)")
     future_inputs: bool = opt(
         True,
         "paper-literal inputs: past outputs and actuation only, not the actuation over the "
