@@ -36,7 +36,7 @@ PEERS = ("arx", "narx")
 # The simulation formulation (simulation.py, SUBNET's structure), defaults stated once. deepSI's
 # SUBNET defaults are T = 50 and residual MLPs of width 64; nx "about the system order": 8 covers
 # the built-in systems (the double pendulum has 4 states, the DC motor with backlash 5).
-SCORE_LAGS = 5  # the tables' ΣAutoCorr and Ljung-Box Q: lags 1-5 (the paper's L) for every run
+SCORE_LAGS = 5  # the tables' ΣAutoCorr and Ljung-Box Q: lags 1-5 (the paper's L), `score_lags`
 SIM_NX = 8  # state dimension
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
 MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
@@ -258,7 +258,7 @@ class Config:
     lags: int = opt(
         5,
         "Ljung-Box lags L of the LJB loss term (must be < --lf); every run's ΣAutoCorr and "
-        "Ljung-Box Q in the tables sum lags 1-5, whatever its L",
+        "Ljung-Box Q in the tables sum lags 1-5 (1 to --lf - 1 at --lf <= 5), whatever its L",
     )
     estimator: str = opt(
         "pooled",
@@ -625,7 +625,7 @@ class Config:
         """The lags of every run's ΣAutoCorr and Ljung-Box Q along the look-forward axis
         (`evaluate.window_metrics`): SCORE_LAGS, whatever its loss's --lags (fewer where the
         horizon is shorter), so that the rows of one table, MSE and LJB of any L, compare."""
-        return min(SCORE_LAGS, self.lf - 1)
+        return score_lags(self.lf)
 
     @property
     def spec(self) -> WindowSpec:
@@ -734,6 +734,12 @@ SIZED_GROWS_FROM = 6000  # training examples (a 10,000-sample log's), above whic
 SIZED_GROWTH = 2  # at most SIZED_GROWTH x SIZED_STEPS, from SIZED_GROWTH x SIZED_GROWS_FROM on
 SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within these bounds
 SIZED_EPOCHS = (20, 500)
+
+
+def score_lags(lf: int) -> int:
+    """The lags 1..L of the residuals' ΣAutoCorr and Ljung-Box Q for a look-forward of `lf`:
+    SCORE_LAGS, fewer where the horizon is shorter (a run's `Config.score_lags`, its key's)."""
+    return min(SCORE_LAGS, lf - 1)
 
 
 def training_budget(n_examples: int) -> dict:

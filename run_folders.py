@@ -17,7 +17,7 @@ from pathlib import Path
 
 from cli import UsageError
 from data_gen import csv_log
-from recipe import CSV, MLP_WIDTH, ORACLES, REFERENCES, SCORE_LAGS, SIM_HORIZON, SIM_NX, Config
+from recipe import CSV, MLP_WIDTH, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, Config, score_lags
 
 
 def model_variant(cfg: Config, model: str) -> str:
@@ -195,7 +195,7 @@ class RunKey:
     def score_lags(self) -> int:
         """The lags its residuals' ΣAutoCorr and Ljung-Box Q are taken over (`Config.score_lags`:
         1-5, fewer for a look-forward of 5 or less)."""
-        return min(SCORE_LAGS, self.lf - 1)
+        return score_lags(self.lf)
 
     @property
     def network(self) -> bool:

@@ -179,10 +179,13 @@ SIM_TEXT = (
 
 
 def lags_text(rows) -> str:
-    """The lags the rows' ΣAutoCorr is taken over: "1-5", or each look-forward's where the
-    rows' differ."""
-    lags = sorted({r["key"].score_lags for r in rows})
-    return ", ".join(f"1-{n}" for n in lags)
+    """The lags the rows' ΣAutoCorr is taken over: "1-5" ("1" at lf 2), or each look-forward's,
+    named, where the rows' differ ("1-3 (lf 4), 1-5 (lf 10)")."""
+    by_lf = {r["key"].lf: r["key"].score_lags for r in rows} or {10: 5}
+    text = {lf: "1" if n == 1 else f"1-{n}" for lf, n in sorted(by_lf.items())}
+    if len(set(text.values())) == 1:
+        return next(iter(text.values()))
+    return ", ".join(f"{t} (lf {lf})" for lf, t in text.items())
 
 
 def table_markdown(rows, outputs, title, command, paper_table=None) -> str:

@@ -15,6 +15,7 @@ import pytest
 import diagnostics
 import predict
 import recipe
+import run_folders
 import sweep
 import tasks
 import train
@@ -239,6 +240,11 @@ def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
     assert "ΣAutoCorr (sum of |ACF| at lags 1-3 along" in report  # what --lf 4 scores
     table = (tmp_path / "out-time" / "tables" / "log_test_interp.md").read_text()
     assert "ΣAC: sum over lags 1-3 of" in table
+    sys.path.insert(0, str(Path(train.__file__).parent / "scripts"))
+    import backfill_run_keys  # rebuilds the key of an MSE run whose --lf is below the --lags
+
+    stored = json.loads((run / "metrics.json").read_text())["key"]
+    assert backfill_run_keys.key_of(run) == run_folders.RunKey.from_json(stored)
     assert predict.main(["--run", str(run), "--data", str(tmp_path / "time-test.csv"), "--out",
                          str(tmp_path / "ev")]) == 0  # fmt: skip
     for name in ("predictions_kstep.csv", "predictions_free_run.csv"):  # the log's own name

@@ -464,3 +464,16 @@ def test_a_network_whose_free_run_diverges_is_not_the_one_to_use():
     rows = [{"key": diverged["key"], "val_score": scores[0]},
             {"key": steady["key"], "val_score": scores[1]}]  # fmt: skip
     assert best(rows, network=True)["key"].model == "lstm"
+
+
+def test_the_tables_name_the_lags_their_autocorrelation_sums():
+    """ΣAC sums lags 1..min(5, lf - 1): one range where the rows share it, each named by its
+    look-forward where they do not."""
+    from run_folders import RunKey
+
+    def rows(*lfs):
+        return [{"key": RunKey("log", "mlp", lf=lf)} for lf in lfs]
+
+    assert tables.lags_text(rows(10, 6)) == "1-5"
+    assert tables.lags_text(rows(2)) == "1"
+    assert tables.lags_text(rows(10, 4)) == "1-3 (lf 4), 1-5 (lf 10)"

@@ -14,6 +14,7 @@ import pytest
 
 import cli
 import recipe
+import run_folders
 import train
 from data_gen import generate_dataset
 from models import MODELS, ModelConfig
@@ -320,7 +321,8 @@ def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
     plain, l3 = scores
     assert l3["rmse"] == plain["rmse"]  # the same training
     assert l3["sum_autocorr"] == plain["sum_autocorr"] and l3["ljb_q"] == plain["ljb_q"]
-    assert recipe.parse_args(["--lf", "4", "--loss", "mse"]).score_lags == 3
+    cfg = recipe.parse_args(["--lf", "4", "--loss", "mse"])
+    assert cfg.score_lags == 3 == run_folders.RunKey.of(cfg, "dense", "mse").score_lags
 
 
 def test_a_stored_command_is_read_again_without_the_check():
@@ -491,9 +493,11 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
             return 0
 
     rng, killed, deadline = random.Random(0), 0, time.monotonic() + 900
+    log, proc = tmp_path / "stderr.txt", None  # the last attempt's stderr, for a failure
     try:
         for attempt in range(40):
-            proc = start_train(args)
+            with log.open("wb") as err:
+                proc = start_train(args, stderr=err)
             if attempt % 4 == 0:  # during the start-up: imports, data, the model's first build
                 time.sleep(rng.uniform(0.5, 3))
             else:  # past the next epoch, into the one after or its checkpoint
@@ -508,11 +512,13 @@ def test_kills_at_random_instants_never_block_the_resume(pendulum_dir, tmp_path)
             proc.wait()
             killed += 1
         else:  # every attempt was killed: the last one runs unkilled
-            proc = start_train(args, stderr=subprocess.PIPE)
+            with log.open("wb") as err:
+                proc = start_train(args, stderr=err)
         rc = proc.wait(timeout=max(1.0, deadline - time.monotonic()))
     finally:
-        proc.kill()  # a no-op for a process that has exited
-    assert rc == 0, proc.stderr.read().decode()[-2000:] if proc.stderr else f"rc {rc}"
+        if proc is not None:
+            proc.kill()  # a no-op for a process that has exited
+    assert rc == 0, log.read_text()[-2000:]
     m = json.loads((tmp_path / "runs/pendulum/dense/mse/seed0/metrics.json").read_text())
     assert killed >= 10 and m["status"] == "ok" and m["epochs_run"] == 200
     assert m["resumed"] is True
