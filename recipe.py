@@ -675,8 +675,9 @@ def parse_args(argv=None, check: bool = True) -> Config:
 def check_options_act(cfg: Config) -> Config:
     """A user's config (train.py's options, an Identifier's): an option given a value that
     acts on none of its runs (`ignored_options`) is a UsageError, not silently dropped."""
-    for _, message in ignored_options(cfg)[:1]:
-        raise UsageError(message)
+    ignored = ignored_options(cfg)
+    if ignored:
+        raise UsageError(ignored[0][1])  # the first, in one line
     return cfg
 
 
