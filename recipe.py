@@ -371,7 +371,8 @@ class Config:
         "quick profile, a CSV log's runs and the simulation formulation's follow the size "
         "rule, recipe.training_budget: n/64 to a power of two within 16-256, as do --epochs and "
         "the patiences: 5,000 gradient steps, growing with the log above 6,000 training "
-        "examples to 10,000 at 12,000)",
+        "examples to 10,000 at 12,000; the simulation model trains at 64 with twice the steps "
+        "where that gives 256, up to about 64,000 examples)",
         type=int,
     )
     epochs: int | None = opt(
@@ -730,10 +731,19 @@ def ignored_options(cfg: Config) -> list:
 # log needs to reach deepSI's free-run error (benchmarks/RESULTS.md), while a 10,000-sample log
 # keeps its 5,000 steps (10-minute target) and a 150,000-sample log stays within an hour on 2
 # CPU cores. The patiences stay those of SIZED_STEPS: a run that stops early trains the same.
+# The simulation model gets twice those steps again where the batch is 256 (SIM_BATCH).
 SIZED_STEPS = 5000  # gradient steps per run (early stopping usually ends it sooner)
 SIZED_GROWS_FROM = 6000  # training examples (a 10,000-sample log's), above which the steps grow
 SIZED_GROWTH = 2  # at most SIZED_GROWTH x SIZED_STEPS, from SIZED_GROWTH x SIZED_GROWS_FROM on
 SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within these bounds
+# Where the rule's batch is 256, the simulation model trains at batch SIM_BATCH with SIM_STEPS_X
+# times the steps, in about the same time: its step costs about the square root of the batch
+# (164 steps/s at batch 16, 36 at 256: benchmarks/RESULTS.md, "The simulation model's training
+# step"), so sqrt(256 / 64) = 2. Measured on the pendulum and two development logs of
+# 19,600-25,000 training windows: validation error 1.4x lower, free run 1.1-2.3x; at a batch of
+# 128 (a 10,000-sample log), batch 64 with sqrt(2) times the steps was worse (RESULTS.md, "The
+# simulation model's budget"), so a smaller batch than 256 is left as it is.
+SIM_BATCH, SIM_STEPS_X = 64, 2
 SIZED_EPOCHS = (20, 500)
 
 
@@ -743,18 +753,28 @@ def score_lags(lf: int) -> int:
     return min(SCORE_LAGS, lf - 1)
 
 
-def training_budget(n_examples: int) -> dict:
+def training_budget(n_examples: int, simulation: bool = False) -> dict:
     """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
     sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
     on a small log, deepSI's 256 on a large one); epochs to reach
     `SIZED_STEPS * min(max(n / SIZED_GROWS_FROM, 1), SIZED_GROWTH)` steps, in [20, 500];
     early-stopping patience a fifth of the epochs of `SIZED_STEPS` steps (at least 10), plateau
     patience half of that (at least 5): halving the learning rate every few noisy epochs stalls
-    a state-space model long before it has converged."""
+    a state-space model long before it has converged.
+
+    `simulation`: the simulation model's run. Where the batch above is 256 (from about 11,600
+    windows), batch `SIM_BATCH` = 64 and `SIM_STEPS_X` = 2 times the steps, in about the same
+    training time (see `SIM_BATCH`), if those fill at least 20 epochs,
+    `2 * steps / ceil(n / 64) >= 20` (up to 64,000 windows; a longer log keeps batch 256, as the
+    epoch floor would cost it more steps than that time); the patience as above, at batch 64."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
-    per_epoch = -(-max(n_examples, 1) // batch)
     growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)
+    if simulation and batch == SIZED_BATCH[1]:
+        sim_epochs = SIZED_STEPS * growth * SIM_STEPS_X / -(-n_examples // SIM_BATCH)
+        if sim_epochs >= SIZED_EPOCHS[0]:  # else the epoch floor would cost more steps
+            batch, growth = SIM_BATCH, growth * SIM_STEPS_X
+    per_epoch = -(-max(n_examples, 1) // batch)
 
     def epochs_for(steps: float) -> int:
         return min(max(math.ceil(steps / per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
@@ -797,7 +817,8 @@ def sized(cfg: Config, n_examples: int) -> Config:
         return cfg
     if cfg.system != CSV and cfg.formulation != "simulation":
         return cfg
-    rule = {k: v for k, v in training_budget(n_examples).items() if getattr(cfg, k) is None}
+    budget = training_budget(n_examples, simulation=cfg.formulation == "simulation")
+    rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **rule, sized_keys=tuple(rule))
 
 

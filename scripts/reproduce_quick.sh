@@ -72,7 +72,8 @@ $S --systems pendulum,dc_motor,double_pendulum --models mlp --seeds 0-1 \
 # The same with a horizon of T = 20 (folder suffix -sim-T20), beside T = 50; which of the two is
 # the system's best network is chosen on validation by the report. These systems' tables score
 # 10-step forecasts; over T = 50 the pendulum's seed 0 never got its training loss (normalized
-# MSE) below 0.23, and T = 20 is 1.1-4.1x closer to the oracle on validation on all three.
+# MSE) below 0.23 at batch 256; T = 20 is 1.2-3.5x closer to the oracle on validation on all
+# three (at the size rule's batch 64 since 2026-12-22).
 $S --systems pendulum,dc_motor,double_pendulum --models mlp --seeds 0-1 \
    --train-args "--formulation simulation --horizon 20"
 # Paper Tables 7-8: LSTM with dropout (0.1 input, 0.25 recurrent) or L2 (1e-3), with/without LJB.

@@ -186,6 +186,25 @@ def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es
     assert rule["es_patience"] == max(10, max(-(-SIZED_STEPS // per_epoch), 20) // 5)
 
 
+@pytest.mark.parametrize(
+    "n, batch, epochs",
+    [(6000, 128, 107), (11585, 128, 107), (11586, 64, 107), (23500, 64, 55), (64000, 64, 20),
+     (64001, 256, 40), (90000, 256, 29)],
+)  # fmt: skip
+def test_the_simulation_model_trains_at_batch_64_with_the_steps_it_buys(n, batch, epochs):
+    from recipe import SIM_BATCH, SIM_STEPS_X, training_budget
+
+    rule, sim = training_budget(n), training_budget(n, simulation=True)
+    assert (sim["batch_size"], sim["epochs"]) == (batch, epochs)
+    steps = lambda r: r["epochs"] * -(-n // r["batch_size"])  # noqa: E731
+    if batch == rule["batch_size"]:
+        assert sim == rule  # below batch 256 as the others; a long log keeps 256 (20 epochs)
+    else:  # batch 64 where the others' is 256, with twice the steps: about the same time
+        assert (rule["batch_size"], batch, SIM_STEPS_X) == (256, SIM_BATCH, 2)
+        assert 2 * steps(rule) <= steps(sim) < 2 * steps(rule) + -(-n // batch)
+        assert sim["es_patience"] == 10 and sim["lr_patience"] == 5
+
+
 def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp_path):
     from recipe import parse_args, sized
 
@@ -207,6 +226,10 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
     assert (
         sized(parse_args([*base, "--batch-size", "64"]), 500).resolved.batch_size == 64
     )  # given: kept
+    # on a longer log the simulation model's batch stops at 64, the one-step MLP's does not
+    assert [sized(p, 23500).resolved.batch_size for p in plans] == [64, 256]
+    simulated = parse_args(["--system", "pendulum", "--formulation", "simulation"])
+    assert sized(simulated, 22000).resolved.batch_size == 64  # on a built-in system too
     window = train.formulation_plans(parse_args([*base, "--formulation", "window"]))
     assert window[0].models == ("dense", "rnn", "cnn", "lstm")  # the paper's, on request
     builtin = train.formulation_plans(parse_args(["--system", "pendulum"]))
