@@ -230,6 +230,10 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
     assert [sized(p, 23500).resolved.batch_size for p in plans] == [64, 256]
     simulated = parse_args(["--system", "pendulum", "--formulation", "simulation"])
     assert sized(simulated, 22000).resolved.batch_size == 64  # on a built-in system too
+    for spelled in (" simulation,", "simulation,simulation"):  # one formulation, one spelling
+        again = parse_args(["--system", "pendulum", "--formulation", spelled])
+        assert (again.formulation, again.models) == ("simulation", ("mlp",))
+        assert sized(again, 22000).resolved.batch_size == 64
     window = train.formulation_plans(parse_args([*base, "--formulation", "window"]))
     assert window[0].models == ("dense", "rnn", "cnn", "lstm")  # the paper's, on request
     builtin = train.formulation_plans(parse_args(["--system", "pendulum"]))
