@@ -441,8 +441,7 @@ class Config:
         _check(self.profile in PROFILES, f"--profile: unknown {self.profile!r}")
         if self.formulation != "auto":  # one spelling ("simulation" for " simulation,"), as
             # the defaults and checks below and train.formulation_plans compare the string
-            parsed = split_list(self.formulation, FORMULATIONS, "--formulation")
-            object.__setattr__(self, "formulation", ",".join(parsed))
+            object.__setattr__(self, "formulation", ",".join(self.formulations))
         self.models, self.losses, self.resolved  # noqa: B018 (parsing validates them)
         if self.arx_linear is None:  # the one option whose default the log decides
             object.__setattr__(self, "arx_linear", arx_linear_default(self))
