@@ -215,10 +215,14 @@ class Identifier:
         """The train.py command line that makes the fitted run from the working folder's log
         files (keep them with `fit(out=...)`). A peer's command fits it beside the default
         networks of that log, as train.py fits every peer. A run made before an option existed
-        (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`)."""
+        (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
+        one trained under an older size rule gets the batch, epochs and patience it had."""
         self._check_fitted()
-        argv = [*self.config_.argv, *([] if self.peer else _unstored_flags(self.config_))]
-        return "python train.py " + " ".join(argv)
+        kept = [] if self.peer else [*_unstored_flags(self.config_), *_flags(self._rule_then())]
+        return "python train.py " + " ".join([*self.config_.argv, *kept])
+
+    def _rule_then(self) -> dict:
+        return _rule_then(self.config_, self._stored.get("n_train_windows"))
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         import predict
@@ -354,6 +358,8 @@ class Identifier:
         options = _given_options(cfg, stored["loss"])
         if stored["model"] in PEERS:  # as `fit` does: no network option acts on a peer
             options = {k: v for k, v in options.items() if k not in NETWORK_ONLY}
+        else:  # trained under an older size rule: that budget, as options
+            options.update(_rule_then(cfg, stored.get("n_train_windows")))
         m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
                 profile=cfg.profile, **options)  # fmt: skip
         m._load(folder, cfg, norm_json)
@@ -378,6 +384,8 @@ class Identifier:
             for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
                 if _decided_default(cfg, k) != UNSTORED[k]:
                     args[k] = UNSTORED[k]
+            run = json.loads((Path(keep.name) / "config.json").read_text())
+            args.update(_rule_then(cfg, run.get("n_train_windows")))  # an older size rule's
             m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
             m._keep = keep
             m._load(Path(keep.name), cfg)
@@ -507,6 +515,22 @@ def _unstored_flags(cfg: Config):
     for k in UNSTORED:
         if now is not None and getattr(now, k) != getattr(cfg, k):
             yield from _flags({k: getattr(cfg, k)})
+
+
+def _rule_then(cfg: Config, n_train: int | None) -> dict:
+    """The size rule's values (`recipe.sized`) that `cfg`'s run was trained with, all of them,
+    where today's rule gives its `n_train` training windows another budget (the rule changed
+    since the run was made: e.g. the simulation model's batch 64 of 2026-12-22); else {}. As
+    options, they make today's train.py train the run as it was."""
+    from recipe import sized
+
+    if not cfg.sized_keys or n_train is None:
+        return {}
+    blank = dataclasses.replace(cfg, **dict.fromkeys(cfg.sized_keys), sized_keys=())
+    now = sized(blank, n_train)
+    if all(getattr(now, k) == getattr(cfg, k) for k in cfg.sized_keys):
+        return {}
+    return {k: getattr(cfg, k) for k in cfg.sized_keys}
 
 
 def _given_options(cfg: Config, loss: str) -> dict:

@@ -336,3 +336,33 @@ def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
     back = Identifier.load(m.save(tmp_path / "m.whiten"))
     assert back.config_ == m.config_ and back.config_.sized_keys == m.config_.sized_keys
     assert Identifier.from_run(m._folder).options == {"epochs": 3, "horizon": 8}  # not the rule's
+
+
+def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, monkeypatch):
+    """A quick-profile run whose batch the size rule chose, loaded after the rule has changed
+    (here: today's rule gives twice the batch): `command`, `from_run` and `load` give the budget
+    it was trained with, so that today's train.py trains it as it was; under the rule it was
+    made with, nothing is added."""
+    import recipe
+
+    data, val, _ = log
+    m = Identifier(formulation="onestep", profile="quick", epochs=1, es_patience=1,
+                   lr_patience=1).fit(data, "u1", "y1", val=val, out=tmp_path)  # fmt: skip
+    assert m.config_.sized_keys == ("batch_size",)
+    then = m.config_.batch_size
+    assert "--batch-size" not in m.command and "batch_size" not in m.options
+    saved = m.save(tmp_path / "run.whiten")
+
+    rule = recipe.training_budget
+    monkeypatch.setattr(
+        recipe, "training_budget", lambda n, simulation=False: {
+            **rule(n, simulation), "batch_size": 2 * rule(n, simulation)["batch_size"]
+        },
+    )  # fmt: skip
+    assert m.command.endswith(f" --batch-size {then}")
+    (plan,) = train.formulation_plans(recipe.parse_args(m.command.split()[2:]))
+    assert recipe.sized(plan, m._stored["n_train_windows"]).batch_size == then
+    back = Identifier.from_run(m._folder)
+    assert back.options == {"epochs": 1, "es_patience": 1, "lr_patience": 1, "batch_size": then}
+    assert back.command == m.command
+    assert Identifier.load(saved).options["batch_size"] == then
