@@ -218,11 +218,9 @@ class Identifier:
         (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
         one trained under an older size rule gets the batch, epochs and patience it had."""
         self._check_fitted()
-        kept = [] if self.peer else [*_unstored_flags(self.config_), *_flags(self._rule_then())]
+        then = _rule_then(self.config_, self._stored.get("n_train_windows"))
+        kept = [] if self.peer else [*_unstored_flags(self.config_), *_flags(then)]
         return "python train.py " + " ".join([*self.config_.argv, *kept])
-
-    def _rule_then(self) -> dict:
-        return _rule_then(self.config_, self._stored.get("n_train_windows"))
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         import predict
