@@ -216,10 +216,13 @@ class Identifier:
         files (keep them with `fit(out=...)`). A peer's command fits it beside the default
         networks of that log, as train.py fits every peer. A run made before an option existed
         (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
-        one trained under an older size rule gets the batch, epochs and patience it had."""
+        one trained under an older size rule gets the batch, epochs and patience it had, with
+        its formulation, model, loss and seed where its command trained other runs too (that
+        budget is this run's alone)."""
         self._check_fitted()
         then = _rule_then(self.config_, self._stored.get("n_train_windows"))
-        kept = [] if self.peer else [*_unstored_flags(self.config_), *_flags(then)]
+        alone = _this_run_alone(self.config_, self.model, self.loss, self.seed) if then else []
+        kept = [] if self.peer else [*alone, *_unstored_flags(self.config_), *_flags(then)]
         return "python train.py " + " ".join([*self.config_.argv, *kept])
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
@@ -513,6 +516,25 @@ def _unstored_flags(cfg: Config):
     for k in UNSTORED:
         if now is not None and getattr(now, k) != getattr(cfg, k):
             yield from _flags({k: getattr(cfg, k)})
+
+
+def _this_run_alone(cfg: Config, model: str, loss: str, seed: int) -> list:
+    """The flags that narrow `cfg`'s command to its run of (model, loss, seed) alone, where
+    that command trains others too (a log's defaults: two formulations, two losses, two
+    seeds); else []. Given after the command's own, they override its flags (the last wins)."""
+    import train
+    from recipe import parse_args
+
+    try:
+        plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
+    except InputError:  # a command that no longer parses: nothing to add
+        return []
+    runs = [(p.formulation, m, lo, s) for p in plans for m in p.models for lo in p.losses
+            for s in p.resolved.seeds]  # fmt: skip
+    if len(runs) == 1:
+        return []
+    flags = ["--formulation", cfg.formulation, "--model", model, "--loss", loss]
+    return [*flags, *(["--no-baseline"] if loss != "mse" else []), "--seeds", str(seed)]
 
 
 def _rule_then(cfg: Config, n_train: int | None) -> dict:
