@@ -216,14 +216,18 @@ class Identifier:
         files (keep them with `fit(out=...)`). A peer's command fits it beside the default
         networks of that log, as train.py fits every peer. A run made before an option existed
         (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
-        one trained under an older size rule gets the batch, epochs and patience it had, with
-        its formulation, model, loss and seed where its command trained other runs too (that
-        budget is this run's alone)."""
+        one trained under an older size rule gets the batch, epochs and patience it had. Where
+        its command trained other runs too (a log's defaults), that budget is this run's
+        alone: the command is then made of the run's own options (`_this_run`)."""
         self._check_fitted()
-        then = _rule_then(self.config_, self._stored.get("n_train_windows"))
-        alone = _this_run_alone(self.config_, self.model, self.loss, self.seed) if then else []
-        kept = [] if self.peer else [*alone, *_unstored_flags(self.config_), *_flags(then)]
-        return "python train.py " + " ".join([*self.config_.argv, *kept])
+        cfg = self.config_
+        then = _rule_then(cfg, self._stored.get("n_train_windows"))
+        if self.peer:
+            return "python train.py " + " ".join(cfg.argv)
+        if then and _trains_others(cfg):  # that budget is this run's: its own options alone
+            return "python train.py " + " ".join(_flags(_this_run(cfg, self.loss, self.seed)))
+        kept = [*_unstored_flags(cfg), *_flags(then)]
+        return "python train.py " + " ".join([*cfg.argv, *kept])
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         import predict
@@ -518,23 +522,30 @@ def _unstored_flags(cfg: Config):
             yield from _flags({k: getattr(cfg, k)})
 
 
-def _this_run_alone(cfg: Config, model: str, loss: str, seed: int) -> list:
-    """The flags that narrow `cfg`'s command to its run of (model, loss, seed) alone, where
-    that command trains others too (a log's defaults: two formulations, two losses, two
-    seeds); else []. Given after the command's own, they override its flags (the last wins)."""
+def _trains_others(cfg: Config) -> bool:
+    """Whether the command that trained `cfg`'s run trained other runs too (a log's defaults:
+    two formulations, two losses, two seeds)."""
     import train
     from recipe import parse_args
 
     try:
         plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
-    except InputError:  # a command that no longer parses: nothing to add
-        return []
+    except InputError:  # a command that no longer parses: it is not given back
+        return True
     runs = [(p.formulation, m, lo, s) for p in plans for m in p.models for lo in p.losses
             for s in p.resolved.seeds]  # fmt: skip
-    if len(runs) == 1:
-        return []
-    flags = ["--formulation", cfg.formulation, "--model", model, "--loss", loss]
-    return [*flags, *(["--no-baseline"] if loss != "mse" else []), "--seeds", str(seed)]
+    return len(runs) > 1
+
+
+def _this_run(cfg: Config, loss: str, seed: int) -> dict:
+    """The Config fields of `cfg`'s run of `loss` and `seed` alone (`cfg` is its formulation's
+    and model's: `train.formulation_plans`), with the options that act on none of it (an MSE
+    run's `ljb_weight`, a simulation run's `dropout`) at their defaults: as flags (`_flags`),
+    the train.py command that trains that run and no other."""
+    run = dataclasses.replace(cfg, loss=loss, baseline=False, seeds=str(seed))
+    ignored = {k for k, _ in ignored_options(run)}
+    fields = {f.name: f.default for f in dataclasses.fields(Config) if f.name in ignored}
+    return {**dataclasses.asdict(run), **fields}
 
 
 def _rule_then(cfg: Config, n_train: int | None) -> dict:

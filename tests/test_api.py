@@ -369,31 +369,40 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
 
 
 def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path, monkeypatch):
-    """The command of a run trained by a command that made others too (a log's two
-    formulations, two losses, two seeds), under an older size rule, trains that run alone at
-    its budget: its formulation, model, loss and seed are named after the command's own flags,
-    which they override."""
+    """The command of a run trained under an older size rule by a command that made others
+    too (a log's two formulations, two losses, two seeds) trains that run alone at its budget,
+    and train.py takes it: the options of the command that act on none of that run (the
+    one-step MLP's --dropout for the simulation model, --ljb-weight for an MSE run) are left
+    out, as train.py would refuse them."""
     import recipe
 
     files = Path(fitted.config_.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--loss", "mse+ljb",
-        "--seeds", "0-1", "--epochs", "1",
+        "--ljb-weight", "0.01", "--dropout", "0.1", "--seeds", "0-1", "--epochs", "1",
         "--out", str(tmp_path), "--no-references", "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
-    folder = next((tmp_path / "runs/log/mlp-onestep-arxlin").glob("mse+ljb*/seed1"))
-    assert Identifier.from_run(folder).command == "python train.py " + " ".join(argv)
+    runs = tmp_path / "runs/log"
+    folders = {
+        ("onestep", "mse+ljb", 1): next(runs.glob("mlp-do0.1-onestep-arxlin/mse+ljb*/seed1")),
+        ("simulation", "mse", 0): runs / "mlp-sim/mse/seed0",
+    }
+    for folder in folders.values():
+        assert Identifier.from_run(folder).command == "python train.py " + " ".join(argv)
     rule = recipe.training_budget
     monkeypatch.setattr(
         recipe, "training_budget", lambda n, simulation=False: {
             **rule(n, simulation), "batch_size": 2 * rule(n, simulation)["batch_size"]
         },
     )  # fmt: skip
-    net = Identifier.from_run(folder)
-    plans = train.formulation_plans(recipe.parse_args(net.command.split()[2:]))
-    n = net._stored["n_train_windows"]
-    runs = [(p.formulation, m, lo, s, recipe.sized(p, n).batch_size) for p in plans
-            for m in p.models for lo in p.losses for s in p.resolved.seeds]  # fmt: skip
-    assert runs == [("onestep", "mlp", "mse+ljb", 1, net.config_.batch_size)]
+    for (formulation, loss, seed), folder in folders.items():
+        net = Identifier.from_run(folder)
+        plans = train.formulation_plans(recipe.parse_args(net.command.split()[2:]))
+        n = net._stored["n_train_windows"]
+        made = [(p.formulation, m, lo, s, recipe.sized(p, n).batch_size) for p in plans
+                for m in p.models for lo in p.losses for s in p.resolved.seeds]  # fmt: skip
+        assert made == [(formulation, "mlp", loss, seed, net.config_.batch_size)]
+        onestep = formulation == "onestep"
+        assert (plans[0].dropout, plans[0].arx_linear) == (0.1 if onestep else 0.0, onestep)
