@@ -467,7 +467,8 @@ class Config:
         self.formulations  # noqa: B018 (parsing validates them)
         _check(
             self.formulations == ("window",) or not self.image,
-            f"--formulation {self.formulation}: time series",
+            f"--formulation {self.formulation} is for time series; --system {self.system} "
+            "trains its autoencoder (--formulation window) only",
         )
         log_default = self.formulation == "auto" and self.formulations != ("window",)
         _check(  # a CSV log's default formulations train mlp (train.formulation_plans)
@@ -486,6 +487,11 @@ class Config:
         if "simulation" in self.formulations:
             _check(self.future_inputs, "--formulation simulation needs the future inputs "
                    "(it is driven by them); leave out --no-future-inputs")  # fmt: skip
+            _check(
+                self.horizon >= 2,
+                "--horizon must be >= 2 (the state update is trained from the second simulated "
+                "step on: with 1 it keeps its initial weights)",
+            )
             _check(not ljb or self.horizon > self.lags, f"--horizon must be > --lags = {self.lags}")
         _check(
             not self.process_noise or self.system == "pendulum",
@@ -577,6 +583,11 @@ class Config:
         allowed, default = system_models(self.system)
         if self.formulation == "simulation":
             allowed, default = SIM_MODELS, SIM_MODELS
+            other = set(self.model.replace(" ", "").split(",")) & set(MODEL_NAMES) - set(allowed)
+            _check(
+                not other,
+                f"--formulation simulation trains --model mlp only (got --model {self.model})",
+            )
         return default if self.model == "all" else split_list(self.model, allowed, "--model")
 
     @property
@@ -707,9 +718,8 @@ def ignored_options(cfg: Config) -> list:
         ("recurrent_dropout", cfg.recurrent_dropout > 0, not cfg.image and models & {"rnn", "lstm"},
          "--model rnn or lstm"),
         ("dropout", cfg.dropout > 0, layers and models - {"linear"},
-         "the window and one-step networks but linear (not the simulation model or cifar10's)"),
-        ("l2", cfg.l2 > 0, layers, "the window and one-step networks (not the simulation "
-         "model or cifar10's)"),
+         "the window and one-step networks other than linear"),
+        ("l2", cfg.l2 > 0, layers, "the window and one-step networks"),
         ("noise", cfg.noise > 0, cfg.image, "--system cifar10"),
         ("spatial_lag", cfg.spatial_lag != 2, cfg.image and ljb, "an LJB loss on cifar10"),
     )  # fmt: skip

@@ -248,6 +248,9 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
         (["--nx", "0"], "--nx must be >= 1"),
         (["--workers", "0"], "--workers must be >= 1"),
         (["--horizon", "3"], "--horizon must be > --lags = 5"),
+        (["--horizon", "1", "--loss", "mse"], "--horizon must be >= 2 (the state update"),
+        (["--model", "dense"], "--formulation simulation trains --model mlp only"),
+        (["--model", "mlp,tree"], "--model: unknown 'tree'; choose from mlp"),
         (["--no-future-inputs"], "needs the future inputs"),
         (
             ["--horizon", "600"],

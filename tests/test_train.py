@@ -274,10 +274,17 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--loss", "mse", "--ljb-weight", "0.01"], "--ljb-weight acts on runs of an LJB"),
         (["--loss", "mse", "--estimator", "window"], "--estimator acts on runs of an LJB"),
         (["--model", "dense,mlp", "--recurrent-dropout", "0.25"], "--recurrent-dropout acts"),
-        (["--formulation", "simulation", "--dropout", "0.1"], "--dropout acts on runs of"),
+        (
+            ["--formulation", "simulation", "--dropout", "0.1"],
+            "--dropout acts on runs of the window and one-step networks other than linear only",
+        ),
         (["--model", "linear", "--dropout", "0.1"], "--dropout acts on runs of"),
         (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on runs of the window"),
         (["--noise", "0.1"], "--noise acts on runs of --system cifar10 only"),
+        (
+            ["--system", "cifar10", "--formulation", "simulation"],
+            "--formulation simulation is for time series; --system cifar10 trains its autoencoder",
+        ),
         (["--spatial-lag", "3"], "--spatial-lag acts on runs of an LJB loss on cifar10 only"),
         (["--loss", "mse", "--lags", "3"], "--lags acts on runs of an LJB loss on a time series"),
         (["--loss", "mse", "--lf", "1"], "--lf must be >= 2"),  # no lag-1 score to take
