@@ -9,7 +9,8 @@ and it keeps neither EarlyStopping's best weights nor the history of the epochs 
     epoch<NNNNN>.weights.h5  model and optimizer variables (learning rate, Adam's moments)
     best<NNNNN>.npz          EarlyStopping's best weights, when it keeps them
     state.json               the commit point: the epoch count, the two file names above, the
-                             EarlyStopping and ReduceLROnPlateau counters, one history row per epoch
+                             EarlyStopping and ReduceLROnPlateau counters, one history row per
+                             epoch, the training seconds of those epochs (all processes)
 
 Each data file is written under a new name and `state.json` is replaced last with `os.replace`, so
 a kill at any instant leaves either the previous complete state or the new one. Files no state
@@ -28,6 +29,7 @@ import json
 import math
 import os
 import shutil
+import time
 from pathlib import Path
 
 import keras
@@ -58,9 +60,12 @@ class RunCheckpoint(keras.callbacks.Callback):
         self.plateau = plateau
         self.rows: list[dict] = []
         self.resumed_from = 0  # epochs restored from disk (0: fresh start)
+        self.seconds_before = 0.0  # training seconds of those epochs, in earlier processes
+        self._start = time.perf_counter()
 
     # ---- restore ---------------------------------------------------------------------------
     def on_train_begin(self, logs=None):
+        self._start = time.perf_counter()
         state_path = self.directory / STATE
         if not state_path.is_file():
             return
@@ -80,6 +85,7 @@ class RunCheckpoint(keras.callbacks.Callback):
             lr.best = _num(s["best"])
         self.rows = state["history"]
         self.resumed_from = state["epoch"]
+        self.seconds_before = float(state.get("seconds", 0.0))
         self.model._initial_epoch = state["epoch"]  # what BackupAndRestore sets; fit() reads it
 
     # ---- save ------------------------------------------------------------------------------
@@ -97,7 +103,8 @@ class RunCheckpoint(keras.callbacks.Callback):
         self.directory.mkdir(parents=True, exist_ok=True)
         weights = f"epoch{n_epochs:05d}.weights.h5"
         self.model.save_weights(self.directory / weights, overwrite=True)
-        state = {"epoch": n_epochs, "weights": weights, "best_weights": None, "history": self.rows}
+        state = {"epoch": n_epochs, "weights": weights, "best_weights": None, "history": self.rows,
+                 "seconds": self.seconds_before + time.perf_counter() - self._start}  # fmt: skip
         es = self.early_stopping
         if es is not None:
             state["early_stopping"] = {
@@ -143,8 +150,9 @@ class RunCheckpoint(keras.callbacks.Callback):
         """The committed epochs' history alone (a finished stage that is not fitted again)."""
         state_path = self.directory / STATE
         if state_path.is_file():
-            self.rows = json.loads(state_path.read_text())["history"]
-            self.resumed_from = len(self.rows)
+            state = json.loads(state_path.read_text())
+            self.rows, self.resumed_from = state["history"], len(state["history"])
+            self.seconds_before = float(state.get("seconds", 0.0))
 
     def history(self, key: str) -> np.ndarray:
         """All epochs' values of one logged quantity, e.g. "val_loss" (NaN where missing)."""

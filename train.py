@@ -249,7 +249,10 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         "ljb_weight": cfg.resolved.ljb_weight if loss_name != "mse" else 0.0,
         "profile": cfg.profile,
         "outputs": task.outputs,
-        "train_seconds": round(seconds, 2),
+        # this process's, and the finished epochs' of the processes before a resume
+        "train_seconds": round(
+            seconds + ckpt.seconds_before + (stage.seconds_before if stage else 0.0), 2
+        ),
         "epochs_run": int(len(losses_seen)),
         "resumed": ckpt.resumed_from > 0 or bool(stage and stage.resumed_from > 0),
     }
@@ -486,7 +489,7 @@ def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path,
     kept in `backup[_STAGE]/`, with one line per epoch in `history[_STAGE].csv`."""
     import keras
 
-    from checkpoint import RunCheckpoint
+    from checkpoint import STATE, RunCheckpoint
 
     model.compile(keras.optimizers.Adam(lr), _loss(cfg, loss_name), metrics=["mse"],
                   jit_compile=cfg.jit_compile)  # fmt: skip
@@ -499,6 +502,10 @@ def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path,
     suffix = f"_{stage}" if stage else ""
     ckpt = RunCheckpoint(folder / f"backup{suffix}", folder / f"history{suffix}.csv", early,
                          plateau)  # fmt: skip
+    state = ckpt.directory / STATE
+    if state.is_file():  # a killed run's: it goes on after its last finished epoch
+        done, what = json.loads(state.read_text())["epoch"], f"{folder} {stage}".strip()
+        print(f"resume {what} after epoch {done} of {cfg.resolved.epochs}", flush=True)
     data = task.fit_data(seed, cfg.resolved.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
     if label is not None and not cfg.quiet:

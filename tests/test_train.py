@@ -200,7 +200,7 @@ def start_train(args, stderr=subprocess.DEVNULL):
 
 
 @pytest.mark.parametrize("folder, options", FORMULATIONS)
-def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, folder, options):
+def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, capsys, folder, options):
     args = smoke_args(
         pendulum_dir,
         tmp_path,
@@ -226,12 +226,21 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, folder, 
     done_before = len(rows_before) - 1
     assert done_before >= 3
     assert not (tmp_path / f"runs/pendulum/{folder}/mse/seed0").exists()  # no half-written run
-    # Resume with a short budget: it must pick up after the epochs already done.
+    state_json = history.parent / "backup/state.json"
+    state = json.loads(state_json.read_text())
+    assert 0 < state["seconds"] < 120  # the finished epochs' training time, kept
+    state_json.write_text(json.dumps({**state, "seconds": 1e6}))  # as if they had taken long
+    # Resume with a short budget: it must pick up after the epochs already done, and say so.
     args[args.index("400")] = str(done_before + 2)
     assert train.main(args) == 0
+    partial = history.parent
+    assert f"resume {partial} after epoch {state['epoch']} of {done_before + 2}\n" in (
+        capsys.readouterr().out
+    )
     run = tmp_path / f"runs/pendulum/{folder}/mse/seed0"
     m = json.loads((run / "metrics.json").read_text())
     assert m["resumed"] is True
+    assert 1e6 < m["train_seconds"] < 1e6 + 120  # the epochs before the kill count too
     rows = (run / "history.csv").read_text().splitlines()
     epochs = [int(line.split(",")[0]) for line in rows[1:]]
     assert epochs == list(range(done_before + 2))  # continued, not restarted
