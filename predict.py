@@ -113,8 +113,8 @@ def load_run(folder: Path):
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
     kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
-    if kept.get("model") != "mlp":  # --width of a `--model mlp,lstm` command sized the mlp only
-        kept["width"] = MLP_WIDTH
+    if kept.get("model") != "mlp":  # --width and --arx-linear of a `--model mlp,lstm` command
+        kept.update(width=MLP_WIDTH, arx_linear=False)  # acted on the mlp only
     cfg = Config(**kept, argv=tuple(stored.get("argv", ())))
     if cfg.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")

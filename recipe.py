@@ -581,7 +581,7 @@ class Config:
     @property
     def models(self) -> tuple:
         allowed, default = system_models(self.system)
-        if self.formulation == "simulation":
+        if self.formulation == "simulation" and not self.image:  # cifar10's: refused below
             allowed, default = SIM_MODELS, SIM_MODELS
             other = set(self.model.replace(" ", "").split(",")) & set(MODEL_NAMES) - set(allowed)
             _check(
@@ -718,8 +718,8 @@ def ignored_options(cfg: Config) -> list:
         ("recurrent_dropout", cfg.recurrent_dropout > 0, not cfg.image and models & {"rnn", "lstm"},
          "--model rnn or lstm"),
         ("dropout", cfg.dropout > 0, layers and models - {"linear"},
-         "the window and one-step networks other than linear"),
-        ("l2", cfg.l2 > 0, layers, "the window and one-step networks"),
+         "the time-series window and one-step networks other than linear"),
+        ("l2", cfg.l2 > 0, layers, "the time-series window and one-step networks"),
         ("noise", cfg.noise > 0, cfg.image, "--system cifar10"),
         ("spatial_lag", cfg.spatial_lag != 2, cfg.image and ljb, "an LJB loss on cifar10"),
     )  # fmt: skip

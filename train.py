@@ -471,6 +471,7 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, labe
 
         ckpt = RunCheckpoint(folder / "backup", folder / "history.csv")
         ckpt.restore_history()
+        print(f"resume {folder}: its first stage's {len(ckpt.rows)} epochs are done", flush=True)
         model.set_weights(load_npz(first))
     else:
         ckpt = fit_stage(cfg, loss_name, cfg.resolved.lr, model, seed, task, folder, "", label)

@@ -406,3 +406,26 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
         assert made == [(formulation, "mlp", loss, seed, net.config_.batch_size)]
         onestep = formulation == "onestep"
         assert (plans[0].dropout, plans[0].arx_linear) == (0.1 if onestep else 0.0, onestep)
+
+
+def test_the_other_models_of_an_mlp_list_load_without_its_mlp_options(log, fitted, tmp_path):
+    """A one-step command of `--model mlp,linear` on a log starts the mlp from the ARX fit
+    (`--arx-linear`, the log's default) and gives it `--width`; both act on the mlp alone, so
+    the linear run loads (from_run, predict.py) as a run without them, and predicts as the
+    same model fitted alone."""
+    data, val, test = log
+    files = Path(fitted.config_.data).parent
+    argv = [
+        "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
+        "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
+        "--model", "mlp,linear", "--width", "16", "--loss", "mse", "--seeds", "0",
+        "--profile", "smoke", "--out", str(tmp_path), "--no-references", "--no-report",
+        "--quiet",
+    ]  # fmt: skip
+    assert train.main(argv) == 0
+    linear = Identifier.from_run(tmp_path / "runs/log/linear-onestep/mse/seed0")
+    assert (linear.config_.arx_linear, linear.config_.width, linear.options) == (False, 64, {})
+    alone = Identifier(formulation="onestep", model="linear", profile="smoke").fit(
+        data, "u1", "y1", val=val
+    )
+    np.testing.assert_allclose(linear.predict(test), alone.predict(test), rtol=1e-3, atol=1e-5)

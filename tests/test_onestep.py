@@ -288,11 +288,14 @@ class Killed(BaseException):
     """The process dying (no `except Exception` catches it)."""
 
 
-def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(tmp_path, monkeypatch):
+def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(
+    tmp_path, monkeypatch, capsys
+):
     """Killed right after the refinement's second epoch was committed: the rerun does not
     train the first stage again (its weights and history are kept), continues the second
-    from its checkpoint (the epochs before the kill unchanged, no epoch twice), and publishes
-    one run with both histories and no checkpoint files."""
+    from its checkpoint (the epochs before the kill unchanged, no epoch twice), says so, and
+    publishes one run with both histories, the training seconds of both stages in every
+    process, and no checkpoint files."""
     import checkpoint
     from data_gen import generate_dataset
     from tests.test_train import SIZES
@@ -323,11 +326,19 @@ def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(tmp_pat
     first_history = (partial / "history.csv").read_text()
     refined_before = (partial / "history_rollout.csv").read_text().splitlines()
     assert len(refined_before) == 3  # header and epochs 0, 1
+    for backup, seconds in (("backup", 1e6), ("backup_rollout", 1e7)):  # as if they took long
+        state = json.loads((partial / backup / "state.json").read_text())
+        (partial / backup / "state.json").write_text(json.dumps({**state, "seconds": seconds}))
+    capsys.readouterr()
     assert train.main(args) == 0
+    out = capsys.readouterr().out
+    assert f"resume {partial}: its first stage's 4 epochs are done\n" in out
+    assert f"resume {partial} rollout after epoch 2 of 4\n" in out
     assert stages == ["", "rollout", "rollout"]  # the first stage was not fitted again
     run = partial.with_name("seed0")
     m = json.loads((run / "metrics.json").read_text())
     assert m["status"] == "ok" and m["resumed"] is True and m["epochs_run"] == 4
+    assert 1.1e7 < m["train_seconds"] < 1.1e7 + 300
     assert (run / "history.csv").read_text() == first_history
     refined = (run / "history_rollout.csv").read_text().splitlines()
     assert refined[:3] == refined_before

@@ -285,13 +285,15 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
         (["--model", "dense,mlp", "--recurrent-dropout", "0.25"], "--recurrent-dropout acts"),
         (
             ["--formulation", "simulation", "--dropout", "0.1"],
-            "--dropout acts on runs of the window and one-step networks other than linear only",
+            "--dropout acts on runs of the time-series window and one-step networks other than "
+            "linear only",
         ),
         (["--model", "linear", "--dropout", "0.1"], "--dropout acts on runs of"),
-        (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on runs of the window"),
+        (["--formulation", "simulation", "--l2", "1e-3"], "--l2 acts on runs of the time-series"),
+        (["--system", "cifar10", "--l2", "1e-3"], "--l2 acts on runs of the time-series window"),
         (["--noise", "0.1"], "--noise acts on runs of --system cifar10 only"),
         (
-            ["--system", "cifar10", "--formulation", "simulation"],
+            ["--system", "cifar10", "--formulation", "simulation", "--model", "autoencoder"],
             "--formulation simulation is for time series; --system cifar10 trains its autoencoder",
         ),
         (["--spatial-lag", "3"], "--spatial-lag acts on runs of an LJB loss on cifar10 only"),
