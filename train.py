@@ -73,8 +73,8 @@ def run(cfg: Config) -> list:
         plans[i] = sized(sub, task.n_train)  # a log's batch, epochs and patience (the size rule)
         tasks.append(task)
     _check_conflicts(plans)
-    jobs = [(sub, task, m, lo, s) for sub, task in zip(plans, tasks, strict=True)
-            for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]  # fmt: skip
+    jobs = [(sub, task, *run) for sub, task in zip(plans, tasks, strict=True)
+            for run in plan_runs(sub)]  # fmt: skip
     refs = []
     if cfg.references and not cfg.image:
         plain = plain_windows(plans[0])
@@ -184,14 +184,17 @@ def formulation_plans(cfg: Config) -> list:
     ]
 
 
+def plan_runs(sub: Config) -> list:
+    """Each (model, loss, seed) that one formulation's config (`formulation_plans`) trains."""
+    return [(m, lo, s) for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]
+
+
 def _check_conflicts(plans):
     for sub in plans:
-        for m in sub.models:
-            for lo in sub.losses:
-                for s in sub.resolved.seeds:
-                    conflict = recipe_conflict(sub, m, lo, s)
-                    if conflict:
-                        raise UsageError(conflict)
+        for m, lo, s in plan_runs(sub):
+            conflict = recipe_conflict(sub, m, lo, s)
+            if conflict:
+                raise UsageError(conflict)
 
 
 def train_one(

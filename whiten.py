@@ -532,9 +532,7 @@ def _trains_others(cfg: Config) -> bool:
         plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
     except InputError:  # a command that no longer parses: it is not given back
         return True
-    runs = [(p.formulation, m, lo, s) for p in plans for m in p.models for lo in p.losses
-            for s in p.resolved.seeds]  # fmt: skip
-    return len(runs) > 1
+    return sum(len(train.plan_runs(p)) for p in plans) > 1
 
 
 def _this_run(cfg: Config, loss: str, seed: int) -> dict:
