@@ -36,7 +36,7 @@ from bench_long_log import make_log  # noqa: E402
 CHILD = """
 import resource, sys
 sys.path.insert(0, {root!r})
-import train
+from whiten import train
 rc = train.main({argv!r})
 print("PEAK_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
       resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, "RC", rc)

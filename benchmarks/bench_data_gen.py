@@ -11,8 +11,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from data_gen import SIMULATED, generate_dataset  # noqa: E402
-from data_gen.system import DEFAULT_SIZES  # noqa: E402
+from whiten.data_gen import SIMULATED, generate_dataset  # noqa: E402
+from whiten.data_gen.system import DEFAULT_SIZES  # noqa: E402
 
 
 def main():

@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from data_gen import dc_generator  # noqa: E402
+from whiten.data_gen import dc_generator  # noqa: E402
 
 INIT = 20  # samples read before the scored free run (deepSI's max(na, nb); ours needs 10)
 

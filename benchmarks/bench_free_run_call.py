@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import keras  # noqa: E402
 import numpy as np  # noqa: E402
 
-from models import MODELS, ModelConfig  # noqa: E402
+from whiten.models import MODELS, ModelConfig  # noqa: E402
 
 
 def ms_per_call(fn, x, calls):
@@ -95,10 +95,8 @@ def fail(message: str):
 
 
 def per_run(folders):
-    import formulations
-    import predict
-    import tasks
-    from data_gen.windows import WindowPredictor
+    from whiten import formulations, predict, tasks
+    from whiten.data_gen.windows import WindowPredictor
 
     runs = {}
     for folder in map(Path, folders):  # every folder checked before anything is printed

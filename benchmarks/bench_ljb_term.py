@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 import tensorflow as tf  # noqa: E402
 from keras import ops  # noqa: E402
 
-import losses  # noqa: E402
+from whiten import losses  # noqa: E402
 
 
 def ljung_box_gram(r, lags=5, eps=losses.DEFAULT_EPSILON):

@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
 import resource, sys
 sys.path.insert(0, {root!r})
-import train
+from whiten import train
 rc = train.main({argv!r})
 print("PEAK_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "RC", rc)
 """

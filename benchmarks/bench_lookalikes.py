@@ -130,7 +130,7 @@ def positioner(q_ref, rng, dt: float = 1e-3, sub: int = 10) -> tuple[np.ndarray,
 def write(path: Path, u, y, columns=("u", "y")) -> Path:
     import pandas as pd
 
-    from data_gen.io import write_csv
+    from whiten.data_gen.io import write_csv
 
     return write_csv(pd.DataFrame({columns[0]: u, columns[1]: y}), path)
 
@@ -160,8 +160,8 @@ def make(name: str, folder: Path) -> list[str]:
 
 
 def measure(name: str, folder: Path, extra: list | None = None) -> dict:
-    from report.log_report import best, peer_is_better, rows
-    from report.runs import finished, load_runs
+    from whiten.report.log_report import best, peer_is_better, rows
+    from whiten.report.runs import finished, load_runs
 
     argv = [sys.executable, "train.py", "--system", "csv", *make(name, folder / "data"),
             "--name", name, "--out", str(folder / "out"), "--quiet", *(extra or ())]  # fmt: skip
@@ -177,7 +177,7 @@ def measure(name: str, folder: Path, extra: list | None = None) -> dict:
 
 
 def main(argv=None) -> int:
-    from report.tables import free_run_cell
+    from whiten.report.tables import free_run_cell
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument(

@@ -29,11 +29,8 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-import evaluate  # noqa: E402
-import peers  # noqa: E402
-import tasks  # noqa: E402
-import train  # noqa: E402
-from recipe import parse_args  # noqa: E402
+from whiten import evaluate, peers, tasks, train  # noqa: E402
+from whiten.recipe import parse_args  # noqa: E402
 
 SYSIDENTPY_F16_RRSE = 0.291  # quoted: SysIdentPy's documentation, F-16 example
 
@@ -83,7 +80,7 @@ def search(argv: list, out: Path) -> dict:
 
 
 def peers_names():
-    from recipe import PEERS
+    from whiten.recipe import PEERS
 
     return PEERS
 

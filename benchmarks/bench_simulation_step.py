@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import keras  # noqa: E402
 import numpy as np  # noqa: E402
 
-import simulation  # noqa: E402
+from whiten import simulation  # noqa: E402
 
 
 def steps_per_second(unroll: bool, batch: int, horizon: int, seconds: float = 5.0) -> float:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import sweep  # noqa: E402
-from data_gen import generate_dataset  # noqa: E402
+from whiten import sweep  # noqa: E402
+from whiten.data_gen import generate_dataset  # noqa: E402
 
 
 def main():

@@ -20,7 +20,7 @@ import keras  # noqa: E402
 import numpy as np  # noqa: E402
 import tensorflow as tf  # noqa: E402
 
-from models import MODELS, ModelConfig  # noqa: E402
+from whiten.models import MODELS, ModelConfig  # noqa: E402
 
 
 def throughput(name, x, y, jit, pipeline, epochs):

@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import keras  # noqa: E402
 import numpy as np  # noqa: E402
 
-import losses  # noqa: E402
-from models import MODELS, ModelConfig  # noqa: E402
+from whiten import losses  # noqa: E402
+from whiten.models import MODELS, ModelConfig  # noqa: E402
 
 
 def build(model_name, loss, jit, x, y):

@@ -33,9 +33,8 @@ def fit(network: str, n: int, epochs: int, seed: int) -> float:
     import keras
     import numpy as np
 
-    import onestep
-    import simulation
-    from models import MODELS, ModelConfig
+    from whiten import onestep, simulation
+    from whiten.models import MODELS, ModelConfig
 
     keras.utils.set_random_seed(seed)
     rng = np.random.default_rng(seed)
@@ -64,7 +63,7 @@ def one_after_another(network: str, n: int, epochs: int) -> float:
 
 
 def at_once(network: str, n: int, epochs: int) -> float:
-    import pools
+    from whiten import pools
 
     with pools.pool(2) as pool:  # the two runs start together: the slower one's time is the wall
         return max(pool.map(fit, [network] * 2, [n] * 2, [epochs] * 2, [0, 1]))
@@ -76,7 +75,7 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=8000, help="training + validation examples")
     p.add_argument("--epochs", type=int, default=4)
     a = p.parse_args(argv)
-    import pools
+    from whiten import pools
 
     serial = one_after_another(a.network, a.n, a.epochs)
     pooled = at_once(a.network, a.n, a.epochs)

@@ -17,8 +17,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from report.runs import default_ljb_variant  # noqa: E402
-from run_folders import RunKey  # noqa: E402
+from whiten.report.runs import default_ljb_variant  # noqa: E402
+from whiten.run_folders import RunKey  # noqa: E402
 
 
 def main():

@@ -22,9 +22,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from data_gen.io import write_json  # noqa: E402
-from recipe import ORACLES, UNSTORED, Config, parse_args  # noqa: E402
-from run_folders import RunKey, reference_config  # noqa: E402
+from whiten.data_gen.io import write_json  # noqa: E402
+from whiten.recipe import ORACLES, UNSTORED, Config, parse_args  # noqa: E402
+from whiten.run_folders import RunKey, reference_config  # noqa: E402
 
 
 def key_of(folder: Path) -> RunKey:

@@ -2,7 +2,7 @@
 # The paper-profile runs behind results/paper/ (up to 1000 epochs, plateau 10, early stopping 30,
 # every training window): the pendulum only, Dense, RNN and LSTM, one seed. They answer one
 # question: does training as long as the paper change the verdicts that the quick profile gives?
-# The full paper profile is `--profile paper` on every system with seeds 0-9 (README, "Sweeps").
+# The full paper profile is `--profile paper` on every system with seeds 0-9 (docs/training.md, "Sweeps").
 # The committed LSTM + LJB run was finished with `--epochs 240` (the command in its config.json):
 # by then its learning rate had decayed to 3e-7 while its validation loss still fell by ~3e-8 per
 # epoch, so EarlyStopping (min_delta 0) would not have stopped it for hundreds of epochs. The

@@ -91,5 +91,5 @@ python -m report --out results
 # The CSV path's defaults (simulation and one-step MLP, MSE and MSE+LJB, the peers) on the shipped
 # DC-generator record as a log of your own, with the built-in split: results/example_log/, its
 # tables and reports/dc_generator_log/REPORT.md.
-python train.py --system csv --data data_gen/records/dc_generator.csv --inputs u --outputs y \
+python train.py --system csv --data whiten/data_gen/records/dc_generator.csv --inputs u --outputs y \
     --split 0.4,0.1,0.5 --name dc_generator_log --out results/example_log

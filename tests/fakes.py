@@ -5,8 +5,8 @@ write fake runs by their folder names, so this test-only reader turns those into
 that the key gives the very names back.
 """
 
-from recipe import IMAGE_SYSTEMS
-from run_folders import RunKey
+from whiten.recipe import IMAGE_SYSTEMS
+from whiten.run_folders import RunKey
 
 FLOAT_OPTIONS = {"do": "dropout", "rd": "recurrent_dropout", "l2": "l2", "pn": "process_noise",
                  "noise": "noise"}  # fmt: skip

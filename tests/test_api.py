@@ -9,10 +9,8 @@ import pandas as pd
 import pytest
 from statsmodels.tsa.stattools import acf as sm_acf
 
-import peers
-import train
 from tests.test_csv_log import arx_log
-from whiten import Identifier, InputError
+from whiten import Identifier, InputError, peers, train
 
 
 def rmse(a, b):
@@ -79,6 +77,33 @@ def test_simulate_is_the_scored_free_run(log, fitted):
     )
     # the first simulated sample is the 1-step prediction from the first window
     assert sim["y1"].iloc[10] == pytest.approx(fitted.predict(test, steps=1)["y1"].iloc[10])
+
+
+@pytest.mark.parametrize("which", ["onestep", "narx"])
+def test_predict_and_simulate_compute_no_metric(log, fitted, monkeypatch, which):
+    """`predict` and `simulate` call the predictor alone (no metric, no free run for a k-step
+    prediction, no window for a free run), and give what `score`'s path predicted."""
+    from whiten import evaluate
+
+    data, val, test = log
+    m = fitted if which == "onestep" else Identifier(model="narx").fit(data, "u1", "y1", val=val)
+    (_, kstep, free), _ = m._scored(test, "score(data)")  # every metric, and the frames
+    pred, sim = m.predict(test, steps=4), m.simulate(test)
+
+    def metric(*args, **kwargs):
+        raise AssertionError("a metric was computed")
+
+    for name in ("evaluate_split", "window_metrics", "free_run_scores"):
+        monkeypatch.setattr(evaluate, name, metric)
+    monkeypatch.setattr(evaluate, "free_run", metric)
+    assert m.predict(test, steps=4).equals(pred)
+    np.testing.assert_array_equal(pred["y1"], kstep["y1_pred_4"])
+    monkeypatch.undo()
+    monkeypatch.setattr(evaluate, "window_predictions", metric)
+    for name in ("evaluate_split", "window_metrics", "free_run_scores"):
+        monkeypatch.setattr(evaluate, name, metric)
+    assert m.simulate(test).equals(sim)
+    np.testing.assert_array_equal(sim["y1"].iloc[free.index], free["y1_sim"])
 
 
 def test_residuals_are_the_one_step_errors_and_their_acf(log, fitted):
@@ -274,7 +299,7 @@ def test_a_run_made_before_arx_linear_existed_keeps_it_off(log, fitted, tmp_path
     on, trains it as it was."""
     import zipfile
 
-    import recipe
+    from whiten import recipe
 
     def drop_option(config: dict) -> dict:
         assert config.pop("arx_linear") is True  # the fitted run has today's default
@@ -343,7 +368,7 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
     (here: today's rule gives twice the batch): `command`, `from_run` and `load` give the budget
     it was trained with, so that today's train.py trains it as it was; under the rule it was
     made with, nothing is added."""
-    import recipe
+    from whiten import recipe
 
     data, val, _ = log
     m = Identifier(formulation="onestep", profile="quick", epochs=1, es_patience=1,
@@ -374,7 +399,7 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
     and train.py takes it: the options of the command that act on none of that run (the
     one-step MLP's --dropout for the simulation model, --ljb-weight for an MSE run) are left
     out, as train.py would refuse them."""
-    import recipe
+    from whiten import recipe
 
     files = Path(fitted.config_.data).parent
     argv = [

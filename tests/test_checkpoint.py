@@ -5,7 +5,7 @@ import json
 import keras
 import numpy as np
 
-from checkpoint import STATE, RunCheckpoint
+from whiten.checkpoint import STATE, RunCheckpoint
 
 RNG = np.random.default_rng(0)
 X = RNG.normal(size=(256, 4)).astype("float32")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from data_gen import cifar10
+from whiten.data_gen import cifar10
 
 
 def fake_batches(folder, n=4, seed=0):

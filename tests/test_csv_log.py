@@ -12,15 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import diagnostics
-import predict
-import recipe
-import run_folders
-import sweep
-import tasks
-import train
-from data_gen import csv_log, dc_generator
-from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
+from whiten import diagnostics, predict, recipe, run_folders, sweep, tasks, train
+from whiten.data_gen import csv_log, dc_generator
+from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
 
 RECORD = str(dc_generator.RECORD)
 
@@ -82,7 +76,7 @@ def test_a_simulated_dataset_as_csv_files_gives_the_built_in_systems_numbers(tmp
     """The pendulum's generated splits, episodes laid end to end with a gap in t (which starts an
     episode again), as four CSV files: the same windows, normalization and metrics as --system
     pendulum, for a network and for both peers (a log has no oracle)."""
-    from data_gen import generate_dataset
+    from whiten.data_gen import generate_dataset
 
     sizes = {"train": 600, "val": 300, "test_interp": 300, "test_extrap": 300}
     data = generate_dataset("pendulum", tmp_path / "pendulum", 0, sizes)
@@ -240,7 +234,7 @@ def test_a_time_column_of_another_name_is_the_time(tmp_path, capsys):
     assert "ΣAutoCorr (sum of |ACF| at lags 1-3 along" in report  # what --lf 4 scores
     table = (tmp_path / "out-time" / "tables" / "log_test_interp.md").read_text()
     assert "ΣAC: sum over lags 1-3 of" in table
-    sys.path.insert(0, str(Path(train.__file__).parent / "scripts"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
     import backfill_run_keys  # rebuilds the key of an MSE run whose --lf is below the --lags
 
     stored = json.loads((run / "metrics.json").read_text())["key"]
@@ -449,7 +443,7 @@ def test_arx_data_fitted_by_arx_leave_white_errors_independent_of_the_input(tmp_
     m = metrics(tmp_path / "out", "arx", "arx")
     one = m["splits"]["test_interp"]["onestep"]
     assert one["lb_pvalue"][0] > 0.05
-    from report.log_report import ccf_pvalues
+    from whiten.report.log_report import ccf_pvalues
 
     assert ccf_pvalues(one)[0] > 0.05
     assert m["splits"]["test_interp"]["rrse_1step"][0] < 0.2
@@ -617,7 +611,7 @@ CHUNKS = pytest.mark.parametrize("chunk", [None, 97], ids=["one-chunk", "chunks-
 
 @CHUNKS
 def test_streamed_batches_hold_the_in_memory_windows(tmp_path, chunk):
-    import streaming
+    from whiten import streaming
 
     df = arx_log(900, n_in=2, n_out=2)
     spec, rel = WindowSpec(10, 10), np.array([False, True])
@@ -777,7 +771,7 @@ def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
     is gone when its worker reads it)."""
     import dataclasses
 
-    from data_gen import DataError
+    from whiten.data_gen import DataError
 
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
     cfg = recipe.parse_args(args(tmp_path / "mine.csv", tmp_path, "--model", "mlp",
@@ -805,7 +799,7 @@ def test_runs_train_on_every_cpu_by_default(monkeypatch):
 
 
 def test_the_input_test_finds_an_input_left_in_the_errors():
-    from report.log_report import ccf_pvalues
+    from whiten.report.log_report import ccf_pvalues
 
     rng = np.random.default_rng(0)
     u = rng.standard_normal(2000)
@@ -818,9 +812,9 @@ def test_the_input_test_finds_an_input_left_in_the_errors():
 
 
 def test_the_model_to_use_is_chosen_on_validation_not_on_test():
-    from report.log_report import best
-    from run_folders import RunKey
     from tests.fakes import run_key
+    from whiten.report.log_report import best
+    from whiten.run_folders import RunKey
 
     def row(model, val, test):
         key = RunKey.from_json(run_key("mylog", model))
@@ -835,7 +829,7 @@ def test_the_model_to_use_is_chosen_on_validation_not_on_test():
 def test_width_sizes_a_logs_default_networks(tmp_path):
     """--width on a CSV log's default run (--model all, --formulation auto) is the MLP's, in
     both formulations it trains; a family that has no width refuses it."""
-    from run_folders import RunKey
+    from whiten.run_folders import RunKey
 
     arx_log(300).to_csv(tmp_path / "log.csv", index=False)
     cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
@@ -852,8 +846,8 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
     (`recipe.arx_linear_default`), off for the simulation model, a family without that linear
     map and a built-in system; `--no-arx-linear` turns it off, and the API writes either flag
     back as train.py parses it."""
-    import whiten
-    from run_folders import RunKey
+    from whiten import api as whiten
+    from whiten.run_folders import RunKey
 
     arx_log(300).to_csv(tmp_path / "log.csv", index=False)
 
@@ -912,7 +906,7 @@ def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):
     """A pendulum run (a one-step MLP of another width than the default, which its stored
     config must rebuild) scored on the pendulum's own test file (episodes where t restarts)
     gives the metrics the run stored for it."""
-    from data_gen import generate_dataset
+    from whiten.data_gen import generate_dataset
 
     sizes = {"train": 600, "val": 300, "test_interp": 200, "test_extrap": 200}
     data = generate_dataset("pendulum", tmp_path / "pendulum", 0, sizes)
@@ -947,10 +941,24 @@ def test_a_changed_log_under_the_same_name_is_refused(tmp_path, capsys):
     assert metrics(tmp_path / "out", "log", "arx")["splits"] != peer["splits"]  # refitted
 
 
+def test_a_log_is_known_by_its_contents_not_by_the_spelling_of_its_path(tmp_path, capsys):
+    """The same file named by another path is the same log: its finished runs are skipped."""
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "other").mkdir()
+    arx_log(500).to_csv(tmp_path / "logs" / "log.csv", index=False)
+    argv = args(tmp_path / "other" / ".." / "logs" / "log.csv", tmp_path / "out", "--model",
+                "linear", "--loss", "mse", "--no-report")  # fmt: skip
+    assert train.main(argv) == 0
+    capsys.readouterr()
+    argv[argv.index("--data") + 1] = str(tmp_path / "logs" / "log.csv")
+    assert train.main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.count("skip") >= 3, out  # the linear network and both peers: nothing refitted
+
+
 @CHUNKS
 def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path, chunk):
-    import onestep
-    import streaming
+    from whiten import onestep, streaming
 
     df = arx_log(700, n_in=2, n_out=2)
     system = csv_log.system(csv_log.LogSpec("x", "x.csv", ("u1", "u2"), ("y1", "y2")), 0.01, ())

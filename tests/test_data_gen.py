@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import data_gen
-from data_gen import (
+from whiten import data_gen
+from whiten.data_gen import (
     DataError,
     dc_generator,
     dc_motor,
@@ -21,8 +21,8 @@ from data_gen import (
     load_splits,
     pendulum,
 )
-from data_gen import __main__ as cli
-from data_gen.windows import Normalizer, WindowSpec, arrays, free_run, make_windows, segments
+from whiten.data_gen import __main__ as cli
+from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, free_run, make_windows, segments
 
 SMALL = {"train": 1200, "val": 600, "test_interp": 600, "test_extrap": 600}
 
@@ -361,7 +361,7 @@ GOLDEN_SHA256 = {
 
 @pytest.mark.parametrize("system", sorted(GOLDEN_SHA256))
 def test_generators_write_the_same_bytes_as_before(system, tmp_path):
-    from data_gen import generate_dataset
+    from whiten.data_gen import generate_dataset
 
     generate_dataset(system, tmp_path / system, seed=3, sizes=GOLDEN_SIZES)
     sha = json.loads((tmp_path / system / "meta.json").read_text())["sha256"]
@@ -369,7 +369,7 @@ def test_generators_write_the_same_bytes_as_before(system, tmp_path):
 
 
 def test_one_rk4_integrates_exactly_like_the_closed_form():
-    from data_gen.system import rk4
+    from whiten.data_gen.system import rk4
 
     # y' = A y with A = [[0, 1], [-1, 0]] (a harmonic oscillator): RK4's step is the 4th-order
     # Taylor polynomial of exp(hA), and energy is conserved to O(h^5) per step.
@@ -381,7 +381,7 @@ def test_one_rk4_integrates_exactly_like_the_closed_form():
 
 
 def test_mass_matrix_is_shared_by_the_dynamics_the_energy_and_the_env():
-    from data_gen import double_pendulum as dp
+    from whiten.data_gen import double_pendulum as dp
 
     rng = np.random.default_rng(0)
     state = rng.uniform(-2, 2, (5, 4))
@@ -400,7 +400,7 @@ def test_mass_matrix_is_shared_by_the_dynamics_the_energy_and_the_env():
 
 
 def test_the_shipped_dc_generator_record_needs_nothing_else(monkeypatch):
-    from data_gen import dc_generator
+    from whiten.data_gen import dc_generator
 
     monkeypatch.delenv(dc_generator.ENV_VAR, raising=False)
     df = dc_generator.load()
@@ -420,7 +420,7 @@ FULL_LOGS = os.environ.get("WHITEN_DC_GENERATOR_DIR", "")
 )
 @pytest.mark.parametrize("decimate", [500, 1000])
 def test_the_shipped_record_equals_the_full_logs_decimated(decimate, monkeypatch):
-    from data_gen import dc_generator
+    from whiten.data_gen import dc_generator
 
     full = dc_generator.load(FULL_LOGS, decimate)
     monkeypatch.delenv(dc_generator.ENV_VAR)

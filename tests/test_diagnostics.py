@@ -5,8 +5,7 @@ import pytest
 from scipy import stats
 from statsmodels.tsa.stattools import acf as sm_acf
 
-import diagnostics
-import losses
+from whiten import diagnostics, losses
 
 
 def ar1(n, phi, rng):

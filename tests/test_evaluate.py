@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import evaluate
-from data_gen.windows import Normalizer, WindowPredictor, WindowSpec, make_windows
+from whiten import evaluate
+from whiten.data_gen.windows import Normalizer, WindowPredictor, WindowSpec, make_windows
 
 LB, LF, B = 2, 3, 0.5
 SPEC = WindowSpec(LB, LF, True)
@@ -83,8 +83,8 @@ def test_free_run_segment_and_its_error_by_hand(case):
 def test_a_free_run_calls_the_compiled_model_and_agrees_with_the_eager_one():
     import keras
 
-    from data_gen.windows import free_run, free_run_predictor
-    from models import MODELS, ModelConfig
+    from whiten.data_gen.windows import free_run, free_run_predictor
+    from whiten.models import MODELS, ModelConfig
 
     keras.utils.set_random_seed(0)
     model = MODELS["rnn"](ModelConfig(), (20, 3), (10, 1))
@@ -132,7 +132,7 @@ def by_hand_corr(e, u, lags):
 def reference():
     """Two outputs, y2 a drifting one (relative, far from 0), a coloured input; errors
     correlated along the horizon, the first output's 1-step errors holding u(t-2)."""
-    import diagnostics
+    from whiten import diagnostics
 
     rng = np.random.default_rng(7)
     n = 600
@@ -195,7 +195,7 @@ def test_sum_autocorr_and_the_one_step_acf_against_numpy_and_statsmodels(referen
 def test_the_residual_input_cross_correlation_and_its_statistic_by_hand(reference):
     from scipy import stats
 
-    from report.log_report import ccf_pvalues
+    from whiten.report.log_report import ccf_pvalues
 
     df, w, err, coef, m = reference
     one = m["onestep"]
@@ -220,7 +220,7 @@ def test_the_fewest_windows_keep_every_residual_test_defined(reference):
     """`MIN_WINDOWS` windows with an input filter of the largest order: the Ljung-Box test is
     finite and the prewhitened cross-correlation keeps a pair of samples (its lag 0, finite);
     one window fewer would leave the filter a single sample, and no correlation."""
-    import diagnostics
+    from whiten import diagnostics
 
     _, w, err, _, _ = reference
     order = diagnostics.PREWHITEN_MAX_ORDER

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from report.__main__ import main as report_main
+from whiten.report.__main__ import main as report_main
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"

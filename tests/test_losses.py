@@ -9,7 +9,7 @@ import pytest
 from keras import ops
 from statsmodels.stats.diagnostic import acorr_ljungbox
 
-import losses
+from whiten import losses
 
 BACKEND = keras.backend.backend()
 # float64 inputs stay float64 on TensorFlow; JAX computes in float32 by default.

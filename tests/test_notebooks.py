@@ -49,7 +49,7 @@ def fake_image_run(root, variant, loss_variant, rng):
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    from report.runs import default_ljb_variant
+    from whiten.report.runs import default_ljb_variant
 
     root = tmp_path_factory.mktemp("results")
     for w in (0.0, 1e-4, 1e-3, 1e-2):
@@ -66,7 +66,7 @@ def results(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def data_root(tmp_path_factory):
-    from data_gen import generate_dataset
+    from whiten.data_gen import generate_dataset
 
     root = tmp_path_factory.mktemp("data")
     sizes = {"train": 300, "val": 200, "test_interp": 200, "test_extrap": 200}

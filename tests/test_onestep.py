@@ -7,11 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import onestep
-import train
-from data_gen.system import System
-from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
 from tests.test_train import smoke_args
+from whiten import onestep, train
+from whiten.data_gen.system import System
+from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
 
 SYSTEM = System("toy", ("t", "u", "y"), ("u",), ("y",), 1.0, None, None)
 LB, LF = 3, 4
@@ -96,7 +95,7 @@ def test_recursive_forecast_equals_a_hand_rolled_recursion():
 def test_free_run_of_the_recursive_forecast_is_the_systems_own_simulation():
     """The scored one-step model's free run (`WindowPredictor`: lf samples per call, each fed
     back) over a whole record is the toy simulated from its first lb samples, sample for sample."""
-    from data_gen.windows import WindowPredictor
+    from whiten.data_gen.windows import WindowPredictor
 
     df = toy(n=120)
     xr, yr = onestep.sequences(df, SYSTEM, (), LB, LF)
@@ -181,7 +180,7 @@ def test_rollout_scores_the_simulation_error_of_a_hand_rolled_recursion(tmp_path
     absolute and a relative output; it saves and loads with its core."""
     import keras
 
-    import formulations
+    from whiten import formulations
 
     rng = np.random.default_rng(0)
     n, lb, steps = 120, 3, 5
@@ -223,8 +222,8 @@ def test_rollout_scores_the_simulation_error_of_a_hand_rolled_recursion(tmp_path
     "extra, folder", [((), "mlp-onestep"), (("--rollout",), "mlp-onestep-rollout")]
 )
 def test_a_one_step_run_is_trained_and_scored(tmp_path, extra, folder):
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep", *extra)
@@ -251,10 +250,9 @@ def test_a_one_step_run_is_trained_and_scored(tmp_path, extra, folder):
 
 
 def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_path):
-    import recipe
-    import tasks
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten import recipe, tasks
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     cfg = recipe.parse_args(["--profile", "smoke", "--data-dir", str(data), "--delta"])
@@ -272,8 +270,8 @@ def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_pat
 def test_width_sizes_the_one_step_mlp_and_names_its_folder(tmp_path):
     import keras
 
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
@@ -296,9 +294,9 @@ def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(
     from its checkpoint (the epochs before the kill unchanged, no epoch twice), says so, and
     publishes one run with both histories, the training seconds of both stages in every
     process, and no checkpoint files."""
-    import checkpoint
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten import checkpoint
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
@@ -351,8 +349,8 @@ def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_
     """At a learning rate that wrecks it, the second stage's validation loss never beats the
     teacher-forced weights': those are kept, so the run scores exactly as the same run without
     --rollout (same seed, same first stage)."""
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
@@ -372,9 +370,9 @@ def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_
 def test_the_references_beside_a_rollout_run_use_the_plain_windows(tmp_path):
     """train.py and sweep.py fit the peers and the oracle beside a --rollout run, in the
     window formulation and without the option (which only a one-step network takes)."""
-    import sweep
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten import sweep
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = [a for a in smoke_args(data, tmp_path / "out", "--model", "mlp", "--loss", "mse",
@@ -406,7 +404,7 @@ def test_a_rollout_run_loads_in_a_fresh_process(tmp_path):
         keras.layers.Flatten()(inputs))))  # fmt: skip
     onestep.rollout_model(core, 4, scaler, [True]).save(tmp_path / "model.keras")
     code = (
-        "import formulations, onestep; m = formulations.load_model('model.keras'); "
+        "from whiten import formulations, onestep; m = formulations.load_model('model.keras'); "
         "print(type(m.get_layer('one_step')).__name__, onestep.core_of(m).count_params())"
     )
     env = {"PYTHONPATH": str(ROOT), "TF_CPP_MIN_LOG_LEVEL": "3", "PATH": "/usr/bin:/bin"}
@@ -471,13 +469,10 @@ def test_an_arx_linear_run_trains_only_the_nonlinear_part_on_the_least_squares_f
     has learned something; the run's folder says so, and other families are refused."""
     import keras
 
-    import formulations
-    import models
-    import recipe
-    import tasks
-    from data_gen import generate_dataset
-    from models.timeseries import ModelConfig
     from tests.test_train import SIZES
+    from whiten import formulations, models, recipe, tasks
+    from whiten.data_gen import generate_dataset
+    from whiten.models.timeseries import ModelConfig
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
@@ -518,12 +513,10 @@ def test_arx_linear_outside_the_one_step_mlp_is_refused_before_anything_is_writt
 def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path, monkeypatch):
     """A log streamed from its series (`--stream on`, cut in several batches) gets the
     least-squares fit of the same training samples as one held in memory."""
-    import models
-    import recipe
-    import tasks
-    from data_gen import generate_dataset
-    from models.timeseries import ModelConfig
     from tests.test_train import SIZES
+    from whiten import models, recipe, tasks
+    from whiten.data_gen import generate_dataset
+    from whiten.models.timeseries import ModelConfig
 
     monkeypatch.setattr(tasks, "FIT_BATCH", 50)
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
@@ -541,11 +534,9 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
 def test_an_arx_linear_run_keeps_its_fit_through_the_rollout_stage(tmp_path):
     """`--arx-linear --rollout`: the second stage refines the tanh layers only; the linear map
     of the saved network is still the least-squares fit of the training samples."""
-    import formulations
-    import recipe
-    import tasks
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten import formulations, recipe, tasks
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = [*smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep"),
@@ -566,10 +557,9 @@ def test_a_killed_arx_linear_run_resumes_to_the_numbers_of_one_never_killed(tmp_
     """An `--arx-linear` run killed after its second epoch resumes from its checkpoint with
     the linear map still the least-squares fit and still frozen: every epoch's losses, the
     weights and the test numbers are those of the same run trained without a kill."""
-    import checkpoint
-    import formulations
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten import checkpoint, formulations
+    from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     common = ("--model", "mlp", "--formulation", "onestep", "--arx-linear", "--loss", "mse",

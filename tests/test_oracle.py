@@ -8,11 +8,8 @@ import json
 import numpy as np
 import pytest
 
-import evaluate
-import oracle
-import recipe
-import tasks
-from data_gen import SYSTEMS, generate_dataset, split_rng
+from whiten import evaluate, oracle, recipe, tasks
+from whiten.data_gen import SYSTEMS, generate_dataset, split_rng
 
 SIZES = {"train": 1000, "val": 500, "test_interp": 500, "test_extrap": 1000}
 
@@ -76,7 +73,7 @@ def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
 
 
 def test_estimated_state_beats_the_last_observation_on_the_noisy_pendulum(tmp_path):
-    from data_gen import pendulum
+    from whiten.data_gen import pendulum
 
     n = 1000
     df = pendulum.generate("val", n, split_rng(1, "val"))
@@ -93,7 +90,7 @@ def test_estimated_state_beats_the_last_observation_on_the_noisy_pendulum(tmp_pa
 
 
 def test_oracle_runs_are_written_like_any_run(tmp_path):
-    import train
+    from whiten import train
 
     generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = ["--system", "pendulum", "--profile", "smoke", "--data-dir", str(tmp_path / "data")]
@@ -124,7 +121,7 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     """--no-future-inputs: the window forecasts and the free run are the true-state simulator
     driven by the last observed actuation held over the horizon; the future actuation the
     windows carry changes nothing (while with the future inputs it does)."""
-    from data_gen.windows import Normalizer, make_windows
+    from whiten.data_gen.windows import Normalizer, make_windows
 
     system, split, n = SYSTEMS["pendulum"], "val", 600
     df = system.generate(split, n, split_rng(0, split))

@@ -7,11 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import peers
-import train
-from data_gen.system import System
-from data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
 from tests.test_train import smoke_args
+from whiten import peers, train
+from whiten.data_gen.system import System
+from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
 
 
 def simulate_arx(n, rng, a=(0.5, -0.2), b=(0.8, 0.3), c=0.05, cross=0.0):
@@ -144,8 +143,8 @@ def test_arx_recovers_a_mimo_system_with_its_cross_terms():
 
 @pytest.fixture(scope="module")
 def peer_run(tmp_path_factory):
-    from data_gen import generate_dataset
     from tests.test_train import SIZES
+    from whiten.data_gen import generate_dataset
 
     root = tmp_path_factory.mktemp("peers")
     data = generate_dataset("pendulum", root / "data", 0, SIZES)
@@ -209,8 +208,8 @@ def true_free_run_rmse(df, a, b, first, lb=10):
 
 @pytest.mark.parametrize("order", [2, 15])
 def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
-    import tasks
-    from recipe import parse_args
+    from whiten import tasks
+    from whiten.recipe import parse_args
 
     df, a, b = high_order_arx(order, 5000, seed=order)
     df.to_csv(tmp_path / "log.csv", index=False)
@@ -233,7 +232,7 @@ def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
 def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
     """lag 15 > lb 10: evaluate cuts the same windows with 15 rows (the episode's first sample
     repeated before it), so the k-step prediction is the recursion on the measured series."""
-    import evaluate
+    from whiten import evaluate
 
     df, a, b = high_order_arx(15, 600, seed=5)
     spec = WindowSpec(10, 10, True)
@@ -262,8 +261,8 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
     can): that is an inf score, not RuntimeWarnings printed to the user's terminal."""
     import warnings
 
-    import tasks
-    from recipe import parse_args
+    from whiten import tasks
+    from whiten.recipe import parse_args
 
     df, _, _ = high_order_arx(2, 600, seed=1)
     df.to_csv(tmp_path / "log.csv", index=False)

@@ -7,7 +7,7 @@ from concurrent.futures import as_completed
 
 import pytest
 
-import pools
+from whiten import pools
 
 
 def fail_soon():

@@ -7,10 +7,10 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from report import reproduction, tables
-from report.__main__ import main as report_main
-from report.runs import default_ljb_variant, load_runs
 from tests.fakes import run_key
+from whiten.report import reproduction, tables
+from whiten.report.__main__ import main as report_main
+from whiten.report.runs import default_ljb_variant, load_runs
 
 SPLITS = ("val", "test_interp", "test_extrap")
 
@@ -181,8 +181,8 @@ def test_paper_profile_runs_get_their_own_ratio_section(results):
 
 
 def test_the_steps_table_takes_rows_of_different_horizons():
-    from report.tables import steps_markdown
-    from run_folders import RunKey
+    from whiten.report.tables import steps_markdown
+    from whiten.run_folders import RunKey
 
     def row(mv, lf):
         r = {
@@ -237,9 +237,8 @@ def split_metrics(coef, seed, prewhiten=True):
     step j of a window predicts y(t + j) from the measured past, so every step's error is the
     1-step one), with the input's prewhitening filter (unless not `prewhiten`), as a run stores
     them."""
-    import diagnostics
-    import evaluate
-    from data_gen.windows import Normalizer, WindowSpec, make_windows
+    from whiten import diagnostics, evaluate
+    from whiten.data_gen.windows import Normalizer, WindowSpec, make_windows
 
     u, y, _ = leak_log(seed=seed)
     df = pd.DataFrame({"t": np.arange(u.size, dtype=float), "u": u, "y": y})
@@ -278,7 +277,7 @@ def ccf_p_by_hand(e, u, coef, lags=40):
 
 @pytest.fixture(scope="module")
 def log_report(tmp_path_factory):
-    from report import log_report
+    from whiten.report import log_report
 
     root = tmp_path_factory.mktemp("log_report")
     expected = {}
@@ -348,7 +347,7 @@ def test_log_report_prints_the_p_values_and_accuracy_of_the_metrics(log_report):
 def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
     """(a) for a one-step model: sum_{k=1..lags} |ACF_k| of its 1-step residuals in time, per
     output, means over seeds, then the mean over outputs of MSE+LJB / MSE."""
-    from report.references import _time_sac_ratio
+    from whiten.report.references import _time_sac_ratio
 
     def run(*acfs):
         return {"splits": {"test_interp": {"onestep": {"acf": [list(a) for a in acfs]}}}}
@@ -382,7 +381,7 @@ def _log_runs(tmp_path, coefs):
 def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path):
     """The "Which model to use" section points at the chosen network's seed of the lowest
     validation error (seed 1, whose predictor has the log's structure), not its first seed."""
-    from report import log_report
+    from whiten.report import log_report
 
     _log_runs(
         tmp_path,
@@ -392,7 +391,7 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
     text = log_report.report_path(tmp_path, "mylog").read_text()
     assert "the best network is **Dense**" in text
     assert "Its run to use on a new log is `runs/mylog/dense/mse/seed1/`" in text
-    from report.runs import fmt  # that seed's own test figures, not the means over seeds
+    from whiten.report.runs import fmt  # that seed's own test figures, not the means over seeds
 
     kept = json.loads((tmp_path / "runs/mylog/dense/mse/seed1/metrics.json").read_text())
     test = kept["splits"]["test_interp"]
@@ -403,8 +402,8 @@ def test_a_log_report_names_the_run_to_use_the_seed_best_on_validation(tmp_path)
 def test_a_log_report_counts_a_seed_whose_free_run_diverged(tmp_path):
     """REPORT.md's accuracy table and its free-run comparison use the seeds whose free run stayed
     finite and say how many did not (Dense seed 0 diverges: the figures are seed 1's)."""
-    from report import log_report
-    from report.runs import fmt
+    from whiten.report import log_report
+    from whiten.report.runs import fmt
 
     _log_runs(
         tmp_path,
@@ -428,7 +427,7 @@ def test_a_log_report_says_when_the_peer_is_the_model_to_use(tmp_path):
     """When a peer scores better on validation than every network (here the ARX holds the log's
     own predictor), the report tells the user to use the peer and names its run; the network's
     run is named as the best network's, not as the one to use."""
-    from report import log_report
+    from whiten.report import log_report
 
     _log_runs(tmp_path, {("dense", 0): (0.8, 0.5, 0.0), ("dense", 1): (0.5, 0.5, 0.4),
                          ("arx", 0): (0.8, 0.5, 0.4)})  # fmt: skip
@@ -449,8 +448,8 @@ def test_a_network_whose_free_run_diverges_is_not_the_one_to_use():
     """The log's choice weighs the free run as the peers' lag search does: a network of the
     better k-step error (0.05) whose validation free run diverged scores as if its RRSE were 1,
     behind one of k-step 0.1 that simulates the log (RRSE 0.1)."""
-    from report.log_report import best, val_score
-    from run_folders import RunKey
+    from whiten.report.log_report import best, val_score
+    from whiten.run_folders import RunKey
 
     def run(model, kstep, free):
         key = RunKey.from_json(run_key("mylog", model))
@@ -469,7 +468,7 @@ def test_a_network_whose_free_run_diverges_is_not_the_one_to_use():
 def test_the_tables_name_the_lags_their_autocorrelation_sums():
     """ΣAC sums lags 1..min(5, lf - 1): one range where the rows share it, each named by its
     look-forward where they do not."""
-    from run_folders import RunKey
+    from whiten.run_folders import RunKey
 
     def rows(*lfs):
         return [{"key": RunKey("log", "mlp", lf=lf)} for lf in lfs]

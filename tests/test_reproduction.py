@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from recipe import Profile
-from report import claims as cl
-from report import reproduction as rp
-from report import runs as rr
-from report.tables import paired
 from tests.fakes import run_key
 from tests.test_report import fake_run
+from whiten.recipe import Profile
+from whiten.report import claims as cl
+from whiten.report import reproduction as rp
+from whiten.report import runs as rr
+from whiten.report.tables import paired
 
 LJB = rr.default_ljb_variant("pendulum")
 EPS = 1e-3  # relative step either side of a threshold
@@ -343,7 +343,7 @@ def test_every_formulation_against_the_oracle_in_the_order_of_validation(tmp_pat
     """One row per MSE network and per peer, by validation RMSE, each state's RMSE over the
     estimated-state oracle's on both test sets; the network chosen on validation (here an
     MSE+LJB one, shown beside the MSE rows) in bold; an MSE+LJB one not chosen left out."""
-    from report.references import best_against_oracle
+    from whiten.report.references import best_against_oracle
 
     def rmse(val, interp, extrap):
         return {"val": val, "test_interp": interp, "test_extrap": extrap}
@@ -369,7 +369,7 @@ def test_a_delta_run_is_ranked_by_its_rmse_in_the_plain_scale(tmp_path):
     the plain ones, so 6x its plain value): it is chosen by its RMSE over the plain runs' output
     scale (not an oracle's, whose tiny RMSE gives no scale), where its error (0.08) is below the
     plain MLP's (0.1), and its row shows that value."""
-    from report.references import best_against_oracle
+    from whiten.report.references import best_against_oracle
 
     def rmse(val):
         return {"val": val, "test_interp": 0.1, "test_extrap": 0.2}
@@ -395,7 +395,7 @@ def test_the_seed_a_user_keeps_is_chosen_on_validation(tmp_path):
     """Under the every-formulation table and the DC generator's: of the chosen network's seeds,
     the one of the lowest validation error (seed 1 here), with its own test figures, although
     another seed (0) is better on the test sets."""
-    from report.references import best_against_oracle, dc_generator_section
+    from whiten.report.references import best_against_oracle, dc_generator_section
 
     for system in ("pendulum", "dc_generator"):
         fake_run(tmp_path, system, "oracle_est", "none", 0, 0.01, 2.0)
@@ -419,7 +419,7 @@ def test_the_best_networks_claims_pick_on_validation_and_pair_the_twin(tmp_path)
     """The section pairs the MSE model of the lowest validation error (here the one-step MLP,
     not the better-on-test Dense) with its MSE+LJB twin, and applies each claim's rule; (a) on
     the axis a one-step model's LJB acts on (its 1-step residuals in time), not the horizon."""
-    from report.references import best_formulation_claims
+    from whiten.report.references import best_formulation_claims
 
     val_rmse = {"mlp-onestep": 0.05, "dense": 0.2}
     for model, ljb_ratio in (("mlp-onestep", 1.5), ("dense", 0.5)):
@@ -446,7 +446,7 @@ def test_the_best_networks_extrapolation_counts_the_pairs_better_in_every_seed(
 ):
     """A mean ratio below 0.95 (0.8, 0.8 and seed 2's) passes (c) on the mean; the count of
     pairs better by 5% in every seed takes it only where seed 2 is better too."""
-    from report.references import best_formulation_claims
+    from whiten.report.references import best_formulation_claims
 
     for seed in (0, 1, 2):
         ratio = seed2_ratio if seed == 2 else 0.8
@@ -463,7 +463,7 @@ def test_the_best_networks_extrapolation_counts_the_pairs_better_in_every_seed(
 def test_a_rollout_models_whiteness_is_judged_along_the_horizon(tmp_path, variant, whiter):
     """(a) on the axis LJB acts on: a one-step model's 1-step residuals in time (ratio 0.4
     here), but a --rollout model's simulated residuals, i.e. the look-forward horizon (1.0)."""
-    from report.references import best_formulation_claims
+    from whiten.report.references import best_formulation_claims
 
     for seed in (0, 1, 2):
         rmse = {"val": 0.05, "test_interp": 0.1, "test_extrap": 0.1}
@@ -482,7 +482,7 @@ def test_the_excess_over_the_oracle_is_undefined_for_a_model_better_than_the_ora
     has a negative excess: its MSE+LJB twin at 0.09 is farther from it, and the ratio of the two
     negative excesses (0.5) must not read as closer. Above it (0.2 -> excess 1, twin 0.15 ->
     0.5) the ratio is the excess ratio and is counted."""
-    from report.references import best_formulation_claims
+    from whiten.report.references import best_formulation_claims
 
     ljb_extrap = 0.09 if mse_extrap < 0.1 else 0.15
     for seed in (0, 1, 2):
@@ -502,7 +502,7 @@ def test_the_oracle_claim_leaves_out_a_pair_whose_mse_model_beats_the_oracle(tmp
     """(c) against the oracle over the paper's families: the Dense pair, below the oracle's
     extrapolating RMSE (0.08 and 0.09 against 0.1), gets "–" and is not counted; the LSTM pair
     (0.2 -> excess 1, 0.15 -> 0.5) is, with ratio 0.5."""
-    from report.references import claim_c_oracle
+    from whiten.report.references import claim_c_oracle
 
     for model, mse, ljb in (("dense", 0.08, 0.09), ("lstm", 0.2, 0.15)):
         for seed in (0, 1):

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from cli import UsageError
-from recipe import parse_args
-from report.runs import load_runs
-from run_folders import RunKey, loss_variant, model_variant, reference_dir, run_dir
 from tests.test_report import fake_run
+from whiten.cli import UsageError
+from whiten.recipe import parse_args
+from whiten.report.runs import load_runs
+from whiten.run_folders import RunKey, loss_variant, model_variant, reference_dir, run_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -64,7 +64,7 @@ def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
 def test_the_runs_an_option_does_not_act_on_keep_their_folders():
     """A command of two formulations hands `--nx`, `--horizon` and `--dropout` to both
     sub-configs; each run's key holds only what acts on it."""
-    import train
+    from whiten import train
 
     cfg = parse_args(["--formulation", "window,simulation", "--model", "mlp", "--nx", "4",
                       "--horizon", "20", "--dropout", "0.1", "--l2", "1e-05"])  # fmt: skip

@@ -10,9 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import simulation
-import train
-from data_gen.windows import Normalizer, WindowSpec, model_inputs
+from whiten import simulation, train
+from whiten.data_gen.windows import Normalizer, WindowSpec, model_inputs
 
 LB, H, C, U = 4, 6, 2, 1
 
@@ -172,7 +171,7 @@ def test_it_learns_a_linear_system_to_the_noise_level(tmp_path):
     [(300, 16, 264, 52), (6000, 128, 107, 21), (13000, 256, 197, 19), (90000, 256, 29, 10)],
 )
 def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es):
-    from recipe import SIZED_GROWS_FROM, SIZED_GROWTH, SIZED_STEPS, training_budget
+    from whiten.recipe import SIZED_GROWS_FROM, SIZED_GROWTH, SIZED_STEPS, training_budget
 
     rule = training_budget(n)
     assert (rule["batch_size"], rule["epochs"], rule["es_patience"]) == (batch, epochs, es)
@@ -192,7 +191,7 @@ def test_the_size_rule_gives_a_small_log_thousands_of_steps(n, batch, epochs, es
      (64001, 256, 40), (90000, 256, 29)],
 )  # fmt: skip
 def test_the_simulation_model_trains_at_batch_64_with_the_steps_it_buys(n, batch, epochs):
-    from recipe import SIM_BATCH, SIM_STEPS_X, training_budget
+    from whiten.recipe import SIM_BATCH, SIM_STEPS_X, training_budget
 
     rule, sim = training_budget(n), training_budget(n, simulation=True)
     assert (sim["batch_size"], sim["epochs"]) == (batch, epochs)
@@ -206,7 +205,7 @@ def test_the_simulation_model_trains_at_batch_64_with_the_steps_it_buys(n, batch
 
 
 def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp_path):
-    from recipe import parse_args, sized
+    from whiten.recipe import parse_args, sized
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     base = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
@@ -273,9 +272,9 @@ def test_bad_simulation_options_are_one_line_and_write_nothing(tmp_path, capsys,
 def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     """The size rule's values are not options given: rerunning (or resuming) the same command
     finds no other recipe in the folder; a batch size given now that differs is one."""
-    from data_gen.io import write_json
-    from recipe import parse_args, sized
-    from run_folders import recipe, recipe_conflict, run_dir
+    from whiten.data_gen.io import write_json
+    from whiten.recipe import parse_args, sized
+    from whiten.run_folders import recipe, recipe_conflict, run_dir
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")

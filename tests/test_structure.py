@@ -1,6 +1,6 @@
-"""The import graph: arrows point one way (no cycle, function-level imports included), and each
-stage imports only the stages before it (README, Layout: data_gen -> cli -> recipe -> ... ->
-sweep)."""
+"""The import graph: arrows point one way (no cycle, function-level imports included), each
+stage of the package imports only the stages before it (docs/layout.md: data_gen -> cli -> recipe
+-> ... -> sweep), and the entry points kept at the top of the repository only call the package."""
 
 import ast
 from pathlib import Path
@@ -59,8 +59,33 @@ def graph():
 
 def test_the_graph_sees_function_level_imports(graph):
     # train imports `keras`, `losses`, `models` and `checkpoint` inside `fit`.
-    assert {"losses", "models", "checkpoint", "recipe", "report", "tasks"} <= graph["train"]
-    assert "report.tables" in graph["report.reproduction"]
+    seen = _short(graph["whiten.train"])
+    assert {"losses", "models", "checkpoint", "recipe", "report", "tasks"} <= seen
+    assert "whiten.report.tables" in graph["whiten.report.reproduction"]
+    assert graph["whiten"] == {"whiten.api"}  # `from whiten import Identifier`, on first use
+
+
+def _short(names) -> set:
+    """whiten.recipe -> recipe: the package's stages by their own names."""
+    return {n.removeprefix("whiten.") for n in names}
+
+
+def package(graph) -> dict:
+    """The package's graph, its modules named without the `whiten.` prefix."""
+    inside = {n: deps for n, deps in graph.items() if n.startswith("whiten.")}
+    return {n.removeprefix("whiten."): _short(d) for n, d in inside.items()}
+
+
+ENTRY_POINTS = {"train", "predict", "sweep", "losses", "data_gen", "data_gen.__main__", "models",
+                "report", "report.__main__"}  # fmt: skip
+
+
+def test_the_top_level_files_are_entry_points_into_the_package(graph):
+    top = {n for n in graph if n != "whiten" and not n.startswith("whiten.")}
+    assert top == ENTRY_POINTS
+    for name in top - {"report"}:  # report/ holds the __main__ of `python -m report`
+        assert graph[name] and all(d.startswith("whiten.") for d in graph[name]), name
+    assert not {d for n, deps in graph.items() if n.startswith("whiten") for d in deps} & top
 
 
 def find_cycle(graph) -> list | None:
@@ -108,6 +133,7 @@ def closure(graph, name) -> set:
 
 
 def test_each_stage_imports_only_earlier_stages(graph):
+    graph = package(graph)
     assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen", "cli"}
     assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= {"data_gen", "cli", "recipe"}
     assert not {m for m in closure(graph, "cli") if not m.startswith("data_gen")}
@@ -117,11 +143,11 @@ def test_each_stage_imports_only_earlier_stages(graph):
     report_side = closure(graph, "report")
     assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
     importers = {name for name, deps in graph.items() if "train" in deps}
-    assert importers <= {"sweep", "whiten"}, importers
+    assert importers <= {"sweep", "api"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}
-    used = {d for name, deps in graph.items() if name != "whiten" for d in deps}
+    used = {d for name, deps in graph.items() if name != "api" for d in deps}
     assert "predict" not in used  # an entry point, and the API's scoring code
-    assert "whiten" not in {d for deps in graph.values() for d in deps}  # the top: the API
+    assert "api" not in {d for deps in graph.values() for d in deps}  # the top: the API
     assert not closure(graph, "predict") & {"train", "sweep", "tasks", "report"}
     # one way to score a trained network of any formulation: training, predict.py and the API
     assert "formulations" in graph["tasks"] and "formulations" in graph["predict"]

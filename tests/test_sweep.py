@@ -4,9 +4,9 @@ import importlib.util
 
 import pytest
 
-import sweep
-from data_gen import generate_dataset
 from tests.test_train import SIZES
+from whiten import sweep
+from whiten.data_gen import generate_dataset
 
 
 @pytest.fixture(scope="module")

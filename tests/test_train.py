@@ -12,12 +12,9 @@ import keras
 import numpy as np
 import pytest
 
-import cli
-import recipe
-import run_folders
-import train
-from data_gen import generate_dataset
-from models import MODELS, ModelConfig
+from whiten import cli, recipe, run_folders, train
+from whiten.data_gen import generate_dataset
+from whiten.models import MODELS, ModelConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = {"train": 800, "val": 400, "test_interp": 400, "test_extrap": 400}
@@ -434,7 +431,7 @@ def test_help_documents_every_flag():
 
 
 def test_autoencoder_has_the_papers_layer_sequence():
-    from models.autoencoder import build_autoencoder
+    from whiten.models.autoencoder import build_autoencoder
 
     model = build_autoencoder()
     assert model.output_shape == (None, 32, 32, 3)

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-import train
 from tests.test_cifar10 import fake_batches
+from whiten import train
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,354 @@
+"""Use a trained run on a new log: the same metrics, residual figures and a CSV of predictions.
+
+    python predict.py --run results/runs/mylog/lstm/mse/seed0 --data new_log.csv
+    python predict.py --run results/runs/dc_generator/mlp-onestep/mse/seed0 --data log.csv \\
+        --out evaluations/dcg
+    python predict.py --run results/runs/mylog/narx/mse/seed0 --data new_log.csv   # a peer
+
+The run is a network's (its `model.keras`) or a classical peer's, ARX or NARX (its `peer.json`:
+the fitted terms and coefficients; REPORT.md names the peer's run when it is the model to use).
+Nothing is retrained: the model and the run's `normalization.json` (training statistics) are
+applied to the new file, which must have the run's input and output columns (others are ignored)
+and its sampling time after the run's `--decimate`; otherwise the command stops with one line
+(exit code 2) and writes nothing. The whole file is one test split. Written, into `--out`
+(default `<run>/on_<file stem>/`, built in a temporary folder and renamed when complete):
+
+- `metrics.json`: the metrics of `evaluate.evaluate_split` (RMSE per step, ΣAutoCorr, Ljung-Box,
+  RRSE, free run over the file's longest episode), as a run's metrics.json holds per split;
+- `predictions_kstep.csv`: per sample t (a log's time column, by the log's name for it), the
+  measured outputs and `<y>_pred_<j>`, the prediction of that sample made j steps earlier
+  (j = 1..lf), empty where no window ends j steps before;
+- `predictions_free_run.csv`: t, the measured outputs and `<y>_sim`, the model simulated on its
+  own outputs from the first window of the longest episode;
+- `residual_acf.png`, `input_ccf.png`, `free_run.png`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from whiten import diagnostics, evaluate  # noqa: E402
+from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
+from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
+from whiten.data_gen.io import save_figure, write_csv, write_json  # noqa: E402
+from whiten.data_gen.windows import make_windows  # noqa: E402
+from whiten.recipe import CSV, MLP_WIDTH, ORACLES, UNSTORED, Config  # noqa: E402
+
+
+@dataclass(frozen=True)
+class PredictConfig:
+    run: str | None = opt(
+        None,
+        "required: a finished run folder: a network's (holds model.keras) or a peer's, ARX or "
+        "NARX (holds peer.json)",
+        type=str,
+    )
+    data: str | None = opt(
+        None, "required: the new log (CSV with the run's input and output columns)", type=str
+    )
+    out: str | None = opt(None, "output folder (default: <run>/on_<file stem>)", type=str)
+    argv: tuple = field(default=(), compare=False)
+
+    def __post_init__(self):
+        if not self.run or not self.data:
+            raise UsageError("--run and --data are required")
+
+
+def _json(path: Path) -> dict:
+    """A run file's JSON object, or a one-line UsageError."""
+    try:
+        out = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(
+            f"{path}: not a run's JSON ({exc}); --run must name a run folder"
+        ) from None
+    if not isinstance(out, dict):
+        raise UsageError(f"{path}: not a run's JSON object; --run must name a run folder")
+    return out
+
+
+def load_run(folder: Path):
+    """(Config, config.json, normalization.json) of a finished network or peer run; the stored
+    config carries the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
+    for name in ("config.json", "metrics.json", "normalization.json"):
+        if not (folder / name).is_file():
+            raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
+    stored, metrics = (_json(folder / name) for name in ("config.json", "metrics.json"))
+    lacking = [k for k in ("system", "model") if k not in stored]
+    lacking += [k for k in ("seed", "loss") if k not in {**metrics, **stored}]  # a peer's: metrics
+    if lacking or (stored["system"] == CSV and "log" not in stored):
+        raise UsageError(
+            f"{folder}: config.json names no {(lacking or ['log'])[0]}; --run must name a run "
+            "folder"
+        )
+    if metrics.get("status") != "ok":
+        raise UsageError(f"{folder}: the run failed ({metrics.get('reason')}); nothing to use")
+    if stored.get("reference"):
+        if stored.get("model") in ORACLES:
+            raise UsageError(
+                f"{folder}: an oracle run (the system's own simulator started from the "
+                "dataset's states), not a model to apply to a new log"
+            )
+        if not (folder / "peer.json").is_file():
+            raise UsageError(
+                f"{folder}: a peer run made before its fitted model was stored (no peer.json); "
+                "fit it again with its train.py command (config.json) into another --out"
+            )
+        stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
+        return peer_config(folder, stored), stored, _normalization(folder)
+    if not (folder / "model.keras").is_file():
+        raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
+    names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
+    kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
+    if kept.get("model") != "mlp":  # --width and --arx-linear of a `--model mlp,lstm` command
+        kept.update(width=MLP_WIDTH, arx_linear=False)  # acted on the mlp only
+    cfg = Config(**kept, argv=tuple(stored.get("argv", ())))
+    if cfg.image:
+        raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
+    return cfg, stored, _normalization(folder)
+
+
+def peer_config(folder: Path, stored: dict) -> Config:
+    """The config a peer run was fitted under: its train.py command parsed again, less every
+    network option (`run_folders.reference_config`), as train.py made it. The command's words
+    are stored as `argv` (runs made before that keep only the command line)."""
+    from whiten.recipe import parse_args
+    from whiten.run_folders import reference_config
+
+    # the command line was stored joined by spaces: its words, unless a path had a space
+    argv = stored.get("argv") or stored["command"].split()[2:]  # after "python train.py"
+    try:
+        cfg = reference_config(parse_args(argv, check=False))
+    except UsageError as exc:
+        raise UsageError(f"{folder}: its train.py command no longer parses ({exc})") from None
+    made = [cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs]
+    was = [stored["system"], stored["lb"], stored["lf"], stored["future_inputs"]]
+    if cfg.system == CSV:  # the log's columns and reading, not its files (which may be gone)
+        spec, log = cfg.log_spec, stored.get("log", {})
+        made += [list(spec.inputs), list(spec.outputs), spec.decimate, spec.time]
+        was += [log.get("inputs"), log.get("outputs"), log.get("decimate"), log.get("time")]
+    if made != was:
+        raise UsageError(f"{folder}: its train.py command does not make this run")
+    return cfg
+
+
+def _normalization(folder: Path) -> dict:
+    return _json(folder / "normalization.json")
+
+
+def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
+    """The new file (or a DataFrame, named `label`) as the run's system sees it:
+    (System, DataFrame), or a DataError."""
+    if cfg.system == CSV:
+        inputs, outputs = cfg.log_spec.inputs, cfg.log_spec.outputs
+        decimate, dt = cfg.decimate, stored["log"]["dt"]
+    else:
+        system = SYSTEMS[cfg.system]
+        inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
+    time = cfg.log_spec.time if cfg.system == CSV else None
+    df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label, time)
+    path = label or path
+    got = csv_log.sampling_time(df)
+    if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):
+        raise DataError(
+            f"{path}: sampled every {got:g} after decimation by {decimate}; the run was trained "
+            f"on samples every {dt:g}"
+        )
+    if cfg.system == CSV:
+        df = csv_log.regular(df, dt)
+    csv_log.check_windows(str(path), {"": df}, dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS)
+    if cfg.system != CSV:  # a built-in system's file: episodes where t restarts, exact grid
+        return dataclasses.replace(SYSTEMS[cfg.system], splits=("test",)), df
+    return csv_log.system(cfg.log_spec, dt, ("test",)), df
+
+
+def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
+    """The run's model as `evaluate` scores it: a peer (its `peer.json`), or the network of its
+    formulation, loaded as training scored it (`formulations.scored_model`)."""
+    from whiten import formulations
+
+    if (folder / "peer.json").is_file():  # a one-step model of its own, scored as a window model
+        from whiten import peers
+
+        peer = peers.from_json(_json(folder / "peer.json"))
+        return formulations.window_predictor(cfg, system, peer, norm_json)
+    model = formulations.load_model(folder / "model.keras")
+    return formulations.scored_model(cfg, system, model, norm_json)
+
+
+def training_prewhitening(folder: Path):
+    """The input prewhitening filters the run was scored with (fitted on its training input,
+    stored in its metrics.json), or None for a run made before they were stored."""
+    splits = json.loads((folder / "metrics.json").read_text()).get("splits", {})
+    return next((s["onestep"]["prewhiten"] for s in splits.values()
+                 if "prewhiten" in s.get("onestep", {})), None)  # fmt: skip
+
+
+def predict(a: PredictConfig) -> Path:
+    folder = Path(a.run)
+    cfg, stored, norm_json = load_run(folder)
+    system, df = read_new_log(cfg, stored, a.data)
+    out = Path(a.out) if a.out else folder / f"on_{Path(a.data).stem}"
+    if out.exists():
+        raise UsageError(f"{out} exists; remove it or pass another --out")
+    check_writable(out)
+    model, norm = scored_model(folder, cfg, norm_json, system)
+    metrics, kstep, free = score_log(model, norm, cfg, system, df, training_prewhitening(folder))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        about = {
+            "run": a.run,
+            "data": a.data,
+            "samples": len(df),
+            "model": stored["model"],
+            "loss": stored["loss"],
+            "seed": stored["seed"],
+            "outputs": list(system.outputs),
+            "command": "python predict.py " + " ".join(a.argv),
+        }
+        write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
+        named = cfg.log_spec.time if cfg.system == CSV else None
+        time = {"t": named} if named else {}  # the log's name for its time column
+        write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
+        if free is not None:
+            write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")
+            free_run_figure(free, system.outputs, tmp / "free_run.png", a.data, time.get("t"))
+        figures(metrics, system, tmp, a.data)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def score_log(model, norm, cfg: Config, system, df, prewhiten=None):
+    """`(metrics, k-step frame, free-run frame or None)` of a scored model on one log (`df` as
+    `read_new_log` returns it): the metrics of `evaluate.evaluate_split` over every window and
+    the whole longest episode, `kstep_frame`'s predictions and `free_run_frame`'s free run."""
+    rel = cfg.relative(system)
+    w = _windows(cfg, system, df)
+    kept = {}
+    metrics = evaluate.evaluate_split(
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.score_lags, 10**12,
+        keep=kept, prewhiten=prewhiten,
+    )  # fmt: skip
+    kstep = kstep_frame(df, w, _physical(kept["pred_norm"], norm, w), system.outputs)
+    return metrics, kstep, free_run_frame(cfg, system, df, kept["segment"], kept["sim"])
+
+
+def kstep_predictions(model, norm, cfg: Config, system, df) -> pd.DataFrame:
+    """`kstep_frame` of a scored model on one log, computing no metric."""
+    w = _windows(cfg, system, df)
+    pred_norm, _ = evaluate.window_predictions(
+        model, w, df, norm, cfg.spec, system.inputs, system.outputs, cfg.relative(system)
+    )
+    return kstep_frame(df, w, _physical(pred_norm, norm, w), system.outputs)
+
+
+def simulated(model, norm, cfg: Config, system, df) -> pd.DataFrame | None:
+    """`free_run_frame` of a scored model on one log, computing no metric."""
+    segment, sim = evaluate.free_run(
+        model, df, norm, cfg.spec, system.inputs, system.outputs, cfg.relative(system), 10**12
+    )
+    return free_run_frame(cfg, system, df, segment, sim)
+
+
+def _windows(cfg: Config, system, df):
+    rel = cfg.relative(system)
+    return make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
+
+
+def _physical(pred_norm, norm, w) -> np.ndarray:
+    """Normalized window predictions in the outputs' units (a relative output's offset back)."""
+    return pred_norm * norm.y_std + norm.y_mean + w.offset[:, None, :]
+
+
+def free_run_frame(cfg: Config, system, df, segment, sim) -> pd.DataFrame | None:
+    """The free run as a frame: t, the measured outputs and `<y>_sim`, from the first window of
+    the longest episode (`evaluate.free_run`'s segment); its index is the rows of `df` it covers.
+    None where the episode was too short for one."""
+    if segment is None:
+        return None
+    start, steps = segment[0], segment[-1]
+    free = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]].copy()
+    for c, name in enumerate(system.outputs):
+        free[f"{name}_sim"] = sim[:, c]
+    return free
+
+
+def kstep_frame(df, w, pred, outputs) -> pd.DataFrame:
+    """Per sample: the measured outputs and the predictions of it made j = 1..lf steps before."""
+    n, lf = len(df), pred.shape[1]
+    frame = df[["t", *outputs]].copy()
+    for c, name in enumerate(outputs):
+        for j in range(1, lf + 1):
+            col = np.full(n, np.nan)
+            col[w.start + j] = pred[:, j - 1, c]
+            frame[f"{name}_pred_{j}"] = col
+    return frame
+
+
+def figures(metrics, system, folder: Path, data: str):
+    one = metrics["onestep"]
+    acf, ccf = {}, {}
+    for c, name in enumerate(system.outputs):
+        rho = np.array(one["acf"][c])
+        band = np.full(rho.size, one["band"][c])
+        band[0] = 0
+        acf[f"{name} · Ljung-Box p = {one['lb_pvalue'][c]:.2g}"] = (rho, band)
+        per_input = (diagnostics.ccf_per_output(one) or [[]] * len(system.outputs))[c]
+        for i, r in enumerate(per_input):
+            ccf[f"e({name}) vs {system.inputs[i]}"] = (np.array(r), np.full(len(r), one["band"][c]))
+    stem = Path(data).name
+    diagnostics.plot_acf(acf, folder / "residual_acf.png", title=f"{stem}: 1-step error ACF")
+    if ccf:
+        diagnostics.plot_acf(
+            ccf, folder / "input_ccf.png", title=f"{stem}: errors vs past inputs", lag0=True,
+            ylabel="CCF",
+        )  # fmt: skip
+
+
+def free_run_figure(frame, outputs, path, data, time: str | None = None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(outputs), 1, figsize=(8, 2.4 * len(outputs)), squeeze=False)
+    for ax, name in zip(axes[:, 0], outputs, strict=True):
+        ax.plot(frame["t"], frame[name], color="k", lw=1, label="measured")
+        ax.plot(frame["t"], frame[f"{name}_sim"], color="C0", lw=1, label="free run")
+        ax.set_ylabel(name)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel(time or "t")
+    fig.suptitle(f"{Path(data).name}: free-run simulation", fontsize=10)
+    save_figure(fig, path)
+
+
+def main(argv=None) -> int:
+    try:
+        a = from_argv(PredictConfig, argv, "predict.py", __doc__.split("\n")[0])
+        out = predict(a)
+    except (UsageError, DataError) as exc:
+        print(f"predict.py: error: {exc}", file=sys.stderr)
+        return 2
+    for name in sorted(p.name for p in out.iterdir()):
+        print(f"wrote {out / name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,359 @@
+"""Run folders: a run's key, its folder names, and the recipe a finished folder was made with.
+
+- `RunKey`: a run's identity as data (system, model, formulation, options, loss, weight, lags,
+  estimator, seed), written by `train` into the run's metrics.json and read by the report from
+  there; `model_variant` / `loss_variant` / `run_dir` name the folders from it, and nothing
+  parses a folder name back.
+- `recipe` / `recipe_conflict` / `same_log`: what a run's numbers depend on beyond its folder
+  name, and the one-line refusal when a finished run was made otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from whiten.cli import UsageError
+from whiten.data_gen import csv_log
+from whiten.recipe import (
+    CSV,
+    MLP_WIDTH,
+    ORACLES,
+    REFERENCES,
+    SIM_HORIZON,
+    SIM_NX,
+    Config,
+    score_lags,
+)
+
+
+def model_variant(cfg: Config, model: str) -> str:
+    """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
+    return RunKey.of(cfg, model, "mse").model_variant
+
+
+def loss_variant(cfg: Config, loss: str) -> str:
+    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001' ('none': an oracle)."""
+    return RunKey.of(cfg, "mlp", loss).loss_variant
+
+
+def reference_dir(cfg: Config, name: str) -> Path:
+    """A peer's or an oracle's run folder: it depends on the window formulation, not on the
+    networks' options."""
+    return run_dir(reference_config(cfg), name, "none" if name in ORACLES else "mse", 0)
+
+
+def plain_windows(cfg: Config) -> Config:
+    """`cfg` in the window formulation, without the options of the others' targets and
+    training (`--delta`, `--rollout`, `--arx-linear`): the data the references are fitted on."""
+    return dataclasses.replace(
+        cfg, delta=False, rollout=False, arx_linear=False, formulation="window"
+    )
+
+
+def reference_config(cfg: Config) -> Config:
+    """The config of the references beside `cfg`'s networks: the plain windows, none of the
+    networks' options."""
+    return dataclasses.replace(plain_windows(cfg), dropout=0.0, recurrent_dropout=0.0, l2=0.0)
+
+
+def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
+    key = RunKey.of(cfg, model, loss, seed)
+    return (
+        Path(cfg.out) / "runs" / key.system / key.model_variant / key.loss_variant / f"seed{seed}"
+    )
+
+
+@dataclass(frozen=True)
+class RunKey:
+    """A run's identity as data: written by `train` into its metrics.json (`key`), read by the
+    report from there; the run's folder names are made from it (`model_variant`,
+    `loss_variant`) and never parsed back.
+
+    A field that does not act in the run holds its default (an MSE run's `lags`, a window
+    run's `nx`, a simulation or linear run's `dropout`, a dense run's `recurrent_dropout`), so
+    that two runs are the same row exactly when they share their folder names;
+    `seed` is stored but not compared (the seeds of one row)."""
+
+    system: str  # a built-in system, or a CSV log's --name
+    model: str  # the family ("lstm", "mlp"), a peer ("arx", "narx") or an oracle
+    formulation: str = "window"
+    loss: str = "mse"  # one of LOSS_NAMES, or "none" (an oracle)
+    weight: float = 0.0  # lambda; 0 for MSE
+    lags: int = 5  # of the LJB term
+    estimator: str = "pooled"
+    seed: int = field(default=0, compare=False)
+    dropout: float = 0.0
+    recurrent_dropout: float = 0.0
+    l2: float = 0.0
+    lb: int = 10
+    lf: int = 10
+    future_inputs: bool = True  # False: the paper-literal inputs (a system with inputs only)
+    nx: int = SIM_NX  # the simulation formulation's
+    horizon: int = SIM_HORIZON
+    width: int = MLP_WIDTH  # the mlp family's (every formulation)
+    rollout: bool = False  # the one-step formulation's output-error training
+    arx_linear: bool = False  # the one-step MLP's linear map fixed to the least-squares ARX fit
+    process_noise: float = 0.0
+    delta: bool = False
+    image: bool = False
+    noise: float = 0.0  # an image run's input noise
+    spatial_lag: int = 2  # an image run's 2-D LJB lag
+
+    @classmethod
+    def of(cls, cfg: Config, model: str, loss: str, seed: int = 0) -> RunKey:
+        """The key of one run of a config (a reference's: of `reference_config`)."""
+        ljb = loss not in ("mse", "none")
+        common = dict(system=cfg.system_name, model=model, loss=loss, seed=seed,
+                      weight=_named(cfg.resolved.ljb_weight) if ljb else 0.0,
+                      estimator=cfg.estimator if ljb else "pooled")  # fmt: skip
+        if cfg.image:
+            return cls(**common, image=True, noise=_named(cfg.noise),
+                       spatial_lag=cfg.spatial_lag if ljb else 2)  # fmt: skip
+        if len(cfg.formulations) != 1:
+            raise UsageError(f"--formulation {cfg.formulation}: a run has one formulation")
+        (formulation,) = cfg.formulations  # "auto" resolved
+        sim = formulation == "simulation"
+        return cls(
+            **common,
+            formulation=formulation,
+            lags=cfg.lags if ljb else 5,
+            dropout=0.0 if sim or model == "linear" else _named(cfg.dropout),  # they have none
+            recurrent_dropout=_named(cfg.recurrent_dropout) if model in ("rnn", "lstm") else 0.0,
+            l2=0.0 if sim else _named(cfg.l2),
+            lb=cfg.lb,
+            lf=cfg.lf,
+            future_inputs=cfg.future_inputs or not cfg.inputs_of_system,
+            nx=cfg.nx if sim else SIM_NX,
+            horizon=cfg.horizon if sim else SIM_HORIZON,
+            width=cfg.width if model == "mlp" else MLP_WIDTH,
+            rollout=cfg.rollout and formulation == "onestep",
+            arx_linear=cfg.arx_linear and formulation == "onestep" and model == "mlp",
+            process_noise=_named(cfg.process_noise),
+            delta=cfg.delta,
+        )
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict) -> RunKey:
+        return cls(**d)
+
+    @property
+    def options(self) -> tuple:
+        """The model options as the folder name writes them: ('do0.1', 'rd0.25'), ('sim',)."""
+        if self.image:
+            return (f"noise{self.noise:g}",) if self.noise else ()
+        out = []
+        if self.dropout or self.recurrent_dropout:
+            out.append(f"do{self.dropout:g}")
+            if self.recurrent_dropout:
+                out.append(f"rd{self.recurrent_dropout:g}")
+        if self.l2:
+            out.append(f"l2{self.l2:g}")
+        if (self.lb, self.lf) != (10, 10):
+            out += [f"lb{self.lb}", f"lf{self.lf}"]
+        if not self.future_inputs:
+            out.append("pastinputs")
+        if self.formulation == "onestep":
+            out.append("onestep")
+            if self.arx_linear:
+                out.append("arxlin")
+            if self.rollout:
+                out.append("rollout")
+        if self.formulation == "simulation":
+            out.append("sim")
+            sim = (("nx", self.nx, SIM_NX), ("T", self.horizon, SIM_HORIZON))
+            out += [f"{tag}{v}" for tag, v, default in sim if v != default]
+        if self.width != MLP_WIDTH:
+            out.append(f"wd{self.width}")
+        if self.process_noise:
+            out.append(f"pn{self.process_noise:g}")
+        if self.delta:
+            out.append("delta")
+        return tuple(out)
+
+    @property
+    def loss_options(self) -> tuple:
+        """The loss options as the folder name writes them: ('L3',), ('window',), ('K3',)."""
+        if self.loss in ("mse", "none"):
+            return ()
+        if self.image:
+            return tuple(
+                [f"K{self.spatial_lag}"] * (self.spatial_lag != 2)
+                + [self.estimator] * (self.estimator != "pooled")
+            )
+        return tuple(
+            [f"L{self.lags}"] * (self.lags != 5) + [self.estimator] * (self.estimator != "pooled")
+        )
+
+    @property
+    def model_variant(self) -> str:
+        return "-".join((self.model, *self.options))
+
+    @property
+    def loss_variant(self) -> str:
+        if self.loss in ("mse", "none"):
+            return self.loss
+        return "-".join((f"{self.loss}-w{self.weight:g}", *self.loss_options))
+
+    @property
+    def score_lags(self) -> int:
+        """The lags its residuals' ΣAutoCorr and Ljung-Box Q are taken over (`Config.score_lags`:
+        1-5, fewer for a look-forward of 5 or less)."""
+        return score_lags(self.lf)
+
+    @property
+    def network(self) -> bool:
+        """A trained network (not a peer, not an oracle)."""
+        return self.model not in REFERENCES
+
+    @property
+    def plain(self) -> bool:
+        """The paper's default setting: no model option."""
+        return not self.options
+
+    @property
+    def formulation_only(self) -> bool:
+        """Only options of the formulation (onestep, simulation, delta, look-back /
+        look-forward), on the system's own data and inputs: such runs share the main tables
+        with the plain ones."""
+        others = self.dropout or self.recurrent_dropout or self.l2 or self.process_noise
+        return not (others or self.noise) and self.future_inputs
+
+    @property
+    def regularizer(self) -> str | None:
+        """'none', 'dropout' or 'l2' (the paper's regularizer study), else None."""
+        bare = dataclasses.replace(self, dropout=0.0, recurrent_dropout=0.0, l2=0.0)
+        if bare.options:
+            return None
+        if self.l2:
+            return None if self.dropout or self.recurrent_dropout else "l2"
+        return "dropout" if self.dropout or self.recurrent_dropout else "none"
+
+    def with_loss(self, loss: str, weight: float = 0.0) -> RunKey:
+        """The same model trained with another loss (the LJB options kept)."""
+        return dataclasses.replace(self, loss=loss, weight=weight if loss != "mse" else 0.0)
+
+
+def _named(x: float) -> float:
+    """A float as its folder name writes it (`:g`): two runs in one folder get one key."""
+    return float(f"{x:g}")
+
+
+# ---- the recipe of a finished run -------------------------------------------------------------
+
+
+def recipe(cfg: Config) -> dict:
+    """What a run folder's name does not say but its numbers depend on: the profile (epochs,
+    patience, training-window stride), learning rate, batch size and patience overrides.
+    `--epochs` is left out on purpose: raising it resumes or extends a run."""
+    return {
+        "profile": cfg.profile,
+        "profile_settings": _without_seeds(dataclasses.asdict(cfg.profile_settings)),
+        "learning_rate": cfg.resolved.lr,
+        "batch_size": cfg.resolved.batch_size,
+        "es_patience": cfg.es_patience,
+        "lr_patience": cfg.lr_patience,
+        **({"log": _log_recipe(cfg.log_spec)} if cfg.system == CSV else {}),
+        **({"stream": cfg.stream} if cfg.stream != "auto" else {}),
+    }
+
+
+def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None:
+    """A one-line reason when a finished or interrupted run in this run's folder was made with
+    another recipe (it would be skipped or resumed as if it were this one), else None."""
+    final = run_dir(cfg, model, loss, seed)
+    want = recipe(cfg)
+    for folder in (final, final.with_name(final.name + ".partial")):
+        path = folder / "config.json"
+        if not path.is_file():
+            continue
+        try:
+            stored = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            return f"{path}: not valid JSON; remove {folder}"
+        stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
+        by_rule = [k for k in stored.get("sized_keys", ()) if getattr(cfg, k) is None]
+        diff = [k for k in want if k not in by_rule and not _same(k, stored.get(k), want[k])]
+        if diff:
+            was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
+            return (
+                f"{folder} was made with another recipe: {was}; "
+                "pass another --out or remove that folder"
+            )
+    return None
+
+
+def _log_recipe(spec: csv_log.LogSpec) -> dict:
+    """What a CSV log's runs depend on: its files (paths as given, and their contents), columns,
+    decimation and split."""
+    return {
+        "files": {role: [path, _digest(path)] for role, path in spec.files.items()},
+        "inputs": list(spec.inputs),
+        "outputs": list(spec.outputs),
+        "decimate": spec.decimate,
+        "split": list(spec.split),
+        "time": spec.time,  # None: t (a run made before --time stored none: the same)
+    }
+
+
+def _digest(path: str) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    except OSError:
+        return None
+
+
+def same_log(cfg: Config, stored: dict) -> bool:
+    """Whether a stored run config (a reference's too) was made from this config's log (always
+    true for a built-in system)."""
+    return cfg.system != CSV or _same("log", stored.get("log"), _log_recipe(cfg.log_spec))
+
+
+def _same(key: str, stored, want) -> bool:
+    """Whether a stored recipe entry is `want`; a log's files are the same by their contents
+    (the digest), however their paths were spelled (`a/../logs/x.csv` is `logs/x.csv`)."""
+    stored = _part(stored, want)
+    if key == "log" and isinstance(stored, dict):
+        stored, want = _by_contents(stored), _by_contents(want)
+    return stored == want
+
+
+def _by_contents(log: dict) -> dict:
+    """A log recipe with each file named by its digest (by its path where it had none)."""
+    files = {role: (digest or path) for role, (path, digest) in (log.get("files") or {}).items()}
+    return {**log, "files": files}
+
+
+def same_reference_settings(cfg: Config, stored: dict) -> bool:
+    """Whether a stored reference run (oracle or peer) was made with this config's profile
+    settings, less the networks' size (`hidden_layers`, no setting of a reference's); a key that
+    a run stored before its setting existed lacks is compared as None (`_part`)."""
+    want = dataclasses.asdict(cfg.profile_settings)
+    want.pop("hidden_layers")
+    return _part(stored.get("profile_settings"), want) == want
+
+
+def _part(stored, want):
+    """The part of a stored recipe entry that `want` names: a run's config.json may add what
+    an entry resolved to (a log's sampling time and split sizes) beside it."""
+    if isinstance(stored, dict) and isinstance(want, dict):
+        return {k: stored.get(k) for k in want}
+    return stored
+
+
+def _without_seeds(settings: dict) -> dict:
+    """Profile settings less the default seed list (which seeds run is not part of a recipe)."""
+    return {k: v for k, v in settings.items() if k != "seeds"}
+
+
+def _short(v):
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}={x}" for k, x in sorted(v.items()) if x is not None) + "}"
+    return str(v)
