@@ -11,9 +11,8 @@ handle), and ends within a second of the process that started it, so that a driv
 SIGKILL leaves no worker training on (and holding a run's lock). When the block raises (a run's
 error, Ctrl-C, a worker that died), every worker is terminated at once rather than left to
 finish its run: each run's checkpoint is written atomically per epoch, so the same command
-resumes it. TensorFlow's threads gain little on a small network's step: two runs of one
-thread each, at once, finish 1.8x (the simulation model) to 2.1x (the one-step MLP) sooner
-than one after the other with two threads (`benchmarks/bench_workers.py`, 2 CPUs).
+resumes it. TensorFlow's threads gain little on a small network's step, so runs side by side
+finish sooner than one after the other (`benchmarks/bench_workers.py` measures it).
 """
 
 from __future__ import annotations

@@ -223,9 +223,8 @@ class Config:
     decimate: int = opt(1, "csv: keep every K-th sample of every file")
     time: str | None = opt(
         None,
-        "csv: the time column of every file (default: t, where a file has one); its median "
-        "step is the sampling time, a step over 1.5 of it starts a new episode; without a time "
-        "column the rows are consecutive samples, 1 apart",
+        "csv: the time column of every file (default: t, where a file has one); a step over "
+        "1.5 sampling times starts a new episode",
         type=str,
     )
     split: str | None = opt(
@@ -236,29 +235,26 @@ class Config:
     )
     model: str = opt(
         "all",
-        f"model family, a comma list, or 'all' (= {','.join(PAPER_MODELS)}; autoencoder for "
-        f"cifar10); one of {','.join(MODEL_NAMES)}. mlp (not the paper's): a linear map of "
-        "the window plus two tanh layers of --width units. A CSV log given neither --model nor "
-        "--formulation trains mlp in the formulations of --formulation auto",
+        f"model family or comma list: {','.join(MODEL_NAMES)}, or 'all' (the paper's "
+        f"{','.join(PAPER_MODELS)}); a CSV log's default: mlp, in --formulation auto",
     )
     loss: str = opt(
         "mse,mse+ljb",
-        f"loss or comma list of {','.join(LOSS_NAMES)}. mse+ljb is the paper's MSE + "
-        "lambda*LJB; mse+ljb-scaled is MSE*(1 + lambda*LJB). An LJB loss given alone also "
-        "trains its MSE baseline (see --no-baseline)",
+        "mse, mse+ljb (the paper's MSE + lambda LJB), mse+ljb-scaled (MSE (1 + lambda LJB)) or a "
+        "comma list; an LJB loss alone also trains its MSE baseline (--no-baseline)",
     )
     baseline: bool = opt(
         True, "with an LJB loss, do not also train the MSE baseline", flag="--no-baseline"
     )
     ljb_weight: float | None = opt(
         None,
-        f"lambda, the weight of the LJB term (default: per system, {DEFAULT_LJB_WEIGHT})",
+        f"lambda, the weight of the LJB term (default per system: {DEFAULT_LJB_WEIGHT})",
         type=float,
     )
     lags: int = opt(
         5,
-        "Ljung-Box lags L of the LJB loss term (must be < --lf); every run's ΣAutoCorr and "
-        "Ljung-Box Q in the tables sum lags 1-5 (1 to --lf - 1 at --lf <= 5), whatever its L",
+        "Ljung-Box lags L of the LJB loss term (< --lf); the tables score every run over lags 1-5 "
+        "whatever its L",
     )
     estimator: str = opt(
         "pooled",
@@ -267,9 +263,8 @@ class Config:
     )
     dropout: float = opt(
         0.0,
-        "input dropout (recurrent models) or Dropout rate after each hidden layer (none in "
-        "the linear model, the simulation model and cifar10's autoencoder); the paper's "
-        "regularizer study uses 0.1",
+        "dropout after each hidden layer (recurrent models: on their inputs); not in linear, the "
+        "simulation model or cifar10's autoencoder",
     )
     recurrent_dropout: float = opt(0.0, "recurrent dropout of RNN/LSTM layers; the paper uses 0.25")
     l2: float = opt(
@@ -280,8 +275,8 @@ class Config:
     seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
     profile: str = opt(
         "quick",
-        "smoke: seconds, for tests (window families of 2 hidden layers); quick: minutes per "
-        "run on a CPU; paper: the paper's recipe (1000 epochs, patience 30/10, 10 seeds)",
+        "smoke (seconds, for tests), quick (minutes per run on a CPU) or paper (the paper's "
+        "recipe: 1000 epochs, 10 seeds)",
         choices=tuple(PROFILES),
     )
     data_dir: str | None = opt(
@@ -301,57 +296,35 @@ class Config:
     )
     formulation: str = opt(
         "auto",
-        "a formulation or a comma list. auto: simulation,onestep (each with --model mlp, the "
-        "one-step one with --arx-linear) for a CSV log given no --model, window otherwise (for "
-        "a log, --formulation window trains "
-        "the paper's four window families). "
-        "window: the paper's direct lf-step forecast from a window; onestep: a one-step model "
-        "run recursively over the horizon, trained on sequences of lf consecutive teacher-forced "
-        "one-step predictions (LJB then acts on consecutive one-step residuals in time); "
-        "simulation: a neural state-space model (encoder of the look-back, state update, "
-        "output map; SUBNET's structure) trained on its simulation error over --horizon steps "
-        "(LJB then acts on the simulated residuals along that horizon); --model mlp",
+        "window (the paper's lf-step forecast), onestep (a one-step model iterated over lf), "
+        "simulation (a neural state-space model), a comma list, or auto (a CSV log: "
+        "simulation,onestep; else window); docs/training.md",
     )
     nx: int = opt(SIM_NX, "simulation: state dimension of the state-space model")
     horizon: int = opt(
         SIM_HORIZON,
-        "simulation: T, the steps simulated per training window (the loss is the simulation "
-        "error over them; evaluation uses --lf-step windows and the free run like every model). "
-        "The simulated systems' tables score 10-step forecasts: there 20 trains 1.1-4.3x closer "
-        "to the oracle than 50 (validation), and the committed runs train both",
+        "simulation: T, the steps simulated per training window (its loss is the simulation "
+        "error over them)",
     )
     width: int = opt(
         MLP_WIDTH,
-        "--model mlp: hidden units of its two tanh layers (window and onestep) or of the "
-        "simulation model's residual MLPs (encoder, f, h); a width other than the default "
-        "is a folder suffix -wd<N>",
+        "--model mlp: units of its tanh layers (and of the simulation model's residual MLPs); "
+        "folder suffix -wd<N> where not the default",
     )
     process_noise: float = opt(
         0.0,
-        "pendulum: std (N m) of a random disturbance torque added at every step and not "
-        "recorded (the oracle does not know it either); its data go to data/pendulum-pn<SIGMA>",
+        "pendulum: std (N m) of an unrecorded random disturbance torque at every step; its "
+        "data go to data/pendulum-pn<SIGMA>",
     )
     rollout: bool = opt(
         False,
-        "onestep: after the teacher-forced training, fine-tune the same network on its own "
-        "recursive predictions over the lf steps of each sequence (the loss, LJB included, "
-        "is its simulation error over them: output-error refinement), at a tenth of the "
-        "learning rate with the same epochs and patience; its weights are kept only where "
-        "they beat the teacher-forced ones on that validation loss. With several "
-        "formulations (a CSV log's defaults too) it acts on the onestep one. Folder suffix "
-        "-rollout",
+        "onestep: after teacher-forced training, refine on its own recursive predictions over lf "
+        "steps, kept where validation improves; folder suffix -rollout",
     )
     arx_linear: bool | None = opt(
         None,
-        "onestep, --model mlp: fix the residual MLP's linear map to the least-squares one-step "
-        "(ARX) fit of the training samples (a ridge of 1e-6 per sample on standardized "
-        "regressors) and train only its tanh layers, whose output starts at zero, on what "
-        "that linear predictor leaves: the linear part then extrapolates as the ARX does. "
-        "With several formulations it acts on the onestep one. Default: on for a CSV log's "
-        "one-step MLP (its defaults too), off for a built-in system (`arx_linear_default`); "
-        "--no-arx-linear turns it off (and changes nothing where it is off already: a "
-        "built-in system, the simulation and window formulations, a one-step model other "
-        "than the MLP). Folder suffix -arxlin",
+        "onestep --model mlp: fix its linear map to the least-squares ARX fit and train its tanh "
+        "layers on what that leaves (default: on for a CSV log); folder suffix -arxlin",
         type=bool,
     )
     delta: bool = opt(
@@ -367,12 +340,8 @@ class Config:
     )
     batch_size: int | None = opt(
         None,
-        f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE}; in the "
-        "quick profile, a CSV log's runs and the simulation formulation's follow the size "
-        "rule, recipe.training_budget: n/64 to a power of two within 16-256, as do --epochs and "
-        "the patiences: 5,000 gradient steps, growing with the log above 6,000 training "
-        "examples to 10,000 at 12,000; the simulation model trains at 64 with twice the steps "
-        "where that gives 256, up to about 64,000 examples)",
+        f"mini-batch size (default: the paper's {DEFAULT_BATCH_SIZE}; {BATCH_SIZE}; the quick "
+        "profile sizes a log's runs and the simulation model's by recipe.training_budget)",
         type=int,
     )
     epochs: int | None = opt(
@@ -389,9 +358,8 @@ class Config:
     )  # fmt: skip
     stream: str = opt(
         "auto",
-        "time series: cut each training batch (windows, or one-step sequences) from the series "
-        "instead of holding every one in memory (auto: for a training part of more than "
-        f"{STREAM_ABOVE:,} samples); the two paths shuffle differently, each reproducibly",
+        f"time series: cut training batches from the series instead of holding every window "
+        f"(auto: for a training part of more than {STREAM_ABOVE:,} samples)",
         choices=("auto", "on", "off"),
     )
     jit_compile: bool = opt(
@@ -399,11 +367,8 @@ class Config:
     )
     workers: int | None = opt(
         None,
-        "network runs trained at once, each in a process of its own with the CPUs shared out "
-        "(pools.py; 1.8-2.1x the runs per hour on 2 cores); default: the CPUs, one thread per "
-        "run, as the committed runs were made (sweep.py); 1, in this process, for the smoke "
-        "profile and cifar10. The thread count (CPUs // workers) can change the last digits of "
-        "the numbers: the same command on the same machine gives the same numbers",
+        "runs trained at once, each in a process of its own with the CPUs shared out (default: "
+        "the CPUs; 1 for the smoke profile and cifar10)",
         type=int,
     )
     noise: float = opt(
@@ -416,9 +381,8 @@ class Config:
     )
     cifar_dir: str | None = opt(
         None,
-        "cifar10: folder with cifar-10-batches-py/, cifar-10-python.tar.gz or an image folder "
-        "train/<class>/, test/<class>/ (or its .tar.gz); default $WHITEN_CIFAR10_DIR, then "
-        "$KERAS_HOME/datasets, then keras.datasets.cifar10 (downloads, where the network allows)",
+        "cifar10: a folder with cifar-10-batches-py/, its .tar.gz or an image folder (default: "
+        "$WHITEN_CIFAR10_DIR, then Keras' cache, then a download)",
         type=str,
     )
     allow_unverified_pickle: bool = opt(

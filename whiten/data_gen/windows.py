@@ -174,9 +174,8 @@ def arrays(w: Windows, norm: Normalizer, spec: WindowSpec):
 
 def free_run_predictor(model):
     """How a free run calls the model: Keras' compiled `predict_on_batch` where the model has one
-    (about 50-70x faster than an eager call for the recurrent models on a CPU, whose eager call
-    runs its time loop in Python; benchmarks/RESULTS.md: the same outputs bit for bit on two
-    CPUs, to ~1e-6 on a third), else the model itself."""
+    (an eager call of a recurrent model runs its time loop in Python; benchmarks/RESULTS.md
+    measures both), else the model itself."""
     if hasattr(model, "predict_on_batch"):
         return model.predict_on_batch
     return lambda x: model(x, training=False)

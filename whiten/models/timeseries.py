@@ -76,10 +76,8 @@ def build_mlp(cfg: ModelConfig, input_shape, output_shape) -> keras.Model:
     (64 by default: a small network for the DC generator's 400 training samples), no
     BatchNorm (a one-step model for small records, where the paper's five layers of 256 with
     BatchNorm do not train). The linear map is the structure of the simulation model's
-    networks (deepSI's `MLP_res_net`) and of a NARX with a linear part. With it the one-step
-    MLP went from 1.94 / 1.39 / 1.30x the estimated-state oracle per state to 1.55 / 1.19 /
-    1.21x on the double pendulum's interpolating set (3 seeds each; the committed runs before
-    and after the change), and from free-run RRSE 0.096 to 0.064 on the DC generator record."""
+    networks (deepSI's `MLP_res_net`) and of a NARX with a linear part (what it changed:
+    results/REPRODUCTION.md)."""
     inputs = keras.Input(input_shape)
     z = x = layers.Flatten()(inputs)
     for i in range(MLP_LAYERS):
