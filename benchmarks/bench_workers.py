@@ -4,7 +4,7 @@
 
 The network of a CSV log's default runs (the simulation model: nx 8, width 64, T 50, look-back
 10; or the one-step MLP over lf = 10 steps), batch 128, SISO, random data, Adam, MSE, with
-validation data as `train.fit` gives it: two runs (seeds 0 and 1) of `--epochs` epochs each,
+validation data as `core.fit` gives it: two runs (seeds 0 and 1) of `--epochs` epochs each,
 (a) one after another in a fresh process with TensorFlow's default threads (every CPU), and (b)
 at once in `pools.pool(2)` (what `train.py --workers 2` does, `pools.threads(2)` threads each).
 Printed: the training time of each (a: the sum of both runs; b: the slower of the two, which

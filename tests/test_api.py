@@ -24,14 +24,26 @@ def log():
 
 
 @pytest.fixture(scope="module")
-def fitted(log):
+def fitted(log, tmp_path_factory):
+    """A run kept in a results folder (`fit(out=...)`): its log files and run folder."""
+    data, val, _ = log
+    return Identifier(formulation="onestep", profile="smoke").fit(
+        data, inputs="u1", outputs=["y1"], val=val, out=tmp_path_factory.mktemp("api")
+    )
+
+
+@pytest.fixture(scope="module")
+def in_memory(log):
+    """The same run fitted in memory."""
     data, val, _ = log
     return Identifier(formulation="onestep", profile="smoke").fit(
         data, inputs="u1", outputs=["y1"], val=val
     )
 
 
-def test_fit_is_the_cli_run_on_the_same_files(log, fitted, tmp_path):
+def test_fit_is_the_cli_run_on_the_same_files(log, fitted, in_memory, tmp_path):
+    """`fit(out=...)` writes the frames as the log's files and trains them as train.py does:
+    the same metrics, digit for digit; in memory, the same up to the CSV parser's rounding."""
     data, val, _ = log
     files = Path(fitted.config_.data).parent  # the log files fit wrote: the frames, exactly
     np.testing.assert_allclose(pd.read_csv(files / "data.csv")["y1"], data["y1"], atol=1e-15)
@@ -49,6 +61,50 @@ def test_fit_is_the_cli_run_on_the_same_files(log, fitted, tmp_path):
     assert fitted.metrics_["splits"] == cli["splits"]
     assert fitted.metrics_["epochs_run"] == cli["epochs_run"]
     assert fitted.command.startswith("python train.py --system csv --data ")
+    # the files' values are the frames' up to the CSV parser's last bit (pandas' "high"
+    # converter): the metrics agree to that rounding, every key and count exactly
+    assert_same_numbers(in_memory.metrics_["splits"], cli["splits"], rtol=1e-12)
+    assert in_memory.metrics_["epochs_run"] == cli["epochs_run"]
+    assert in_memory.command.startswith("python train.py --system csv --data fit(data=...) ")
+
+
+def assert_same_numbers(a, b, rtol, path="") -> None:
+    """Two JSON-like trees alike: the same keys, lengths and strings, numbers to `rtol`."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), path
+        for k in a:
+            assert_same_numbers(a[k], b[k], rtol, f"{path}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same_numbers(x, y, rtol, f"{path}[{i}]")
+    elif isinstance(a, float) and not isinstance(b, bool):
+        assert b == pytest.approx(a, rel=rtol, abs=1e-300, nan_ok=True), path
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("model", ["mlp", "narx"])
+def test_fit_in_memory_writes_no_file(log, tmp_path, monkeypatch, model):
+    """Neither the working folder nor the temporary folder gets a file from `fit`, a network's
+    or a peer's; `save` writes the one file it is asked for, which loads to the same model."""
+    import tempfile
+
+    data, val, test = log
+    work, tmp = tmp_path / "work", tmp_path / "tmp"
+    work.mkdir(), tmp.mkdir()
+    monkeypatch.chdir(work)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    kind = {"formulation": "onestep", "profile": "smoke"} if model == "mlp" else {}
+    m = Identifier(model=model, **kind).fit(data, inputs="u1", outputs="y1", val=val)
+    m.predict(test, steps=2), m.simulate(test), m.score(test)
+    assert not list(work.rglob("*")) and not list(tmp.rglob("*"))
+    assert m.history_ if model == "mlp" else m.history_ == []
+    m.save(work / "m.whiten")
+    assert [p.name for p in work.iterdir()] == ["m.whiten"] and not list(tmp.rglob("*"))
+    back = Identifier.load(work / "m.whiten")
+    assert back.predict(test, steps=3).equals(m.predict(test, steps=3))
+    assert back.metrics_ == m.metrics_
 
 
 @pytest.mark.parametrize("steps", [1, 4, 10])
@@ -355,7 +411,8 @@ def test_a_time_column_in_epoch_seconds_keeps_its_samples(log):
 
 def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
     data, val, _ = log
-    m = Identifier(formulation="simulation", epochs=3, horizon=8).fit(data, "u1", "y1", val=val)
+    m = Identifier(formulation="simulation", epochs=3, horizon=8).fit(data, "u1", "y1", val=val,
+                                                                      out=tmp_path / "out")
     assert m.config_.resolved.batch_size == 16 and "batch_size" in m.config_.sized_keys
     assert m.metrics_["epochs_run"] <= 3
     back = Identifier.load(m.save(tmp_path / "m.whiten"))

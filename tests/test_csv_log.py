@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from whiten import diagnostics, predict, recipe, run_folders, sweep, tasks, train
+from whiten import core, diagnostics, predict, recipe, run_folders, sweep, tasks, train
 from whiten.data_gen import csv_log, dc_generator
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
 
@@ -755,7 +755,7 @@ def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, m
     network's run is complete, though the failing reference was the pool's second job and the
     network its third."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
-    monkeypatch.setattr(train, "reference_names", lambda task: ["arx", "no-such-peer"])
+    monkeypatch.setattr(core, "reference_names", lambda task: ["arx", "no-such-peer"])
     argv = args(tmp_path / "mine.csv", tmp_path, "--model", "mlp", "--formulation", "onestep",
                 "--loss", "mse", "--seeds", "0", "--no-report", "--epochs", "2",
                 "--workers", "2")  # fmt: skip

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from tests.test_train import smoke_args
-from whiten import onestep, train
+from whiten import core, onestep, train
 from whiten.data_gen.system import System
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
 
@@ -302,7 +302,7 @@ def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
                       "--rollout", "--loss", "mse", "--epochs", "4", "--es-patience", "100",
                       "--no-report")  # fmt: skip
-    real_fit, stages = train.fit_stage, []
+    real_fit, stages = core.fit_stage, []
 
     def counted(*a, **kw):
         stages.append(a[7])  # the stage's name
@@ -315,12 +315,12 @@ def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(
         if self.directory.name == "backup_rollout" and epoch == 1 and len(stages) == 2:
             raise Killed
 
-    monkeypatch.setattr(train, "fit_stage", counted)
+    monkeypatch.setattr(core, "fit_stage", counted)
     monkeypatch.setattr(checkpoint.RunCheckpoint, "on_epoch_end", dies_after_two_refining_epochs)
     with pytest.raises(Killed):
         train.main(args)
     partial = tmp_path / "out/runs/pendulum/mlp-onestep-rollout/mse/seed0.partial"
-    assert (partial / train.FIRST_STAGE).is_file() and (partial / "backup_rollout").is_dir()
+    assert (partial / core.FIRST_STAGE).is_file() and (partial / "backup_rollout").is_dir()
     first_history = (partial / "history.csv").read_text()
     refined_before = (partial / "history_rollout.csv").read_text().splitlines()
     assert len(refined_before) == 3  # header and epochs 0, 1
@@ -356,7 +356,7 @@ def test_a_refinement_that_does_worse_gives_back_the_teacher_forced_network(tmp_
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep",
                       "--loss", "mse", "--no-report")  # fmt: skip
     assert train.main(args) == 0
-    monkeypatch.setattr(train, "ROLLOUT_LR_FACTOR", 1e4)
+    monkeypatch.setattr(core, "ROLLOUT_LR_FACTOR", 1e4)
     assert train.main([*args, "--rollout"]) == 0
     runs = tmp_path / "out/runs/pendulum"
     plain, refined = (json.loads((runs / f / "mse/seed0/metrics.json").read_text())

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from tests.test_train import smoke_args
-from whiten import peers, train
+from whiten import core, peers, train
 from whiten.data_gen.system import System
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
 
@@ -220,7 +220,7 @@ def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
     system = task.series["system"]
     layout = peers.Layout(10, 10, 1, 1, (False,))
     episodes = peers.training_series(task.series["frames"], "train", system, task.series["norm"])
-    peer, tried = peers.fit_best("arx", episodes, layout, train.peer_scorer(cfg, task))
+    peer, tried = peers.fit_best("arx", episodes, layout, core.peer_scorer(cfg, task))
     assert abs(peer.settings["lag"] - order) <= (0 if order == 2 else 2)
     assert max(r["lag"] for r in tried) >= 2 * order  # searched past it, then stopped
     metrics = task.evaluate(peer, tmp_path)["test_interp"]
@@ -276,5 +276,5 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
     peer.theta[0] = np.array([0.0, 1e40, 0.0])  # y_{k+1} = 1e40 y_k: overflows within 10 steps
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        value, _ = train.peer_scorer(cfg, task)(peer)
+        value, _ = core.peer_scorer(cfg, task)(peer)
     assert value == np.inf

@@ -58,9 +58,9 @@ def graph():
 
 
 def test_the_graph_sees_function_level_imports(graph):
-    # train imports `keras`, `losses`, `models` and `checkpoint` inside `fit`.
-    seen = _short(graph["whiten.train"])
-    assert {"losses", "models", "checkpoint", "recipe", "report", "tasks"} <= seen
+    # the core imports `losses`, `models` and `checkpoint` inside `fit`
+    assert {"losses", "models", "checkpoint", "tasks"} <= _short(graph["whiten.core"])
+    assert {"core", "recipe", "report", "tasks"} <= _short(graph["whiten.train"])
     assert "whiten.report.tables" in graph["whiten.report.reproduction"]
     assert graph["whiten"] == {"whiten.api"}  # `from whiten import Identifier`, on first use
 
@@ -142,6 +142,8 @@ def test_each_stage_imports_only_earlier_stages(graph):
         assert not {m for m in closure(graph, lower) if not m.startswith("models")}, lower
     report_side = closure(graph, "report")
     assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
+    # the core fits in memory: the run store (train), the CLI and the API sit on it
+    assert not closure(graph, "core") & {"train", "sweep", "predict", "api", "report"}
     importers = {name for name, deps in graph.items() if "train" in deps}
     assert importers <= {"sweep", "api"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}

@@ -12,7 +12,7 @@ import keras
 import numpy as np
 import pytest
 
-from whiten import cli, recipe, run_folders, train
+from whiten import cli, core, recipe, run_folders, train
 from whiten.data_gen import generate_dataset
 from whiten.models import MODELS, ModelConfig
 
@@ -253,8 +253,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
     assert "Epoch 1/2" in out and "Epoch 2/2" in out
     assert "\r" not in out and "\x1b" not in out and "━" not in out  # no live progress bar
     cfg = recipe.parse_args(args)
-    assert train._verbosity(cfg) == 2
-    assert train._verbosity(recipe.parse_args([*args, "--quiet"])) == 0
+    assert core._verbosity(cfg) == 2
+    assert core._verbosity(recipe.parse_args([*args, "--quiet"])) == 0
 
 
 @pytest.mark.parametrize(

@@ -115,26 +115,32 @@ class Identifier:
     def peer(self) -> bool:
         return self.model in PEERS
 
-    # ---- fitting: the train.py path ----
+    # ---- fitting: the core, in memory (or the run store, with out=) ----
 
     def fit(self, data, inputs, outputs, *, val=None, test=None, out=None, name="log"):
         """Train on `data` (a DataFrame), choosing the epoch on `val` (default: the last 20% of
         `data`, as the CLI does with `--test` and no `--val`); `test` (default: `val`) is scored
-        into `metrics_`. `out`: a results folder to keep the run in (default: a temporary one);
-        there, pass `test=` too, or its tables' test rows are the validation part. `name`: the
-        log's name in that folder. Returns self."""
+        into `metrics_`. In memory: nothing is written (`core.fit_network`, or
+        `core.fit_reference` for a peer). `out`: a results folder to keep the run in, as
+        train.py keeps it (the frames as the log's files under `out/logs/<name>/`, the run
+        folder, which `python -m report --out` reads); there, pass `test=` too, or its tables'
+        test rows are the validation part. `name`: the log's name. Returns self."""
         inputs, outputs = _names(inputs), _names(outputs)
         checked = {}
         for role, frame in (("data", data), ("val", val), ("test", test)):
-            if frame is not None:  # one line naming the argument, before any file is written
+            if frame is not None:  # one line naming the argument, before anything is trained
                 checked[role] = _check_frame(frame, role, inputs, outputs)
         if val is None:
             cut = (1 - csv_log.VAL_FRACTION, csv_log.VAL_FRACTION)
             checked["data"], checked["val"] = csv_log._cut(checked["data"], cut)
         checked.setdefault("test", checked["val"])
         if out is None:
-            self._keep = tempfile.TemporaryDirectory(prefix="whiten-")
-            out = self._keep.name
+            labels = {role: f"fit({role}=...)" for role in checked}
+            cfg = self._config(None, name, inputs, outputs, labels)
+            with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
+                fitted, cfg = self._fit(cfg, checked)
+            self._use(fitted, cfg)
+            return self
         paths = {role: Path(out) / "logs" / name / f"{role}.csv" for role in checked}
         cfg = self._config(out, name, inputs, outputs, paths)
         texts = {role: _log_text(checked[role]) for role in paths}
@@ -157,6 +163,21 @@ class Identifier:
         self._load(folder, cfg)
         return self
 
+    def _fit(self, cfg: Config, frames: dict):
+        """(core.Fitted, the config it was fitted under): the core on the frames in memory."""
+        from whiten import core
+        from whiten.recipe import sized
+        from whiten.tasks import make_task
+
+        task = make_task(cfg, frames)
+        if self.peer:
+            return core.fit_reference(cfg, task, self.model), cfg
+        cfg = sized(cfg, task.n_train)  # the size rule, as train.run applies it
+        fitted = core.fit_network(cfg, self.model, self.loss, self.seed, task)
+        if fitted.metrics["status"] != "ok":
+            raise RuntimeError(f"the run failed: {fitted.metrics.get('reason')}")
+        return fitted, cfg
+
     def _config(self, out, name, inputs, outputs, paths) -> Config:
         from whiten.run_folders import reference_config
 
@@ -173,7 +194,7 @@ class Identifier:
             baseline=False,
             seeds=str(self.seed),
             profile=self.profile,
-            out=str(out),
+            **({"out": str(out)} if out is not None else {}),
             formulation="window" if self.peer else self.formulation,
             references=self.peer,
             report=False,
@@ -190,7 +211,8 @@ class Identifier:
             cfg = reference_config(cfg)
         else:  # an option that acts on none of its runs is refused, as train.py does
             check_options_act(cfg)
-        check_writable(Path(out))
+        if out is not None:
+            check_writable(Path(out))
         return cfg
 
     def _train(self, cfg: Config) -> tuple[Path, Config]:
@@ -230,6 +252,7 @@ class Identifier:
         return "python train.py " + " ".join([*cfg.argv, *kept])
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
+        """The run of a run folder (train.py's, `fit(out=...)`'s or a saved one's)."""
         from whiten import predict
 
         stored = json.loads((folder / "config.json").read_text())
@@ -238,9 +261,31 @@ class Identifier:
         self._stored = stored
         self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
         self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
-        self._prewhiten = predict.training_prewhitening(folder)
-        self.config_, self._folder = cfg, folder
+        self.config_, self._folder, self._fitted = cfg, folder, None
         self.metrics_ = json.loads((folder / "metrics.json").read_text())
+        self._prewhiten = predict.prewhitening(self.metrics_)
+
+    def _use(self, fitted, cfg: Config):
+        """The run the core fitted in memory (`core.Fitted`)."""
+        from whiten import formulations, predict
+
+        self._stored, self.metrics_ = fitted.config, fitted.metrics
+        self._system = csv_log.system(cfg.log_spec, fitted.config["log"]["dt"], ("test",))
+        self._model, self._norm = formulations.scored_model(
+            cfg, self._system, fitted.model, fitted.normalization
+        )
+        self.config_, self._folder, self._fitted = cfg, None, fitted
+        self._prewhiten = predict.prewhitening(self.metrics_)
+
+    @property
+    def history_(self) -> list[dict]:
+        """One row per training epoch (epoch, learning_rate, loss, val_loss, ...); [] for a
+        peer."""
+        self._check_fitted()
+        if self._fitted is not None:
+            return list(self._fitted.history)
+        path = self._folder / "history.csv"
+        return pd.read_csv(path).to_dict("records") if path.is_file() else []
 
     def _check_fitted(self):
         if self._model is None:
@@ -333,11 +378,13 @@ class Identifier:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         os.close(fd)
         try:
-            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-                for f in sorted(self._folder.iterdir()):
-                    if f.is_file():
-                        z.write(f, f.name)
-                z.writestr(SAVED, json.dumps(self._saved(), indent=1))
+            with tempfile.TemporaryDirectory(prefix="whiten-") as files:
+                folder = self._folder or _write_run(self._fitted, Path(files))
+                with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+                    for f in sorted(folder.iterdir()):
+                        if f.is_file():
+                            z.write(f, f.name)
+                    z.writestr(SAVED, json.dumps(self._saved(), indent=1))
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -476,6 +523,24 @@ class Residuals:
             ax.set_xlabel("lag (samples)")
         fig.tight_layout()
         return fig
+
+
+def _write_run(fitted, folder: Path) -> Path:
+    """The files of a run folder, from a run fitted in memory: what `save` archives."""
+    from whiten import peers
+    from whiten.checkpoint import history_text
+    from whiten.data_gen.io import write_json
+
+    for name, d in (("config", fitted.config), ("metrics", fitted.metrics),
+                    ("normalization", fitted.normalization)):  # fmt: skip
+        write_json(d, folder / f"{name}.json")
+    if fitted.metrics["model"] in PEERS:
+        write_json(peers.to_json(fitted.model), folder / "peer.json")
+    else:
+        fitted.model.save(folder / "model.keras")
+        if fitted.history:
+            atomic_write_text(folder / "history.csv", history_text(fitted.history))
+    return folder
 
 
 def _names(cols) -> list:

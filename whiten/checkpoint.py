@@ -47,15 +47,16 @@ class RunCheckpoint(keras.callbacks.Callback):
     counters after they reset themselves in `on_train_begin` and saves them after they updated.
 
     Args:
-        directory: folder for the checkpoint files (created on the first save).
+        directory: folder for the checkpoint files (created on the first save); None: the
+            history is kept in memory only (a run of the Python API), nothing is written.
         history_csv: where to write the per-epoch history (epoch, learning_rate, loss, metrics).
         early_stopping, plateau: the run's callbacks whose state is saved with the weights.
     """
 
     def __init__(self, directory, history_csv, early_stopping=None, plateau=None):
         super().__init__()
-        self.directory = Path(directory)
-        self.history_csv = Path(history_csv)
+        self.directory = None if directory is None else Path(directory)
+        self.history_csv = None if history_csv is None else Path(history_csv)
         self.early_stopping = early_stopping
         self.plateau = plateau
         self.rows: list[dict] = []
@@ -66,9 +67,9 @@ class RunCheckpoint(keras.callbacks.Callback):
     # ---- restore ---------------------------------------------------------------------------
     def on_train_begin(self, logs=None):
         self._start = time.perf_counter()
-        state_path = self.directory / STATE
-        if not state_path.is_file():
+        if self.directory is None or not (self.directory / STATE).is_file():
             return
+        state_path = self.directory / STATE
         state = json.loads(state_path.read_text())
         if not self.model.optimizer.built:
             self.model.optimizer.build(self.model.trainable_variables)
@@ -97,7 +98,8 @@ class RunCheckpoint(keras.callbacks.Callback):
         row = {"epoch": epoch, "learning_rate": float(lr)}
         row.update({k: float(v) for k, v in sorted(logs.items())})
         self.rows.append(row)
-        self._save(epoch + 1)
+        if self.directory is not None:
+            self._save(epoch + 1)
 
     def _save(self, n_epochs: int):
         self.directory.mkdir(parents=True, exist_ok=True)
@@ -134,17 +136,15 @@ class RunCheckpoint(keras.callbacks.Callback):
     def discard(self):
         """Delete the checkpoint once the run is published: the commit point first, so a kill
         half-way through never leaves a state.json that names deleted files."""
+        if self.directory is None:
+            return
         (self.directory / STATE).unlink(missing_ok=True)
         shutil.rmtree(self.directory, ignore_errors=True)
 
     def write_history(self):
         """Write `history.csv` (one row per finished epoch, resumed epochs included)."""
-        if not self.rows:
-            return
-        cols = list(self.rows[0])
-        lines = [",".join(cols)]
-        lines += [",".join(_csv(r.get(c)) for c in cols) for r in self.rows]
-        atomic_write_text(self.history_csv, "\n".join(lines) + "\n")
+        if self.rows:
+            atomic_write_text(self.history_csv, history_text(self.rows))
 
     def restore_history(self):
         """The committed epochs' history alone (a finished stage that is not fitted again)."""
@@ -157,6 +157,13 @@ class RunCheckpoint(keras.callbacks.Callback):
     def history(self, key: str) -> np.ndarray:
         """All epochs' values of one logged quantity, e.g. "val_loss" (NaN where missing)."""
         return np.array([_num(r.get(key, math.nan)) for r in self.rows], dtype=float)
+
+
+def history_text(rows: list[dict]) -> str:
+    """history.csv's text: a header of the first row's keys, one line per epoch."""
+    cols = list(rows[0])
+    lines = [",".join(cols)] + [",".join(_csv(r.get(c)) for c in cols) for r in rows]
+    return "\n".join(lines) + "\n"
 
 
 def save_npz(path: Path, arrays):

@@ -19,7 +19,7 @@ recursive lf-step forecast, so `evaluate.evaluate_split` scores it like any wind
 training samples (`least_squares_linear`, set by `fix_linear` before training), so the network
 is that ARX plus what its tanh layers learn on top of it.
 
-`--rollout` adds a second stage (`train.refine`): the trained core inside `rollout_model`, which
+`--rollout` adds a second stage (`core.refine`): the trained core inside `rollout_model`, which
 feeds each prediction back over the S steps of the same sequences (`Rollout`), so the loss on
 the same targets becomes the scaled simulation error (output-error refinement).
 """

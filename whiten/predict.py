@@ -189,9 +189,14 @@ def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
 
 
 def training_prewhitening(folder: Path):
-    """The input prewhitening filters the run was scored with (fitted on its training input,
-    stored in its metrics.json), or None for a run made before they were stored."""
-    splits = json.loads((folder / "metrics.json").read_text()).get("splits", {})
+    """The input prewhitening filters the run of a folder was scored with (`prewhitening`)."""
+    return prewhitening(json.loads((folder / "metrics.json").read_text()))
+
+
+def prewhitening(metrics: dict):
+    """The input prewhitening filters a run was scored with (fitted on its training input,
+    stored in its metrics), or None for a run made before they were stored."""
+    splits = metrics.get("splits", {})
     return next((s["onestep"]["prewhiten"] for s in splits.values()
                  if "prewhiten" in s.get("onestep", {})), None)  # fmt: skip
 

@@ -93,13 +93,14 @@ class Task:
         return formulations.scored_model(cfg, system, model, self.normalization)[0]
 
 
-def ensure_data(cfg: Config, progress: bool = True):
+def ensure_data(cfg: Config, progress: bool = True, given: dict | None = None):
     """`(System, {split: DataFrame})`: the system's record and splits, generating a simulated
-    dataset on first use (never overwriting); a CSV log's record is made from the log, which
-    must hold one window per split, and every part but the training one the windows its
-    residual tests need (`evaluate.MIN_WINDOWS`)."""
+    dataset on first use (never overwriting); a CSV log's record is made from the log (its
+    files, or the frames `given` in memory: `csv_log.load`), which must hold one window per
+    split, and every part but the training one the windows its residual tests need
+    (`evaluate.MIN_WINDOWS`)."""
     if cfg.system == CSV:
-        system, frames = csv_log.load(cfg.log_spec)
+        system, frames = csv_log.load(cfg.log_spec, given)
         csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
         csv_log.check_windows(
             cfg.log_spec.name,
@@ -124,10 +125,12 @@ def ensure_data(cfg: Config, progress: bool = True):
     return SYSTEMS[cfg.system], load_splits(cfg.system, path, process_noise=cfg.process_noise)
 
 
-def make_task(cfg: Config) -> Task:
+def make_task(cfg: Config, given: dict | None = None) -> Task:
+    """The task of one formulation's config; `given`: a CSV log's frames in memory, by role
+    (data, val, test), in place of its files."""
     if cfg.image:
         return image_task(cfg)
-    system, frames = ensure_data(cfg, not cfg.quiet)
+    system, frames = ensure_data(cfg, not cfg.quiet, given)
     return TASKS[formulations.kind(cfg)](cfg, system, frames)
 
 

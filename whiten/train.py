@@ -27,28 +27,22 @@ import json
 import os
 import shutil
 import sys
-import time
-import warnings
-from dataclasses import asdict
 from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-from whiten import pools, report  # noqa: E402
+from whiten import core, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import CSV, ORACLES, PEERS, ROLLOUT_LR_FACTOR, Config, parse_args, sized  # noqa: E402
+from whiten.recipe import CSV, Config, parse_args, sized  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
-    RunKey,
     loss_variant,
     model_variant,
     plain_windows,
-    recipe,
     recipe_conflict,
-    reference_config,
     reference_dir,
     run_dir,
     same_log,
@@ -79,7 +73,7 @@ def run(cfg: Config) -> list:
         plain = plain_windows(plans[0])
         same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
         task = same or make_task(plain)
-        refs = [(plain, task, name) for name in reference_names(task)]
+        refs = [(plain, task, name) for name in core.reference_names(task)]
     results = train_all(jobs, cfg.resolved.workers, refs)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
@@ -231,51 +225,19 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         shutil.rmtree(final)  # a failed run is retried
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    config = _run_config(cfg, model_name, loss_name, seed, task.n_train, task)
-    write_json(config, partial / "config.json")
+    write_json(core.run_config(cfg, model_name, loss_name, seed, task), partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
-
-    model, ckpt, refined, seconds = fit(cfg, model_name, loss_name, seed, task, partial, label)
-    stage = refined.pop("_ckpt") if refined else None
-
-    losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
-    key = RunKey.of(cfg, model_name, loss_name, seed)
-    metrics = {
-        "key": key.to_json(),  # the run's identity, which the report reads
-        "system": cfg.system_name,
-        "model": model_name,
-        "loss": loss_name,
-        "seed": seed,
-        "model_variant": key.model_variant,
-        "loss_variant": key.loss_variant,
-        "ljb_weight": cfg.resolved.ljb_weight if loss_name != "mse" else 0.0,
-        "profile": cfg.profile,
-        "outputs": task.outputs,
-        # this process's, and the finished epochs' of the processes before a resume
-        "train_seconds": round(
-            seconds + ckpt.seconds_before + (stage.seconds_before if stage else 0.0), 2
-        ),
-        "epochs_run": int(len(losses_seen)),
-        "resumed": ckpt.resumed_from > 0 or bool(stage and stage.resumed_from > 0),
-    }
-    if refined:
-        metrics["rollout"] = refined  # the second stage (--rollout): kept or not, and why
-    if not np.all(np.isfinite(losses_seen)):
-        metrics.update(status="failed", reason=f"loss became NaN/inf at epoch {len(losses_seen)}")
+    fitted = core.fit_network(cfg, model_name, loss_name, seed, task, partial, label)
+    metrics = fitted.metrics
+    if metrics["status"] != "ok":
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
     else:
-        val_hist = ckpt.history("val_loss")
-        metrics.update(
-            status="ok",
-            best_epoch=int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
-            n_params=int(model.count_params()),
-            splits=task.evaluate(task.scored(model), partial),
-        )
-        model.save(partial / "model.keras")
+        fitted.model.save(partial / "model.keras")
     write_json(metrics, partial / "metrics.json")
+    ckpt, *stage = fitted.checkpoints
     if stage:  # the second stage's files first: a kill in between resumes a consistent state
-        stage.discard()
-        (partial / FIRST_STAGE).unlink(missing_ok=True)
+        stage[0].discard()
+        (partial / core.FIRST_STAGE).unlink(missing_ok=True)
     ckpt.discard()
     _publish(partial, final)
     if metrics["status"] == "ok":
@@ -284,91 +246,19 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
 
 
 def run_references(cfg: Config, task: Task, names=None) -> list:
-    """The rows every network is measured against, on the same windows and by the same metric
-    code: the classical peers (`recipe.PEERS`, orders chosen on the validation windows only) and,
-    for simulated systems, the oracle (`recipe.ORACLES`). Both are deterministic and take seconds
-    to minutes: a finished one made with the same profile settings is kept, any other is made
-    again. `names`: only these references (default: every one the system has)."""
-    from whiten import oracle, peers
-
-    system = task.series["system"]
-    layout = peers.Layout(
-        cfg.lb,
-        cfg.lf,
-        len(system.outputs),
-        len(system.inputs),
-        tuple(o in system.relative for o in system.outputs),
-    )
-    episodes, results = [], []
-    score = peer_scorer(cfg, task)
-
-    def fit_peer(name):
-        if not episodes:
-            episodes.extend(
-                peers.training_series(task.series["frames"], "train", system, task.series["norm"])
-            )
-        start = time.perf_counter()
-        peer, tried = peers.fit_best(name, episodes, layout, score)
-        about = {
-            "chosen": peer.settings,
-            "selection": tried,
-            "selected_on": "validation: geometric mean of the normalized k-step RMSE (windows) "
-            "and the free-run RRSE (record), output mean; lags searched until it stops improving",
-            "selection_seconds": round(time.perf_counter() - start, 2),
-            "terms": peers.describe(peer, system.outputs, system.inputs),
-        }
-
-        def evaluate(folder):
-            write_json(peers.to_json(peer), folder / "peer.json")  # the fitted model itself
-            return task.evaluate(peer, folder)
-
-        return about, peer.count_params(), evaluate
-
-    def run_oracle(name):
-        kind = oracle.ORACLES[name]
-        how = (
-            "true states re-simulated from the dataset's seed (hidden states included)"
-            if kind == "true"
-            else system.oracle.estimate_how
-        )
-        return {"oracle": kind, "state": how}, 0, lambda folder: oracle.evaluate_all(kind, task)
-
-    makers = {**{name: fit_peer for name in PEERS}, **{name: run_oracle for name in ORACLES}}
-    for name in reference_names(task):
-        if names is None or name in names:
-            results.append(_reference(cfg, task, name, makers[name]))
-    return results
+    """The reference rows of a task (`core.fit_reference`: the classical peers and, for a
+    simulated system, the oracle), each in its run folder. Both are deterministic and take
+    seconds to minutes: a finished one made with the same profile settings is kept, any other
+    is made again. `names`: only these references (default: every one the system has)."""
+    return [_reference(cfg, task, name) for name in core.reference_names(task)
+            if names is None or name in names]  # fmt: skip
 
 
-def reference_names(task: Task) -> list[str]:
-    """The references of a task's system: the peers and, for a simulated system, the oracles."""
-    return [*PEERS, *(ORACLES if task.series["system"].oracle is not None else ())]
+def _reference(cfg: Config, task: Task, name: str) -> dict:
+    """Make (or keep) one reference run's folder."""
+    from whiten import peers
 
-
-def peer_scorer(cfg: Config, task: Task):
-    """`score(peer)`: a candidate peer's validation error (`peers.selection_score`), computed by
-    the metric code of every table on the validation windows and record."""
-    from whiten import evaluate, peers
-
-    system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
-
-    def score(peer):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
-            m = evaluate.evaluate_split(
-                peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec,
-                system.inputs, system.outputs, cfg.relative(system), cfg.score_lags,
-                cfg.free_run_steps, cfg.profile_settings.max_eval_windows,
-            )  # fmt: skip
-        return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))
-
-    return score
-
-
-def _reference(cfg: Config, task: Task, name: str, make) -> dict:
-    """Make (or keep) one reference run: `make(name) -> (about, n_params, evaluate(folder))`."""
     final = reference_dir(cfg, name)
-    settings = asdict(cfg.profile_settings)
     if _reference_kept(cfg, name):
         print(f"skip   {final} (finished)", flush=True)
         return _finished(final)
@@ -376,52 +266,15 @@ def _reference(cfg: Config, task: Task, name: str, make) -> dict:
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
-    start = time.perf_counter()
-    about, n_params, evaluate = make(name)
-    splits = evaluate(partial)
-    argv = [a for a in cfg.argv if a != "--no-references"]
-    config = {
-        "system": cfg.system_name,
-        "model": name,
-        "reference": True,
-        **_log_config(cfg, task),
-        **about,
-        "lb": cfg.lb,
-        "lf": cfg.lf,
-        "future_inputs": cfg.future_inputs,
-        "profile": cfg.profile,
-        "profile_settings": settings,
-        "data_dir": cfg.data_dir,
-        "out": cfg.out,
-        "command": "python train.py " + " ".join(argv),
-        "argv": argv,  # the command's words exactly: predict.py rebuilds a peer's recipe from them
-    }
-    key = RunKey.of(reference_config(cfg), name, "none" if name in ORACLES else "mse")
-    metrics = {
-        "key": key.to_json(),
-        "system": cfg.system_name,
-        "model": name,
-        "loss": key.loss,
-        "seed": 0,
-        "model_variant": key.model_variant,
-        "loss_variant": key.loss_variant,
-        "ljb_weight": 0.0,
-        "profile": cfg.profile,
-        "outputs": task.outputs,
-        "train_seconds": round(time.perf_counter() - start, 2),
-        "epochs_run": 0,
-        "resumed": False,
-        "status": "ok",
-        "best_epoch": None,
-        "n_params": n_params,
-        "splits": splits,
-    }
-    write_json(config, partial / "config.json")
+    fitted = core.fit_reference(cfg, task, name)
+    if fitted.model is not None:  # a peer: the fitted model itself
+        write_json(peers.to_json(fitted.model), partial / "peer.json")
+    write_json(fitted.config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
-    write_json(metrics, partial / "metrics.json")
+    write_json(fitted.metrics, partial / "metrics.json")
     _publish(partial, final)
-    _summary(final, metrics)
-    return metrics
+    _summary(final, fitted.metrics)
+    return fitted.metrics
 
 
 def _reference_kept(cfg: Config, name: str) -> bool:
@@ -445,193 +298,6 @@ def _stored(folder: Path) -> dict:
         return json.loads((folder / "config.json").read_text())
     except (OSError, json.JSONDecodeError):
         return {}
-
-
-def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path, label=None):
-    """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, refined,
-    seconds): `refined` is the `--rollout` stage's summary (`refine`), or None.
-
-    Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
-    restored) on the validation loss, TerminateOnNaN, and the crash-safe checkpoint (last).
-    """
-    from whiten.checkpoint import RunCheckpoint
-    from whiten.models import MODELS, ModelConfig
-
-    _set_seed(seed)
-    layers = cfg.profile_settings.hidden_layers
-    mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2,
-                       width=cfg.width,
-                       **({"hidden_layers": layers} if layers else {}))  # fmt: skip
-    model = task.model(MODELS[model_name], mcfg)
-    start = time.perf_counter()
-    first = folder / FIRST_STAGE
-    if task.refine is not None and first.is_file() and (folder / "backup/state.json").is_file():
-        # killed while refining: the first stage is done
-        from whiten.checkpoint import load_npz
-
-        ckpt = RunCheckpoint(folder / "backup", folder / "history.csv")
-        ckpt.restore_history()
-        print(f"resume {folder}: its first stage's {len(ckpt.rows)} epochs are done", flush=True)
-        model.set_weights(load_npz(first))
-    else:
-        ckpt = fit_stage(cfg, loss_name, cfg.resolved.lr, model, seed, task, folder, "", label)
-    refined = None
-    if task.refine is not None and np.all(np.isfinite(ckpt.history("loss"))):
-        model, refined = refine(cfg, loss_name, model, seed, task, folder, label)
-    return model, ckpt, refined, time.perf_counter() - start
-
-
-FIRST_STAGE = "first_stage.npz"  # the teacher-forced weights, while --rollout refines them
-
-
-def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path, stage: str,
-              label=None):  # fmt: skip
-    """Compile and fit `model` (one stage of a run: "" or "rollout"); returns its checkpoint,
-    kept in `backup[_STAGE]/`, with one line per epoch in `history[_STAGE].csv`."""
-    import keras
-
-    from whiten.checkpoint import STATE, RunCheckpoint
-
-    model.compile(keras.optimizers.Adam(lr), _loss(cfg, loss_name), metrics=["mse"],
-                  jit_compile=cfg.jit_compile)  # fmt: skip
-    plateau = keras.callbacks.ReduceLROnPlateau(
-        "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
-    )
-    early = keras.callbacks.EarlyStopping(
-        "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
-    )
-    suffix = f"_{stage}" if stage else ""
-    ckpt = RunCheckpoint(folder / f"backup{suffix}", folder / f"history{suffix}.csv", early,
-                         plateau)  # fmt: skip
-    state = ckpt.directory / STATE
-    if state.is_file():  # a killed run's: it goes on after its last finished epoch
-        done, what = json.loads(state.read_text())["epoch"], f"{folder} {stage}".strip()
-        print(f"resume {what} after epoch {done} of {cfg.resolved.epochs}", flush=True)
-    data = task.fit_data(seed, cfg.resolved.batch_size)
-    callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
-    if label is not None and not cfg.quiet:
-        callbacks.append(_epoch_lines(f"{label} {stage}".strip(), cfg.resolved.epochs))
-    model.fit(  # ckpt last: see its doc
-        **data,
-        validation_data=(task.xv, task.yv),
-        epochs=cfg.resolved.epochs,
-        callbacks=callbacks,
-        verbose=0 if label is not None else _verbosity(cfg),
-    )
-    return ckpt
-
-
-def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=None):
-    """`--rollout`'s second stage: the teacher-forced network refined on its own recursive
-    predictions (`task.refine(model)`, the same weights), at `ROLLOUT_LR_FACTOR` times the run's
-    learning rate, with the same epochs and patience. Its best weights are kept only where their
-    validation loss (the simulation error) is below the teacher-forced weights' on the same
-    loss, else those come back (a diverging refinement included). Returns (the refined model,
-    a summary for metrics.json)."""
-    from whiten.checkpoint import load_npz, save_npz
-
-    first = folder / FIRST_STAGE
-    if not first.is_file():
-        save_npz(first, model.get_weights())
-    model = task.refine(model)
-    model.compile(loss=_loss(cfg, loss_name))  # the teacher-forced weights' simulation error
-    # in the batches fit validates in (streamed data: Keras' default), as the pooled LJB term
-    # depends on the batch
-    batch = cfg.resolved.batch_size if task.stream is None else None
-    before = float(model.evaluate(task.xv, task.yv, batch_size=batch, verbose=0))
-    lr = cfg.resolved.lr * ROLLOUT_LR_FACTOR
-    ckpt = fit_stage(cfg, loss_name, lr, model, seed, task, folder, "rollout", label)
-    val = ckpt.history("val_loss")
-    finite = np.isfinite(val)
-    best_epoch = int(np.argmin(np.where(finite, val, np.inf))) if finite.any() else None
-    best = float(val[best_epoch]) if best_epoch is not None else None
-    kept = best is not None and (not np.isfinite(before) or best < before)
-    if not kept:
-        model.set_weights(load_npz(first))
-    summary = {"epochs_run": int(val.size), "best_epoch": None if best is None else best_epoch + 1,
-               "lr": lr, "val_loss_teacher_forced": before if np.isfinite(before) else None,
-               "val_loss_refined": best, "kept": kept,
-               "diverged": bool(not np.all(np.isfinite(ckpt.history("loss"))))}  # fmt: skip
-    return model, {**summary, "_ckpt": ckpt}
-
-
-def _loss(cfg: Config, loss_name):
-    """The run's loss (`losses.get_loss`: the one place a CLI string becomes a loss)."""
-    from whiten import losses
-
-    lags = cfg.spatial_lag if cfg.image else cfg.lags
-    return losses.get_loss(
-        loss_name, cfg.resolved.ljb_weight, lags, cfg.estimator, spatial=cfg.image
-    )
-
-
-def _epoch_lines(label: str, epochs: int):
-    """A callback printing one line per epoch that names its run (the runs of a pool share
-    the output): `LABEL: epoch 12/80, loss 0.0123, val_loss 0.0145 (0.9 s)`."""
-    import keras
-
-    clock = [time.perf_counter()]
-
-    def line(epoch, logs):
-        now = time.perf_counter()
-        seconds, clock[0] = now - clock[0], now
-        shown = "".join(f", {k} {logs[k]:.4g}" for k in ("loss", "val_loss") if k in (logs or {}))
-        print(f"{label}: epoch {epoch + 1}/{epochs}{shown} ({seconds:.1f} s)", flush=True)
-
-    return keras.callbacks.LambdaCallback(on_epoch_end=line)
-
-
-def _verbosity(cfg: Config) -> int:
-    """Keras verbose: a live bar on a terminal, one line per epoch in a log file, none if quiet."""
-    if cfg.quiet:
-        return 0
-    return 1 if sys.stdout.isatty() else 2
-
-
-def _set_seed(seed: int):
-    import keras
-
-    keras.utils.set_random_seed(seed)
-    if keras.backend.backend() == "tensorflow":
-        import tensorflow as tf
-
-        tf.config.experimental.enable_op_determinism()
-        tf.get_logger().setLevel("ERROR")  # no retracing chatter from evaluation
-
-
-def _run_config(cfg: Config, model: str, loss: str, seed: int, n_train: int, task: Task) -> dict:
-    """config.json: the options as given (paths as the user wrote them) and what they resolve to."""
-    d = asdict(cfg)
-    d.update(
-        argv=list(cfg.argv),
-        model=model,
-        loss=loss,
-        seed=seed,
-        seeds=None,
-        ljb_weight=cfg.resolved.ljb_weight if loss != "mse" else 0.0,
-        learning_rate=cfg.resolved.lr,
-        profile_settings=asdict(cfg.profile_settings),
-        batch_size=cfg.resolved.batch_size,
-        model_variant=model_variant(cfg, model),
-        loss_variant=loss_variant(cfg, loss),
-        n_train_windows=n_train,
-        cpu_threads=pools.THREADS,  # where a pool set them (None: TensorFlow's default)
-        command="python train.py " + " ".join(cfg.argv),
-        **_log_config(cfg, task),
-    )
-    return d
-
-
-def _log_config(cfg: Config, task: Task) -> dict:
-    """A CSV log's recipe (files and digests, columns, decimation, split) and what it resolved
-    to (the sampling time, the samples of each split): what `predict.py` checks a new log
-    against."""
-    if cfg.system != CSV:
-        return {}
-    system, frames = task.series["system"], task.series["frames"]
-    log = recipe(cfg)["log"]
-    log.update(dt=system.dt, samples={split: len(df) for split, df in frames.items()})
-    return {"log": log}
 
 
 def _publish(partial: Path, final: Path):

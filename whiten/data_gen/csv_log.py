@@ -197,10 +197,19 @@ def _cut(df, fractions):
     return [df.iloc[a:b].reset_index(drop=True) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def load(spec: LogSpec) -> tuple[System, dict]:
-    """(the log's `System`, {split: DataFrame}) for a `LogSpec` (see the module docstring)."""
+def load(spec: LogSpec, given: dict | None = None) -> tuple[System, dict]:
+    """(the log's `System`, {split: DataFrame}) for a `LogSpec` (see the module docstring).
+    `given`: {role: DataFrame} in memory in place of the files (the Python API's frames, each
+    named in messages by its `spec.files` entry), read and checked the same way."""
     read = {
-        role: read_log(path, spec.inputs, spec.outputs, spec.decimate, time=spec.time)
+        role: read_log(
+            given[role] if given else path,
+            spec.inputs,
+            spec.outputs,
+            spec.decimate,
+            label=path if given else None,
+            time=spec.time,
+        )  # fmt: skip
         for role, path in spec.files.items()
     }
     train_file = read["data"]
