@@ -88,7 +88,7 @@ def evaluate_split(
 def _history(model, spec) -> int:
     """The samples a model reads before a window's first prediction: its look-back, at least lb
     (a peer's lag may be longer than the windows')."""
-    return max(spec.lb, int(getattr(model, "look_back", spec.lb)))
+    return max(spec.lb, int(model.look_back or spec.lb))
 
 
 def window_predictions(model, w, df, norm, spec, inputs, outputs, relative, batch_size=2048):

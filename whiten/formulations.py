@@ -15,10 +15,37 @@ free run (`simulation.SimulationPredictor`). The training halves are in `tasks.p
 
 from __future__ import annotations
 
+from typing import Protocol, runtime_checkable
+
 import numpy as np
 
 from whiten.data_gen.windows import Normalizer, WindowPredictor
 from whiten.recipe import Config
+
+
+@runtime_checkable
+class Predictor(Protocol):
+    """What evaluation, predict.py and the API call on every formulation's scored model: a
+    window network, the one-step network run recursively, the state-space model, a classical
+    peer (`scored_model`), and the oracle's per-window simulator (`oracle.py`) in its own way.
+
+    - `look_back`: rows read before a window's first prediction (None: the windows' lb).
+    - `predict(x)`: normalized windows `(N, lb [+ lf], F)` -> normalized predictions
+      `(N, lf, C)` of the next lf samples (k steps ahead for k = 1..lf).
+    - `free_run(y0, u, norm, spec, relative_mask, steps)`: `(steps, C)` outputs in physical
+      units, simulated from the measured look-back `y0` on the model's own outputs, driven by
+      the input `u` alone.
+    - `count_params()`: its number of fitted parameters.
+    """
+
+    @property
+    def look_back(self) -> int | None: ...
+
+    def predict(self, x, batch_size=None, verbose=0) -> np.ndarray: ...
+
+    def free_run(self, y0, u, norm, spec, relative_mask, steps: int) -> np.ndarray: ...
+
+    def count_params(self) -> int: ...
 
 
 def kind(cfg: Config) -> str:

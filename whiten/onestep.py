@@ -268,6 +268,13 @@ class OneStepPredictor:
     relative: np.ndarray  # (C,) booleans: outputs expressed relative to y_k
     batch_size: int = 4096
 
+    @property
+    def look_back(self) -> int:
+        return self.lb
+
+    def count_params(self) -> int:
+        return self.core.count_params()
+
     def predict(self, x, batch_size=None, verbose=0):
         return self(x)
 

@@ -182,6 +182,11 @@ class SimulationPredictor:
     def count_params(self) -> int:
         return self.model.count_params()
 
+    @property
+    def look_back(self) -> int:
+        """The samples its encoder reads."""
+        return self.model.get_layer("state_space").lb
+
     def free_run(self, y0, u, norm, spec: WindowSpec, relative_mask, steps: int) -> np.ndarray:
         """`(steps, C)` outputs simulated from the look-back y0 `(lb, C)` with the actuation u
         `(lb + steps, U)` (rows aligned with y0 first): one call of the model."""

@@ -189,7 +189,13 @@ class WindowPredictor:
     def __init__(self, model):
         self.model = model
 
-    def __getattr__(self, name):  # predict, predict_on_batch, count_params, look_back, ...
+    @property
+    def look_back(self) -> int | None:
+        """The rows the model reads before a window's first prediction: its own (a peer of a
+        long lag), or None where that is the windows' lb."""
+        return getattr(self.model, "look_back", None)
+
+    def __getattr__(self, name):  # predict, predict_on_batch, count_params, ...
         if name == "model":
             raise AttributeError(name)
         return getattr(self.model, name)
