@@ -516,9 +516,10 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
     from tests.test_train import SIZES
     from whiten import models, recipe, tasks
     from whiten.data_gen import generate_dataset
+    from whiten.formulations import window
     from whiten.models.timeseries import ModelConfig
 
-    monkeypatch.setattr(tasks, "FIT_BATCH", 50)
+    monkeypatch.setattr(window, "FIT_BATCH", 50)
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
     fits = []

@@ -1,26 +1,32 @@
-"""How a trained network of each formulation is scored: one function per formulation, the same
-for the run that trains it (`tasks.Task.scored`), predict.py and the Python API.
+"""The formulations, one registry: how a network is trained on a time series, and scored.
 
+    FORMULATIONS[name].task(cfg, system, frames)        # its training data and its model
     predictor, norm = scored_model(cfg, system, keras_model, normalization)  # normalization.json
     predictor.predict(x)              # normalized windows (N, lb [+ lf], F) -> (N, lf, C)
     predictor.free_run(y0, u, norm, spec, relative_mask, steps)  # (steps, C), physical units
 
-Every predictor has `predict` and `__call__` over the normalized windows of `data_gen.windows`
-and `free_run` over a record (`predict_on_batch`, `count_params` where it has them), so
-`evaluate.evaluate_split` scores them all alike: a window model as it is and a one-step network
-run recursively with its own scaler (`onestep.OneStepPredictor`), both freely run `lf` samples
-per call (`data_gen.windows.WindowPredictor`), and the state-space model with its one-call
-free run (`simulation.SimulationPredictor`). The training halves are in `tasks.py`.
+One module per formulation: `window` (the paper's direct lf-step forecast, whose windows are
+the base of the others), `onestep` (a one-step network run recursively) and `simulation` (the
+neural state-space model). Every scored model keeps the `Predictor` contract, so
+`evaluate.evaluate_split` scores them all alike, with the classical peers: training
+(`tasks.Task.scored`), predict.py and the Python API score a trained model by `scored_model`.
+A new formulation is a new module and one registry entry.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from whiten.data_gen.windows import Normalizer, WindowPredictor
+from whiten.formulations import onestep, simulation, window
+from whiten.formulations.window import window_predictor
 from whiten.recipe import Config
+
+__all__ = ["FORMULATIONS", "Formulation", "Predictor", "kind", "load_model", "scored_model",
+           "window_predictor"]  # fmt: skip
 
 
 @runtime_checkable
@@ -51,7 +57,7 @@ class Predictor(Protocol):
 def kind(cfg: Config) -> str:
     """The formulation of one run's config: "auto" (a built-in system's default, or a stored
     config made before there were others) is the window formulation."""
-    return cfg.formulation if cfg.formulation in PREDICTORS else "window"
+    return cfg.formulation if cfg.formulation in FORMULATIONS else "window"
 
 
 def load_model(path):
@@ -72,39 +78,26 @@ def load_model(path):
 def scored_model(cfg: Config, system, model, normalization: dict):
     """`(predictor, window Normalizer)`: a trained model of cfg's formulation as `evaluate` scores
     it, from the model and its normalization.json (`Task.normalization`)."""
-    return PREDICTORS[kind(cfg)](cfg, system, model, normalization)
+    return FORMULATIONS[kind(cfg)].predictor(cfg, system, model, normalization)
 
 
-def _normalizer(d: dict) -> Normalizer:
-    return Normalizer(**{k: np.asarray(v) for k, v in d.items()})
+@dataclass(frozen=True)
+class Formulation:
+    """One way of training a network on a time series, and of scoring it.
+
+    Attributes:
+        task: `task(cfg, system, frames) -> Task`: its training and validation data from a
+            system's splits, and how it builds its Keras model.
+        predictor: `predictor(cfg, system, model, normalization) -> (Predictor, Normalizer)`:
+            the trained model (and its normalization.json) as `evaluate` scores it.
+    """
+
+    task: Callable
+    predictor: Callable
 
 
-def window_predictor(cfg: Config, system, model, normalization: dict):
-    """A window model (or a peer) is scored as it is; its free run: `lf` samples per call."""
-    return WindowPredictor(model), _normalizer(normalization)
-
-
-def one_step_predictor(cfg: Config, system, model, normalization: dict):
-    """The one-step core run recursively, with the run's own scaler."""
-    from whiten import onestep
-
-    norm = _normalizer(normalization["windows"])
-    one_step = normalization["one_step"]
-    scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in one_step.items()})
-    mask = np.array([o in cfg.relative(system) for o in system.outputs])
-    core = onestep.core_of(model)
-    return WindowPredictor(onestep.OneStepPredictor(core, scaler, norm, cfg.lb, cfg.lf, mask)), norm
-
-
-def simulation_predictor(cfg: Config, system, model, normalization: dict):
-    """The state-space model: windows of any horizon, a free run in one call."""
-    from whiten import simulation
-
-    return simulation.SimulationPredictor(model, cfg.lf), _normalizer(normalization)
-
-
-PREDICTORS = {
-    "window": window_predictor,
-    "onestep": one_step_predictor,
-    "simulation": simulation_predictor,
+FORMULATIONS = {
+    "window": Formulation(window.time_series_task, window.window_predictor),
+    "onestep": Formulation(onestep.task, onestep.predictor),
+    "simulation": Formulation(simulation.task, simulation.predictor),
 }

@@ -1,0 +1,145 @@
+"""The window formulation (the paper's): a network maps a window of lb past samples (and the
+lf future inputs) to the next lf outputs. Its training data is the base of every time-series
+formulation: windows per split, the normalizer fitted on training data only, every
+`train_stride`-th training window (the profile's); a log with more training samples than
+`STREAM_ABOVE` (or `--stream on`) trains from `streaming.WindowBatches`, which cuts each batch
+from the series instead of holding every window.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from whiten.data_gen import DataError
+from whiten.data_gen.windows import (
+    Normalizer,
+    WindowPredictor,
+    arrays,
+    make_windows,
+    series_of,
+    window_starts,
+)
+from whiten.recipe import STREAM_ABOVE, Config
+
+
+@dataclass
+class Task:
+    """What one run needs from its data: Keras arrays, and how to evaluate a trained model."""
+
+    x: np.ndarray | None  # training inputs; None when they are streamed
+    y: np.ndarray | None
+    xv: np.ndarray
+    yv: np.ndarray
+    outputs: list
+    normalization: dict
+    evaluate: Callable  # evaluate(model, folder) -> {split: metrics}; may write files into folder
+    series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
+    build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
+    stream: object | None = None  # streaming.WindowBatches of the training windows, or None
+    refine: Callable | None = None  # refine(model) -> the second stage's model (--rollout), or None
+    scoring: Callable | None = None  # scoring(model) -> its Predictor (the formulation's)
+
+    @property
+    def n_train(self) -> int:
+        return len(self.y) if self.stream is None else int(self.stream.start.size)
+
+    def model(self, builder, model_cfg):
+        if self.build:
+            return self.build(builder, model_cfg)
+        shapes = self.stream.shapes if self.stream else (self.x.shape[1:], self.y.shape[1:])
+        return builder(model_cfg, *shapes)
+
+    def fit_data(self, seed: int, batch_size: int) -> dict:
+        """The training part of `model.fit`'s arguments for one run (`callbacks` to add)."""
+        if self.stream is None:
+            return {"x": self.x, "y": self.y, "batch_size": batch_size, "shuffle": True,
+                    "callbacks": []}  # fmt: skip
+        from whiten import streaming
+
+        self.stream.batch_size = batch_size
+        order = streaming.EpochOrder(self.stream, seed)
+        return {"x": self.stream, "shuffle": False, "callbacks": [order]}
+
+    def scored(self, model):
+        """The trained model as `evaluate` scores it (its formulation's `Predictor`); an image
+        model as it is."""
+        return model if self.scoring is None else self.scoring(model)
+
+
+def time_series_task(cfg: Config, system, frames: dict) -> Task:
+    """Windows per split, the normalizer (training data only), Keras arrays; the evaluation of
+    every split is added by `tasks.make_task`."""
+    profile = cfg.profile_settings
+    spec = cfg.spec
+    windows, stream = {}, None
+    for split, df in frames.items():
+        try:
+            if split == "train" and streamed(cfg, df):  # only the start rows
+                start, _ = window_starts(df["t"].to_numpy(), system.dt, spec)
+                continue
+            windows[split] = make_windows(
+                df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system)
+            )
+        except ValueError as exc:
+            raise DataError(f"{split}: {exc}") from None
+    if "train" not in windows:
+        from whiten import streaming
+
+        y_s, u_s, rel = series_of(
+            frames["train"], system.inputs, system.outputs, cfg.relative(system)
+        )
+        norm = streaming.fit_normalizer(y_s, u_s, start, spec, rel)
+        start = start[:: profile.train_stride][: profile.max_train_windows]
+        cut = streaming.window_batch(y_s, u_s, rel, norm, spec)
+        stream = streaming.WindowBatches(start, cut, cfg.resolved.batch_size)
+        x = y = None
+    else:
+        train = windows["train"]
+        u_train = (
+            frames["train"][list(system.inputs)].to_numpy(float)
+            if system.inputs
+            else np.zeros((1, 0))
+        )
+        norm = Normalizer.fit(train.y_next, u_train)
+        x, y = arrays(train, norm, spec)
+        x, y = x[:: profile.train_stride], y[:: profile.train_stride]
+        if profile.max_train_windows:
+            x, y = x[: profile.max_train_windows], y[: profile.max_train_windows]
+    xv, yv = arrays(windows["val"], norm, spec)
+    if profile.max_eval_windows:
+        xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
+
+    series = {"frames": frames, "system": system, "norm": norm, "windows": windows, "cfg": cfg}
+    return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), None, series, stream=stream)
+
+
+def streamed(cfg: Config, train) -> bool:
+    """Whether the training windows are streamed (`--stream`; auto: a training part of more
+    than `STREAM_ABOVE` samples)."""
+    if cfg.stream == "auto":
+        return len(train) > STREAM_ABOVE
+    return cfg.stream == "on"
+
+
+FIT_BATCH = 4096  # samples cut at a time from a streamed series for a fit over all of them
+
+
+def training_batches(stream, x, y):
+    """The training samples `(x, y)` in batches: the arrays, or cut from the series when they
+    are streamed (in their order, not an epoch's)."""
+    if stream is None:
+        return [(x, y)]
+    n, size = stream.start.size, FIT_BATCH
+    return (stream.cut(stream.start[i : i + size]) for i in range(0, n, size))
+
+
+def _normalizer(d: dict) -> Normalizer:
+    return Normalizer(**{k: np.asarray(v) for k, v in d.items()})
+
+
+def window_predictor(cfg: Config, system, model, normalization: dict):
+    """A window model (or a peer) is scored as it is; its free run: `lf` samples per call."""
+    return WindowPredictor(model), _normalizer(normalization)
