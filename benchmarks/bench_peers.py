@@ -54,10 +54,10 @@ def example_structure(f16: str, out: Path) -> float:
     first = pd.concat([frames["train"], frames["val"]])  # the whole first half identifies
     episodes = peers.training_series({"train": first}, "train", system, norm)
     peer = peers.fit_narx(episodes, layout_of(task), lag=20, degree=1, input_lag=9)
-    m = evaluate.evaluate_split(
-        peer, task.series["windows"]["test_interp"], frames["test_interp"], norm, cfg.spec,
-        system.inputs, system.outputs, (), cfg.score_lags, cfg.free_run_steps,
-    )  # fmt: skip
+    test = evaluate.Split(task.series["windows"]["test_interp"], frames["test_interp"], norm)
+    scoring = evaluate.Scoring(cfg.spec, system.inputs, system.outputs, (), cfg.score_lags,
+                               cfg.free_run_steps)  # fmt: skip
+    m = evaluate.evaluate_split(peer, test, scoring)
     return float(m["free_run"]["rrse"][0]), len(peer.theta[0])
 
 

@@ -34,9 +34,8 @@ def case():
     y = 10.0 + np.concatenate([[0.0], np.cumsum(u[:-1])])
     df = pd.DataFrame({"t": np.arange(30.0), "u": u, "y": y})
     w = make_windows(df, ("u",), ("y",), 1.0, SPEC)
-    metrics = evaluate.evaluate_split(
-        BiasedPhysics(), w, df, NORM, SPEC, ("u",), ("y",), (), 2, free_run_steps=9
-    )
+    scoring = evaluate.Scoring(SPEC, ("u",), ("y",), (), lags=2, free_run_steps=9)
+    metrics = evaluate.evaluate_split(BiasedPhysics(), evaluate.Split(w, df, NORM), scoring)
     return df, w, metrics
 
 

@@ -243,7 +243,8 @@ def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
     peer = peers.fit_arx(episodes, LAYOUT, lag=15)
     assert peer.look_back == 15
     keep = {}
-    evaluate.evaluate_split(peer, w, df, norm, spec, ("u",), ("y",), (), 5, 50, keep=keep)
+    scoring = evaluate.Scoring(spec, ("u",), ("y",), (), lags=5, free_run_steps=50)
+    evaluate.evaluate_split(peer, evaluate.Split(w, df, norm), scoring, keep=keep)
     coef = peer.theta[0]  # constant, y lags 1..15, u lags 1..15
     for n in (0, 3, 300):  # the first windows need samples before the episode's first one
         t = int(w.start[n])

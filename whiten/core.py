@@ -191,15 +191,13 @@ def peer_scorer(cfg: Config, task: Task):
     from whiten import evaluate, peers
 
     system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
+    val = evaluate.Split(task.series["windows"]["val"], frames["val"], norm)
+    scoring = evaluate.Scoring.of(cfg, system)
 
     def score(peer):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
-            m = evaluate.evaluate_split(
-                peer, task.series["windows"]["val"], frames["val"], norm, cfg.spec,
-                system.inputs, system.outputs, cfg.relative(system), cfg.score_lags,
-                cfg.free_run_steps, cfg.profile_settings.max_eval_windows,
-            )  # fmt: skip
+            m = evaluate.evaluate_split(peer, val, scoring)
         return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))
 
     return score

@@ -24,11 +24,12 @@ Everything here is in physical units (targets de-normalized). Per output channel
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
 from whiten import diagnostics, losses
-from whiten.data_gen.windows import arrays, as_predictor, segments, with_history
+from whiten.data_gen.windows import WindowSpec, arrays, as_predictor, segments, with_history
 
 ACF_LAGS = 40
 LB_LAGS = 5
@@ -48,38 +49,59 @@ def _list(a):
     return np.round(np.asarray(a, dtype=float), 8).tolist()
 
 
-def evaluate_split(
-    model,
-    w,
-    df,
-    norm,
-    spec,
-    inputs,
-    outputs,
-    relative,
-    lags,
-    free_run_steps,
-    max_windows=None,
-    batch_size=2048,
-    keep: dict | None = None,
-    prewhiten=None,
-):
+@dataclass(frozen=True)
+class Split:
+    """One part of a log as it is scored: its windows (`data_gen.windows.make_windows`), its
+    record (for the free run and a look-back longer than the windows'), and the training
+    normalizer."""
+
+    windows: object
+    frame: object
+    norm: object
+
+
+@dataclass(frozen=True)
+class Scoring:
+    """How every part is scored: the windows' look-back and look-forward, the input and output
+    columns (those in `relative` are modelled relative to their last observation), the lags of
+    the residuals' ΣAutoCorr and Ljung-Box Q, the free run's length, the windows scored (all
+    where None), the training input's prewhitening filters (`ccf_white`), and the batch size of
+    the predictions."""
+
+    spec: WindowSpec
+    inputs: tuple
+    outputs: tuple
+    relative: tuple = ()
+    lags: int = 5
+    free_run_steps: int = 500
+    max_windows: int | None = None
+    prewhiten: list | None = None
+    batch_size: int = 2048
+
+    @classmethod
+    def of(cls, cfg, system, **overrides) -> Scoring:
+        """A run's scoring (`recipe.Config`) on a system's columns, as every table scores it."""
+        made = dict(spec=cfg.spec, inputs=tuple(system.inputs), outputs=tuple(system.outputs),
+                    relative=tuple(cfg.relative(system)), lags=cfg.score_lags,
+                    free_run_steps=cfg.free_run_steps,
+                    max_windows=cfg.profile_settings.max_eval_windows)  # fmt: skip
+        return cls(**{**made, **overrides})
+
+
+def evaluate_split(model, split: Split, scoring: Scoring, keep: dict | None = None) -> dict:
     """Metrics dict for one split (see the module docstring): a model's window predictions and
     its free run (`model.free_run`, or `lf` samples per call for a model of windows only:
     `data_gen.windows.as_predictor`), through `window_metrics` and `free_run_scores` (the same
     for every model).
     With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
-    `segment` (`free_run_segment`'s) and `sim` (the free run, or None). `prewhiten`: per input,
-    its `diagnostics.prewhitening_filter` (from the training input), for `ccf_white`."""
-    w = first_windows(w, max_windows)
+    `segment` (`free_run_segment`'s) and `sim` (the free run, or None)."""
+    split = dataclasses.replace(split, windows=first_windows(split.windows, scoring.max_windows))
     model = as_predictor(model)
-    pred_norm, spec_in = window_predictions(model, w, df, norm, spec, inputs, outputs, relative,
-                                            batch_size)  # fmt: skip
-    out = window_metrics(w, pred_norm, norm, lags, prewhiten)
-    segment, sim = free_run(model, df, norm, spec, inputs, outputs, relative, free_run_steps)
-    out["free_run"] = (
-        {"steps": 0} if segment is None else free_run_scores(sim, segment[1][spec.lb :])
-    )
+    pred_norm, _ = window_predictions(model, split, scoring)
+    out = window_metrics(split.windows, pred_norm, split.norm, scoring.lags, scoring.prewhiten)
+    segment, sim = free_run(model, split, scoring)
+    lb = scoring.spec.lb
+    out["free_run"] = {"steps": 0} if segment is None else free_run_scores(sim, segment[1][lb:])
     if keep is not None:
         keep.update(pred_norm=np.asarray(pred_norm), segment=segment, sim=sim)
     return out
@@ -91,23 +113,26 @@ def _history(model, spec) -> int:
     return max(spec.lb, int(model.look_back or spec.lb))
 
 
-def window_predictions(model, w, df, norm, spec, inputs, outputs, relative, batch_size=2048):
-    """A predictor's normalized predictions `(N, lf, C)` of the windows `w` of `df`, and the
-    window spec its inputs were cut with (a longer look-back reads further into `df`). No metric:
-    `Identifier.predict` calls this alone."""
-    model = as_predictor(model)
+def window_predictions(model, split: Split, scoring: Scoring):
+    """A predictor's normalized predictions `(N, lf, C)` of a split's windows, and the window
+    spec its inputs were cut with (a longer look-back reads further into the record). No
+    metric: `Identifier.predict` calls this alone."""
+    model, df, spec = as_predictor(model), split.frame, scoring.spec
     dt = float(df["t"].iloc[1] - df["t"].iloc[0])
-    w_in, spec_in = with_history(w, df, inputs, outputs, dt, spec, _history(model, spec), relative)
-    x, _ = arrays(w_in, norm, spec_in)
-    return model.predict(x, batch_size=batch_size, verbose=0), spec_in
+    w_in, spec_in = with_history(split.windows, df, scoring.inputs, scoring.outputs, dt, spec,
+                                 _history(model, spec), scoring.relative)  # fmt: skip
+    x, _ = arrays(w_in, split.norm, spec_in)
+    return model.predict(x, batch_size=scoring.batch_size, verbose=0), spec_in
 
 
-def free_run(model, df, norm, spec, inputs, outputs, relative, steps):
+def free_run(model, split: Split, scoring: Scoring):
     """`(free_run_segment's segment, the simulated outputs (steps, C))` of a predictor over the
-    longest episode of `df`, from its first lb samples; `(None, None)` when that episode is
-    shorter than lb + lf. No metric: `Identifier.simulate` calls this alone."""
-    model = as_predictor(model)
-    segment = free_run_segment(df, spec, inputs, outputs, relative, steps)
+    longest episode of a split's record, from its first lb samples, for up to
+    `scoring.free_run_steps` samples; `(None, None)` when that episode is shorter than lb + lf.
+    No metric: `Identifier.simulate` calls this alone."""
+    model, spec = as_predictor(model), scoring.spec
+    segment = free_run_segment(split.frame, spec, scoring.inputs, scoring.outputs,
+                               scoring.relative, scoring.free_run_steps)  # fmt: skip
     if segment is None:
         return None, None
     _, y, u, rel, steps = segment
@@ -116,7 +141,7 @@ def free_run(model, df, norm, spec, inputs, outputs, relative, steps):
     y0 = np.concatenate([np.repeat(y[:1], pad, axis=0), y[: spec.lb]])
     u = np.concatenate([np.repeat(u[:1], pad, axis=0), u])
     spec_in = dataclasses.replace(spec, lb=history)
-    return segment, model.free_run(y0, u, norm, spec_in, rel, steps)
+    return segment, model.free_run(y0, u, split.norm, spec_in, rel, steps)
 
 
 def first_windows(w, max_windows=None):

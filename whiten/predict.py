@@ -243,13 +243,10 @@ def score_log(model, norm, cfg: Config, system, df, prewhiten=None):
     """`(metrics, k-step frame, free-run frame or None)` of a scored model on one log (`df` as
     `read_new_log` returns it): the metrics of `evaluate.evaluate_split` over every window and
     the whole longest episode, `kstep_frame`'s predictions and `free_run_frame`'s free run."""
-    rel = cfg.relative(system)
     w = _windows(cfg, system, df)
     kept = {}
-    metrics = evaluate.evaluate_split(
-        model, w, df, norm, cfg.spec, system.inputs, system.outputs, rel, cfg.score_lags, 10**12,
-        keep=kept, prewhiten=prewhiten,
-    )  # fmt: skip
+    scoring = _scoring(cfg, system, prewhiten=prewhiten)
+    metrics = evaluate.evaluate_split(model, evaluate.Split(w, df, norm), scoring, keep=kept)
     kstep = kstep_frame(df, w, _physical(kept["pred_norm"], norm, w), system.outputs)
     return metrics, kstep, free_run_frame(cfg, system, df, kept["segment"], kept["sim"])
 
@@ -258,17 +255,21 @@ def kstep_predictions(model, norm, cfg: Config, system, df) -> pd.DataFrame:
     """`kstep_frame` of a scored model on one log, computing no metric."""
     w = _windows(cfg, system, df)
     pred_norm, _ = evaluate.window_predictions(
-        model, w, df, norm, cfg.spec, system.inputs, system.outputs, cfg.relative(system)
+        model, evaluate.Split(w, df, norm), _scoring(cfg, system)
     )
     return kstep_frame(df, w, _physical(pred_norm, norm, w), system.outputs)
 
 
 def simulated(model, norm, cfg: Config, system, df) -> pd.DataFrame | None:
     """`free_run_frame` of a scored model on one log, computing no metric."""
-    segment, sim = evaluate.free_run(
-        model, df, norm, cfg.spec, system.inputs, system.outputs, cfg.relative(system), 10**12
-    )
+    split = evaluate.Split(None, df, norm)  # a free run needs the record alone
+    segment, sim = evaluate.free_run(model, split, _scoring(cfg, system))
     return free_run_frame(cfg, system, df, segment, sim)
+
+
+def _scoring(cfg: Config, system, **overrides) -> evaluate.Scoring:
+    """A new log is scored over every window and its whole longest episode."""
+    return evaluate.Scoring.of(cfg, system, free_run_steps=10**12, max_windows=None, **overrides)
 
 
 def _windows(cfg: Config, system, df):

@@ -87,22 +87,11 @@ def _evaluation(cfg: Config, system, series: dict):
     prewhiten = [diagnostics.prewhitening_filter(frames["train"][c].to_numpy(float))
                  for c in system.inputs]  # fmt: skip
 
+    scoring = evaluate.Scoring.of(cfg, system, prewhiten=prewhiten or None)
+
     def evaluate_all(model, folder):
         return {
-            split: evaluate.evaluate_split(
-                model,
-                w,
-                frames[split],
-                norm,
-                cfg.spec,
-                system.inputs,
-                system.outputs,
-                cfg.relative(system),
-                cfg.score_lags,
-                cfg.free_run_steps,
-                cfg.profile_settings.max_eval_windows,
-                prewhiten=prewhiten or None,
-            )  # fmt: skip
+            split: evaluate.evaluate_split(model, evaluate.Split(w, frames[split], norm), scoring)
             for split, w in windows.items()
             if split != "train"
         }
