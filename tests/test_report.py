@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from tests.fakes import run_key
-from whiten.report import reproduction, tables
+from whiten.report import paired, reproduction, sweep, tables
 from whiten.report.__main__ import main as report_main
 from whiten.report.runs import default_ljb_variant, load_runs
 
@@ -100,10 +100,10 @@ def test_a_seed_whose_free_run_diverged_is_counted_not_averaged_away(results):
 
 def test_paired_ratio_and_p_value(results):
     runs = load_runs(results, "pendulum")
-    rows = tables.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "sum_autocorr")
+    rows = paired.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "sum_autocorr")
     lstm = next(r for r in rows if r["model_variant"] == "lstm")
     assert lstm["pairs"] == 3 and lstm["ratio_mean"] == pytest.approx(0.25)
-    rows = tables.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "rmse")
+    rows = paired.paired(runs, "test_extrap", default_ljb_variant("pendulum"), "rmse")
     lstm = next(r for r in rows if r["model_variant"] == "lstm")
     assert lstm["p_paired_t"] < 1e-6  # LJB is 0.01 worse on every seed
 
@@ -129,9 +129,9 @@ def test_weight_rule_uses_validation_only(tmp_path):
                 {"val": val, "test_interp": val, "test_extrap": extrap},
                 sac,
             )
-    rows = tables.sweep_rows(load_runs(tmp_path, "pendulum"))
+    rows = sweep.sweep_rows(load_runs(tmp_path, "pendulum"))
     assert [r["weight"] for r in rows] == [0.0, 1e-3, 1e-2, 1e-1]
-    assert tables.choose_weight(rows) == 1e-2
+    assert sweep.choose_weight(rows) == 1e-2
     tables.build_tables(tmp_path, ["pendulum"], "cmd")
     assert "λ = 0.01" in (tmp_path / "tables" / "pendulum_ljb_weight.md").read_text()
     assert (tmp_path / "figures" / "pendulum_ljb_weight.png").is_file()
@@ -150,7 +150,7 @@ def test_a_run_that_did_not_train_is_listed_and_the_median_ratio_shown(results):
     w = default_ljb_variant("pendulum")
     fake_run(results, "pendulum", "dense", "mse", 3, 1.0, 2.0)  # 10x the others on validation
     fake_run(results, "pendulum", "dense", w, 3, 0.14, 0.5)
-    stalled = tables.stalled_runs(load_runs(results, "pendulum"))
+    stalled = paired.stalled_runs(load_runs(results, "pendulum"))
     assert [(r["model_variant"], r["loss_variant"], r["seed"]) for r in stalled] == [
         ("dense", "mse", 3)
     ]

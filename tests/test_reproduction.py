@@ -13,7 +13,7 @@ from whiten.recipe import Profile
 from whiten.report import claims as cl
 from whiten.report import reproduction as rp
 from whiten.report import runs as rr
-from whiten.report.tables import paired
+from whiten.report.paired import paired
 
 LJB = rr.default_ljb_variant("pendulum")
 EPS = 1e-3  # relative step either side of a threshold

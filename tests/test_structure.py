@@ -61,7 +61,7 @@ def test_the_graph_sees_function_level_imports(graph):
     # the core imports `losses`, `models` and `checkpoint` inside `fit`
     assert {"losses", "models", "checkpoint", "tasks"} <= _short(graph["whiten.core"])
     assert {"core", "recipe", "report", "tasks"} <= _short(graph["whiten.train"])
-    assert "whiten.report.tables" in graph["whiten.report.reproduction"]
+    assert "whiten.report.sweep" in graph["whiten.report.reproduction"]
     assert graph["whiten"] == {"whiten.api"}  # `from whiten import Identifier`, on first use
 
 

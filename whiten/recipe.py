@@ -93,7 +93,7 @@ LEARNING_RATE = {
 # small, so lambda decides everything. 1e-3 was fixed before any test number was seen, from the
 # scale of the MSE models' validation statistics (lambda * Q comparable to the normalized MSE).
 # The LSTM weight sweeps (results/tables/<system>_ljb_weight.md) show what other weights do and
-# which weight the validation-only rule `report.tables.choose_weight` would pick; the default is
+# which weight the validation-only rule `report.sweep.choose_weight` would pick; the default is
 # not changed by them.
 DEFAULT_LJB_WEIGHT = {
     "pendulum": 1e-3,

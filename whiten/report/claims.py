@@ -10,8 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from whiten.report.images import image_rows
+from whiten.report.paired import paired
 from whiten.report.runs import default_ljb_variant, finished, fmt, load_runs, model_label, plural
-from whiten.report.tables import image_rows, paired
 
 SIMULATED_SYSTEMS = ("pendulum", "double_pendulum", "dc_motor")
 # Rules of the claims (ratio = MSE+LJB / MSE); the functions below and the tests use these.

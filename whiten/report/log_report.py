@@ -29,7 +29,9 @@ from scipy import stats
 from whiten import diagnostics
 from whiten.data_gen.io import atomic_write_text
 from whiten.peers import selection_score
+from whiten.report.paired import paired
 from whiten.report.runs import (
+    by_variant,
     default_ljb_variant,
     diverged,
     finished,
@@ -41,7 +43,7 @@ from whiten.report.runs import (
     row_label,
     val_error,
 )
-from whiten.report.tables import _sort_key, by_variant, free_run_cell, lags_text, paired
+from whiten.report.tables import _sort_key, free_run_cell, lags_text
 
 ALPHA = 0.05
 SPLIT = "test_interp"  # residual tests and figures; accuracy and LJB also on test_extrap if given

@@ -29,6 +29,7 @@ from pathlib import Path
 from whiten.data_gen.io import atomic_write_text
 from whiten.recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PROFILES
 from whiten.report.claims import CLAIMS, SIMULATED_SYSTEMS, Results, ratio_rows
+from whiten.report.paired import STALL_FACTOR, stalled_runs
 from whiten.report.references import (
     best_formulation_claims,
     dc_generator_section,
@@ -37,7 +38,7 @@ from whiten.report.references import (
     peer_section,
 )
 from whiten.report.runs import finished, fmt, model_label, model_rank, ordinal, plural
-from whiten.report.tables import STALL_FACTOR, choose_weight, stalled_runs, sweep_rows
+from whiten.report.sweep import choose_weight, sweep_rows
 
 
 def seed_text(rows, key: str = "seeds", each: str = " each") -> str:

@@ -7,11 +7,13 @@ that generated sentences are tested in one place.
 from __future__ import annotations
 
 import json
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
-from whiten.data_gen.io import DataError
+from whiten.data_gen.io import DataError, atomic_write_text
 from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, ORACLES, PEERS
 from whiten.run_folders import RunKey
 
@@ -149,3 +151,24 @@ def ordinal(n: int) -> str:
     """1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st, 22nd, 101st, 111th."""
     suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
     return f"{n}{suffix}"
+
+
+# ---- what every table writer shares ---------------------------------------------------------
+
+
+def write_file(path: Path, text: str, written: list):
+    atomic_write_text(path, text)
+    written.append(path)
+
+
+def csv_text(rows) -> str:
+    return pd.DataFrame(rows).drop(columns=["key", "outputs"], errors="ignore").to_csv(index=False)
+
+
+def by_variant(runs, split) -> dict:
+    """Finished runs that have `split`, by (model_variant, loss_variant): the seeds of a row."""
+    groups = defaultdict(list)
+    for m in runs:
+        if m.get("status") == "ok" and split in m["splits"]:
+            groups[(m["model_variant"], m["loss_variant"])].append(m)
+    return groups

@@ -14,30 +14,31 @@ and the figures of `report.figures`.
 
 from __future__ import annotations
 
-import re
-import warnings
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
-from scipy import stats
 
-from whiten.data_gen.io import atomic_write_text
 from whiten.recipe import ORACLES
 from whiten.report import figures
+from whiten.report.images import image_tables
+from whiten.report.paired import paired, paired_tables
+from whiten.report.paper import PAPER_CSV, paper_rows
 from whiten.report.runs import (
+    by_variant,
+    csv_text,
     default_ljb_variant,
     diverged,
     finished,
     fmt,
     load_runs,
-    model_label,
     model_rank,
-    noise_of,
     row_label,
     systems_with_runs,
+    write_file,
 )
+from whiten.report.sweep import sweep_tables
+
+__all__ = ["PAPER_CSV", "build_tables", "summarize", "table_markdown"]
 
 PAPER_TABLES = {  # (system, split) -> paper table number
     ("pendulum", "test_interp"): 1,
@@ -52,16 +53,7 @@ SPLIT_TITLES = {
     "test_interp": "interpolating test",
     "test_extrap": "extrapolating test",
 }
-PAPER_CSV = Path(__file__).resolve().parent / "paper_tables.csv"
 
-
-def by_variant(runs, split) -> dict:
-    """Finished runs that have `split`, by (model_variant, loss_variant): the seeds of a row."""
-    groups = defaultdict(list)
-    for m in runs:
-        if m.get("status") == "ok" and split in m["splits"]:
-            groups[(m["model_variant"], m["loss_variant"])].append(m)
-    return groups
 
 
 def summarize(runs, split):
@@ -104,11 +96,6 @@ def _sort_key(row):
     )
 
 
-def paper_rows(table: int) -> pd.DataFrame:
-    if not PAPER_CSV.is_file():
-        return pd.DataFrame()
-    df = pd.read_csv(PAPER_CSV, dtype=str)
-    return df[df["table"] == str(table)]
 
 
 def _paper_markdown(table: int, n_states: int) -> str:
@@ -236,239 +223,19 @@ def free_run_cell(rmse, diverged: int, seeds: int) -> str:
     return f"{fmt(rmse)} ({diverged} of {seeds} diverged)"
 
 
-def paired(runs, split, ljb_variant, metric="rmse"):
-    """MSE vs LJB per model, paired by seed: ratio LJB/MSE of the channel-mean metric."""
-    by, keys = defaultdict(dict), {}
-    for m in runs:
-        if m.get("status") == "ok" and split in m["splits"]:
-            by[(m["model_variant"], m["loss_variant"])][m["seed"]] = float(
-                np.mean(m["splits"][split][metric])
-            )
-            keys[(m["model_variant"], m["loss_variant"])] = m["key"]
-    out = []
-    for (mv, lv), seeds in sorted(by.items()):
-        if lv != "mse" or (mv, ljb_variant) not in by:
-            continue
-        other = by[(mv, ljb_variant)]
-        common = sorted(set(seeds) & set(other))
-        if not common:
-            continue
-        a = np.array([seeds[s] for s in common])
-        b = np.array([other[s] for s in common])
-        ratio = b / a
-        n = len(common)
-        if n > 1:
-            half = stats.t.ppf(0.975, n - 1) * ratio.std(ddof=1) / np.sqrt(n)
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # identical differences
-                p = float(stats.ttest_rel(b, a).pvalue) if np.any(a != b) else 1.0
-        else:
-            half, p = np.nan, np.nan
-        out.append(
-            {
-                "key": keys[(mv, lv)],
-                "model_variant": mv,
-                "split": split,
-                "metric": metric,
-                "pairs": n,
-                "mse_mean": a.mean(),
-                "ljb_mean": b.mean(),
-                "ratio_mean": ratio.mean(),
-                "ratio_median": float(np.median(ratio)),
-                "ratio_lo": ratio.mean() - half,
-                "ratio_hi": ratio.mean() + half,
-                "p_paired_t": p,
-                "p_wilcoxon": float(stats.wilcoxon(b, a).pvalue)
-                if n >= 6 and np.any(a != b)
-                else np.nan,
-            }
-        )
-    return out
 
 
-STALL_FACTOR = 5.0  # a run whose validation error is this many times its group's median
 
 
-def stalled_runs(runs, factor: float = STALL_FACTOR) -> list[dict]:
-    """Runs that did not train, judged on the validation split only (never a test split).
-
-    Within each (system, model variant, loss variant) group of at least 3 finished runs, a run
-    is flagged when its channel-mean normalized validation RMSE exceeds `factor` x the group's
-    median. The runs stay in every table; this list tells a reader which seeds drive a mean.
-    """
-    groups = defaultdict(list)
-    for m in runs:
-        if m.get("status") == "ok" and "val" in m["splits"]:
-            groups[(m["system"], m["model_variant"], m["loss_variant"])].append(m)
-    out = []
-    for key, ms in sorted(groups.items()):
-        if len(ms) < 3 or not all("rmse_norm" in m["splits"]["val"] for m in ms):
-            continue
-        val = np.array([np.mean(m["splits"]["val"]["rmse_norm"]) for m in ms])
-        med = float(np.median(val))
-        for m, v in zip(ms, val, strict=True):
-            if v > factor * med:
-                out.append(
-                    {
-                        "system": key[0],
-                        "model_variant": key[1],
-                        "loss_variant": key[2],
-                        "seed": m["seed"],
-                        "val_rmse_norm": float(v),
-                        "group_median": med,
-                        "epochs_run": m.get("epochs_run"),
-                        "path": m.get("path"),
-                    }
-                )
-    return out
 
 
-def _write(path: Path, text: str, written: list):
-    atomic_write_text(path, text)
-    written.append(path)
 
-
-# ---- LJB weight sweep ---------------------------------------------------------------------------
-
-SWEEP_TOLERANCE = 1.10  # validation RMSE may grow at most 10% over lambda = 0
-
-
-def sweep_rows(runs, model="lstm", loss="mse+ljb"):
-    """Per weight (0 = MSE): mean and std over seeds of channel-mean RMSE and sum AutoCorr."""
-    groups = defaultdict(list)
-    for m in runs:
-        if m.get("status") != "ok" or m["model_variant"] != model:
-            continue
-        if m["loss"] == "mse" or m["loss"] == loss:
-            groups[m["key"].weight].append(m)
-    rows = []
-    for w in sorted(groups):
-        ms = groups[w]
-        row = {"weight": w, "seeds": len(ms), "seed_list": sorted(m["seed"] for m in ms)}
-        for split in ("val", "test_interp", "test_extrap"):
-            if split not in ms[0]["splits"]:
-                continue
-            for metric in ("rmse", "sum_autocorr"):
-                vals = [float(np.mean(m["splits"][split][metric])) for m in ms]
-                row[f"{split}_{metric}"] = float(np.mean(vals))
-                row[f"{split}_{metric}_std"] = (
-                    float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
-                )
-        rows.append(row)
-    return rows
-
-
-def choose_weight(rows):
-    """Validation-only rule: among weights whose validation RMSE is within SWEEP_TOLERANCE of
-    lambda = 0, the one with the lowest validation sum AutoCorr (lambda = 0 if none)."""
-    base = next((r for r in rows if r["weight"] == 0), None)
-    if base is None:
-        return None
-    ok = [r for r in rows if r["val_rmse"] <= SWEEP_TOLERANCE * base["val_rmse"]]
-    return min(ok, key=lambda r: r["val_sum_autocorr"])["weight"]
-
-
-def sweep_markdown(rows, rows_scaled, system, command):
-    chosen = choose_weight(rows)
-    lines = [
-        f"# {system}: LSTM, LJB weight sweep",
-        "",
-        f"Built by `{command}`. λ = 0 is the MSE model. Channel-mean RMSE (physical units) "
-        "and ΣAutoCorr, mean ± std over seeds. Selection uses the validation split only: "
-        f"among weights whose validation RMSE is within {SWEEP_TOLERANCE:.2f}x of λ = 0, "
-        "the lowest validation ΣAutoCorr.",
-        "",
-        f"**Chosen on validation: λ = {chosen:g}**"
-        if chosen is not None
-        else "No λ = 0 run: nothing chosen.",
-        "",
-        "| form | λ | seeds | val RMSE | val ΣAC | interp RMSE | interp ΣAC | extrap RMSE | "
-        "extrap ΣAC |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for form, rs in (("MSE + λ·LJB", rows), ("MSE·(1 + λ·LJB)", rows_scaled)):
-        for r in rs:
-            cells = []
-            for split in ("val", "test_interp", "test_extrap"):
-                for metric in ("rmse", "sum_autocorr"):
-                    k = f"{split}_{metric}"
-                    cells.append(f"{fmt(r.get(k))} ± {fmt(r.get(k + '_std'))}" if k in r else "–")
-            lines.append(f"| {form} | {r['weight']:g} | {r['seeds']} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
 
 
 # ---- images (paper Table 6, Figure 4) ------------------------------------------------------------
 
 
-def image_rows(runs, split="test"):
-    groups = by_variant(runs, split)
-    rows = []
-    for (mv, lv), ms in sorted(groups.items()):
-        row = {
-            "model_variant": mv,
-            "loss_variant": lv,
-            "loss": ms[0]["loss"],
-            "seeds": len(ms),
-            "noise": "yes" if noise_of(ms[0]["key"]) else "no",
-            "data_source": _without_folders(ms[0]["splits"][split].get("data_source", "")),
-        }
-        for key in ("mse", "mse_255", "ljb_q2d", "ljb_q2d_window", "psnr", "ssim"):
-            vals = [m["splits"][split][key] for m in ms]
-            row[key] = float(np.mean(vals))
-            row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else np.nan
-        rows.append(row)
-    return rows
 
-
-def _without_folders(text: str) -> str:
-    """'image folder ../x/cifar10-jpeg (...)' -> 'image folder cifar10-jpeg (...)': the data
-    source without the folders of the machine that read it."""
-    return re.sub(r"\S*/(?=\S)", "", text)
-
-
-def image_table_markdown(rows, command):
-    sources = sorted({r["data_source"] for r in rows})
-    lines = [
-        "# cifar10: autoencoder reconstruction, test set (paper Table 6)",
-        "",
-        f"Built by `{command}` from the runs' metrics.json files. Data: "
-        + "; ".join(sources)
-        + (
-            ""
-            if not any("re-encoded" in s for s in sources)
-            else " — **the JPEG-compressed copy, not the official pickles**: absolute numbers "
-            "differ "
-            "from the official CIFAR-10 by JPEG artifacts."
-        ),
-        "",
-        "MSE per pixel and channel on [0, 1] pixels (and on the 0-255 scale); Q2D: pooled "
-        "2-D Ljung-Box statistic of the residuals (lags up to 2, batches of 500 images), and "
-        "the per-image one (about 12 for white residuals); PSNR in dB; SSIM; mean over seeds.",
-        "",
-        "| Method | Noise | seeds | MSE | MSE (0-255) | Q2D pooled | Q2D per image | PSNR | SSIM |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in sorted(rows, key=lambda r: (r["loss"] != "mse", r["noise"])):
-        method = "AutoEncoder" if r["loss"] == "mse" else f"AutoEncoder+LJB ({r['loss_variant']})"
-        lines.append(
-            f"| {method} | {r['noise']} | {r['seeds']} | {fmt(r['mse'])} | "
-            f"{fmt(r['mse_255'])} | {fmt(r['ljb_q2d'])} | {fmt(r['ljb_q2d_window'])} | "
-            f"{r['psnr']:.2f} | {r['ssim']:.4f} |"
-        )
-    paper = paper_rows(6)
-    if not paper.empty:
-        lines += [
-            "",
-            "Paper, Table 6 (published numbers, for comparison only; units not stated):",
-            "",
-            "| Method | Noise | MSE | LJB |",
-            "|---|---|---|---|",
-        ]
-        for (loss, noise), g in paper.groupby(["loss", "noise"], sort=False):
-            vals = {r.metric: r.value for r in g.itertuples()}
-            method = "AutoEncoder" if loss == "mse" else "AutoEncoder+LJB"
-            lines.append(f"| {method} | {noise} | {vals.get('mse')} | {vals.get('ljb')} |")
-    return "\n".join(lines) + "\n"
 
 
 def build_tables(out: Path, systems=None, command=None) -> list:
@@ -483,7 +250,7 @@ def build_tables(out: Path, systems=None, command=None) -> list:
         if not ok:
             continue
         if system == "cifar10":
-            _image_tables(out, ok, command, written)
+            image_tables(out, ok, command, written)
             continue
         ljb = default_ljb_variant(system)
         main_runs = [
@@ -505,8 +272,8 @@ def build_tables(out: Path, systems=None, command=None) -> list:
                 ]
                 _regularizer_table(out, split, lstm, command, written)
         if pairs:
-            _paired_tables(out, system, ljb, pairs, command, written)
-        _sweep_tables(out, system, ok, command, written)
+            paired_tables(out, system, ljb, pairs, command, written)
+        sweep_tables(out, system, ok, command, written)
         for kind, stem in (("onestep", "acf_lstm"), ("lookforward", "acf_lookforward_lstm")):
             fig = figures.acf_figure(
                 ok, system, ljb, out / "figures" / f"{system}_{stem}.png", kind
@@ -522,7 +289,7 @@ def _failed_table(out, system, runs, written):
         lines = [f"# {system}: failed runs", ""] + [
             f"- {m['path']}: {m.get('reason')}" for m in failed
         ]
-        _write(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
+        write_file(out / "tables" / f"{system}_failed.md", "\n".join(lines) + "\n", written)
 
 
 def _split_table(out, system, split, runs, command, written):
@@ -536,12 +303,14 @@ def _split_table(out, system, split, runs, command, written):
     )
     stem = out / "tables" / f"{system}_{split}"
     outputs = rows[0]["outputs"]
-    _write(stem.with_suffix(".md"), table_markdown(rows, outputs, title, command, table), written)
-    _write(stem.with_suffix(".csv"), _csv(rows), written)
+    markdown = table_markdown(rows, outputs, title, command, table)
+    write_file(stem.with_suffix(".md"), markdown, written)
+    write_file(stem.with_suffix(".csv"), csv_text(rows), written)
     steps = step_rows(runs, split)
     steps_stem = out / "tables" / f"{system}_{split}_steps"
-    _write(steps_stem.with_suffix(".md"), steps_markdown(steps, outputs, title, command), written)
-    _write(steps_stem.with_suffix(".csv"), _csv(steps), written)
+    markdown = steps_markdown(steps, outputs, title, command)
+    write_file(steps_stem.with_suffix(".md"), markdown, written)
+    write_file(steps_stem.with_suffix(".csv"), csv_text(steps), written)
 
 
 def step_rows(runs, split) -> list[dict]:
@@ -602,64 +371,8 @@ def _regularizer_table(out, split, lstm_runs, command, written):
         return
     t = REGULARIZER_TABLES[split]
     title = f"dc_motor: LSTM with dropout / L2, {SPLIT_TITLES[split]} set (paper Table {t})"
-    _write(
+    write_file(
         out / "tables" / f"dc_motor_regularizers_{split}.md",
         table_markdown(rows, rows[0]["outputs"], title, command, t),
         written,
     )
-
-
-def _paired_tables(out, system, ljb, pairs, command, written):
-    """<system>_paired.md|csv: MSE vs MSE+LJB paired by seed."""
-    _write(
-        out / "tables" / f"{system}_paired.csv",
-        pd.DataFrame(pairs).drop(columns="key").to_csv(index=False),
-        written,
-    )
-    lines = [
-        f"# {system}: MSE+LJB ({ljb}) vs MSE, paired by seed",
-        "",
-        f"Built by `{command}`. Ratio = LJB / MSE of the channel-mean metric; the "
-        "interval is a 95% t-interval over seeds; p from a paired t-test (Wilcoxon "
-        "signed-rank needs >= 6 pairs).",
-        "",
-        "| model | split | metric | pairs | MSE | LJB | ratio | 95% CI | p (t) | p (Wilcoxon) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in pairs:
-        lines.append(
-            f"| {model_label(r['key'])} | {r['split']} | {r['metric']} | {r['pairs']} | "
-            f"{fmt(r['mse_mean'])} | {fmt(r['ljb_mean'])} | {r['ratio_mean']:.3f} | "
-            f"[{fmt(r['ratio_lo'])}, {fmt(r['ratio_hi'])}] | {fmt(r['p_paired_t'])} | "
-            f"{fmt(r['p_wilcoxon'])} |"
-        )
-    _write(out / "tables" / f"{system}_paired.md", "\n".join(lines) + "\n", written)
-
-
-def _sweep_tables(out, system, ok, command, written):
-    """<system>_ljb_weight.md|csv and its figure, when the LSTM was run at more than one weight."""
-    rows = sweep_rows(ok)
-    if len(rows) <= 2:
-        return
-    scaled = [r for r in sweep_rows(ok, loss="mse+ljb-scaled") if r["weight"] > 0]
-    stem = out / "tables" / f"{system}_ljb_weight"
-    _write(stem.with_suffix(".md"), sweep_markdown(rows, scaled, system, command), written)
-    _write(stem.with_suffix(".csv"), pd.DataFrame(rows + scaled).to_csv(index=False), written)
-    fig = figures.sweep_figure(rows, scaled, system, out / "figures" / f"{system}_ljb_weight.png")
-    if fig:
-        written.append(fig)
-
-
-def _image_tables(out: Path, runs, command, written):
-    rows = image_rows(runs)
-    if not rows:
-        return
-    _write(out / "tables" / "cifar10_test.md", image_table_markdown(rows, command), written)
-    _write(out / "tables" / "cifar10_test.csv", _csv(rows), written)
-    fig = figures.reconstruction_figure(runs, out / "figures" / "cifar10_reconstructions.png")
-    if fig:
-        written.append(fig)
-
-
-def _csv(rows) -> str:
-    return pd.DataFrame(rows).drop(columns=["key", "outputs"], errors="ignore").to_csv(index=False)
