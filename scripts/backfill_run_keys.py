@@ -23,7 +23,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import ORACLES, UNSTORED, Config, parse_args  # noqa: E402
+from whiten.migration import migrate  # noqa: E402
+from whiten.recipe import ORACLES, Config, parse_args  # noqa: E402
 from whiten.run_folders import RunKey, reference_config  # noqa: E402
 
 
@@ -35,7 +36,7 @@ def key_of(folder: Path) -> RunKey:
         name = stored["model"]
         return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
     names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}
-    given = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
+    given = {k: v for k, v in migrate(stored).items() if k in names}  # loss: the run's
     given["seeds"] = None  # the run's own seed is stored as `seed`
     cfg = Config(**given)
     return RunKey.of(cfg, stored["model"], stored["loss"], stored["seed"])

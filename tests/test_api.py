@@ -357,8 +357,9 @@ def test_a_run_made_before_arx_linear_existed_keeps_it_off(log, fitted, tmp_path
 
     from whiten import recipe
 
-    def drop_option(config: dict) -> dict:
+    def drop_option(config: dict) -> dict:  # a format-1 config, made before the option
         assert config.pop("arx_linear") is True  # the fitted run has today's default
+        assert config.pop("format") == 2
         return config
 
     folder = tmp_path / "run"

@@ -160,3 +160,31 @@ def test_the_backfill_keys_a_run_made_before_arx_linear_as_trained_without_it(tm
     (dest / "metrics.json").write_text(json.dumps(m))
     key = backfill_run_keys.key_of(dest)
     assert key.arx_linear is False and key.model_variant == "mlp-onestep"
+
+
+def test_the_migration_reads_every_committed_run_and_todays_format():
+    """Every committed run's config.json is of format 1 (none stores `format`): each migrates
+    to today's format with its stored values kept, and a network's rebuilds its Config as
+    predict.py rebuilds it; a format-1 config that predates --arx-linear gets it off; today's
+    runs store their format and migrate unchanged; a newer format is refused."""
+    from whiten import migration, predict
+    from whiten.data_gen.io import DataError
+
+    configs = sorted((ROOT / "results").rglob("runs/*/*/*/seed*/config.json"))
+    assert len(configs) > 300
+    for path in configs:
+        stored = json.loads(path.read_text())
+        assert "format" not in stored  # format 1
+        new = migration.migrate(stored)
+        assert new["format"] == migration.FORMAT and {k: new[k] for k in stored} == stored
+        if not stored.get("reference") and stored["system"] != "cifar10":
+            cfg = predict.network_config(stored)
+            assert (cfg.system, cfg.lb, cfg.lf) == (stored["system"], stored["lb"], stored["lf"])
+    old = {"model": "mlp", "formulation": "onestep"}
+    assert migration.migrate(old)["arx_linear"] is False
+    assert migration.predated(old) == {"arx_linear": False}
+    today = migration.migrate({"arx_linear": True, "format": migration.FORMAT})
+    assert today == {"arx_linear": True, "format": migration.FORMAT}
+    assert migration.predated(today) == {}
+    with pytest.raises(DataError, match="format 3"):
+        migration.migrate({"format": 3})

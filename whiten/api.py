@@ -46,7 +46,8 @@ import pandas as pd  # noqa: E402
 from whiten.cli import check_writable  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
-from whiten.recipe import FORMULATIONS, PEERS, UNSTORED, Config, check_options_act, ignored_options  # noqa: E402
+from whiten.migration import FILLED, FORMAT, migrate, predated  # noqa: E402
+from whiten.recipe import FORMULATIONS, PEERS, Config, check_options_act, ignored_options  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
 
@@ -237,7 +238,7 @@ class Identifier:
         """The train.py command line that makes the fitted run from the working folder's log
         files (keep them with `fit(out=...)`). A peer's command fits it beside the default
         networks of that log, as train.py fits every peer. A run made before an option existed
-        (`recipe.UNSTORED`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
+        (`migration.predated`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
         one trained under an older size rule gets the batch, epochs and patience it had. Where
         its command trained other runs too (a log's defaults), that budget is this run's
         alone: the command is then made of the run's own options (`_this_run`)."""
@@ -404,7 +405,7 @@ class Identifier:
                 "profile": self.profile,
                 **self.options,
             },
-            "config": {**fields, **resolved},
+            "config": {**fields, **resolved, "format": FORMAT},  # `migration.migrate` reads it
         }
 
     @classmethod
@@ -443,13 +444,14 @@ class Identifier:
                 z.extractall(keep.name)
             saved = json.loads((Path(keep.name) / SAVED).read_text())
             args = dict(saved["identifier"])
-            config = {**UNSTORED, **saved["config"]}
+            config = migrate(saved["config"])
+            config.pop("format")
             config["argv"] = tuple(config["argv"])
             config["sized_keys"] = tuple(config["sized_keys"])
             cfg = Config(**config)
-            for k in set(UNSTORED) - set(saved["config"]):  # saved before the option: as trained
-                if _decided_default(cfg, k) != UNSTORED[k]:
-                    args[k] = UNSTORED[k]
+            for k, v in predated(saved["config"]).items():  # saved before the option: as trained
+                if _decided_default(cfg, k) != v:
+                    args[k] = v
             run = json.loads((Path(keep.name) / "config.json").read_text())
             args.update(_rule_then(cfg, run.get("n_train_windows")))  # an older size rule's
             m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
@@ -587,7 +589,7 @@ def _decided_default(cfg: Config, name: str):
 
 def _unstored_flags(cfg: Config):
     """The flags that make today's train.py train `cfg`'s run as it was trained, for the options
-    its command predates (`recipe.UNSTORED`) whose default now differs for that run."""
+    its command predates (`migration.FILLED`) whose default now differs for that run."""
     from whiten import train
     from whiten.recipe import parse_args
 
@@ -596,7 +598,7 @@ def _unstored_flags(cfg: Config):
     except InputError:  # a command that no longer parses: nothing to add
         return
     now = next((p for p in plans if p.formulation == cfg.formulation), None)
-    for k in UNSTORED:
+    for k in {k for filled in FILLED.values() for k in filled}:
         if now is not None and getattr(now, k) != getattr(cfg, k):
             yield from _flags({k: getattr(cfg, k)})
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from whiten import pools
+from whiten.migration import FORMAT
 from whiten.recipe import CSV, ORACLES, PEERS, ROLLOUT_LR_FACTOR, Config
 from whiten.run_folders import RunKey, loss_variant, model_variant, recipe, reference_config
 from whiten.tasks import Task
@@ -121,6 +122,7 @@ def fit_reference(cfg: Config, task: Task, name: str) -> Fitted:
         splits = oracle.evaluate_all(kind, task)
     argv = [a for a in cfg.argv if a != "--no-references"]
     config = {
+        "format": FORMAT,  # what `migration.migrate` reads
         "system": cfg.system_name,
         "model": name,
         "reference": True,
@@ -379,6 +381,7 @@ def run_config(cfg: Config, model: str, loss: str, seed: int, task: Task) -> dic
         cpu_threads=pools.THREADS,  # where a pool set them (None: TensorFlow's default)
         command="python train.py " + " ".join(cfg.argv),
         **log_config(cfg, task),
+        format=FORMAT,  # what `migration.migrate` reads
     )
     return d
 

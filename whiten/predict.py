@@ -44,7 +44,8 @@ from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from whiten.data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from whiten.data_gen.windows import make_windows  # noqa: E402
-from whiten.recipe import CSV, MLP_WIDTH, ORACLES, UNSTORED, Config  # noqa: E402
+from whiten.migration import migrate  # noqa: E402
+from whiten.recipe import CSV, MLP_WIDTH, ORACLES, Config  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -110,14 +111,20 @@ def load_run(folder: Path):
         return peer_config(folder, stored), stored, _normalization(folder)
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
-    names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
-    kept = {k: v for k, v in {**UNSTORED, **stored}.items() if k in names}  # loss: the run's
-    if kept.get("model") != "mlp":  # --width and --arx-linear of a `--model mlp,lstm` command
-        kept.update(width=MLP_WIDTH, arx_linear=False)  # acted on the mlp only
-    cfg = Config(**kept, argv=tuple(stored.get("argv", ())))
+    cfg = network_config(stored)
     if cfg.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
     return cfg, stored, _normalization(folder)
+
+
+def network_config(stored: dict) -> Config:
+    """The Config a network run was trained under, from its config.json of any format
+    (`migration.migrate`); the run's own model, loss and seed."""
+    names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
+    kept = {k: v for k, v in migrate(stored).items() if k in names}  # loss: the run's
+    if kept.get("model") != "mlp":  # --width and --arx-linear of a `--model mlp,lstm` command
+        kept.update(width=MLP_WIDTH, arx_linear=False)  # acted on the mlp only
+    return Config(**kept, argv=tuple(stored.get("argv", ())))
 
 
 def peer_config(folder: Path, stored: dict) -> Config:

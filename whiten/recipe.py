@@ -765,10 +765,6 @@ def training_budget(n_examples: int, simulation: bool = False) -> dict:
     }
 
 
-# What a run's config.json made before an option existed meant by leaving it out: read with
-# `{**UNSTORED, **stored}`, so that an old run is rebuilt as it was trained.
-UNSTORED = {"arx_linear": False}
-
 
 def arx_linear_default(cfg: Config) -> bool:
     """Whether the one-step MLP starts from the least-squares ARX fit (`--arx-linear`) when the
