@@ -470,19 +470,16 @@ class Identifier:
 
 def _write_run(fitted, folder: Path) -> Path:
     """The files of a run folder, from a run fitted in memory: what `save` archives."""
-    from whiten import peers
+    from whiten import model_files
     from whiten.checkpoint import history_text
     from whiten.data_gen.io import write_json
 
     for name, d in (("config", fitted.config), ("metrics", fitted.metrics),
                     ("normalization", fitted.normalization)):  # fmt: skip
         write_json(d, folder / f"{name}.json")
-    if fitted.metrics["model"] in PEERS:
-        write_json(peers.to_json(fitted.model), folder / "peer.json")
-    else:
-        fitted.model.save(folder / "model.keras")
-        if fitted.history:
-            atomic_write_text(folder / "history.csv", history_text(fitted.history))
+    model_files.save(fitted.model, folder)
+    if fitted.history:
+        atomic_write_text(folder / "history.csv", history_text(fitted.history))
     return folder
 
 

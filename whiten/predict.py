@@ -184,15 +184,9 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
 def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
     """The run's model as `evaluate` scores it: a peer (its `peer.json`), or the network of its
     formulation, loaded as training scored it (`formulations.scored_model`)."""
-    from whiten import formulations
+    from whiten import formulations, model_files
 
-    if (folder / "peer.json").is_file():  # a one-step model of its own, scored as a window model
-        from whiten import peers
-
-        peer = peers.from_json(_json(folder / "peer.json"))
-        return formulations.window_predictor(cfg, system, peer, norm_json)
-    model = formulations.load_model(folder / "model.keras")
-    return formulations.scored_model(cfg, system, model, norm_json)
+    return formulations.scored_model(cfg, system, model_files.load(folder), norm_json)
 
 
 def training_prewhitening(folder: Path):

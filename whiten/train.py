@@ -33,7 +33,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-from whiten import core, pools, report  # noqa: E402
+from whiten import core, model_files, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
@@ -232,7 +232,7 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
     if metrics["status"] != "ok":
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
     else:
-        fitted.model.save(partial / "model.keras")
+        model_files.save(fitted.model, partial)
     write_json(metrics, partial / "metrics.json")
     ckpt, *stage = fitted.checkpoints
     if stage:  # the second stage's files first: a kill in between resumes a consistent state
@@ -256,7 +256,6 @@ def run_references(cfg: Config, task: Task, names=None) -> list:
 
 def _reference(cfg: Config, task: Task, name: str) -> dict:
     """Make (or keep) one reference run's folder."""
-    from whiten import peers
 
     final = reference_dir(cfg, name)
     if _reference_kept(cfg, name):
@@ -267,8 +266,8 @@ def _reference(cfg: Config, task: Task, name: str) -> dict:
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
     fitted = core.fit_reference(cfg, task, name)
-    if fitted.model is not None:  # a peer: the fitted model itself
-        write_json(peers.to_json(fitted.model), partial / "peer.json")
+    if fitted.model is not None:  # a peer: the fitted model itself (an oracle has none)
+        model_files.save(fitted.model, partial)
     write_json(fitted.config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
     write_json(fitted.metrics, partial / "metrics.json")
