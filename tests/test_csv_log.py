@@ -897,6 +897,7 @@ def test_a_run_stored_before_arx_linear_existed_loads_as_trained(tmp_path):
     folder = tmp_path / "runs/log/mlp-onestep/mse/seed0"
     stored = json.loads((folder / "config.json").read_text())
     assert stored.pop("arx_linear") is False
+    assert stored.pop("format") == 2  # a format-1 config: made before the option existed
     (folder / "config.json").write_text(json.dumps(stored))
     cfg, _, _ = predict.load_run(folder)
     assert cfg.arx_linear is False
