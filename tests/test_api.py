@@ -105,6 +105,7 @@ def test_fit_in_memory_writes_no_file(log, tmp_path, monkeypatch, model):
     back = Identifier.load(work / "m.whiten")
     assert back.predict(test, steps=3).equals(m.predict(test, steps=3))
     assert back.metrics_ == m.metrics_
+    pd.testing.assert_frame_equal(pd.DataFrame(back.history_), pd.DataFrame(m.history_))
 
 
 @pytest.mark.parametrize("steps", [1, 4, 10])
@@ -160,6 +161,69 @@ def test_predict_and_simulate_compute_no_metric(log, fitted, monkeypatch, which)
         monkeypatch.setattr(evaluate, name, metric)
     assert m.simulate(test).equals(sim)
     np.testing.assert_array_equal(sim["y1"].iloc[free.index], free["y1_sim"])
+
+
+def test_an_in_memory_fit_keeps_what_the_run_store_keeps(log, fitted, in_memory):
+    """The epoch kept is the lowest validation loss of the history; the smoke profile's
+    validation windows (32) are scored; the training input's prewhitening reaches the
+    metrics and `score`; the test part is the `test=` frame's, its free run that frame's."""
+    from whiten.diagnostics import prewhitening_filter
+
+    data, val, test = log
+    val_loss = [r["val_loss"] for r in in_memory.history_]
+    assert in_memory.metrics_["best_epoch"] == 1 + int(np.argmin(val_loss))
+    splits = in_memory.metrics_["splits"]
+    cap = in_memory.config_.profile_settings.max_eval_windows
+    assert splits["val"]["n_windows"] == cap < len(val) - 19  # the profile's, of 281
+    onestep = splits["val"]["onestep"]
+    assert "ccf_white" in onestep  # the training file's input (val is its own frame)
+    np.testing.assert_allclose(onestep["prewhiten"][0],
+                               prewhitening_filter(data["u1"].to_numpy(float)), atol=1e-8)
+    assert "ccf_white" in in_memory.score(test)["onestep"]
+    assert_same_numbers(in_memory.score(test), fitted.score(test), rtol=1e-9)
+    m = Identifier(formulation="onestep", profile="smoke").fit(data, "u1", "y1", val=val,
+                                                               test=test)  # fmt: skip
+    free = m.metrics_["splits"]["test_interp"]["free_run"]
+    sim = m.simulate(test)["y1"].iloc[10 : 10 + free["steps"]]
+    assert rmse(sim, test["y1"].iloc[10 : 10 + free["steps"]]) == pytest.approx(free["rmse"][0])
+
+
+def test_a_peers_chosen_lag_is_scored_on_the_validation_part(log):
+    """The selection score of the lag kept is the geometric mean of the validation metrics the
+    peer's metrics.json reports (k-step RMSE, free-run RRSE capped at 1)."""
+    from whiten import peers
+
+    data, val, _ = log
+    m = Identifier(model="arx").fit(data, "u1", "y1", val=val)
+    chosen = next(r for r in m._stored["selection"] if r["lag"] == m._stored["chosen"]["lag"])
+    v = m.metrics_["splits"]["val"]
+    want, _ = peers.selection_score(v["rmse_norm"], v["free_run"]["rrse"])
+    assert chosen["val_score"] == pytest.approx(want, rel=1e-9)
+
+
+def test_a_frame_too_short_is_named_as_its_argument(log):
+    data, _, _ = log
+    with pytest.raises(InputError, match=r"^fit\(val=\.\.\.\)"):
+        Identifier(profile="smoke").fit(data.iloc[:6], "u1", "y1")
+
+
+def test_a_refinement_that_does_worse_is_undone_in_memory(log, monkeypatch):
+    """`rollout=True` whose second stage diverges (a learning rate 1e4 times the run's) keeps
+    the teacher-forced weights: the same predictions as without the refinement, whose epochs
+    are not `history_`'s (the first stage's, at the run's learning rate)."""
+    from whiten import core
+
+    data, val, test = log
+    plain = Identifier(formulation="onestep", profile="smoke").fit(data, "u1", "y1", val=val)
+    monkeypatch.setattr(core, "ROLLOUT_LR_FACTOR", 1e4)
+    m = Identifier(formulation="onestep", profile="smoke", rollout=True).fit(
+        data, "u1", "y1", val=val
+    )
+    assert m.metrics_["rollout"]["kept"] is False
+    np.testing.assert_array_equal(m.predict(test, steps=3), plain.predict(test, steps=3))
+    assert m.history_ == plain.history_
+    lr = m.config_.resolved.lr
+    assert all(r["learning_rate"] == pytest.approx(lr) for r in m.history_)
 
 
 def test_residuals_are_the_one_step_errors_and_their_acf(log, fitted):

@@ -33,9 +33,22 @@ def fitted(request, log):
 
 
 def test_each_scored_model_is_a_predictor(fitted):
-    _, m = fitted
+    """Each is its formulation's own predictor (the registry's entry), keeping the contract."""
+    from whiten import onestep, peers, simulation
+    from whiten.data_gen.windows import WindowPredictor
+
+    kind, m = fitted
     assert isinstance(m._model, formulations.Predictor)
     assert m._model.look_back is None or m._model.look_back >= 1
+    inner = {"window": "Functional", "onestep": onestep.OneStepPredictor,
+             "arx": peers.PolynomialPeer, "narx": peers.PolynomialPeer}  # fmt: skip
+    if kind == "simulation":
+        assert type(m._model) is simulation.SimulationPredictor
+    else:
+        assert type(m._model) is WindowPredictor
+        want = inner[kind]
+        got = type(m._model.model)
+        assert got.__name__ == want if isinstance(want, str) else got is want
 
 
 def test_a_k_step_prediction_is_the_one_step_map_applied_k_times(fitted, log):

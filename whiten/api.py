@@ -10,17 +10,19 @@
     m = Identifier.from_run("mine/runs/mylog/narx/mse/seed0")  # a run folder train.py made
     Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
 
-It is `train.py --system csv` as a function. `fit` writes the frames as a CSV log into a working
-folder (a temporary one, or `out=`, a results root that `python -m report --out` reads), builds
-the `recipe.Config` the CLI builds from the same options (the same checks, defaults and size
-rule; `Identifier.command` is that command line) and trains it with `train.train_one`, or fits
-the peer with `train.run_references`. Predictions, the free run and every metric come from
-`predict.score_log`, the code of `predict.py`. Data conventions are the CSV path's: a `t` column
-(if any) is the time, and a step of more than 1.5 sampling times starts a new episode; without
-it the rows are consecutive samples. The API has no `--time`: a time column of another name is
-renamed first (`df.rename(columns={"sampling_time": "t"})`), in the frames given to `fit` and
-to `predict` alike. A train.py run made with `--time`, loaded by `Identifier.from_run`, reads
-the time column under the log's own name, as predict.py does.
+It is `train.py --system csv` as a function. `fit` checks the frames as a log's files are
+checked, builds the `recipe.Config` the CLI builds from the same options (the same checks,
+defaults and size rule; `Identifier.command` is that command line) and fits in memory with the
+core (`core.fit_network`, or `core.fit_reference` for a peer), writing nothing; with `out=`
+(a results root that `python -m report --out` reads) it is train.py's run store instead: the
+frames as the log's files, trained by `train.train_one` or `train.run_references`. `predict`
+and `simulate` call the fitted predictor alone; `score` and `residuals` compute every metric
+with `predict.score_log`, the code of `predict.py`. Data conventions are the CSV path's: a `t`
+column (if any) is the time, and a step of more than 1.5 sampling times starts a new episode;
+without it the rows are consecutive samples. The API has no `--time`: a time column of another
+name is renamed first (`df.rename(columns={"sampling_time": "t"})`), in the frames given to
+`fit` and to `predict` alike. A train.py run made with `--time`, loaded by
+`Identifier.from_run`, reads the time column under the log's own name, as predict.py does.
 
 Bad input raises `InputError` (a `ValueError`) with the one line the CLI would print; a run
 whose loss became NaN raises `RuntimeError`.
@@ -281,8 +283,9 @@ class Identifier:
 
     @property
     def history_(self) -> list[dict]:
-        """One row per training epoch (epoch, learning_rate, loss, val_loss, ...); [] for a
-        peer."""
+        """One row per training epoch (epoch, learning_rate, loss, val_loss, ...) of the first
+        stage (a `rollout=True` run's second stage is summarized in `metrics_["rollout"]`, and
+        saved as its own history_rollout.csv); [] for a peer."""
         self._check_fitted()
         if self._fitted is not None:
             return list(self._fitted.history)
@@ -478,8 +481,9 @@ def _write_run(fitted, folder: Path) -> Path:
                     ("normalization", fitted.normalization)):  # fmt: skip
         write_json(d, folder / f"{name}.json")
     model_files.save(fitted.model, folder)
-    if fitted.history:
-        atomic_write_text(folder / "history.csv", history_text(fitted.history))
+    for ckpt, name in zip(fitted.checkpoints, ("history.csv", "history_rollout.csv"), strict=False):
+        if ckpt.rows:  # the first stage's, and a --rollout run's second stage's
+            atomic_write_text(folder / name, history_text(ckpt.rows))
     return folder
 
 

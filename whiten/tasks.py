@@ -131,7 +131,7 @@ def image_task(cfg: Config) -> Task:
             # the 2-D Ljung-Box score at its default K = 2 for every run, as the tables say
             metrics, pred = evaluate.evaluate_images(model, inputs[split], clean[split])
             out[split] = {**metrics, "data_source": source}
-            if split == "test":  # eight fixed test images for the Figure 4 grid
+            if split == "test" and folder is not None:  # eight test images for Figure 4
                 np.savez_compressed(
                     folder / "samples.npz",
                     clean=clean[split][:8],
