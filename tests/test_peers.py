@@ -255,6 +255,15 @@ def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
             ys = np.append(ys, coef[0] + coef[1:16] @ ys[i - 15 : i][::-1]
                            + coef[16:] @ us[i - 15 : i][::-1])  # fmt: skip
         np.testing.assert_allclose(keep["pred_norm"][n, :, 0], ys[-10:], rtol=1e-4, atol=1e-4)
+    # the free run starts from the first lb = 10 samples, padded to 15 by the first sample
+    # (outputs and input alike), then runs the recursion on its own outputs
+    ys = np.concatenate([np.full(5, y[0]), y[:10]])  # row 5 + k is sample k
+    us = np.concatenate([np.full(5, u[0]), u])
+    for k in range(10, 60):
+        i = 5 + k
+        ys = np.append(ys, coef[0] + coef[1:16] @ ys[i - 15 : i][::-1]
+                       + coef[16:] @ us[i - 15 : i][::-1])  # fmt: skip
+    np.testing.assert_allclose(keep["sim"][:, 0], ys[15:], rtol=1e-4, atol=1e-4)
 
 
 def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
