@@ -106,7 +106,7 @@ class Identifier:
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
         self.config_ = None  # the recipe.Config of the fitted run
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
-        self._folder = self._keep = self._model = None
+        self._folder = self._keep = self._model = self._fitted = None
 
     def __repr__(self):
         opts = "".join(f", {k}={v!r}" for k, v in self.options.items())
@@ -257,29 +257,30 @@ class Identifier:
 
     def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
         """The run of a run folder (train.py's, `fit(out=...)`'s or a saved one's)."""
-        from whiten import predict
+        from whiten import model_files
 
-        stored = json.loads((folder / "config.json").read_text())
         if norm_json is None:
             norm_json = json.loads((folder / "normalization.json").read_text())
-        self._stored = stored
-        self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
-        self._model, self._norm = predict.scored_model(folder, cfg, norm_json, self._system)
-        self.config_, self._folder, self._fitted = cfg, folder, None
-        self.metrics_ = json.loads((folder / "metrics.json").read_text())
-        self._prewhiten = predict.prewhitening(self.metrics_)
+        stored, metrics = (json.loads((folder / f"{n}.json").read_text())
+                           for n in ("config", "metrics"))  # fmt: skip
+        self._hold(cfg, stored, metrics, model_files.load(folder), norm_json)
+        self._folder = folder
 
     def _use(self, fitted, cfg: Config):
         """The run the core fitted in memory (`core.Fitted`)."""
+        self._hold(cfg, fitted.config, fitted.metrics, fitted.model, fitted.normalization)
+        self._fitted = fitted
+
+    def _hold(self, cfg: Config, stored: dict, metrics: dict, model, normalization: dict):
+        """Keep a fitted run: its config, metrics and model, scored as its training scored it."""
         from whiten import formulations, predict
 
-        self._stored, self.metrics_ = fitted.config, fitted.metrics
-        self._system = csv_log.system(cfg.log_spec, fitted.config["log"]["dt"], ("test",))
-        self._model, self._norm = formulations.scored_model(
-            cfg, self._system, fitted.model, fitted.normalization
-        )
-        self.config_, self._folder, self._fitted = cfg, None, fitted
-        self._prewhiten = predict.prewhitening(self.metrics_)
+        self._stored, self.metrics_, self.config_ = stored, metrics, cfg
+        self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
+        self._model, self._norm = formulations.scored_model(cfg, self._system, model,
+                                                            normalization)  # fmt: skip
+        self._prewhiten = predict.prewhitening(metrics)
+        self._folder = self._fitted = None
 
     @property
     def history_(self) -> list[dict]:
