@@ -22,11 +22,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from whiten.formulations import onestep, simulation, window
-from whiten.formulations.window import window_predictor
 from whiten.recipe import Config
 
-__all__ = ["FORMULATIONS", "Formulation", "Predictor", "kind", "load_model", "scored_model",
-           "window_predictor"]  # fmt: skip
+__all__ = ["FORMULATIONS", "Formulation", "Predictor", "kind", "load_model", "scored_model"]
 
 
 @runtime_checkable
