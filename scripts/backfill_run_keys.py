@@ -13,33 +13,21 @@ reads that field's default, and is left as it is). Run once; running it again ch
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
-import shlex
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.migration import migrate  # noqa: E402
-from whiten.recipe import ORACLES, Config, parse_args  # noqa: E402
-from whiten.run_folders import RunKey, reference_config  # noqa: E402
+from whiten.migration import run_of  # noqa: E402
+from whiten.run_folders import RunKey  # noqa: E402
 
 
 def key_of(folder: Path) -> RunKey:
-    stored = json.loads((folder / "config.json").read_text())
-    if stored.get("reference"):
-        argv = shlex.split(stored["command"])[2:]  # "python train.py ..."
-        cfg = reference_config(parse_args(argv, check=False))
-        name = stored["model"]
-        return RunKey.of(cfg, name, "none" if name in ORACLES else "mse")
-    names = {f.name for f in dataclasses.fields(Config)} - {"argv", "sized_keys"}
-    given = {k: v for k, v in migrate(stored).items() if k in names}  # loss: the run's
-    given["seeds"] = None  # the run's own seed is stored as `seed`
-    cfg = Config(**given)
-    return RunKey.of(cfg, stored["model"], stored["loss"], stored["seed"])
+    """The key of a run folder's run, of any format (`migration.run_of`)."""
+    return RunKey.of(run_of(json.loads((folder / "config.json").read_text())))
 
 
 def runs(out: Path):

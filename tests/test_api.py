@@ -45,7 +45,7 @@ def test_fit_is_the_cli_run_on_the_same_files(log, fitted, in_memory, tmp_path):
     """`fit(out=...)` writes the frames as the log's files and trains them as train.py does:
     the same metrics, digit for digit; in memory, the same up to the CSV parser's rounding."""
     data, val, _ = log
-    files = Path(fitted.config_.data).parent  # the log files fit wrote: the frames, exactly
+    files = Path(fitted.config_.data.log.data).parent  # the log files fit wrote: the frames
     np.testing.assert_allclose(pd.read_csv(files / "data.csv")["y1"], data["y1"], atol=1e-15)
     assert pd.read_csv(files / "test.csv").equals(pd.read_csv(files / "val.csv"))
     argv = [
@@ -173,7 +173,7 @@ def test_an_in_memory_fit_keeps_what_the_run_store_keeps(log, fitted, in_memory)
     val_loss = [r["val_loss"] for r in in_memory.history_]
     assert in_memory.metrics_["best_epoch"] == 1 + int(np.argmin(val_loss))
     splits = in_memory.metrics_["splits"]
-    cap = in_memory.config_.profile_settings.max_eval_windows
+    cap = in_memory.config_.settings.max_eval_windows
     assert splits["val"]["n_windows"] == cap < len(val) - 19  # the profile's, of 281
     onestep = splits["val"]["onestep"]
     assert "ccf_white" in onestep  # the training file's input (val is its own frame)
@@ -222,7 +222,7 @@ def test_a_refinement_that_does_worse_is_undone_in_memory(log, monkeypatch):
     assert m.metrics_["rollout"]["kept"] is False
     np.testing.assert_array_equal(m.predict(test, steps=3), plain.predict(test, steps=3))
     assert m.history_ == plain.history_
-    lr = m.config_.resolved.lr
+    lr = m.config_.budget.lr
     assert all(r["learning_rate"] == pytest.approx(lr) for r in m.history_)
 
 
@@ -259,7 +259,8 @@ def test_save_and_load_give_the_same_predictions(log, fitted, tmp_path):
     back = Identifier.load(path)
     pd.testing.assert_frame_equal(back.predict(test, steps=3), fitted.predict(test, steps=3))
     assert back.metrics_ == fitted.metrics_
-    assert back.command == fitted.command
+    assert back.config_ == fitted.config_
+    assert back.command == fitted.command.replace(f" --out {fitted._out}", "")  # not kept
 
 
 def test_a_peer_round_trips_through_json(log):
@@ -338,15 +339,15 @@ def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
     assert train.main(argv) == 0
     cli = json.loads((tmp_path / "cli/runs/log/arx/mse/seed0/metrics.json").read_text())
     assert m.metrics_["splits"] == cli["splits"]
-    assert m.config_.delta is False and m.config_.dropout == 0.0 and m.config_.width == 64
-    assert m.config_.rollout is False
+    assert m.config_.window.delta is False and not hasattr(m.config_.model, "dropout")
+    assert m.config_.budget is None and m.config_.model.name == "arx"
 
 
 def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
     """The run a log's REPORT.md names, a network's or a peer's, loads from its folder and
     predicts as the same run fitted through the API; a folder that is not a run is one line."""
     data, val, test = log
-    files = Path(fitted.config_.data).parent
+    files = Path(fitted.config_.data.log.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--test", str(files / "test.csv"), "--inputs", "u1", "--outputs", "y1", "--name", "log",
@@ -357,7 +358,7 @@ def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
     runs = tmp_path / "cli" / "runs" / "log"
     net = Identifier.from_run(runs / "mlp-onestep-arxlin" / "mse" / "seed0")
     pd.testing.assert_frame_equal(net.predict(test, steps=10), fitted.predict(test, steps=10))
-    assert net.command == "python train.py " + " ".join(argv)
+    assert_made_by_its_command(net)
     narx = Identifier.from_run(runs / "narx" / "mse" / "seed0")
     api = Identifier(model="narx", profile="smoke").fit(data, inputs="u1", outputs="y1", val=val)
     assert repr(narx) == repr(api)
@@ -369,7 +370,7 @@ def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):
 def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_path):
     """from_run gives the Identifier that fits the run: its options (here a CSV default's
     --rollout, a width and a look-back), not the defaults."""
-    files = Path(fitted.config_.data).parent
+    files = Path(fitted.config_.data.log.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
@@ -385,14 +386,14 @@ def test_a_loaded_run_keeps_the_options_it_was_trained_with(log, fitted, tmp_pat
                                         rollout=True, batch_size=64))  # fmt: skip
     assert net.options == {"lb": 4, "width": 16, "rollout": True, "batch_size": 64}
     arx = Identifier.from_run(tmp_path / "runs/log/arx-lb4-lf10/mse/seed0")  # fitted beside it
-    assert arx.options == {"lb": 4, "batch_size": 64}  # the network-only options dropped
+    assert arx.options == {"lb": 4}  # the network-only options dropped, and it trains none
 
 
 def test_a_loaded_run_leaves_out_the_options_that_act_on_its_neighbours(log, fitted, tmp_path):
     """`--model mlp,linear --width 16 --dropout 0.1 --loss mse+ljb --ljb-weight 0.01`: the
     linear MSE baseline loads (its stored width, dropout and weight are the command's, which
     act on the MLP and the LJB runs) without them, predicts, and fits again."""
-    files = Path(fitted.config_.data).parent
+    files = Path(fitted.config_.data.log.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "window",
@@ -412,47 +413,19 @@ def test_a_loaded_run_leaves_out_the_options_that_act_on_its_neighbours(log, fit
     assert mlp.fit(data, "u1", "y1", val=val) is mlp  # options that act: accepted again
 
 
-def test_a_run_made_before_arx_linear_existed_keeps_it_off(log, fitted, tmp_path):
-    """A one-step MLP run or saved file whose config has no `arx_linear` (made before the
-    option, so trained without it) loads as that: `from_run` and `load` give the option off,
-    and `command` adds `--no-arx-linear` so that today's train.py, whose default for a log is
-    on, trains it as it was."""
-    import zipfile
-
-    from whiten import recipe
-
-    def drop_option(config: dict) -> dict:  # a format-1 config, made before the option
-        assert config.pop("arx_linear") is True  # the fitted run has today's default
-        assert config.pop("format") == 2
-        return config
-
-    folder = tmp_path / "run"
-    folder.mkdir()
-    for f in fitted._folder.iterdir():
-        if f.is_file():
-            (folder / f.name).write_bytes(f.read_bytes())
-    stored = json.loads((folder / "config.json").read_text())
-    (folder / "config.json").write_text(json.dumps(drop_option(stored)))
-    old = Identifier.from_run(folder)
-    assert old.options == {"arx_linear": False} and old.config_.arx_linear is False
-    assert old.command.endswith(" --no-arx-linear")
-    argv = old.command.split()[2:]
-    (plan,) = train.formulation_plans(recipe.parse_args(argv))
-    assert plan.arx_linear is False
+def test_a_run_without_a_logs_default_gives_its_option(log, fitted, tmp_path):
+    """A log's one-step MLP trained without the ARX start (`arx_linear=False`, against the log's
+    default) loads with that option, and its command gives `--no-arx-linear`; one trained with
+    the default gives neither (a run made before the option existed: test_csv_log)."""
+    data, val, _ = log
+    m = Identifier(formulation="onestep", profile="smoke", arx_linear=False)
+    m.fit(data, "u1", "y1", val=val, out=tmp_path)
+    back = Identifier.from_run(m._folder)
+    assert back.options == {"arx_linear": False} and back.config_.model.arx_linear is False
+    assert " --no-arx-linear" in back.command
+    assert_made_by_its_command(back)
     assert fitted.options == {} and "arx-linear" not in fitted.command
-
-    saved = fitted.save(tmp_path / "new.whiten")
-    with zipfile.ZipFile(saved) as z:
-        files = {n: z.read(n) for n in z.namelist()}
-    meta = json.loads(files["identifier.json"])
-    meta["config"] = drop_option(meta["config"])
-    files["identifier.json"] = json.dumps(meta).encode()
-    with zipfile.ZipFile(tmp_path / "old.whiten", "w") as z:
-        for n, b in files.items():
-            z.writestr(n, b)
-    back = Identifier.load(tmp_path / "old.whiten")
-    assert back.options == {"arx_linear": False} and back.config_.arx_linear is False
-    assert Identifier.load(saved).options == {}
+    assert Identifier.load(m.save(tmp_path / "m.whiten")).options == {"arx_linear": False}
 
 
 def test_fit_refuses_other_data_under_a_kept_logs_name(log, tmp_path):
@@ -478,10 +451,10 @@ def test_the_fitted_config_is_the_sized_one(log, fitted, tmp_path):
     data, val, _ = log
     m = Identifier(formulation="simulation", epochs=3, horizon=8).fit(data, "u1", "y1", val=val,
                                                                       out=tmp_path / "out")
-    assert m.config_.resolved.batch_size == 16 and "batch_size" in m.config_.sized_keys
+    assert m.config_.budget.batch_size == 16 and m.config_.budget.epochs == 3
     assert m.metrics_["epochs_run"] <= 3
     back = Identifier.load(m.save(tmp_path / "m.whiten"))
-    assert back.config_ == m.config_ and back.config_.sized_keys == m.config_.sized_keys
+    assert back.config_ == m.config_
     assert Identifier.from_run(m._folder).options == {"epochs": 3, "horizon": 8}  # not the rule's
 
 
@@ -495,9 +468,9 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
     data, val, _ = log
     m = Identifier(formulation="onestep", profile="quick", epochs=1, es_patience=1,
                    lr_patience=1).fit(data, "u1", "y1", val=val, out=tmp_path)  # fmt: skip
-    assert m.config_.sized_keys == ("batch_size",)
-    then = m.config_.batch_size
-    assert "--batch-size" not in m.command and "batch_size" not in m.options
+    then = m.config_.budget.batch_size
+    assert "--batch-size" not in m.command and "batch_size" not in m.options_
+    assert_made_by_its_command(m)
     saved = m.save(tmp_path / "run.whiten")
 
     rule = recipe.training_budget
@@ -506,9 +479,8 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
             **rule(n, simulation), "batch_size": 2 * rule(n, simulation)["batch_size"]
         },
     )  # fmt: skip
-    assert m.command.endswith(f" --batch-size {then}")
-    (plan,) = train.formulation_plans(recipe.parse_args(m.command.split()[2:]))
-    assert recipe.sized(plan, m._stored["n_train_windows"]).batch_size == then
+    assert f" --batch-size {then} " in m.command
+    assert_made_by_its_command(m)  # under today's rule
     back = Identifier.from_run(m._folder)
     assert back.options == {"epochs": 1, "es_patience": 1, "lr_patience": 1, "batch_size": then}
     assert back.command == m.command
@@ -523,7 +495,7 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
     out, as train.py would refuse them."""
     from whiten import recipe
 
-    files = Path(fitted.config_.data).parent
+    files = Path(fitted.config_.data.log.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--loss", "mse+ljb",
@@ -536,8 +508,8 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
         ("onestep", "mse+ljb", 1): next(runs.glob("mlp-do0.1-onestep-arxlin/mse+ljb*/seed1")),
         ("simulation", "mse", 0): runs / "mlp-sim/mse/seed0",
     }
-    for folder in folders.values():
-        assert Identifier.from_run(folder).command == "python train.py " + " ".join(argv)
+    for folder in folders.values():  # the command of that run alone
+        assert_made_by_its_command(Identifier.from_run(folder))
     rule = recipe.training_budget
     monkeypatch.setattr(
         recipe, "training_budget", lambda n, simulation=False: {
@@ -546,13 +518,11 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
     )  # fmt: skip
     for (formulation, loss, seed), folder in folders.items():
         net = Identifier.from_run(folder)
-        plans = train.formulation_plans(recipe.parse_args(net.command.split()[2:]))
-        n = net._stored["n_train_windows"]
-        made = [(p.formulation, m, lo, s, recipe.sized(p, n).batch_size) for p in plans
-                for m in p.models for lo in p.losses for s in p.resolved.seeds]  # fmt: skip
-        assert made == [(formulation, "mlp", loss, seed, net.config_.batch_size)]
+        run = assert_made_by_its_command(net)
+        assert (run.formulation, run.loss.name, run.seed) == (formulation, loss, seed)
         onestep = formulation == "onestep"
-        assert (plans[0].dropout, plans[0].arx_linear) == (0.1 if onestep else 0.0, onestep)
+        assert (getattr(run.model, "dropout", 0.0), getattr(run.model, "arx_linear", False)) == (
+            0.1 if onestep else 0.0, onestep)  # fmt: skip
 
 
 def test_the_other_models_of_an_mlp_list_load_without_its_mlp_options(log, fitted, tmp_path):
@@ -561,7 +531,7 @@ def test_the_other_models_of_an_mlp_list_load_without_its_mlp_options(log, fitte
     the linear run loads (from_run, predict.py) as a run without them, and predicts as the
     same model fitted alone."""
     data, val, test = log
-    files = Path(fitted.config_.data).parent
+    files = Path(fitted.config_.data.log.data).parent
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--inputs", "u1", "--outputs", "y1", "--name", "log", "--formulation", "onestep",
@@ -571,8 +541,20 @@ def test_the_other_models_of_an_mlp_list_load_without_its_mlp_options(log, fitte
     ]  # fmt: skip
     assert train.main(argv) == 0
     linear = Identifier.from_run(tmp_path / "runs/log/linear-onestep/mse/seed0")
-    assert (linear.config_.arx_linear, linear.config_.width, linear.options) == (False, 64, {})
+    model = linear.config_.model
+    assert (model.arx_linear, model.width, linear.options) == (False, 64, {})
     alone = Identifier(formulation="onestep", model="linear", profile="smoke").fit(
         data, "u1", "y1", val=val
     )
     np.testing.assert_allclose(linear.predict(test), alone.predict(test), rtol=1e-3, atol=1e-5)
+
+
+def assert_made_by_its_command(m):
+    """`m.command` makes the run `m` holds and no other (train.py's expansion, sized by its
+    training windows); returns it."""
+    from whiten import plan, recipe
+
+    cfg = recipe.parse_args(m.command.split()[2:])
+    n = m._stored["n_train_windows"]
+    assert plan.expand(cfg, lambda _: n) == [m.config_]
+    return m.config_

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from whiten import core, diagnostics, predict, recipe, run_folders, sweep, tasks, train
+from whiten import core, diagnostics, plan, predict, recipe, run_folders, sweep, tasks, train
 from whiten.data_gen import csv_log, dc_generator
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
 
@@ -438,8 +438,8 @@ def test_arx_data_fitted_by_arx_leave_white_errors_independent_of_the_input(tmp_
     df = arx_log(4000, seed=3)
     df.to_csv(tmp_path / "arx.csv", index=False)
     cfg = recipe.parse_args(args(tmp_path / "arx.csv", tmp_path / "out", profile="quick"))
-    task = tasks.make_task(cfg)
-    train.run_references(cfg, task)
+    base = plan.reference_base(cfg)
+    train.run_references(base, tasks.make_task(base), train.Store(cfg.out))
     m = metrics(tmp_path / "out", "arx", "arx")
     one = m["splits"]["test_interp"]["onestep"]
     assert one["lb_pvalue"][0] > 0.05
@@ -750,8 +750,8 @@ def test_the_peers_are_made_in_the_pool_beside_the_networks(tmp_path, capfd, mon
 
 
 def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, monkeypatch):
-    """A reference that raises in a pool worker (here one the worker does not know, so its
-    `run_references` returns nothing) is reported only after every network has finished: the
+    """A reference that raises in a pool worker (here one the oracle's registry does not know:
+    a KeyError) is reported only after every network has finished: the
     network's run is complete, though the failing reference was the pool's second job and the
     network its third."""
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
@@ -759,7 +759,7 @@ def test_a_peer_that_fails_in_the_pool_costs_no_network_its_training(tmp_path, m
     argv = args(tmp_path / "mine.csv", tmp_path, "--model", "mlp", "--formulation", "onestep",
                 "--loss", "mse", "--seeds", "0", "--no-report", "--epochs", "2",
                 "--workers", "2")  # fmt: skip
-    with pytest.raises(IndexError):
+    with pytest.raises(KeyError):
         train.main(argv)
     assert (tmp_path / "runs/mine/mlp-onestep-arxlin/mse/seed0/metrics.json").is_file()
     assert metrics(tmp_path, "mine", "arx")["splits"]
@@ -777,11 +777,12 @@ def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
     cfg = recipe.parse_args(args(tmp_path / "mine.csv", tmp_path, "--model", "mlp",
                                  "--formulation", "onestep", "--loss", "mse", "--epochs", "300",
                                  "--workers", "2"))  # fmt: skip
-    gone = dataclasses.replace(cfg, data=str(tmp_path / "gone.csv"))
-    jobs = [(gone, None, "mlp", "mse", 0), (cfg, None, "mlp", "mse", 1)]
+    gone = plan.expand(dataclasses.replace(cfg, data=str(tmp_path / "gone.csv")))[0]
+    (run,) = plan.expand(dataclasses.replace(cfg, seeds="1"))
+    ref = train.reference_run(plan.reference_base(cfg), "narx")
     with pytest.raises(DataError):
-        train.train_all(jobs, 2, refs=[(cfg, None, "narx")])
-    assert not train._finished(train.run_dir(cfg, "mlp", "mse", 1))
+        train.train_all([(gone, None), (run, None)], 2, train.Store(cfg.out), refs=[(ref, None)])
+    assert not train._finished(train.run_dir(cfg.out, run))
 
 
 def test_runs_train_on_every_cpu_by_default(monkeypatch):
@@ -833,10 +834,8 @@ def test_width_sizes_a_logs_default_networks(tmp_path):
 
     arx_log(300).to_csv(tmp_path / "log.csv", index=False)
     cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
-    plans = train.formulation_plans(cfg)
-    assert [RunKey.of(p, "mlp", "mse").model_variant for p in plans] == [
-        "mlp-sim-wd32", "mlp-onestep-arxlin-wd32"
-    ]  # fmt: skip
+    runs = [r for r in plan.expand(cfg) if r.loss.name == "mse" and r.seed == 0]
+    assert [RunKey.of(r).model_variant for r in runs] == ["mlp-sim-wd32", "mlp-onestep-arxlin-wd32"]
     with pytest.raises(recipe.UsageError, match="--width acts on --model mlp"):
         recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--model", "lstm", "--width", "32"))
 
@@ -853,7 +852,7 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
 
     def plans(*extra, data=tmp_path / "log.csv"):
         cfg = recipe.parse_args(args(data, tmp_path / "out", *extra))
-        return {p.formulation: p.arx_linear for p in train.formulation_plans(cfg)}
+        return {r.formulation: getattr(r.model, "arx_linear", False) for r in plan.expand(cfg)}
 
     assert plans() == {"simulation": False, "onestep": True}
     assert plans("--no-arx-linear") == {"simulation": False, "onestep": False}
@@ -864,7 +863,7 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
     assert not recipe.parse_args(pendulum).arx_linear
     assert recipe.parse_args([*pendulum, "--arx-linear"]).arx_linear
     cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--no-arx-linear"))
-    assert RunKey.of(train.formulation_plans(cfg)[1], "mlp", "mse").model_variant == "mlp-onestep"
+    assert RunKey.of(plan.expand(cfg)[-1]).model_variant == "mlp-onestep"
     onestep = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model", "mlp")
     for value in (True, False):
         flags = list(whiten._flags({"arx_linear": value}))
@@ -886,21 +885,17 @@ def test_in_a_model_list_the_arx_fit_goes_to_the_mlp_alone(tmp_path):
     assert key["arx_linear"] is False and key["model"] == "linear"
 
 
-def test_a_run_stored_before_arx_linear_existed_loads_as_trained(tmp_path):
-    """A one-step MLP run whose config.json has no `arx_linear` (made before the option) was
-    trained without it: predict.py rebuilds it so, not with today's default for a log."""
-    arx_log(600).to_csv(tmp_path / "log.csv", index=False)
-    argv = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model", "mlp",
-                "--no-arx-linear", "--loss", "mse", "--seeds", "0", "--no-references",
-                "--no-report", "--epochs", "1")  # fmt: skip
-    assert train.main(argv) == 0
-    folder = tmp_path / "runs/log/mlp-onestep/mse/seed0"
-    stored = json.loads((folder / "config.json").read_text())
-    assert stored.pop("arx_linear") is False
-    assert stored.pop("format") == 2  # a format-1 config: made before the option existed
-    (folder / "config.json").write_text(json.dumps(stored))
-    cfg, _, _ = predict.load_run(folder)
-    assert cfg.arx_linear is False
+def test_a_run_stored_before_arx_linear_existed_loads_as_trained():
+    """A one-step MLP run whose config.json has no `arx_linear` (format 1, made before the
+    option) was trained without it: the migration predict.py and the API read every run by
+    (`migration.run_of`) rebuilds it so, not with today's default for a log."""
+    from whiten import migration
+
+    folder = Path(__file__).resolve().parents[1] / "results/example_log/runs/dc_generator_log"
+    stored = json.loads((folder / "mlp-onestep-arxlin/mse/seed0/config.json").read_text())
+    assert migration.run_of(stored).model.arx_linear is True
+    stored.pop("arx_linear")
+    assert "format" not in stored and migration.run_of(stored).model.arx_linear is False
 
 
 def test_predict_takes_a_built_in_systems_run_and_file(tmp_path):

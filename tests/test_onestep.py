@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from tests.test_train import smoke_args
-from whiten import core, onestep, train
+from whiten import core, onestep, plan, train
 from whiten.data_gen.system import System
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
 
@@ -256,7 +256,7 @@ def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_pat
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     cfg = recipe.parse_args(["--profile", "smoke", "--data-dir", str(data), "--delta"])
-    w = tasks.make_task(cfg).series["windows"]["val"]
+    w = tasks.make_task(plan.expand(cfg)[0]).series["windows"]["val"]
     np.testing.assert_array_equal(w.y_hist[:, -1], 0.0)  # every output relative to y_t
     args = [a for a in smoke_args(data, tmp_path / "out", "--model", "dense", "--loss", "mse")
             if a != "--no-references"]  # fmt: skip
@@ -305,7 +305,7 @@ def test_a_rollout_run_killed_while_refining_resumes_in_its_second_stage(
     real_fit, stages = core.fit_stage, []
 
     def counted(*a, **kw):
-        stages.append(a[7])  # the stage's name
+        stages.append(a[5])  # the stage's name (fit_stage(run, lr, model, task, folder, stage))
         return real_fit(*a, **kw)
 
     real_end = checkpoint.RunCheckpoint.on_epoch_end
@@ -472,15 +472,14 @@ def test_an_arx_linear_run_trains_only_the_nonlinear_part_on_the_least_squares_f
     from tests.test_train import SIZES
     from whiten import formulations, models, recipe, tasks
     from whiten.data_gen import generate_dataset
-    from whiten.models.timeseries import ModelConfig
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
-    cfg = recipe.parse_args([*args, "--arx-linear"])
-    task = tasks.make_task(cfg)
+    (run, *_) = plan.expand(recipe.parse_args([*args, "--arx-linear"]))
+    task = tasks.make_task(run)
     w, b = onestep.least_squares_linear([(task.x, task.y)])
     keras.utils.set_random_seed(0)
-    core = onestep.core_of(task.model(models.MODELS["mlp"], ModelConfig()))
+    core = onestep.core_of(task.model(models.MODELS["mlp"], run.model))
     z = task.x[:, 0].reshape(len(task.x), -1)
     np.testing.assert_allclose(np.asarray(core(task.x[:, 0]))[:, 0], z @ w + b, atol=1e-5)
 
@@ -517,16 +516,16 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
     from whiten import models, recipe, tasks
     from whiten.data_gen import generate_dataset
     from whiten.formulations import window
-    from whiten.models.timeseries import ModelConfig
 
     monkeypatch.setattr(window, "FIT_BATCH", 50)
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
     fits = []
     for stream in ("off", "on"):
-        task = tasks.make_task(recipe.parse_args([*args, "--arx-linear", "--stream", stream]))
+        (run, *_) = plan.expand(recipe.parse_args([*args, "--arx-linear", "--stream", stream]))
+        task = tasks.make_task(run)
         assert (task.stream is None) == (stream == "off")
-        core = onestep.core_of(task.model(models.MODELS["mlp"], ModelConfig()))
+        core = onestep.core_of(task.model(models.MODELS["mlp"], run.model))
         fits.append(core.get_layer("linear").get_weights())
     for a, b in zip(*fits, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-4)
@@ -542,7 +541,7 @@ def test_an_arx_linear_run_keeps_its_fit_through_the_rollout_stage(tmp_path):
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = [*smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep"),
             "--arx-linear", "--rollout"]  # fmt: skip
-    task = tasks.make_task(recipe.parse_args(args))
+    task = tasks.make_task(plan.expand(recipe.parse_args(args))[0])
     w, b = onestep.least_squares_linear([(task.x, task.y)])
     assert train.main([*args, "--loss", "mse", "--no-report"]) == 0
     folder = tmp_path / "out/runs/pendulum/mlp-onestep-arxlin-rollout/mse/seed0"

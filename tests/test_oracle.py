@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from whiten import evaluate, oracle, recipe, tasks
+from whiten import evaluate, oracle, plan, recipe, tasks
 from whiten.data_gen import SYSTEMS, generate_dataset, split_rng
 
 SIZES = {"train": 1000, "val": 500, "test_interp": 500, "test_extrap": 1000}
@@ -41,7 +41,7 @@ def noise_free_task(request, tmp_path_factory):
     cfg = recipe.parse_args(
         ["--system", request.param, "--profile", "smoke", "--data-dir", str(root / "data")]
     )
-    return tasks.make_task(cfg)
+    return tasks.make_task(plan.reference_base(cfg))
 
 
 def test_true_state_oracle_has_zero_error_on_noise_free_data(noise_free_task):
@@ -60,10 +60,10 @@ def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
     (the gear's play is seen only through the load's motion)."""
     series = noise_free_task.series
     name, split = series["system"].name, "test_interp"
-    meta = json.loads((series["cfg"].data_path / "meta.json").read_text())
+    meta = json.loads((series["run"].data.path / "meta.json").read_text())
     w = series["windows"][split]
     m = oracle.evaluate_split(
-        "estimated", series["cfg"], series["system"], meta, split, w, series["frames"][split],
+        "estimated", series["run"], series["system"], meta, split, w, series["frames"][split],
         series["norm"],
     )  # fmt: skip
     truth_std = np.std(noise_free_task.series["windows"]["test_interp"].y_next, axis=(0, 1))
@@ -127,8 +127,10 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     df = system.generate(split, n, split_rng(0, split))
     meta = {"sizes": {split: n}, "seed": 0, "noise": True}
     states = oracle.split_states(system, meta, split)
-    past = recipe.parse_args(["--system", "pendulum", "--profile", "smoke", "--no-future-inputs"])
-    w = make_windows(df, system.inputs, system.outputs, system.dt, past.spec)
+    past = plan.reference_base(
+        recipe.parse_args(["--system", "pendulum", "--profile", "smoke", "--no-future-inputs"])
+    )
+    w = make_windows(df, system.inputs, system.outputs, system.dt, past.window.spec)
     held = np.repeat(w.u_hist[:, -1:], 10, axis=1)
     pred = oracle.window_predictions("true", system, w, states, True, False)
     scrambled = dataclasses.replace(w, u_future=np.random.default_rng(0).permuted(w.u_future))
@@ -144,15 +146,15 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     # u held at that sample's value for every step.
     norm = Normalizer(np.zeros(3), np.ones(3), np.zeros(1), np.ones(1))
     m = oracle.evaluate_split("true", past, system, meta, split, w, df, norm)
-    steps = past.profile_settings.free_run_steps
+    steps = past.settings.free_run_steps
     a, y, u, _, _ = evaluate.free_run_segment(
-        df, past.spec, system.inputs, system.outputs, (), steps
+        df, past.window.spec, system.inputs, system.outputs, (), steps
     )
     u_run = np.full((1, steps, 1), u[9, 0])
     sim = system.oracle.predict(states[a + 9 : a + 10], u_run, y[None, 9], True)[0]
     rmse = np.sqrt(np.mean((sim - y[10 : 10 + steps]) ** 2, axis=0))
     assert m["free_run"]["steps"] == steps
     np.testing.assert_allclose(m["free_run"]["rmse"], rmse, rtol=1e-6)
-    known = recipe.parse_args(["--system", "pendulum", "--profile", "smoke"])
+    known = plan.reference_base(recipe.parse_args(["--system", "pendulum", "--profile", "smoke"]))
     full = oracle.evaluate_split("true", known, system, meta, split, w, df, norm)
     assert not np.allclose(full["free_run"]["rmse"], rmse, rtol=1e-3)  # the future inputs

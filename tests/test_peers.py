@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from tests.test_train import smoke_args
-from whiten import core, peers, train
+from whiten import core, peers, plan, train
 from whiten.data_gen.system import System
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
 
@@ -216,11 +216,12 @@ def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
     log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
     cfg = parse_args(["--system", "csv", "--data", log, "--inputs", "u", "--outputs", "y",
                       "--split", "0.6,0.2,0.2", "--out", out])  # fmt: skip
-    task = tasks.make_task(cfg)
+    task = tasks.make_task(plan.reference_base(cfg))
     system = task.series["system"]
     layout = peers.Layout(10, 10, 1, 1, (False,))
     episodes = peers.training_series(task.series["frames"], "train", system, task.series["norm"])
-    peer, tried = peers.fit_best("arx", episodes, layout, core.peer_scorer(cfg, task))
+    scorer = core.peer_scorer(plan.reference_base(cfg), task)
+    peer, tried = peers.fit_best("arx", episodes, layout, scorer)
     assert abs(peer.settings["lag"] - order) <= (0 if order == 2 else 2)
     assert max(r["lag"] for r in tried) >= 2 * order  # searched past it, then stopped
     metrics = task.evaluate(peer, tmp_path)["test_interp"]
@@ -278,7 +279,7 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
     df.to_csv(tmp_path / "log.csv", index=False)
     cfg = parse_args(["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
                       "--outputs", "y", "--out", str(tmp_path / "o")])  # fmt: skip
-    task = tasks.make_task(cfg)
+    task = tasks.make_task(plan.reference_base(cfg))
     episodes = peers.training_series(
         task.series["frames"], "train", task.series["system"], task.series["norm"]
     )
@@ -286,5 +287,5 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
     peer.theta[0] = np.array([0.0, 1e40, 0.0])  # y_{k+1} = 1e40 y_k: overflows within 10 steps
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        value, _ = core.peer_scorer(cfg, task)(peer)
+        value, _ = core.peer_scorer(plan.reference_base(cfg), task)(peer)
     assert value == np.inf

@@ -1,6 +1,7 @@
 """Run keys are data: made from the config, stored in metrics.json, read back by the report; the
 folder names are made from them and never parsed."""
 
+import dataclasses
 import json
 import shutil
 import sys
@@ -9,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from tests.test_report import fake_run
-from whiten.cli import UsageError
+from whiten import plan
 from whiten.recipe import parse_args
 from whiten.report.runs import load_runs
-from whiten.run_folders import RunKey, loss_variant, model_variant, reference_dir, run_dir
+from whiten.run_folders import RunKey, reference_dir, run_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,44 +51,48 @@ ROOT = Path(__file__).resolve().parents[1]
     ],
 )  # fmt: skip
 def test_the_folders_are_named_from_the_key(argv, model, loss, folders):
-    cfg = parse_args(argv)
-    key = RunKey.of(cfg, model, loss, seed=3)
+    one = ["--loss", loss, "--no-baseline", "--seeds", "3"]
+    one += [] if "--model" in argv else ["--model", model]
+    cfg = parse_args([*argv, *one], check=False)  # an option of none of its runs: not held
+    (run,) = [r for r in plan.expand(cfg) if r.family == model]
+    key = RunKey.of(run)
     assert (key.model_variant, key.loss_variant) == folders
-    assert (model_variant(cfg, model), loss_variant(cfg, loss)) == folders
-    assert run_dir(cfg, model, loss, 3).parts[-5:] == (
-        "runs", cfg.system_name, *folders, "seed3"
-    )  # fmt: skip
+    assert run_dir(cfg.out, run).parts[-5:] == ("runs", cfg.system_name, *folders, "seed3")
     assert RunKey.from_json(json.loads(json.dumps(key.to_json()))) == key
-    assert RunKey.of(cfg, model, loss, seed=4) == key  # the seed is stored, not compared
+    assert RunKey.of(dataclasses.replace(run, seed=4)) == key  # the seed is stored, not compared
 
 
 def test_the_runs_an_option_does_not_act_on_keep_their_folders():
     """A command of two formulations hands `--nx`, `--horizon` and `--dropout` to both
     sub-configs; each run's key holds only what acts on it."""
-    from whiten import train
 
     cfg = parse_args(["--formulation", "window,simulation", "--model", "mlp", "--nx", "4",
-                      "--horizon", "20", "--dropout", "0.1", "--l2", "1e-05"])  # fmt: skip
-    window, sim = train.formulation_plans(cfg)
-    assert (window.nx, sim.dropout) == (4, 0.1)  # held by both, acting on one
-    assert model_variant(window, "mlp") == "mlp-do0.1-l21e-05"
-    assert model_variant(sim, "mlp") == "mlp-sim-nx4-T20"  # no dropout in the simulation model
-    rd = parse_args(["--model", "dense,lstm", "--recurrent-dropout", "0.25"])
-    assert (model_variant(rd, "dense"), model_variant(rd, "lstm")) == ("dense", "lstm-do0-rd0.25")
+                      "--horizon", "20", "--dropout", "0.1", "--l2", "1e-05", "--loss", "mse",
+                      "--seeds", "0"])  # fmt: skip
+    window, sim = plan.expand(cfg)
+    assert not hasattr(window.model, "nx") and not hasattr(sim.model, "dropout")  # none held
+    assert RunKey.of(window).model_variant == "mlp-do0.1-l21e-05"
+    assert RunKey.of(sim).model_variant == "mlp-sim-nx4-T20"  # no dropout in the simulation model
+    rd = parse_args(["--model", "dense,lstm", "--recurrent-dropout", "0.25", "--loss", "mse",
+                     "--seeds", "0"])  # fmt: skip
+    assert [RunKey.of(r).model_variant for r in plan.expand(rd)] == ["dense", "lstm-do0-rd0.25"]
 
 
 def test_a_key_names_one_folder():
-    """Two configs writing one folder have one key; a config of two formulations has none."""
-    a = RunKey.of(parse_args(["--ljb-weight", "0.0010000001"]), "lstm", "mse+ljb")
-    assert a == RunKey.of(parse_args([]), "lstm", "mse+ljb")
-    with pytest.raises(UsageError, match="a run has one formulation"):
-        RunKey.of(parse_args(["--formulation", "window,onestep"]), "mlp", "mse")
+    """Two commands writing one folder give their runs one key."""
+    one = ["--model", "lstm", "--loss", "mse+ljb", "--no-baseline", "--seeds", "0"]
+    (a,) = plan.expand(parse_args([*one, "--ljb-weight", "0.0010000001"]))
+    (b,) = plan.expand(parse_args(one))
+    assert a != b and RunKey.of(a) == RunKey.of(b)
 
 
 def test_a_reference_is_keyed_without_the_networks_options():
-    cfg = parse_args(["--dropout", "0.1", "--formulation", "onestep", "--process-noise", "0.3"])
-    assert reference_dir(cfg, "arx").parts[-4:] == ("pendulum", "arx-pn0.3", "mse", "seed0")
-    assert reference_dir(cfg, "oracle_est").parts[-3:-1] == ("oracle_est-pn0.3", "none")
+    cfg = parse_args(["--dropout", "0.1", "--formulation", "onestep", "--process-noise", "0.3",
+                      "--delta"])  # fmt: skip
+    base = plan.reference_base(cfg)
+    assert reference_dir(cfg.out, base, "arx").parts[-4:] == ("pendulum", "arx-pn0.3", "mse",
+                                                              "seed0")  # fmt: skip
+    assert reference_dir(cfg.out, base, "oracle_est").parts[-3:-1] == ("oracle_est-pn0.3", "none")
 
 
 def test_the_report_reads_the_key_not_the_folder_name(tmp_path):
@@ -164,10 +169,10 @@ def test_the_backfill_keys_a_run_made_before_arx_linear_as_trained_without_it(tm
 
 def test_the_migration_reads_every_committed_run_and_todays_format():
     """Every committed run's config.json is of format 1 (none stores `format`): each migrates
-    to today's format with its stored values kept, and a network's rebuilds its Config as
-    predict.py rebuilds it; a format-1 config that predates --arx-linear gets it off; today's
-    runs store their format and migrate unchanged; a newer format is refused."""
-    from whiten import migration, predict
+    to a run (`migration.run_of`) whose key is the one its metrics.json holds, with its stored
+    values kept; a format-1 config that predates --arx-linear gets it off; today's runs store
+    their run, which reads back as it was; a newer format is refused."""
+    from whiten import migration
     from whiten.data_gen.io import DataError
 
     configs = sorted((ROOT / "results").rglob("runs/*/*/*/seed*/config.json"))
@@ -177,14 +182,16 @@ def test_the_migration_reads_every_committed_run_and_todays_format():
         assert "format" not in stored  # format 1
         new = migration.migrate(stored)
         assert new["format"] == migration.FORMAT and {k: new[k] for k in stored} == stored
-        if not stored.get("reference") and stored["system"] != "cifar10":
-            cfg = predict.network_config(stored)
-            assert (cfg.system, cfg.lb, cfg.lf) == (stored["system"], stored["lb"], stored["lf"])
-    old = {"model": "mlp", "formulation": "onestep"}
-    assert migration.migrate(old)["arx_linear"] is False
-    assert migration.predated(old) == {"arx_linear": False}
-    today = migration.migrate({"arx_linear": True, "format": migration.FORMAT})
-    assert today == {"arx_linear": True, "format": migration.FORMAT}
-    assert migration.predated(today) == {}
-    with pytest.raises(DataError, match="format 3"):
-        migration.migrate({"format": 3})
+        key = json.loads((path.parent / "metrics.json").read_text())["key"]
+        run = migration.run_of(stored)
+        assert RunKey.of(run) == RunKey.from_json(key) and run.seed == key["seed"], path
+        if run.budget is not None:  # the budget it stored, resolved
+            assert (run.budget.lr, run.budget.batch_size) == (stored["learning_rate"],
+                                                             stored["batch_size"])  # fmt: skip
+    (run,) = plan.expand(parse_args(["--formulation", "onestep", "--model", "mlp", "--arx-linear",
+                                     "--loss", "mse", "--seeds", "2"]))  # fmt: skip
+    today = {"format": migration.FORMAT, "run": run.to_json()}
+    assert migration.migrate(today) == today and migration.run_of(today) == run
+    with pytest.raises(DataError, match="format 4"):
+        migration.migrate({"format": 4})
+

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from whiten import simulation, train
+from whiten import plan, simulation, train
 from whiten.data_gen.windows import Normalizer, WindowSpec, model_inputs
 
 LB, H, C, U = 4, 6, 2, 1
@@ -210,12 +210,12 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     base = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
             "--outputs", "y"]  # fmt: skip
-    plans = train.formulation_plans(parse_args(base))
+    plans = plan.formulation_plans(parse_args(base))
     assert [(p.formulation, p.models, p.rollout) for p in plans] == [
         ("simulation", ("mlp",), False), ("onestep", ("mlp",), False)]  # fmt: skip
     both = ["--formulation", "simulation,onestep", "--model", "mlp"]
     for extra in (["--rollout"], [*both, "--rollout"]):  # it acts on the one-step formulation
-        listed = train.formulation_plans(parse_args([*base, *extra]))
+        listed = plan.formulation_plans(parse_args([*base, *extra]))
         assert [(p.formulation, p.rollout) for p in listed] == [
             ("simulation", False), ("onestep", True)]  # fmt: skip
     assert (
@@ -233,9 +233,9 @@ def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp
         again = parse_args(["--system", "pendulum", "--formulation", spelled])
         assert (again.formulation, again.models) == ("simulation", ("mlp",))
         assert sized(again, 22000).resolved.batch_size == 64
-    window = train.formulation_plans(parse_args([*base, "--formulation", "window"]))
+    window = plan.formulation_plans(parse_args([*base, "--formulation", "window"]))
     assert window[0].models == ("dense", "rnn", "cnn", "lstm")  # the paper's, on request
-    builtin = train.formulation_plans(parse_args(["--system", "pendulum"]))
+    builtin = plan.formulation_plans(parse_args(["--system", "pendulum"]))
     assert [p.formulation for p in builtin] == ["window"] and sized(
         builtin[0], 500
     ).resolved.batch_size == 512
@@ -273,22 +273,24 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     """The size rule's values are not options given: rerunning (or resuming) the same command
     finds no other recipe in the folder; a batch size given now that differs is one."""
     from whiten.data_gen.io import write_json
-    from whiten.recipe import parse_args, sized
+    from whiten.recipe import parse_args
     from whiten.run_folders import recipe, recipe_conflict, run_dir
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     log, out = str(tmp_path / "log.csv"), str(tmp_path / "o")
     base = ["--system", "csv", "--data", log, "--inputs", "u", "--outputs", "y",
             "--formulation", "simulation", "--out", out]  # fmt: skip
-    cfg = parse_args(base)
-    done = sized(cfg, 500)
-    assert done.sized_keys == ("batch_size", "epochs", "es_patience", "lr_patience")
-    folder = run_dir(done, "mlp", "mse", 0)
-    stored = {**{k: getattr(done, k) for k in ("es_patience", "lr_patience", "sized_keys")},
-              "batch_size": done.resolved.batch_size, "learning_rate": done.resolved.lr,
-              "profile": "quick", "profile_settings": dataclasses.asdict(done.profile_settings),
+    cfg = parse_args([*base, "--loss", "mse", "--seeds", "0"])
+    (done,) = plan.expand(cfg, lambda _: 500)
+    assert (done.budget.batch_size, done.budget.es_patience) == (16, 31)  # the size rule's
+    folder = run_dir(out, done)
+    stored = {"batch_size": 16, "learning_rate": done.budget.lr, "es_patience": 31,
+              "lr_patience": 15, "profile": "quick",
+              "profile_settings": dataclasses.asdict(done.settings),
               "log": recipe(done)["log"]}  # fmt: skip
     write_json(stored, folder / "config.json")
-    assert recipe_conflict(cfg, "mlp", "mse", 0) is None
-    other = parse_args([*base, "--batch-size", "64"])
-    assert "batch_size 16 (now 64)" in recipe_conflict(other, "mlp", "mse", 0)
+    assert recipe_conflict(out, done) is None
+    assert recipe_conflict(out, plan.expand(cfg)[0], budget=False) is None  # before sizing
+    other = parse_args([*base, "--loss", "mse", "--seeds", "0", "--batch-size", "64"])
+    (other,) = plan.expand(other, lambda _: 500)
+    assert "batch_size 16 (now 64)" in recipe_conflict(out, other)

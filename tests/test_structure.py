@@ -135,7 +135,11 @@ def closure(graph, name) -> set:
 def test_each_stage_imports_only_earlier_stages(graph):
     graph = package(graph)
     assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen", "cli"}
-    assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= {"data_gen", "cli", "recipe"}
+    # a run (runspec) is made of the recipe's names; a plan expands into runs; folders name runs
+    run_side = {"data_gen", "cli", "recipe", "models", "runspec"}  # a run builds its model's config
+    assert {m.split(".")[0] for m in closure(graph, "runspec")} <= run_side - {"runspec"}
+    assert {m.split(".")[0] for m in closure(graph, "plan")} <= run_side
+    assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= run_side
     assert not {m for m in closure(graph, "cli") if not m.startswith("data_gen")}
     assert not {m for m in closure(graph, "data_gen") if not m.startswith("data_gen")}
     for lower in ("losses", "models", "models.timeseries"):

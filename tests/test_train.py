@@ -12,7 +12,7 @@ import keras
 import numpy as np
 import pytest
 
-from whiten import cli, core, recipe, run_folders, train
+from whiten import cli, core, plan, recipe, run_folders, train
 from whiten.data_gen import generate_dataset
 from whiten.models import MODELS, ModelConfig
 
@@ -252,9 +252,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Epoch 1/2" in out and "Epoch 2/2" in out
     assert "\r" not in out and "\x1b" not in out and "━" not in out  # no live progress bar
-    cfg = recipe.parse_args(args)
-    assert core._verbosity(cfg) == 2
-    assert core._verbosity(recipe.parse_args([*args, "--quiet"])) == 0
+    assert core._verbosity(recipe.parse_args(args).quiet) == 2
+    assert core._verbosity(recipe.parse_args([*args, "--quiet"]).quiet) == 0
 
 
 @pytest.mark.parametrize(
@@ -337,7 +336,7 @@ def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
     assert l3["rmse"] == plain["rmse"]  # the same training
     assert l3["sum_autocorr"] == plain["sum_autocorr"] and l3["ljb_q"] == plain["ljb_q"]
     cfg = recipe.parse_args(["--lf", "4", "--loss", "mse"])
-    assert cfg.score_lags == 3 == run_folders.RunKey.of(cfg, "dense", "mse").score_lags
+    assert cfg.score_lags == 3 == run_folders.RunKey.of(plan.expand(cfg)[0]).score_lags
 
 
 def test_a_stored_command_is_read_again_without_the_check():
@@ -406,7 +405,8 @@ def test_config_json_records_paths_as_given(pendulum_dir, tmp_path, monkeypatch)
     args = ["--system", "pendulum", "--profile", "smoke", "--data-dir", rel, "--out", "o"]
     assert train.main([*args, "--quiet", "--model", "dense", "--loss", "mse", "--no-report"]) == 0
     cfg = json.loads((tmp_path / "o/runs/pendulum/dense/mse/seed0/config.json").read_text())
-    assert cfg["out"] == "o" and cfg["data_dir"] == rel
+    assert cfg["argv"][cfg["argv"].index("--out") + 1] == "o"
+    assert cfg["run"]["data"]["data_dir"] == rel
     assert str(tmp_path) not in json.dumps(cfg)
 
 

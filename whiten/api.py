@@ -11,11 +11,13 @@
     Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
 
 It is `train.py --system csv` as a function. `fit` checks the frames as a log's files are
-checked, builds the `recipe.Config` the CLI builds from the same options (the same checks,
-defaults and size rule; `Identifier.command` is that command line) and fits in memory with the
-core (`core.fit_network`, or `core.fit_reference` for a peer), writing nothing; with `out=`
-(a results root that `python -m report --out` reads) it is train.py's run store instead: the
-frames as the log's files, trained by `train.train_one` or `train.run_references`. `predict`
+checked, builds the plan the CLI builds from the same options (`recipe.Config`: the same
+checks) and expands it into its one run as train.py does (`plan.expand`: the same defaults and
+size rule; `config_` is that run, a `runspec.RunSpec`, and `command` the train.py line that
+makes it alone) and fits it in memory with the core (`core.fit_network`, or
+`core.fit_reference` for a peer), writing nothing; with `out=` (a results root that
+`python -m report --out` reads) it is train.py's run store instead: the frames as the log's
+files, trained by `train.train_one` or `train.reference`. `predict`
 and `simulate` call the fitted predictor alone; `score` and `residuals` compute every metric
 with `predict.score_log`, the code of `predict.py`. Data conventions are the CSV path's: a `t`
 column (if any) is the time, and a step of more than 1.5 sampling times starts a new episode;
@@ -45,11 +47,11 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from whiten.cli import check_writable  # noqa: E402
+from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
-from whiten.migration import FILLED, FORMAT, migrate, predated  # noqa: E402
-from whiten.recipe import FORMULATIONS, PEERS, Config, check_options_act, ignored_options  # noqa: E402
+from whiten.migration import FORMAT  # noqa: E402
+from whiten.recipe import FORMULATIONS, PEERS, Config, check_options_act  # noqa: E402
 from whiten.residuals import Residuals  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
@@ -61,7 +63,6 @@ OPTIONS = (
     "batch_size", "epochs", "es_patience", "lr_patience", "stream", "jit_compile",
 )  # fmt: skip
 NETWORK_ONLY = ("width", "rollout", "arx_linear")  # options a peer's config cannot even hold
-RESOLVED = ("ljb_weight", "batch_size")  # config.json holds what these resolved to
 SAVED = "identifier.json"  # what `save` adds to the run's files: how to rebuild the Identifier
 
 
@@ -104,9 +105,9 @@ class Identifier:
             )
         self.formulation, self.model, self.loss = formulation, model or "mlp", loss
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
-        self.config_ = None  # the recipe.Config of the fitted run
+        self.config_ = None  # the fitted run (`runspec.RunSpec`): what acts on it, resolved
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
-        self._folder = self._keep = self._model = self._fitted = None
+        self._folder = self._keep = self._model = self._fitted = self._out = None
 
     def __repr__(self):
         opts = "".join(f", {k}={v!r}" for k, v in self.options.items())
@@ -144,6 +145,7 @@ class Identifier:
             with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
                 fitted, cfg = self._fit(cfg, checked)
             self._use(fitted, cfg)
+            self._out = None
             return self
         paths = {role: Path(out) / "logs" / name / f"{role}.csv" for role in checked}
         cfg = self._config(out, name, inputs, outputs, paths)
@@ -165,26 +167,37 @@ class Identifier:
                 message = message.replace(str(path), f"fit({role}=...)")
             raise type(exc)(message) from None
         self._load(folder, cfg)
+        self._out = out
         return self
 
     def _fit(self, cfg: Config, frames: dict):
-        """(core.Fitted, the config it was fitted under): the core on the frames in memory."""
+        """(core.Fitted, its run): the core on the frames in memory."""
         from whiten import core
-        from whiten.recipe import sized
         from whiten.tasks import make_task
 
-        task = make_task(cfg, frames)
+        run, task = self._run(cfg, lambda first: make_task(first, frames))
         if self.peer:
-            return core.fit_reference(cfg, task, self.model), cfg
-        cfg = sized(cfg, task.n_train)  # the size rule, as train.run applies it
-        fitted = core.fit_network(cfg, self.model, self.loss, self.seed, task)
+            return core.fit_reference(run, task, cfg.argv), run
+        fitted = core.fit_network(run, task, argv=cfg.argv)
         if fitted.metrics["status"] != "ok":
             raise RuntimeError(f"the run failed: {fitted.metrics.get('reason')}")
-        return fitted, cfg
+        return fitted, run
+
+    def _run(self, cfg: Config, make):
+        """(the one run of `cfg`, as train.py expands it, sized by its data; its task, `make`
+        of the run's first, unsized form): a peer's beside the plain windows."""
+        from whiten import plan
+        from whiten.run_folders import reference_run
+
+        if self.peer:
+            base = plan.reference_base(cfg)
+            return reference_run(base, self.model), make(base)
+        (first,) = plan.expand(cfg)
+        task = make(first)
+        (run,) = plan.expand(cfg, lambda _: task.n_train)  # the size rule, as train.run applies it
+        return run, task
 
     def _config(self, out, name, inputs, outputs, paths) -> Config:
-        from whiten.run_folders import reference_config
-
         fields = dict(
             system="csv",
             data=str(paths["data"]),
@@ -211,51 +224,64 @@ class Identifier:
             cfg = Config(**fields, argv=tuple(_flags(fields)))
         except TypeError as exc:  # e.g. lb="10": a comparison of the checks fails
             raise InputError(f"Identifier: an option of the wrong type ({exc})") from None
-        if self.peer:  # fitted as train.py fits the peers: no network option acts on them
-            cfg = reference_config(cfg)
-        else:  # an option that acts on none of its runs is refused, as train.py does
+        if not self.peer:  # an option that acts on none of its runs is refused, as train.py does
             check_options_act(cfg)
         if out is not None:
             check_writable(Path(out))
         return cfg
 
-    def _train(self, cfg: Config) -> tuple[Path, Config]:
+    def _train(self, cfg: Config) -> tuple[Path, object]:
+        """(the run's folder, the run): train.py's run store around the core."""
         from whiten import train
-        from whiten.recipe import sized
-        from whiten.run_folders import reference_dir, run_dir
+        from whiten.run_folders import run_dir
         from whiten.tasks import make_task
 
-        task = make_task(cfg)
+        store = train.Store(cfg.out, tuple(cfg.argv), cfg.quiet)
+        run, task = self._run(cfg, make_task)
         if self.peer:
-            train.run_references(cfg, task, names=(self.model,))
-            return reference_dir(cfg, self.model), cfg
-        cfg = sized(cfg, task.n_train)  # the size rule, as train.run applies it
-        train._check_conflicts([cfg])
-        metrics = train.train_one(cfg, self.model, self.loss, self.seed, task)
-        if metrics.get("status") != "ok":
-            raise RuntimeError(f"the run failed: {metrics.get('reason')}")
-        return run_dir(cfg, self.model, self.loss, self.seed), cfg
+            train.reference(run, task, store)
+        else:
+            train._check_conflicts([run], store)
+            metrics = train.train_one(run, task, store)
+            if metrics.get("status") != "ok":
+                raise RuntimeError(f"the run failed: {metrics.get('reason')}")
+        return run_dir(store.out, run), run
 
     @property
     def command(self) -> str:
-        """The train.py command line that makes the fitted run from the working folder's log
-        files (keep them with `fit(out=...)`). A peer's command fits it beside the default
-        networks of that log, as train.py fits every peer. A run made before an option existed
-        (`migration.predated`) gets the flag that keeps it as trained (e.g. `--no-arx-linear`), and
-        one trained under an older size rule gets the batch, epochs and patience it had. Where
-        its command trained other runs too (a log's defaults), that budget is this run's
-        alone: the command is then made of the run's own options (`_this_run`)."""
+        """The train.py command line that makes the fitted run, and no other, from its log files
+        (the paths `fit(out=...)` kept them at; in memory, the frames' names): its data, its
+        formulation, family, loss, seed and profile, and the options `options_` holds. A peer's
+        command fits it beside the networks of its data, as train.py fits every peer."""
         self._check_fitted()
-        cfg = self.config_
-        then = _rule_then(cfg, self._stored.get("n_train_windows"))
-        if self.peer:
-            return "python train.py " + " ".join(cfg.argv)
-        if then and _trains_others(cfg):  # that budget is this run's: its own options alone
-            return "python train.py " + " ".join(_flags(_this_run(cfg, self.loss, self.seed)))
-        kept = [*_unstored_flags(cfg), *_flags(then)]
-        return "python train.py " + " ".join([*cfg.argv, *kept])
+        run = self.config_
+        fields = {**_data_fields(run), **self._base(run), **self.options_}
+        if self._out is not None:
+            fields["out"] = str(self._out)
+        return "python train.py " + " ".join(_flags(fields))
 
-    def _load(self, folder: Path, cfg: Config, norm_json: dict | None = None):
+    @property
+    def options_(self) -> dict:
+        """The options (`OPTIONS`) that make the fitted run: its settings that are not their
+        defaults, and its budget where it is not what the defaults and the size rule give it
+        (a run trained under an older rule)."""
+        from whiten import plan
+
+        self._check_fitted()
+        run = self.config_
+        base = {**_data_fields(run), **self._base(run)}
+        return plan.options_of(run, self._stored.get("n_train_windows"), base)
+
+    @staticmethod
+    def _base(run) -> dict:
+        """The Config fields that name the run's formulation, family, loss, seed and profile."""
+        if run.budget is None:  # a peer: beside the networks of its data (no report)
+            return {"formulation": "window", "profile": run.profile, "report": False}
+        return {"formulation": run.formulation, "model": run.family, "loss": run.loss.name,
+                "baseline": False, "seeds": str(run.seed), "profile": run.profile,
+                "references": False, "report": False}  # fmt: skip
+
+    def _load(self, folder: Path, run, norm_json: dict | None = None):
         """The run of a run folder (train.py's, `fit(out=...)`'s or a saved one's)."""
         from whiten import model_files
 
@@ -263,21 +289,21 @@ class Identifier:
             norm_json = json.loads((folder / "normalization.json").read_text())
         stored, metrics = (json.loads((folder / f"{n}.json").read_text())
                            for n in ("config", "metrics"))  # fmt: skip
-        self._hold(cfg, stored, metrics, model_files.load(folder), norm_json)
+        self._hold(run, stored, metrics, model_files.load(folder), norm_json)
         self._folder = folder
 
-    def _use(self, fitted, cfg: Config):
+    def _use(self, fitted, run):
         """The run the core fitted in memory (`core.Fitted`)."""
-        self._hold(cfg, fitted.config, fitted.metrics, fitted.model, fitted.normalization)
+        self._hold(run, fitted.config, fitted.metrics, fitted.model, fitted.normalization)
         self._fitted = fitted
 
-    def _hold(self, cfg: Config, stored: dict, metrics: dict, model, normalization: dict):
-        """Keep a fitted run: its config, metrics and model, scored as its training scored it."""
+    def _hold(self, run, stored: dict, metrics: dict, model, normalization: dict):
+        """Keep a fitted run: its settings, metrics and model, scored as its training scored it."""
         from whiten import formulations, predict
 
-        self._stored, self.metrics_, self.config_ = stored, metrics, cfg
-        self._system = csv_log.system(cfg.log_spec, stored["log"]["dt"], ("test",))
-        self._model, self._norm = formulations.scored_model(cfg, self._system, model,
+        self._stored, self.metrics_, self.config_ = stored, metrics, run
+        self._system = csv_log.system(run.data.log, stored["log"]["dt"], ("test",))
+        self._model, self._norm = formulations.scored_model(run, self._system, model,
                                                             normalization)  # fmt: skip
         self._prewhiten = predict.prewhitening(metrics)
         self._folder = self._fitted = None
@@ -323,7 +349,7 @@ class Identifier:
         one column per output. Every window of lb + lf samples is predicted, so the first
         lb + steps - 1 and the last lf - steps samples (and those around an episode's
         break) are NaN."""
-        lf = self.config_.lf if self.config_ else None
+        lf = self.config_.window.lf if self.config_ else None
         steps = lf if steps is None else steps
         if lf is not None and not (isinstance(steps, int | np.integer) and 1 <= steps <= lf):
             raise InputError(f"predict: steps must be an integer in 1..lf = {lf}, got {steps!r}")
@@ -347,7 +373,7 @@ class Identifier:
         if free is None:
             raise InputError(
                 f"simulate(data): its longest episode is shorter than lb + lf = "
-                f"{self.config_.lb + self.config_.lf} samples"
+                f"{self.config_.window.lb + self.config_.window.lf} samples"
             )
         sim = pd.DataFrame(np.nan, index=index, columns=list(self._system.outputs))
         for name in self._system.outputs:
@@ -398,43 +424,32 @@ class Identifier:
         return path
 
     def _saved(self) -> dict:
-        fields = {f.name: getattr(self.config_, f.name) for f in dataclasses.fields(Config)}
-        fields.pop("argv"), fields.pop("sized_keys")
-        resolved = {"argv": list(self.config_.argv), "sized_keys": list(self.config_.sized_keys)}
-        return {
-            "identifier": {
-                "formulation": self.formulation,
-                "model": self.model,
-                "loss": self.loss,
-                "seed": self.seed,
-                "profile": self.profile,
-                **self.options,
-            },
-            "config": {**fields, **resolved, "format": FORMAT},  # `migration.migrate` reads it
-        }
+        return {"identifier": {"formulation": self.formulation, "model": self.model,
+                               "loss": self.loss, "seed": self.seed, "profile": self.profile,
+                               **self.options},
+                "format": FORMAT}  # fmt: skip
 
     @classmethod
     def from_run(cls, folder) -> Identifier:
         """A finished run folder that train.py made on a CSV log, ready to predict (nothing is
         retrained): a network's, or a peer's, such as the run a log's REPORT.md says to use.
-        It is read as predict.py reads it (`predict.load_run`)."""
+        It is read as predict.py reads it (`predict.load_run`: its run, of any format,
+        `migration.run_of`); its options are those that make that run (`options_`)."""
         from whiten import predict
 
         folder = Path(folder)
-        cfg, stored, norm_json = predict.load_run(folder)
-        if cfg.system != "csv":
+        run, stored, norm_json = predict.load_run(folder)
+        if run.data.log is None:
             raise InputError(
-                f"{folder}: a run of the built-in system {cfg.system}; the API takes runs on a "
-                "CSV log (predict.py --run takes both)"
+                f"{folder}: a run of the built-in system {run.data.system}; the API takes runs "
+                "on a CSV log (predict.py --run takes both)"
             )
-        options = _given_options(cfg, stored["loss"])
-        if stored["model"] in PEERS:  # as `fit` does: no network option acts on a peer
-            options = {k: v for k, v in options.items() if k not in NETWORK_ONLY}
-        else:  # trained under an older size rule: that budget, as options
-            options.update(_rule_then(cfg, stored.get("n_train_windows")))
-        m = cls(cfg.formulation, stored["model"], stored["loss"], seed=stored["seed"],
-                profile=cfg.profile, **options)  # fmt: skip
-        m._load(folder, cfg, norm_json)
+        m = cls("window" if run.budget is None else run.formulation, run.family, run.loss.name,
+                seed=run.seed, profile=run.profile)  # fmt: skip
+        m._load(folder, run, norm_json)
+        m.options = m.options_
+        if folder.parent.parent.parent.parent.name == "runs":  # <out>/runs/<log>/<model>/<loss>/
+            m._out = folder.parents[4]
         return m
 
     @classmethod
@@ -446,23 +461,12 @@ class Identifier:
         keep = tempfile.TemporaryDirectory(prefix="whiten-")
         try:
             with zipfile.ZipFile(path) as z:
+                if not {SAVED, "config.json", "metrics.json"} <= set(z.namelist()):
+                    raise KeyError(SAVED)  # not an archive `save` wrote
                 z.extractall(keep.name)
-            saved = json.loads((Path(keep.name) / SAVED).read_text())
-            args = dict(saved["identifier"])
-            config = migrate(saved["config"])
-            config.pop("format")
-            config["argv"] = tuple(config["argv"])
-            config["sized_keys"] = tuple(config["sized_keys"])
-            cfg = Config(**config)
-            for k, v in predated(saved["config"]).items():  # saved before the option: as trained
-                if _decided_default(cfg, k) != v:
-                    args[k] = v
-            run = json.loads((Path(keep.name) / "config.json").read_text())
-            args.update(_rule_then(cfg, run.get("n_train_windows")))  # an older size rule's
-            m = cls(args.pop("formulation"), args.pop("model"), args.pop("loss"), **args)
-            m._keep = keep
-            m._load(Path(keep.name), cfg)
-        except InputError:  # the saved options, refused as the CLI refuses them
+            m = cls.from_run(keep.name)
+            m._keep, m._out = keep, None
+        except (InputError, UsageError):  # the saved run, refused as predict.py refuses it
             keep.cleanup()
             raise
         except (zipfile.BadZipFile, OSError, json.JSONDecodeError, KeyError, TypeError,
@@ -524,89 +528,13 @@ def _flags(fields: dict):
         yield from (flag,) if isinstance(f.default, bool) else (flag, str(v))
 
 
-def _decided_default(cfg: Config, name: str):
-    """What option `name` (one whose default None the other options decide) resolves to for
-    `cfg` when not given."""
-    return getattr(dataclasses.replace(cfg, **{name: None}), name)
-
-
-def _unstored_flags(cfg: Config):
-    """The flags that make today's train.py train `cfg`'s run as it was trained, for the options
-    its command predates (`migration.FILLED`) whose default now differs for that run."""
-    from whiten import train
-    from whiten.recipe import parse_args
-
-    try:
-        plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
-    except InputError:  # a command that no longer parses: nothing to add
-        return
-    now = next((p for p in plans if p.formulation == cfg.formulation), None)
-    for k in {k for filled in FILLED.values() for k in filled}:
-        if now is not None and getattr(now, k) != getattr(cfg, k):
-            yield from _flags({k: getattr(cfg, k)})
-
-
-def _trains_others(cfg: Config) -> bool:
-    """Whether the command that trained `cfg`'s run trained other runs too (a log's defaults:
-    two formulations, two losses, two seeds)."""
-    from whiten import train
-    from whiten.recipe import parse_args
-
-    try:
-        plans = train.formulation_plans(parse_args(list(cfg.argv), check=False))
-    except InputError:  # a command that no longer parses: it is not given back
-        return True
-    return sum(len(train.plan_runs(p)) for p in plans) > 1
-
-
-def _this_run(cfg: Config, loss: str, seed: int) -> dict:
-    """The Config fields of `cfg`'s run of `loss` and `seed` alone (`cfg` is its formulation's
-    and model's: `train.formulation_plans`), with the options that act on none of it (an MSE
-    run's `ljb_weight`, a simulation run's `dropout`) at their defaults: as flags (`_flags`),
-    the train.py command that trains that run and no other."""
-    run = dataclasses.replace(cfg, loss=loss, baseline=False, seeds=str(seed))
-    ignored = {k for k, _ in ignored_options(run)}
-    fields = {f.name: f.default for f in dataclasses.fields(Config) if f.name in ignored}
-    return {**dataclasses.asdict(run), **fields}
-
-
-def _rule_then(cfg: Config, n_train: int | None) -> dict:
-    """The size rule's values (`recipe.sized`) that `cfg`'s run was trained with, all of them,
-    where today's rule gives its `n_train` training windows another budget (the rule changed
-    since the run was made: e.g. the simulation model's batch 64 of 2026-12-22); else {}. As
-    options, they make today's train.py train the run as it was."""
-    from whiten.recipe import sized
-
-    if not cfg.sized_keys or n_train is None:
-        return {}
-    blank = dataclasses.replace(cfg, **dict.fromkeys(cfg.sized_keys), sized_keys=())
-    now = sized(blank, n_train)
-    if all(getattr(now, k) == getattr(cfg, k) for k in cfg.sized_keys):
-        return {}
-    return {k: getattr(cfg, k) for k in cfg.sized_keys}
-
-
-def _given_options(cfg: Config, loss: str) -> dict:
-    """The `OPTIONS` a run was trained with (the values other than their defaults), so that a
-    run loaded by `from_run` is the Identifier that fits it. Left out: the size rule's values,
-    and the options config.json stores resolved (`RESOLVED`) unless its command gave them (read
-    back by train.py's own parser, abbreviations and all), and those of its command that act
-    on none of this run of `loss` (an MSE baseline's `ljb_weight`, a one-step run's `nx`)."""
-    from whiten.recipe import parse_args
-
-    try:
-        command = parse_args(list(cfg.argv), check=False)
-    except InputError:  # a command that no longer parses: nothing to add
-        command = None
-    fields = {f.name: f for f in dataclasses.fields(Config)}
-    given = {}
-    for k in OPTIONS:
-        v = getattr(cfg, k) if k not in RESOLVED else getattr(command, k, None)
-        default = fields[k].default
-        if fields[k].metadata["type"] is bool:  # a default the other options decide
-            default = _decided_default(cfg, k)
-        if v is not None and v != default and k not in cfg.sized_keys:
-            given[k] = v
-    run = dataclasses.replace(cfg, loss=loss, baseline=False)  # `cfg` is of its model only
-    ignored = {k for k, _ in ignored_options(run)}  # its command's, acting on other runs
-    return {k: v for k, v in given.items() if k not in ignored}
+def _data_fields(run) -> dict:
+    """The Config fields of a run's CSV log (its files as given, columns and reading)."""
+    log = run.data.log
+    fields = dict(system="csv", data=log.data, val=log.val, test=log.test,
+                  test_extrap=log.test_extrap, inputs=",".join(log.inputs),
+                  outputs=",".join(log.outputs), name=log.name, decimate=log.decimate,
+                  time=log.time)  # fmt: skip
+    if tuple(log.split) != tuple(csv_log.DEFAULT_SPLIT) and not (log.val and log.test):
+        fields["split"] = ",".join(f"{x:g}" for x in log.split)
+    return fields

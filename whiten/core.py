@@ -1,7 +1,7 @@
 """The core: one model fitted in memory, from a task (`tasks.make_task`) and a run's config.
 
-    fitted = fit_network(cfg, "mlp", "mse", seed, task)   # a network: trained, then scored
-    fitted = fit_reference(cfg, task, "narx")             # a classical peer, or an oracle row
+    fitted = fit_network(run, task)     # a network (`runspec.RunSpec`): trained, then scored
+    fitted = fit_reference(run, task)   # a classical peer, or an oracle row (`Reference`)
     fitted.predictor.predict(x); fitted.metrics["splits"]; fitted.history
 
 Nothing is written: the run store (`train.train_one`, `train.run_references`: run folders,
@@ -23,8 +23,9 @@ import numpy as np
 
 from whiten import pools
 from whiten.migration import FORMAT
-from whiten.recipe import CSV, ORACLES, PEERS, ROLLOUT_LR_FACTOR, Config
-from whiten.run_folders import RunKey, loss_variant, model_variant, recipe, reference_config
+from whiten.recipe import ORACLES, PEERS, ROLLOUT_LR_FACTOR
+from whiten.run_folders import RunKey, log_recipe, recipe
+from whiten.runspec import LJB, RunSpec
 from whiten.tasks import Task
 
 
@@ -56,24 +57,26 @@ class Fitted:
         return self.checkpoints[0].rows if self.checkpoints else []
 
 
-def fit_network(cfg: Config, model_name: str, loss_name: str, seed: int, task: Task,
-                folder: Path | None = None, label: str | None = None) -> Fitted:  # fmt: skip
+def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str | None = None,
+                quiet: bool = True, argv=()) -> Fitted:  # fmt: skip
     """Train one network (`fit`), then score it on every split of the task: its metrics.json
-    (status "failed" where its loss became NaN/inf, with no splits)."""
-    model, ckpt, refined, seconds = fit(cfg, model_name, loss_name, seed, task, folder, label)
+    (status "failed" where its loss became NaN/inf, with no splits). `label`: one line per
+    epoch that begins with it (a run of a pool), unless `quiet`; `argv`: the command that made
+    the run, for its config.json."""
+    model, ckpt, refined, seconds = fit(run, task, folder, label, quiet)
     stage = refined.pop("_ckpt") if refined else None
     losses_seen = ckpt.history("loss")  # every epoch, also those before a resume
-    key = RunKey.of(cfg, model_name, loss_name, seed)
+    key = RunKey.of(run)
     metrics = {
         "key": key.to_json(),  # the run's identity, which the report reads
-        "system": cfg.system_name,
-        "model": model_name,
-        "loss": loss_name,
-        "seed": seed,
+        "system": run.data.name,
+        "model": run.family,
+        "loss": run.loss.name,
+        "seed": run.seed,
         "model_variant": key.model_variant,
         "loss_variant": key.loss_variant,
-        "ljb_weight": cfg.resolved.ljb_weight if loss_name != "mse" else 0.0,
-        "profile": cfg.profile,
+        "ljb_weight": _weight(run),
+        "profile": run.profile,
         "outputs": task.outputs,
         # this process's, and the finished epochs' of the processes before a resume
         "train_seconds": round(
@@ -96,18 +99,18 @@ def fit_network(cfg: Config, model_name: str, loss_name: str, seed: int, task: T
             n_params=int(model.count_params()),
             splits=task.evaluate(predictor, folder),
         )
-    config = run_config(cfg, model_name, loss_name, seed, task)
+    config = run_config(run, task, argv)
     stages = (ckpt, stage) if stage else (ckpt,)
     return Fitted(model, predictor, task.normalization, config, metrics, stages)
 
 
-def fit_reference(cfg: Config, task: Task, name: str) -> Fitted:
+def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
     """One reference row, every network is measured against on the same windows by the same
     metric code: a classical peer (`recipe.PEERS`, its lag chosen on the validation windows
     only) or, for a simulated system, an oracle (`recipe.ORACLES`)."""
-    start = time.perf_counter()
+    start, name = time.perf_counter(), run.family
     if name in PEERS:
-        about, peer = _fit_peer(cfg, task, name)
+        about, peer = _fit_peer(run, task, name)
         n_params, splits = peer.count_params(), task.evaluate(peer, None)
     else:
         from whiten import oracle
@@ -120,35 +123,35 @@ def fit_reference(cfg: Config, task: Task, name: str) -> Fitted:
         )
         about, peer, n_params = {"oracle": kind, "state": how}, None, 0
         splits = oracle.evaluate_all(kind, task)
-    argv = [a for a in cfg.argv if a != "--no-references"]
+    argv = [a for a in argv if a != "--no-references"]
     config = {
         "format": FORMAT,  # what `migration.migrate` reads
-        "system": cfg.system_name,
+        "run": run.to_json(),
+        "system": run.data.name,
         "model": name,
         "reference": True,
-        **log_config(cfg, task),
+        **log_config(run, task),
         **about,
-        "lb": cfg.lb,
-        "lf": cfg.lf,
-        "future_inputs": cfg.future_inputs,
-        "profile": cfg.profile,
-        "profile_settings": asdict(cfg.profile_settings),
-        "data_dir": cfg.data_dir,
-        "out": cfg.out,
+        "lb": run.window.lb,
+        "lf": run.window.lf,
+        "future_inputs": run.window.future_inputs,
+        "profile": run.profile,
+        "profile_settings": asdict(run.settings),
+        "data_dir": run.data.data_dir,
         "command": "python train.py " + " ".join(argv),
-        "argv": argv,  # the command's words exactly: predict.py rebuilds a peer's recipe from them
+        "argv": argv,  # the command's words, as given
     }
-    key = RunKey.of(reference_config(cfg), name, "none" if name in ORACLES else "mse")
+    key = RunKey.of(run)
     metrics = {
         "key": key.to_json(),
-        "system": cfg.system_name,
+        "system": run.data.name,
         "model": name,
         "loss": key.loss,
         "seed": 0,
         "model_variant": key.model_variant,
         "loss_variant": key.loss_variant,
         "ljb_weight": 0.0,
-        "profile": cfg.profile,
+        "profile": run.profile,
         "outputs": task.outputs,
         "train_seconds": round(time.perf_counter() - start, 2),
         "epochs_run": 0,
@@ -161,16 +164,16 @@ def fit_reference(cfg: Config, task: Task, name: str) -> Fitted:
     return Fitted(peer, peer, task.normalization, config, metrics)
 
 
-def _fit_peer(cfg: Config, task: Task, name: str):
+def _fit_peer(run: RunSpec, task: Task, name: str):
     """`(what config.json says of the fit, the fitted peer)`: its lag searched on validation."""
     from whiten import peers
 
     system = task.series["system"]
-    layout = peers.Layout(cfg.lb, cfg.lf, len(system.outputs), len(system.inputs),
+    layout = peers.Layout(run.window.lb, run.window.lf, len(system.outputs), len(system.inputs),
                           tuple(o in system.relative for o in system.outputs))  # fmt: skip
     episodes = peers.training_series(task.series["frames"], "train", system, task.series["norm"])
     start = time.perf_counter()
-    peer, tried = peers.fit_best(name, episodes, layout, peer_scorer(cfg, task))
+    peer, tried = peers.fit_best(name, episodes, layout, peer_scorer(run, task))
     about = {
         "chosen": peer.settings,
         "selection": tried,
@@ -187,14 +190,14 @@ def reference_names(task: Task) -> list[str]:
     return [*PEERS, *(ORACLES if task.series["system"].oracle is not None else ())]
 
 
-def peer_scorer(cfg: Config, task: Task):
+def peer_scorer(run: RunSpec, task: Task):
     """`score(peer)`: a candidate peer's validation error (`peers.selection_score`), computed by
     the metric code of every table on the validation windows and record."""
     from whiten import evaluate, peers
 
     system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
     val = evaluate.Split(task.series["windows"]["val"], frames["val"], norm)
-    scoring = evaluate.Scoring.of(cfg, system)
+    scoring = evaluate.Scoring.of(run, system)
 
     def score(peer):
         with warnings.catch_warnings():
@@ -205,8 +208,7 @@ def peer_scorer(cfg: Config, task: Task):
     return score
 
 
-def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path | None = None,
-        label=None):  # fmt: skip
+def fit(run: RunSpec, task: Task, folder: Path | None = None, label=None, quiet: bool = True):
     """Build, compile and fit one model with the paper's recipe; returns (model, ckpt, refined,
     seconds): `refined` is the `--rollout` stage's summary (`refine`), or None.
 
@@ -215,14 +217,10 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path | Non
     `folder`, a run folder; with no folder, in memory: the same numbers, nothing written.
     """
     from whiten.checkpoint import RunCheckpoint
-    from whiten.models import MODELS, ModelConfig
+    from whiten.models import MODELS
 
-    _set_seed(seed)
-    layers = cfg.profile_settings.hidden_layers
-    mcfg = ModelConfig(dropout=cfg.dropout, recurrent_dropout=cfg.recurrent_dropout, l2=cfg.l2,
-                       width=cfg.width,
-                       **({"hidden_layers": layers} if layers else {}))  # fmt: skip
-    model = task.model(MODELS[model_name], mcfg)
+    _set_seed(run.seed)
+    model = task.model(MODELS[run.family], run.model)
     start = time.perf_counter()
     first = folder / FIRST_STAGE if folder else None
     if task.refine is not None and first and first.is_file() and (folder / STATE_FILE).is_file():
@@ -234,10 +232,10 @@ def fit(cfg: Config, model_name, loss_name, seed, task: Task, folder: Path | Non
         print(f"resume {folder}: its first stage's {len(ckpt.rows)} epochs are done", flush=True)
         model.set_weights(load_npz(first))
     else:
-        ckpt = fit_stage(cfg, loss_name, cfg.resolved.lr, model, seed, task, folder, "", label)
+        ckpt = fit_stage(run, run.budget.lr, model, task, folder, "", label, quiet)
     refined = None
     if task.refine is not None and np.all(np.isfinite(ckpt.history("loss"))):
-        model, refined = refine(cfg, loss_name, model, seed, task, folder, label)
+        model, refined = refine(run, model, task, folder, label, quiet)
     return model, ckpt, refined, time.perf_counter() - start
 
 
@@ -245,8 +243,8 @@ FIRST_STAGE = "first_stage.npz"  # the teacher-forced weights, while --rollout r
 STATE_FILE = "backup/state.json"  # the first stage's checkpoint (checkpoint.STATE)
 
 
-def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path | None,
-              stage: str, label=None):  # fmt: skip
+def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: str, label=None,
+              quiet: bool = True):  # fmt: skip
     """Compile and fit `model` (one stage of a run: "" or "rollout"); returns its checkpoint,
     kept in `backup[_STAGE]/`, with one line per epoch in `history[_STAGE].csv` (in memory
     where `folder` is None)."""
@@ -254,13 +252,12 @@ def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path 
 
     from whiten.checkpoint import STATE, RunCheckpoint
 
-    model.compile(keras.optimizers.Adam(lr), _loss(cfg, loss_name), metrics=["mse"],
-                  jit_compile=cfg.jit_compile)  # fmt: skip
-    plateau = keras.callbacks.ReduceLROnPlateau(
-        "val_loss", factor=0.5, patience=cfg.resolved.lr_patience
-    )
+    budget = run.budget
+    model.compile(keras.optimizers.Adam(lr), _loss(run), metrics=["mse"],
+                  jit_compile=budget.jit_compile)  # fmt: skip
+    plateau = keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5, patience=budget.lr_patience)
     early = keras.callbacks.EarlyStopping(
-        "val_loss", patience=cfg.resolved.es_patience, restore_best_weights=True
+        "val_loss", patience=budget.es_patience, restore_best_weights=True
     )
     suffix = f"_{stage}" if stage else ""
     ckpt = RunCheckpoint(folder and folder / f"backup{suffix}",
@@ -268,22 +265,22 @@ def fit_stage(cfg: Config, loss_name, lr, model, seed, task: Task, folder: Path 
     state = folder and ckpt.directory / STATE
     if state and state.is_file():  # a killed run's: it goes on after its last finished epoch
         done, what = json.loads(state.read_text())["epoch"], f"{folder} {stage}".strip()
-        print(f"resume {what} after epoch {done} of {cfg.resolved.epochs}", flush=True)
-    data = task.fit_data(seed, cfg.resolved.batch_size)
+        print(f"resume {what} after epoch {done} of {budget.epochs}", flush=True)
+    data = task.fit_data(run.seed, budget.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
-    if label is not None and not cfg.quiet:
-        callbacks.append(_epoch_lines(f"{label} {stage}".strip(), cfg.resolved.epochs))
+    if label is not None and not quiet:
+        callbacks.append(_epoch_lines(f"{label} {stage}".strip(), budget.epochs))
     model.fit(  # ckpt last: see its doc
         **data,
         validation_data=(task.xv, task.yv),
-        epochs=cfg.resolved.epochs,
+        epochs=budget.epochs,
         callbacks=callbacks,
-        verbose=0 if label is not None else _verbosity(cfg),
+        verbose=0 if label is not None else _verbosity(quiet),
     )
     return ckpt
 
 
-def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=None):
+def refine(run: RunSpec, model, task: Task, folder: Path, label=None, quiet: bool = True):
     """`--rollout`'s second stage: the teacher-forced network refined on its own recursive
     predictions (`task.refine(model)`, the same weights), at `ROLLOUT_LR_FACTOR` times the run's
     learning rate, with the same epochs and patience. Its best weights are kept only where their
@@ -297,13 +294,13 @@ def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=
     if first and not first.is_file():
         save_npz(first, model.get_weights())
     model = task.refine(model)
-    model.compile(loss=_loss(cfg, loss_name))  # the teacher-forced weights' simulation error
+    model.compile(loss=_loss(run))  # the teacher-forced weights' simulation error
     # in the batches fit validates in (streamed data: Keras' default), as the pooled LJB term
     # depends on the batch
-    batch = cfg.resolved.batch_size if task.stream is None else None
+    batch = run.budget.batch_size if task.stream is None else None
     before = float(model.evaluate(task.xv, task.yv, batch_size=batch, verbose=0))
-    lr = cfg.resolved.lr * ROLLOUT_LR_FACTOR
-    ckpt = fit_stage(cfg, loss_name, lr, model, seed, task, folder, "rollout", label)
+    lr = run.budget.lr * ROLLOUT_LR_FACTOR
+    ckpt = fit_stage(run, lr, model, task, folder, "rollout", label, quiet)
     val = ckpt.history("val_loss")
     finite = np.isfinite(val)
     best_epoch = int(np.argmin(np.where(finite, val, np.inf))) if finite.any() else None
@@ -318,14 +315,19 @@ def refine(cfg: Config, loss_name, model, seed, task: Task, folder: Path, label=
     return model, {**summary, "_ckpt": ckpt}
 
 
-def _loss(cfg: Config, loss_name):
-    """The run's loss (`losses.get_loss`: the one place a CLI string becomes a loss)."""
+def _loss(run: RunSpec):
+    """The run's loss (`losses.get_loss`: the one place a loss's name becomes a loss)."""
     from whiten import losses
 
-    lags = cfg.spatial_lag if cfg.image else cfg.lags
-    return losses.get_loss(
-        loss_name, cfg.resolved.ljb_weight, lags, cfg.estimator, spatial=cfg.image
-    )
+    loss = run.loss
+    if not isinstance(loss, LJB):
+        return losses.get_loss(loss.name, 0.0, 5, "pooled", spatial=run.data.image)
+    return losses.get_loss(loss.name, loss.weight, loss.lags, loss.estimator,
+                           spatial=run.data.image)  # fmt: skip
+
+
+def _weight(run: RunSpec) -> float:
+    return run.loss.weight if isinstance(run.loss, LJB) else 0.0
 
 
 def _epoch_lines(label: str, epochs: int):
@@ -344,9 +346,9 @@ def _epoch_lines(label: str, epochs: int):
     return keras.callbacks.LambdaCallback(on_epoch_end=line)
 
 
-def _verbosity(cfg: Config) -> int:
+def _verbosity(quiet: bool) -> int:
     """Keras verbose: a live bar on a terminal, one line per epoch in a log file, none if quiet."""
-    if cfg.quiet:
+    if quiet:
         return 0
     return 1 if sys.stdout.isatty() else 2
 
@@ -362,37 +364,38 @@ def _set_seed(seed: int):
         tf.get_logger().setLevel("ERROR")  # no retracing chatter from evaluation
 
 
-def run_config(cfg: Config, model: str, loss: str, seed: int, task: Task) -> dict:
-    """config.json: the options as given (paths as the user wrote them) and what they resolve to."""
-    d = asdict(cfg)
-    d.update(
-        argv=list(cfg.argv),
-        model=model,
-        loss=loss,
-        seed=seed,
-        seeds=None,
-        ljb_weight=cfg.resolved.ljb_weight if loss != "mse" else 0.0,
-        learning_rate=cfg.resolved.lr,
-        profile_settings=asdict(cfg.profile_settings),
-        batch_size=cfg.resolved.batch_size,
-        model_variant=model_variant(cfg, model),
-        loss_variant=loss_variant(cfg, loss),
-        n_train_windows=task.n_train,
-        cpu_threads=pools.THREADS,  # where a pool set them (None: TensorFlow's default)
-        command="python train.py " + " ".join(cfg.argv),
-        **log_config(cfg, task),
-        format=FORMAT,  # what `migration.migrate` reads
-    )
-    return d
+def run_config(run: RunSpec, task: Task, argv=()) -> dict:
+    """config.json: the run (`RunSpec.to_json`, what `migration.migrate` reads), its recipe as
+    resolved, the training examples and the command that made it (its words as given)."""
+    key = RunKey.of(run)
+    return {
+        "format": FORMAT,
+        "run": run.to_json(),
+        "system": run.data.system,
+        "model": run.family,
+        "formulation": run.formulation,
+        "loss": run.loss.name,
+        "seed": run.seed,
+        "ljb_weight": _weight(run),
+        **recipe(run),
+        "epochs": run.budget.epochs,
+        "model_variant": key.model_variant,
+        "loss_variant": key.loss_variant,
+        "n_train_windows": task.n_train,
+        "cpu_threads": pools.THREADS,  # where a pool set them (None: TensorFlow's default)
+        "argv": list(argv),
+        "command": "python train.py " + " ".join(argv),
+        **log_config(run, task),
+    }
 
 
-def log_config(cfg: Config, task: Task) -> dict:
+def log_config(run: RunSpec, task: Task) -> dict:
     """A CSV log's recipe (files and digests, columns, decimation, split) and what it resolved
     to (the sampling time, the samples of each split): what `predict.py` checks a new log
     against."""
-    if cfg.system != CSV:
+    if run.data.log is None:
         return {}
     system, frames = task.series["system"], task.series["frames"]
-    log = recipe(cfg)["log"]
+    log = log_recipe(run.data.log)
     log.update(dt=system.dt, samples={split: len(df) for split, df in frames.items()})
     return {"log": log}

@@ -79,12 +79,13 @@ class Scoring:
     batch_size: int = 2048
 
     @classmethod
-    def of(cls, cfg, system, **overrides) -> Scoring:
-        """A run's scoring (`recipe.Config`) on a system's columns, as every table scores it."""
-        made = dict(spec=cfg.spec, inputs=tuple(system.inputs), outputs=tuple(system.outputs),
-                    relative=tuple(cfg.relative(system)), lags=cfg.score_lags,
-                    free_run_steps=cfg.free_run_steps,
-                    max_windows=cfg.profile_settings.max_eval_windows)  # fmt: skip
+    def of(cls, run, system, **overrides) -> Scoring:
+        """A run's scoring (`runspec.RunSpec`) on a system's columns, as every table scores it."""
+        w = run.window
+        made = dict(spec=w.spec, inputs=tuple(system.inputs), outputs=tuple(system.outputs),
+                    relative=w.relative(system), lags=w.score_lags,
+                    free_run_steps=run.free_run_steps,
+                    max_windows=run.settings.max_eval_windows)  # fmt: skip
         return cls(**{**made, **overrides})
 
 

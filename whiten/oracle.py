@@ -52,28 +52,28 @@ def window_predictions(kind, system, w, states, noise, future_inputs) -> np.ndar
     return pred - w.offset[:, None, :]
 
 
-def evaluate_split(kind, cfg, system, meta, split, w, df, norm) -> dict:
+def evaluate_split(kind, run, system, meta, split, w, df, norm) -> dict:
     """Metrics of one oracle variant on one split, as for a network (`evaluate.evaluate_split`)."""
-    profile = cfg.profile_settings
+    profile, window = run.settings, run.window
     noise = bool(meta.get("noise", True))
     states = split_states(system, meta, split) if kind == "true" else None
     if states is not None and len(states) != len(df):
         raise ValueError(f"{split}: {len(df)} rows but the seed re-simulates {len(states)}")
     w = first_windows(w, profile.max_eval_windows)
-    pred = window_predictions(kind, system, w, states, noise, cfg.future_inputs)
-    out = window_metrics(w, (pred - norm.y_mean) / norm.y_std, norm, cfg.score_lags)
+    pred = window_predictions(kind, system, w, states, noise, window.future_inputs)
+    out = window_metrics(w, (pred - norm.y_mean) / norm.y_std, norm, window.score_lags)
     segment = free_run_segment(
-        df, cfg.spec, system.inputs, system.outputs, system.relative, profile.free_run_steps
+        df, window.spec, system.inputs, system.outputs, system.relative, profile.free_run_steps
     )
     if segment is None:
         out["free_run"] = {"steps": 0}
         return out
     a, y, u, _, steps = segment
-    lb = cfg.spec.lb
+    lb = window.lb
     rows = np.array([a + lb - 1])
     state = start_states(kind, system, y[None, :lb], u[None, :lb], rows, states, noise)
     u_run = u[lb - 1 : lb - 1 + steps][None]
-    if not cfg.future_inputs:
+    if not window.future_inputs:
         u_run = np.repeat(u[None, lb - 1 : lb], steps, axis=1)
     sim = system.oracle.predict(state, u_run, y[None, lb - 1], noise)[0]
     out["free_run"] = free_run_scores(sim, y[lb:])
@@ -83,11 +83,11 @@ def evaluate_split(kind, cfg, system, meta, split, w, df, norm) -> dict:
 def evaluate_all(kind: str, task) -> dict:
     """Every evaluation split of a time-series task (what `task.evaluate` gives a network)."""
     series = task.series
-    cfg, system = series["cfg"], series["system"]
-    meta = read_json(cfg.data_path / "meta.json")
+    run, system = series["run"], series["system"]
+    meta = read_json(run.data.path / "meta.json")
     return {
         split: evaluate_split(
-            kind, cfg, system, meta, split, w, series["frames"][split], series["norm"]
+            kind, run, system, meta, split, w, series["frames"][split], series["norm"]
         )
         for split, w in series["windows"].items()
         if split != "train"

@@ -44,8 +44,9 @@ from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from whiten.data_gen.io import save_figure, write_csv, write_json  # noqa: E402
 from whiten.data_gen.windows import make_windows  # noqa: E402
-from whiten.migration import migrate  # noqa: E402
-from whiten.recipe import CSV, MLP_WIDTH, ORACLES, Config  # noqa: E402
+from whiten.migration import run_of  # noqa: E402
+from whiten.recipe import CSV, ORACLES  # noqa: E402
+from whiten.runspec import RunSpec  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ def _json(path: Path) -> dict:
 
 
 def load_run(folder: Path):
-    """(Config, config.json, normalization.json) of a finished network or peer run; the stored
+    """(RunSpec, config.json, normalization.json) of a finished network or peer run; the stored
     config carries the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
     for name in ("config.json", "metrics.json", "normalization.json"):
         if not (folder / name).is_file():
@@ -108,64 +109,49 @@ def load_run(folder: Path):
                 "fit it again with its train.py command (config.json) into another --out"
             )
         stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
-        return peer_config(folder, stored), stored, _normalization(folder)
+        return peer_run(folder, stored), stored, _normalization(folder)
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
-    cfg = network_config(stored)
-    if cfg.image:
+    run = run_of(stored)
+    if run.data.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
-    return cfg, stored, _normalization(folder)
+    return run, stored, _normalization(folder)
 
 
-def network_config(stored: dict) -> Config:
-    """The Config a network run was trained under, from its config.json of any format
-    (`migration.migrate`); the run's own model, loss and seed."""
-    names = {f.name for f in dataclasses.fields(Config)} - {"argv"}
-    kept = {k: v for k, v in migrate(stored).items() if k in names}  # loss: the run's
-    if kept.get("model") != "mlp":  # --width and --arx-linear of a `--model mlp,lstm` command
-        kept.update(width=MLP_WIDTH, arx_linear=False)  # acted on the mlp only
-    return Config(**kept, argv=tuple(stored.get("argv", ())))
-
-
-def peer_config(folder: Path, stored: dict) -> Config:
-    """The config a peer run was fitted under: its train.py command parsed again, less every
-    network option (`run_folders.reference_config`), as train.py made it. The command's words
-    are stored as `argv` (runs made before that keep only the command line)."""
-    from whiten.recipe import parse_args
-    from whiten.run_folders import reference_config
-
-    # the command line was stored joined by spaces: its words, unless a path had a space
-    argv = stored.get("argv") or stored["command"].split()[2:]  # after "python train.py"
+def peer_run(folder: Path, stored: dict) -> RunSpec:
+    """The run of a peer's folder (`migration.run_of`: an older one's, from its train.py command),
+    checked against what its config.json says it was fitted on."""
     try:
-        cfg = reference_config(parse_args(argv, check=False))
+        run = run_of(stored)
     except UsageError as exc:
         raise UsageError(f"{folder}: its train.py command no longer parses ({exc})") from None
-    made = [cfg.system_name, cfg.lb, cfg.lf, cfg.future_inputs]
+    w, log = run.window, run.data.log
+    made = [run.data.name, w.lb, w.lf, w.future_inputs]
     was = [stored["system"], stored["lb"], stored["lf"], stored["future_inputs"]]
-    if cfg.system == CSV:  # the log's columns and reading, not its files (which may be gone)
-        spec, log = cfg.log_spec, stored.get("log", {})
-        made += [list(spec.inputs), list(spec.outputs), spec.decimate, spec.time]
-        was += [log.get("inputs"), log.get("outputs"), log.get("decimate"), log.get("time")]
+    if log is not None:  # the log's columns and reading, not its files (which may be gone)
+        stored_log = stored.get("log", {})
+        made += [list(log.inputs), list(log.outputs), log.decimate, log.time]
+        was += [stored_log.get(k) for k in ("inputs", "outputs", "decimate", "time")]
     if made != was:
         raise UsageError(f"{folder}: its train.py command does not make this run")
-    return cfg
+    return run
 
 
 def _normalization(folder: Path) -> dict:
     return _json(folder / "normalization.json")
 
 
-def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
+def read_new_log(run: RunSpec, stored: dict, path, label: str | None = None):
     """The new file (or a DataFrame, named `label`) as the run's system sees it:
     (System, DataFrame), or a DataError."""
-    if cfg.system == CSV:
-        inputs, outputs = cfg.log_spec.inputs, cfg.log_spec.outputs
-        decimate, dt = cfg.decimate, stored["log"]["dt"]
+    log = run.data.log
+    if log is not None:
+        inputs, outputs, decimate, dt = log.inputs, log.outputs, log.decimate, stored["log"]["dt"]
     else:
-        system = SYSTEMS[cfg.system]
+        system = SYSTEMS[run.data.system]
         inputs, outputs, decimate, dt = system.inputs, system.outputs, 1, system.dt
-    time = cfg.log_spec.time if cfg.system == CSV else None
-    df = csv_log.read_log(path, inputs, outputs, decimate, cfg.system == CSV, label, time)
+    time = log.time if log is not None else None
+    df = csv_log.read_log(path, inputs, outputs, decimate, log is not None, label, time)
     path = label or path
     got = csv_log.sampling_time(df)
     if len(df) > 1 and not np.isclose(got, dt, rtol=csv_log.SAME_DT):
@@ -173,20 +159,21 @@ def read_new_log(cfg: Config, stored: dict, path, label: str | None = None):
             f"{path}: sampled every {got:g} after decimation by {decimate}; the run was trained "
             f"on samples every {dt:g}"
         )
-    if cfg.system == CSV:
+    if log is not None:
         df = csv_log.regular(df, dt)
-    csv_log.check_windows(str(path), {"": df}, dt, cfg.lb, cfg.lf, evaluate.MIN_WINDOWS)
-    if cfg.system != CSV:  # a built-in system's file: episodes where t restarts, exact grid
-        return dataclasses.replace(SYSTEMS[cfg.system], splits=("test",)), df
-    return csv_log.system(cfg.log_spec, dt, ("test",)), df
+    csv_log.check_windows(str(path), {"": df}, dt, run.window.lb, run.window.lf,
+                          evaluate.MIN_WINDOWS)  # fmt: skip
+    if log is None:  # a built-in system's file: episodes where t restarts, exact grid
+        return dataclasses.replace(SYSTEMS[run.data.system], splits=("test",)), df
+    return csv_log.system(log, dt, ("test",)), df
 
 
-def scored_model(folder: Path, cfg: Config, norm_json: dict, system):
+def scored_model(folder: Path, run: RunSpec, norm_json: dict, system):
     """The run's model as `evaluate` scores it: a peer (its `peer.json`), or the network of its
     formulation, loaded as training scored it (`formulations.scored_model`)."""
     from whiten import formulations, model_files
 
-    return formulations.scored_model(cfg, system, model_files.load(folder), norm_json)
+    return formulations.scored_model(run, system, model_files.load(folder), norm_json)
 
 
 def training_prewhitening(folder: Path):
@@ -204,14 +191,14 @@ def prewhitening(metrics: dict):
 
 def predict(a: PredictConfig) -> Path:
     folder = Path(a.run)
-    cfg, stored, norm_json = load_run(folder)
-    system, df = read_new_log(cfg, stored, a.data)
+    run, stored, norm_json = load_run(folder)
+    system, df = read_new_log(run, stored, a.data)
     out = Path(a.out) if a.out else folder / f"on_{Path(a.data).stem}"
     if out.exists():
         raise UsageError(f"{out} exists; remove it or pass another --out")
     check_writable(out)
-    model, norm = scored_model(folder, cfg, norm_json, system)
-    metrics, kstep, free = score_log(model, norm, cfg, system, df, training_prewhitening(folder))
+    model, norm = scored_model(folder, run, norm_json, system)
+    metrics, kstep, free = score_log(model, norm, run, system, df, training_prewhitening(folder))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -226,7 +213,7 @@ def predict(a: PredictConfig) -> Path:
             "command": "python predict.py " + " ".join(a.argv),
         }
         write_json({**about, "splits": {"test": metrics}}, tmp / "metrics.json")
-        named = cfg.log_spec.time if cfg.system == CSV else None
+        named = run.data.log.time if run.data.log is not None else None
         time = {"t": named} if named else {}  # the log's name for its time column
         write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
@@ -240,42 +227,42 @@ def predict(a: PredictConfig) -> Path:
     return out
 
 
-def score_log(model, norm, cfg: Config, system, df, prewhiten=None):
+def score_log(model, norm, run: RunSpec, system, df, prewhiten=None):
     """`(metrics, k-step frame, free-run frame or None)` of a scored model on one log (`df` as
     `read_new_log` returns it): the metrics of `evaluate.evaluate_split` over every window and
     the whole longest episode, `kstep_frame`'s predictions and `free_run_frame`'s free run."""
-    w = _windows(cfg, system, df)
+    w = _windows(run, system, df)
     kept = {}
-    scoring = _scoring(cfg, system, prewhiten=prewhiten)
+    scoring = _scoring(run, system, prewhiten=prewhiten)
     metrics = evaluate.evaluate_split(model, evaluate.Split(w, df, norm), scoring, keep=kept)
     kstep = kstep_frame(df, w, _physical(kept["pred_norm"], norm, w), system.outputs)
-    return metrics, kstep, free_run_frame(cfg, system, df, kept["segment"], kept["sim"])
+    return metrics, kstep, free_run_frame(run, system, df, kept["segment"], kept["sim"])
 
 
-def kstep_predictions(model, norm, cfg: Config, system, df) -> pd.DataFrame:
+def kstep_predictions(model, norm, run: RunSpec, system, df) -> pd.DataFrame:
     """`kstep_frame` of a scored model on one log, computing no metric."""
-    w = _windows(cfg, system, df)
+    w = _windows(run, system, df)
     pred_norm, _ = evaluate.window_predictions(
-        model, evaluate.Split(w, df, norm), _scoring(cfg, system)
+        model, evaluate.Split(w, df, norm), _scoring(run, system)
     )
     return kstep_frame(df, w, _physical(pred_norm, norm, w), system.outputs)
 
 
-def simulated(model, norm, cfg: Config, system, df) -> pd.DataFrame | None:
+def simulated(model, norm, run: RunSpec, system, df) -> pd.DataFrame | None:
     """`free_run_frame` of a scored model on one log, computing no metric."""
     split = evaluate.Split(None, df, norm)  # a free run needs the record alone
-    segment, sim = evaluate.free_run(model, split, _scoring(cfg, system))
-    return free_run_frame(cfg, system, df, segment, sim)
+    segment, sim = evaluate.free_run(model, split, _scoring(run, system))
+    return free_run_frame(run, system, df, segment, sim)
 
 
-def _scoring(cfg: Config, system, **overrides) -> evaluate.Scoring:
+def _scoring(run: RunSpec, system, **overrides) -> evaluate.Scoring:
     """A new log is scored over every window and its whole longest episode."""
-    return evaluate.Scoring.of(cfg, system, free_run_steps=10**12, max_windows=None, **overrides)
+    return evaluate.Scoring.of(run, system, free_run_steps=10**12, max_windows=None, **overrides)
 
 
-def _windows(cfg: Config, system, df):
-    rel = cfg.relative(system)
-    return make_windows(df, system.inputs, system.outputs, system.dt, cfg.spec, rel)
+def _windows(run: RunSpec, system, df):
+    w = run.window
+    return make_windows(df, system.inputs, system.outputs, system.dt, w.spec, w.relative(system))
 
 
 def _physical(pred_norm, norm, w) -> np.ndarray:
@@ -283,14 +270,15 @@ def _physical(pred_norm, norm, w) -> np.ndarray:
     return pred_norm * norm.y_std + norm.y_mean + w.offset[:, None, :]
 
 
-def free_run_frame(cfg: Config, system, df, segment, sim) -> pd.DataFrame | None:
+def free_run_frame(run: RunSpec, system, df, segment, sim) -> pd.DataFrame | None:
     """The free run as a frame: t, the measured outputs and `<y>_sim`, from the first window of
     the longest episode (`evaluate.free_run`'s segment); its index is the rows of `df` it covers.
     None where the episode was too short for one."""
     if segment is None:
         return None
     start, steps = segment[0], segment[-1]
-    free = df.iloc[start + cfg.lb : start + cfg.lb + steps][["t", *system.outputs]].copy()
+    lb = run.window.lb
+    free = df.iloc[start + lb : start + lb + steps][["t", *system.outputs]].copy()
     for c, name in enumerate(system.outputs):
         free[f"{name}_sim"] = sim[:, c]
     return free

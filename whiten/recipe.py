@@ -397,14 +397,13 @@ class Config:
     report: bool = opt(True, "skip writing tables and plots", flag="--no-report")
     quiet: bool = opt(False, "no per-epoch progress output")
     argv: tuple = field(default=(), compare=False)
-    sized_keys: tuple = field(default=(), compare=False)  # the options `sized` filled in
 
     def __post_init__(self):
         """Every check of the options, in one place (a bad value: UsageError, one line)."""
         _check(self.system in ALL_SYSTEMS, f"--system: unknown {self.system!r}")
         _check(self.profile in PROFILES, f"--profile: unknown {self.profile!r}")
         if self.formulation != "auto":  # one spelling ("simulation" for " simulation,"), as
-            # the defaults and checks below and train.formulation_plans compare the string
+            # the defaults and checks below and plan.formulation_plans compare the string
             object.__setattr__(self, "formulation", ",".join(self.formulations))
         self.models, self.losses, self.resolved  # noqa: B018 (parsing validates them)
         if self.arx_linear is None:  # the one option whose default the log decides
@@ -435,7 +434,7 @@ class Config:
             "trains its autoencoder (--formulation window) only",
         )
         log_default = self.formulation == "auto" and self.formulations != ("window",)
-        _check(  # a CSV log's default formulations train mlp (train.formulation_plans)
+        _check(  # a CSV log's default formulations train mlp (plan.formulation_plans)
             self.width == MLP_WIDTH or "mlp" in self.models or log_default,
             f"--width acts on --model mlp only (got --model {self.model})",
         )
@@ -556,7 +555,7 @@ class Config:
 
     @property
     def formulations(self) -> tuple:
-        """The formulations to train (see --formulation; `train.formulation_plans` splits them)."""
+        """The formulations to train (see --formulation; `plan.formulation_plans` splits them)."""
         if self.formulation == "auto":
             if self.system != CSV or self.model != "all":
                 return ("window",)
@@ -664,9 +663,9 @@ def ignored_options(cfg: Config) -> list:
     """`(field, one-line reason)` of each option given a value that acts on none of the
     config's runs: `--nx` without the simulation formulation, `--ljb-weight` without an LJB
     loss, ... Checked at the entry points only (`check_options_act`), not in `Config`: the
-    configs made from a command (`train.formulation_plans`, the references' plain windows)
+    configs made from a command (`plan.formulation_plans`, the references' plain windows)
     hold its options for runs they do not act on, and their run keys leave them out
-    (`RunKey.of`); a run loaded back drops them (`whiten._given_options`)."""
+    (`plan.expand` gives each run the options that act on it)."""
     forms = cfg.formulations
     log_default = cfg.formulation == "auto" and forms != ("window",)
     models = set(("mlp",) if log_default else cfg.models)
@@ -792,7 +791,7 @@ def sized(cfg: Config, n_examples: int) -> Config:
         return cfg
     budget = training_budget(n_examples, simulation=cfg.formulation == "simulation")
     rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
-    return dataclasses.replace(cfg, **rule, sized_keys=tuple(rule))
+    return dataclasses.replace(cfg, **rule)
 
 
 _LOG_OPTIONS = (

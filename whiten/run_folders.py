@@ -15,55 +15,27 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from whiten.cli import UsageError
 from whiten.data_gen import csv_log
-from whiten.recipe import (
-    CSV,
-    MLP_WIDTH,
-    ORACLES,
-    REFERENCES,
-    SIM_HORIZON,
-    SIM_NX,
-    Config,
-    score_lags,
-)
+from whiten.recipe import MLP_WIDTH, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, score_lags
+from whiten.runspec import LJB, Reference, RunSpec
 
 
-def model_variant(cfg: Config, model: str) -> str:
-    """Folder name of a model with its options, e.g. 'lstm', 'lstm-do0.1-rd0.25', 'lstm-l20.001'."""
-    return RunKey.of(cfg, model, "mse").model_variant
+def run_dir(out, run: RunSpec) -> Path:
+    """A run's folder under the results root `out` (a reference's too: its `Reference` model)."""
+    key = RunKey.of(run)
+    folder = Path(out) / "runs" / key.system / key.model_variant / key.loss_variant
+    return folder / f"seed{run.seed}"
 
 
-def loss_variant(cfg: Config, loss: str) -> str:
-    """Folder name of a loss with its weight, e.g. 'mse', 'mse+ljb-w0.001' ('none': an oracle)."""
-    return RunKey.of(cfg, "mlp", loss).loss_variant
+def reference_run(base: RunSpec, name: str) -> RunSpec:
+    """The run of the reference `name` (a peer or an oracle) on `plan.reference_base`'s data."""
+    return dataclasses.replace(base, model=Reference(name), seed=0)
 
 
-def reference_dir(cfg: Config, name: str) -> Path:
+def reference_dir(out, base: RunSpec, name: str) -> Path:
     """A peer's or an oracle's run folder: it depends on the window formulation, not on the
     networks' options."""
-    return run_dir(reference_config(cfg), name, "none" if name in ORACLES else "mse", 0)
-
-
-def plain_windows(cfg: Config) -> Config:
-    """`cfg` in the window formulation, without the options of the others' targets and
-    training (`--delta`, `--rollout`, `--arx-linear`): the data the references are fitted on."""
-    return dataclasses.replace(
-        cfg, delta=False, rollout=False, arx_linear=False, formulation="window"
-    )
-
-
-def reference_config(cfg: Config) -> Config:
-    """The config of the references beside `cfg`'s networks: the plain windows, none of the
-    networks' options."""
-    return dataclasses.replace(plain_windows(cfg), dropout=0.0, recurrent_dropout=0.0, l2=0.0)
-
-
-def run_dir(cfg: Config, model: str, loss: str, seed: int) -> Path:
-    key = RunKey.of(cfg, model, loss, seed)
-    return (
-        Path(cfg.out) / "runs" / key.system / key.model_variant / key.loss_variant / f"seed{seed}"
-    )
+    return run_dir(out, reference_run(base, name))
 
 
 @dataclass(frozen=True)
@@ -103,36 +75,36 @@ class RunKey:
     spatial_lag: int = 2  # an image run's 2-D LJB lag
 
     @classmethod
-    def of(cls, cfg: Config, model: str, loss: str, seed: int = 0) -> RunKey:
-        """The key of one run of a config (a reference's: of `reference_config`)."""
-        ljb = loss not in ("mse", "none")
-        common = dict(system=cfg.system_name, model=model, loss=loss, seed=seed,
-                      weight=_named(cfg.resolved.ljb_weight) if ljb else 0.0,
-                      estimator=cfg.estimator if ljb else "pooled")  # fmt: skip
-        if cfg.image:
-            return cls(**common, image=True, noise=_named(cfg.noise),
-                       spatial_lag=cfg.spatial_lag if ljb else 2)  # fmt: skip
-        if len(cfg.formulations) != 1:
-            raise UsageError(f"--formulation {cfg.formulation}: a run has one formulation")
-        (formulation,) = cfg.formulations  # "auto" resolved
-        sim = formulation == "simulation"
+    def of(cls, run: RunSpec) -> RunKey:
+        """The key of one run: its model's and loss's options, the defaults where they have none."""
+        loss, m, name = run.loss, run.model, run.family
+        ljb = isinstance(loss, LJB)
+        oracle = isinstance(m, Reference) and name in ORACLES
+        common = dict(system=run.data.name, model=name, seed=run.seed,
+                      loss="none" if oracle else loss.name,
+                      weight=_named(loss.weight) if ljb else 0.0,
+                      estimator=loss.estimator if ljb else "pooled")  # fmt: skip
+        if run.data.image:
+            return cls(**common, image=True, noise=_named(run.data.noise),
+                       spatial_lag=loss.lags if ljb else 2)  # fmt: skip
+        w = run.window
         return cls(
             **common,
-            formulation=formulation,
-            lags=cfg.lags if ljb else 5,
-            dropout=0.0 if sim or model == "linear" else _named(cfg.dropout),  # they have none
-            recurrent_dropout=_named(cfg.recurrent_dropout) if model in ("rnn", "lstm") else 0.0,
-            l2=0.0 if sim else _named(cfg.l2),
-            lb=cfg.lb,
-            lf=cfg.lf,
-            future_inputs=cfg.future_inputs or not cfg.inputs_of_system,
-            nx=cfg.nx if sim else SIM_NX,
-            horizon=cfg.horizon if sim else SIM_HORIZON,
-            width=cfg.width if model == "mlp" else MLP_WIDTH,
-            rollout=cfg.rollout and formulation == "onestep",
-            arx_linear=cfg.arx_linear and formulation == "onestep" and model == "mlp",
-            process_noise=_named(cfg.process_noise),
-            delta=cfg.delta,
+            formulation=run.formulation,
+            lags=loss.lags if ljb else 5,
+            dropout=_named(getattr(m, "dropout", 0.0)),
+            recurrent_dropout=_named(getattr(m, "recurrent_dropout", 0.0)),
+            l2=_named(getattr(m, "l2", 0.0)),
+            lb=w.lb,
+            lf=w.lf,
+            future_inputs=w.future_inputs or not run.data.inputs,
+            nx=getattr(m, "nx", SIM_NX),
+            horizon=getattr(m, "horizon", SIM_HORIZON),
+            width=getattr(m, "width", MLP_WIDTH),
+            rollout=getattr(m, "rollout", False),
+            arx_linear=getattr(m, "arx_linear", False),
+            process_noise=_named(run.data.process_noise),
+            delta=w.delta,
         )
 
     def to_json(self) -> dict:
@@ -247,38 +219,43 @@ def _named(x: float) -> float:
 # ---- the recipe of a finished run -------------------------------------------------------------
 
 
-def recipe(cfg: Config) -> dict:
+BUDGET = ("learning_rate", "batch_size", "es_patience", "lr_patience")
+
+
+def recipe(run: RunSpec) -> dict:
     """What a run folder's name does not say but its numbers depend on: the profile (epochs,
-    patience, training-window stride), learning rate, batch size and patience overrides.
-    `--epochs` is left out on purpose: raising it resumes or extends a run."""
+    patience, training-window stride), learning rate, batch size and patiences, the log, the
+    batches' making. `epochs` is left out on purpose: raising it resumes or extends a run."""
+    b = run.budget
     return {
-        "profile": cfg.profile,
-        "profile_settings": _without_seeds(dataclasses.asdict(cfg.profile_settings)),
-        "learning_rate": cfg.resolved.lr,
-        "batch_size": cfg.resolved.batch_size,
-        "es_patience": cfg.es_patience,
-        "lr_patience": cfg.lr_patience,
-        **({"log": _log_recipe(cfg.log_spec)} if cfg.system == CSV else {}),
-        **({"stream": cfg.stream} if cfg.stream != "auto" else {}),
+        "profile": run.profile,
+        "profile_settings": _without_seeds(dataclasses.asdict(run.settings)),
+        "learning_rate": b.lr,
+        "batch_size": b.batch_size,
+        "es_patience": b.es_patience,
+        "lr_patience": b.lr_patience,
+        **({"log": log_recipe(run.data.log)} if run.data.log is not None else {}),
+        **({"stream": run.data.stream} if run.data.stream != "auto" else {}),
     }
 
 
-def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None:
+def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
     """A one-line reason when a finished or interrupted run in this run's folder was made with
-    another recipe (it would be skipped or resumed as if it were this one), else None."""
-    final = run_dir(cfg, model, loss, seed)
-    want = recipe(cfg)
+    another recipe (it would be skipped or resumed as if it were this one), else None.
+    `budget=False`: before the size rule has sized the run, its budget is not compared."""
+    final = run_dir(out, run)
+    want = recipe(run)
+    if not budget:
+        want = {k: v for k, v in want.items() if k not in BUDGET}
     for folder in (final, final.with_name(final.name + ".partial")):
         path = folder / "config.json"
         if not path.is_file():
             continue
         try:
-            stored = json.loads(path.read_text())
+            stored = _resolved(json.loads(path.read_text()))
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
-        stored["profile_settings"] = _without_seeds(stored.get("profile_settings", {}))
-        by_rule = [k for k in stored.get("sized_keys", ()) if getattr(cfg, k) is None]
-        diff = [k for k in want if k not in by_rule and not _same(k, stored.get(k), want[k])]
+        diff = [k for k in want if not _same(k, stored.get(k), want[k])]
         if diff:
             was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
             return (
@@ -288,7 +265,17 @@ def recipe_conflict(cfg: Config, model: str, loss: str, seed: int) -> str | None
     return None
 
 
-def _log_recipe(spec: csv_log.LogSpec) -> dict:
+def _resolved(stored: dict) -> dict:
+    """A stored config's recipe entries as resolved: the profile's patience where the run was
+    given none (a config.json made before they were stored resolved holds None)."""
+    settings = stored.get("profile_settings") or {}
+    out = {**stored, "profile_settings": _without_seeds(settings)}
+    for k in ("es_patience", "lr_patience"):
+        out[k] = stored.get(k) or settings.get(k)
+    return out
+
+
+def log_recipe(spec: csv_log.LogSpec) -> dict:
     """What a CSV log's runs depend on: its files (paths as given, and their contents), columns,
     decimation and split."""
     return {
@@ -310,10 +297,11 @@ def _digest(path: str) -> str | None:
         return None
 
 
-def same_log(cfg: Config, stored: dict) -> bool:
-    """Whether a stored run config (a reference's too) was made from this config's log (always
+def same_log(run: RunSpec, stored: dict) -> bool:
+    """Whether a stored run config (a reference's too) was made from this run's log (always
     true for a built-in system)."""
-    return cfg.system != CSV or _same("log", stored.get("log"), _log_recipe(cfg.log_spec))
+    log = run.data.log
+    return log is None or _same("log", stored.get("log"), log_recipe(log))
 
 
 def _same(key: str, stored, want) -> bool:
@@ -331,11 +319,11 @@ def _by_contents(log: dict) -> dict:
     return {**log, "files": files}
 
 
-def same_reference_settings(cfg: Config, stored: dict) -> bool:
-    """Whether a stored reference run (oracle or peer) was made with this config's profile
+def same_reference_settings(run: RunSpec, stored: dict) -> bool:
+    """Whether a stored reference run (oracle or peer) was made with this run's profile
     settings, less the networks' size (`hidden_layers`, no setting of a reference's); a key that
     a run stored before its setting existed lacks is compared as None (`_part`)."""
-    want = dataclasses.asdict(cfg.profile_settings)
+    want = dataclasses.asdict(run.settings)
     want.pop("hidden_layers")
     return _part(stored.get("profile_settings"), want) == want
 

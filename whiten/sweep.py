@@ -35,6 +35,7 @@ from pathlib import Path
 from whiten import pools, recipe, report, run_folders, tasks, train
 from whiten.cli import UsageError, from_argv, opt, parse_seeds, split_list
 from whiten.data_gen import DataError
+from whiten.plan import expand, reference_base
 from whiten.recipe import ALL_SYSTEMS, CSV, IMAGE_SYSTEMS, LOSS_NAMES, MODEL_NAMES, PROFILES
 
 ROOT = Path(__file__).resolve().parents[1]  # the folder holding the whiten package
@@ -118,9 +119,8 @@ def plan(a) -> list[list[str]]:
         runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
     for argv in runs:  # validate every run now: a typo or a clash fails before anything starts
         cfg = recipe.parse_args(argv)
-        conflict = run_folders.recipe_conflict(
-            cfg, cfg.models[0], cfg.losses[-1], cfg.resolved.seeds[0]
-        )
+        # the budget is compared when train.py sizes the run
+        conflict = run_folders.recipe_conflict(cfg.out, _one(cfg), budget=False)
         if conflict:
             raise UsageError(conflict)
     return runs
@@ -168,9 +168,15 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
     return runs
 
 
+def _one(cfg):
+    """The one run of a sweep's command (`plan.expand`)."""
+    (run,) = expand(cfg)
+    return run
+
+
 def run_path(argv) -> Path:
     cfg = recipe.parse_args(argv)
-    return run_folders.run_dir(cfg, cfg.models[0], cfg.losses[-1], cfg.resolved.seeds[0])
+    return run_folders.run_dir(cfg.out, _one(cfg))
 
 
 def status(argv) -> str:
@@ -244,10 +250,11 @@ def run_references(runs):
     for argv in runs:
         cfg = recipe.parse_args(argv)
         if not cfg.image:
-            plain = run_folders.plain_windows(cfg)
-            first.setdefault(run_folders.reference_dir(cfg, "arx").parent.parent, plain)
-    for cfg in first.values():
-        train.run_references(cfg, tasks.make_task(cfg))
+            base = reference_base(cfg)
+            where = run_folders.reference_dir(cfg.out, base, "arx").parent.parent
+            first.setdefault(where, (base, train.Store(cfg.out, tuple(cfg.argv), cfg.quiet)))
+    for base, store in first.values():
+        train.run_references(base, tasks.make_task(base), store)
 
 
 def sweep(a) -> dict:
@@ -274,7 +281,7 @@ def sweep(a) -> dict:
         if cfg.system not in IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
             first.setdefault(cfg.system_name, argv)
     for argv in first.values():
-        tasks.ensure_data(recipe.parse_args(argv))
+        tasks.ensure_data(_one(recipe.parse_args(argv)))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")
 
     def progress(result):

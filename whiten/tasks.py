@@ -1,6 +1,6 @@
 """From a system's data to what one training run needs: Keras arrays and an evaluation function.
 
-    task = make_task(cfg)                             # or image_task(cfg) for cifar10
+    task = make_task(run)                             # a run of the formulation (`RunSpec`)
     model.fit(**task.fit_data(seed, batch_size), validation_data=(task.xv, task.yv))
     metrics = task.evaluate(task.scored(model), run_folder)  # {split: metrics}, as in metrics.json
 
@@ -28,66 +28,80 @@ from whiten.data_gen import (
     load_splits,
 )
 from whiten.formulations.window import Task
-from whiten.recipe import CSV, NOISE_SEED, Config
+from whiten.recipe import NOISE_SEED
+from whiten.runspec import RunSpec
 
 __all__ = ["Task", "ensure_data", "image_task", "make_task"]
 
 
-def ensure_data(cfg: Config, progress: bool = True, given: dict | None = None):
+def ensure_data(run: RunSpec, progress: bool = True, given: dict | None = None):
     """`(System, {split: DataFrame})`: the system's record and splits, generating a simulated
     dataset on first use (never overwriting); a CSV log's record is made from the log (its
     files, or the frames `given` in memory: `csv_log.load`), which must hold one window per
     split, and every part but the training one the windows its residual tests need
     (`evaluate.MIN_WINDOWS`)."""
-    if cfg.system == CSV:
-        system, frames = csv_log.load(cfg.log_spec, given)
-        csv_log.check_length(cfg.log_spec, frames, cfg.lb + cfg.lf)
+    data, lb, lf = run.data, run.window.lb, run.window.lf
+    if data.log is not None:
+        system, frames = csv_log.load(data.log, given)
+        csv_log.check_length(data.log, frames, lb + lf)
         csv_log.check_windows(
-            cfg.log_spec.name,
+            data.log.name,
             frames,
             system.dt,
-            cfg.lb,
-            cfg.lf,
+            lb,
+            lf,
             evaluate.MIN_WINDOWS,
             ", or a smaller --lb / --lf",
         )
         return system, frames
-    path = cfg.data_path
-    if cfg.system in SIMULATED and not path.exists():
-        print(
-            f"generating {path}/ (first use; python -m data_gen --system {cfg.system})", flush=True
-        )
-        generate_dataset(
-            cfg.system, path, seed=0, progress=progress, process_noise=cfg.process_noise
-        )
-    if cfg.system not in SIMULATED:
-        return SYSTEMS[cfg.system], load_splits(cfg.system, path)
-    return SYSTEMS[cfg.system], load_splits(cfg.system, path, process_noise=cfg.process_noise)
+    path, name = data.path, data.system
+    if name in SIMULATED and not path.exists():
+        print(f"generating {path}/ (first use; python -m data_gen --system {name})", flush=True)
+        generate_dataset(name, path, seed=0, progress=progress, process_noise=data.process_noise)
+    if name not in SIMULATED:
+        return SYSTEMS[name], load_splits(name, path)
+    return SYSTEMS[name], load_splits(name, path, process_noise=data.process_noise)
 
 
-def make_task(cfg: Config, given: dict | None = None) -> Task:
-    """The task of one formulation's config; `given`: a CSV log's frames in memory, by role
-    (data, val, test), in place of its files."""
-    if cfg.image:
-        return image_task(cfg)
-    system, frames = ensure_data(cfg, not cfg.quiet, given)
-    task = formulations.FORMULATIONS[formulations.kind(cfg)].task(cfg, system, frames)
+def make_task(run: RunSpec, given: dict | None = None, progress: bool = False) -> Task:
+    """The task of a run's formulation, which every run of that formulation in one command
+    shares (`task_key`); `given`: a CSV log's frames in memory, by role (data, val, test), in
+    place of its files; `progress`: a bar while a simulated dataset is generated."""
+    if run.data.image:
+        return image_task(run)
+    system, frames = ensure_data(run, progress, given)
+    task = formulations.FORMULATIONS[run.formulation].task(run, system, frames)
 
     def scoring(model):
-        return formulations.scored_model(cfg, system, model, task.normalization)[0]
+        return formulations.scored_model(run, system, model, task.normalization)[0]
 
-    return dataclasses.replace(task, evaluate=_evaluation(cfg, system, task.series),
+    return dataclasses.replace(task, evaluate=_evaluation(run, system, task.series),
                                scoring=scoring)  # fmt: skip
 
 
-def _evaluation(cfg: Config, system, series: dict):
+def task_key(run: RunSpec) -> tuple:
+    """What a run's task depends on (the runs of one formulation in a command share one task):
+    its data, window, formulation (the one-step `rollout`, the simulation model's `horizon`),
+    how its batches are made and its profile; not its loss, seed, family nor what acts when the
+    model is built (`Task.model`)."""
+    from whiten.runspec import OneStepNet, SimulationNet
+
+    model, form = run.model, (run.formulation,)
+    if isinstance(model, OneStepNet):
+        form += (model.rollout,)
+    elif isinstance(model, SimulationNet):
+        form += (model.horizon,)
+    return (run.data, run.window, form, run.profile)
+
+
+def _evaluation(run: RunSpec, system, series: dict):
     """`evaluate(predictor, folder) -> {split: metrics}` of a time-series task: every split but
     the training one, by `evaluate.evaluate_split`, the same for every formulation."""
     frames, windows, norm = series["frames"], series["windows"], series["norm"]
     prewhiten = [diagnostics.prewhitening_filter(frames["train"][c].to_numpy(float))
                  for c in system.inputs]  # fmt: skip
 
-    scoring = evaluate.Scoring.of(cfg, system, prewhiten=prewhiten or None)
+    scoring = evaluate.Scoring.of(run, system, prewhiten=prewhiten or None)
 
     def evaluate_all(model, folder):
         return {
@@ -99,12 +113,12 @@ def _evaluation(cfg: Config, system, series: dict):
     return evaluate_all
 
 
-def image_task(cfg: Config) -> Task:
+def image_task(run: RunSpec) -> Task:
     """CIFAR-10: the paper's 80/20 split of the training images, the 10,000 test images, pixels in
     [0, 1]; with --noise, inputs get fixed Gaussian noise (clipped to [0, 1]), targets stay clean.
     """
-    profile = cfg.profile_settings
-    data = cifar10.load(cfg.cifar_dir, cfg.allow_unverified_pickle)
+    profile, noise = run.settings, run.data.noise
+    data = cifar10.load(run.data.cifar_dir, run.data.allow_unverified_pickle)
     order = np.random.default_rng(0).permutation(len(data["x_train"]))
     cut = int(round(0.8 * len(order)))
     idx = {"train": order[:cut], "val": order[cut:]}
@@ -114,13 +128,13 @@ def image_task(cfg: Config) -> Task:
         idx["val"] = idx["val"][: profile.max_eval_windows]
     clean = {k: data["x_train"][v].astype(np.float32) / 255.0 for k, v in idx.items()}
     test = data["x_test"].astype(np.float32) / 255.0
-    clean["test"] = test[: profile.max_eval_windows] if cfg.profile == "smoke" else test
+    clean["test"] = test[: profile.max_eval_windows] if run.profile == "smoke" else test
 
     def noisy(split, x):
-        if not cfg.noise:
+        if not noise:
             return x
         rng = np.random.default_rng([NOISE_SEED, ("train", "val", "test").index(split)])
-        return np.clip(x + cfg.noise * rng.standard_normal(x.shape), 0.0, 1.0).astype(np.float32)
+        return np.clip(x + noise * rng.standard_normal(x.shape), 0.0, 1.0).astype(np.float32)
 
     inputs = {k: noisy(k, v) for k, v in clean.items()}
     source = data["source"]
@@ -142,7 +156,7 @@ def image_task(cfg: Config) -> Task:
 
     norm = {
         "pixels": "x / 255",
-        "noise_sigma": cfg.noise,
+        "noise_sigma": noise,
         "noise_seed": NOISE_SEED,
         "data_source": source,
     }

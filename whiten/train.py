@@ -20,85 +20,96 @@ folder and key `run_folders`; `whiten.Identifier` calls `train_one` and `run_ref
 
 from __future__ import annotations
 
-import dataclasses
 import fcntl
-import functools
 import json
 import os
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-from whiten import core, model_files, pools, report  # noqa: E402
+from whiten import core, model_files, plan, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import CSV, Config, parse_args, sized  # noqa: E402
+from whiten.recipe import CSV, Config, parse_args  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
-    loss_variant,
-    model_variant,
-    plain_windows,
+    RunKey,
     recipe_conflict,
-    reference_dir,
+    reference_run,
     run_dir,
     same_log,
     same_reference_settings,
 )
-from whiten.tasks import Task, make_task  # noqa: E402
+from whiten.runspec import RunSpec  # noqa: E402
+from whiten.tasks import Task, make_task, task_key  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Store:
+    """Where and how runs are kept: the results root, the command that made them (its words,
+    into each run's config.json) and whether to print one line per epoch."""
+
+    out: str
+    argv: tuple = ()
+    quiet: bool = False
 
 
 def run(cfg: Config) -> list:
-    """Every (model, loss, seed) of the config, then the tables and REPRODUCTION.md.
+    """Every run of the command (`plan.expand`), then the tables and REPRODUCTION.md.
 
     Bad input (an option, a log, an unwritable --out, a clash with a finished run) is found
     before anything is written."""
     check_writable(Path(cfg.out))
-    plans = formulation_plans(cfg)
-    if cfg.system != CSV:  # before any data is made: these runs are not sized by their data
-        _check_conflicts(plans)
-    tasks = []
-    for i, sub in enumerate(plans):  # a log is only read here; a simulated one may be generated
-        task = make_task(sub)
-        plans[i] = sized(sub, task.n_train)  # a log's batch, epochs and patience (the size rule)
-        tasks.append(task)
-    _check_conflicts(plans)
-    jobs = [(sub, task, *run) for sub, task in zip(plans, tasks, strict=True)
-            for run in plan_runs(sub)]  # fmt: skip
+    store = Store(cfg.out, tuple(cfg.argv), cfg.quiet)
+    if cfg.system != CSV:  # before any data is made (the size rule's budget: once it is)
+        _check_conflicts(plan.expand(cfg), store, budget=False)
+    tasks = {}
+
+    def task_of(run: RunSpec) -> Task:  # a log is only read here; a simulated one may be made
+        key = task_key(run)
+        if key not in tasks:
+            tasks[key] = make_task(run, progress=not cfg.quiet)
+        return tasks[key]
+
+    runs = plan.expand(cfg, lambda run: task_of(run).n_train)
+    _check_conflicts(runs, store)
+    jobs = [(run, task_of(run)) for run in runs]
     refs = []
     if cfg.references and not cfg.image:
-        plain = plain_windows(plans[0])
-        same = next((t for s, t in zip(plans, tasks, strict=True) if s == plain), None)
-        task = same or make_task(plain)
-        refs = [(plain, task, name) for name in core.reference_names(task)]
-    results = train_all(jobs, cfg.resolved.workers, refs)
+        base = plan.reference_base(cfg)
+        refs = [(reference_run(base, name), task_of(base))
+                for name in core.reference_names(task_of(base))]  # fmt: skip
+    results = train_all(jobs, cfg.resolved.workers, store, refs)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
     return results
 
 
-def train_all(jobs: list, workers: int, refs=()) -> list:
-    """`train_one` of every job `(cfg, task, model, loss, seed)`, in order, then the reference
-    runs `refs` (`(cfg, task, name)`, `run_references`): in this process (`workers` 1), or the
-    unfinished ones in a pool of up to `workers` processes (`pools.py`, `pools.threads(workers)`
-    CPU threads each, however many runs are left, so that a resumed run trains as it began),
-    each of which makes the task again from its config and prints one labelled line per epoch.
+def label_of(run: RunSpec) -> str:
+    key = RunKey.of(run)
+    return f"{key.system} {key.model_variant} {key.loss_variant} seed {run.seed}"
+
+
+def train_all(jobs: list, workers: int, store: Store, refs=()) -> list:
+    """`train_one` of every job `(run, task)`, in order, then the reference runs `refs`
+    (`(run, task)`, `run_references`): in this process (`workers` 1), or the unfinished ones
+    in a pool of up to `workers` processes (`pools.py`, `pools.threads(workers)` CPU threads
+    each, however many runs are left, so that a resumed run trains as it began), each of which
+    makes the task again from its run and prints one labelled line per epoch.
     In a pool the references go first, beside the networks: the peers' lag search is the
     longest single job of a simulated system (minutes) and would otherwise run alone on one CPU
     after every network. A network's error (or Ctrl-C) ends every worker at once; a
     reference's error is raised once every network has finished, so that a peer
     that cannot be fitted costs no network its training."""
-    labels = [
-        f"[{i}/{len(jobs)}] {sub.system_name} {model_variant(sub, m)} {loss_variant(sub, lo)} "
-        f"seed {s}"
-        for i, (sub, _, m, lo, s) in enumerate(jobs, 1)
-    ]
-    todo = [i for i, (sub, _, m, lo, s) in enumerate(jobs) if not _finished(run_dir(sub, m, lo, s))]
-    ref_todo = [i for i, (sub, _, name) in enumerate(refs) if not _reference_kept(sub, name)]
+    labels = [f"[{i}/{len(jobs)}] {label_of(run)}" for i, (run, _) in enumerate(jobs, 1)]
+    todo = [i for i, (run, _) in enumerate(jobs) if not _finished(run_dir(store.out, run))]
+    ref_todo = [i for i, (run, _) in enumerate(refs) if not _reference_kept(store, run)]
     results, ref_results = [None] * len(jobs), [None] * len(refs)
     if workers > 1 and todo + ref_todo:
         from concurrent.futures import as_completed
@@ -107,10 +118,10 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
         try:
             n = min(workers, len(todo) + len(ref_todo))
             with pools.pool(n, pools.threads(workers)) as pool:
-                futures = {pool.submit(_reference_in_worker, refs[i][0], refs[i][2]):
+                futures = {pool.submit(_reference_in_worker, refs[i][0], store):
                            (ref_results, i) for i in ref_todo}  # fmt: skip
-                futures.update({pool.submit(_train_in_worker, jobs[i][0], *jobs[i][2:],
-                                            labels[i]): (results, i) for i in todo})  # fmt: skip
+                futures.update({pool.submit(_train_in_worker, jobs[i][0], store, labels[i]):
+                                (results, i) for i in todo})  # fmt: skip
                 failed = None  # a reference's error, raised once the networks are done
                 for fut in as_completed(futures):
                     out, i = futures[fut]
@@ -119,8 +130,8 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
                     except Exception as exc:
                         if out is results:
                             raise
-                        print(f"[ref]  {refs[i][2]} failed ({exc!r}); the networks go on, "
-                              "the error follows them", flush=True)  # fmt: skip
+                        print(f"[ref]  {refs[i][0].family} failed ({exc!r}); the networks go "
+                              "on, the error follows them", flush=True)  # fmt: skip
                         failed = exc if failed is None else failed
                 if failed is not None:
                     raise failed
@@ -129,13 +140,13 @@ def train_all(jobs: list, workers: int, refs=()) -> list:
                 "a training process ended abruptly (out of memory?); the runs it left resume "
                 "when the same command is run again"
             ) from None
-    for i, (sub, task, model, loss, seed) in enumerate(jobs):
+    for i, (run, task) in enumerate(jobs):
         if results[i] is None:
             print(labels[i], flush=True)
-            results[i] = train_one(sub, model, loss, seed, task)
-    for i, (sub, task, name) in enumerate(refs):
+            results[i] = train_one(run, task, store)
+    for i, (run, task) in enumerate(refs):
         if ref_results[i] is None:
-            ref_results[i] = run_references(sub, task, names=(name,))[0]
+            ref_results[i] = reference(run, task, store)
     return results + ref_results
 
 
@@ -143,56 +154,35 @@ class WorkerDied(RuntimeError):
     """A pool worker was killed (e.g. by the kernel's out-of-memory killer): one line, exit 1."""
 
 
-@functools.lru_cache(maxsize=1)  # a pool worker's next run of the same formulation shares it
-def _worker_task(cfg: Config) -> Task:
-    return make_task(cfg)
+_WORKER_TASK = {}  # a pool worker's last task: its next run of the same formulation shares it
 
 
-def _reference_in_worker(cfg: Config, name: str) -> dict:
-    return run_references(cfg, _worker_task(cfg), names=(name,))[0]
+def _worker_task(run: RunSpec) -> Task:
+    key = task_key(run)
+    if key not in _WORKER_TASK:
+        _WORKER_TASK.clear()
+        _WORKER_TASK[key] = make_task(run)
+    return _WORKER_TASK[key]
 
 
-def _train_in_worker(cfg: Config, model: str, loss: str, seed: int, label: str) -> dict:
+def _reference_in_worker(run: RunSpec, store: Store) -> dict:
+    return reference(run, _worker_task(run), store)
+
+
+def _train_in_worker(run: RunSpec, store: Store, label: str) -> dict:
     print(label, flush=True)
-    task = _worker_task(cfg)
-    return train_one(cfg, model, loss, seed, task, label=label.split("] ", 1)[-1])
+    task = _worker_task(run)
+    return train_one(run, task, store, label=label.split("] ", 1)[-1])
 
 
-def formulation_plans(cfg: Config) -> list:
-    """One config per formulation of `--formulation` (`Config.formulations`); a CSV log's
-    default formulations (simulation, one-step) each train the MLP family."""
-    if len(cfg.formulations) == 1 and cfg.formulation != "auto":
-        return [cfg]
-    log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
-    model = "mlp" if log_default else cfg.model
-    return [  # --rollout and --arx-linear act on the one-step formulation only
-        dataclasses.replace(
-            cfg,
-            formulation=f,
-            model=model,
-            rollout=cfg.rollout and f == "onestep",
-            arx_linear=cfg.arx_linear and f == "onestep",
-        )  # fmt: skip
-        for f in cfg.formulations
-    ]
+def _check_conflicts(runs, store: Store, budget: bool = True):
+    for run in runs:
+        conflict = recipe_conflict(store.out, run, budget)
+        if conflict:
+            raise UsageError(conflict)
 
 
-def plan_runs(sub: Config) -> list:
-    """Each (model, loss, seed) that one formulation's config (`formulation_plans`) trains."""
-    return [(m, lo, s) for m in sub.models for lo in sub.losses for s in sub.resolved.seeds]
-
-
-def _check_conflicts(plans):
-    for sub in plans:
-        for m, lo, s in plan_runs(sub):
-            conflict = recipe_conflict(sub, m, lo, s)
-            if conflict:
-                raise UsageError(conflict)
-
-
-def train_one(
-    cfg: Config, model_name: str, loss_name: str, seed: int, task: Task, label: str | None = None
-) -> dict:
+def train_one(run: RunSpec, task: Task, store: Store, label: str | None = None) -> dict:
     """Train, evaluate and save one run; returns its metrics (skips a finished run). With a
     `label` (a run of a pool), progress is one line per epoch that begins with it.
 
@@ -200,7 +190,7 @@ def train_one(
     processes never train, resume or publish the same run at once; the second one gets a
     one-line error (exit 2) instead of interleaving its checkpoints with the first one's.
     """
-    final = run_dir(cfg, model_name, loss_name, seed)
+    final = run_dir(store.out, run)
     final.parent.mkdir(parents=True, exist_ok=True)
     lock_path = final.with_name(final.name + ".lock")
     with open(lock_path, "w") as lock:
@@ -211,12 +201,12 @@ def train_one(
                 f"{final} is being trained by another process; wait for it or stop it"
             ) from None
         try:
-            return _train_one_locked(cfg, model_name, loss_name, seed, task, final, label)
+            return _train_one_locked(run, task, store, final, label)
         finally:
             lock_path.unlink(missing_ok=True)
 
 
-def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, label) -> dict:
+def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label) -> dict:
     done = _finished(final)
     if done:
         print(f"skip   {final} (finished)", flush=True)
@@ -225,9 +215,9 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
         shutil.rmtree(final)  # a failed run is retried
     partial = final.with_name(final.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    write_json(core.run_config(cfg, model_name, loss_name, seed, task), partial / "config.json")
+    write_json(core.run_config(run, task, store.argv), partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
-    fitted = core.fit_network(cfg, model_name, loss_name, seed, task, partial, label)
+    fitted = core.fit_network(run, task, partial, label, store.quiet, store.argv)
     metrics = fitted.metrics
     if metrics["status"] != "ok":
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
@@ -245,27 +235,28 @@ def _train_one_locked(cfg: Config, model_name, loss_name, seed, task, final, lab
     return metrics
 
 
-def run_references(cfg: Config, task: Task, names=None) -> list:
+def run_references(base: RunSpec, task: Task, store: Store, names=None) -> list:
     """The reference rows of a task (`core.fit_reference`: the classical peers and, for a
-    simulated system, the oracle), each in its run folder. Both are deterministic and take
-    seconds to minutes: a finished one made with the same profile settings is kept, any other
-    is made again. `names`: only these references (default: every one the system has)."""
-    return [_reference(cfg, task, name) for name in core.reference_names(task)
+    simulated system, the oracle) on `plan.reference_base`'s data, each in its run folder.
+    Both are deterministic and take seconds to minutes: a finished one made with the same
+    profile settings is kept, any other is made again. `names`: only these references
+    (default: every one the system has)."""
+    return [reference(reference_run(base, name), task, store) for name in core.reference_names(task)
             if names is None or name in names]  # fmt: skip
 
 
-def _reference(cfg: Config, task: Task, name: str) -> dict:
+def reference(run: RunSpec, task: Task, store: Store) -> dict:
     """Make (or keep) one reference run's folder."""
 
-    final = reference_dir(cfg, name)
-    if _reference_kept(cfg, name):
+    final = run_dir(store.out, run)
+    if _reference_kept(store, run):
         print(f"skip   {final} (finished)", flush=True)
         return _finished(final)
-    print(f"[ref]  {cfg.system_name} {name}", flush=True)
+    print(f"[ref]  {run.data.name} {run.family}", flush=True)
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
-    fitted = core.fit_reference(cfg, task, name)
+    fitted = core.fit_reference(run, task, store.argv)
     if fitted.model is not None:  # a peer: the fitted model itself (an oracle has none)
         model_files.save(fitted.model, partial)
     write_json(fitted.config, partial / "config.json")
@@ -276,11 +267,11 @@ def _reference(cfg: Config, task: Task, name: str) -> dict:
     return fitted.metrics
 
 
-def _reference_kept(cfg: Config, name: str) -> bool:
+def _reference_kept(store: Store, run: RunSpec) -> bool:
     """A finished reference run made with the same profile settings, on the same log."""
-    final = reference_dir(cfg, name)
+    final = run_dir(store.out, run)
     stored = _stored(final)
-    return bool(_finished(final) and same_reference_settings(cfg, stored) and same_log(cfg, stored))
+    return bool(_finished(final) and same_reference_settings(run, stored) and same_log(run, stored))
 
 
 def _finished(folder: Path) -> dict | None:

@@ -1,7 +1,7 @@
 """The formulations, one registry: how a network is trained on a time series, and scored.
 
-    FORMULATIONS[name].task(cfg, system, frames)        # its training data and its model
-    predictor, norm = scored_model(cfg, system, keras_model, normalization)  # normalization.json
+    FORMULATIONS[name].task(run, system, frames)        # its training data and its model
+    predictor, norm = scored_model(run, system, keras_model, normalization)  # normalization.json
     predictor.predict(x)              # normalized windows (N, lb [+ lf], F) -> (N, lf, C)
     predictor.free_run(y0, u, norm, spec, relative_mask, steps)  # (steps, C), physical units
 
@@ -22,9 +22,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from whiten.formulations import onestep, simulation, window
-from whiten.recipe import Config
+from whiten.runspec import RunSpec
 
-__all__ = ["FORMULATIONS", "Formulation", "Predictor", "kind", "load_model", "scored_model"]
+__all__ = ["FORMULATIONS", "Formulation", "Predictor", "load_model", "scored_model"]
 
 
 @runtime_checkable
@@ -52,12 +52,6 @@ class Predictor(Protocol):
     def count_params(self) -> int: ...
 
 
-def kind(cfg: Config) -> str:
-    """The formulation of one run's config: "auto" (a built-in system's default, or a stored
-    config made before there were others) is the window formulation."""
-    return cfg.formulation if cfg.formulation in FORMULATIONS else "window"
-
-
 def load_model(path):
     """A run's saved `model.keras` (uncompiled: scoring needs no loss). Keras finds a custom
     layer only once its registering decorator has run, so the simulation model's module is
@@ -73,10 +67,10 @@ def load_model(path):
     return keras.models.load_model(path, compile=False)
 
 
-def scored_model(cfg: Config, system, model, normalization: dict):
-    """`(predictor, window Normalizer)`: a trained model of cfg's formulation as `evaluate` scores
-    it, from the model and its normalization.json (`Task.normalization`)."""
-    return FORMULATIONS[kind(cfg)].predictor(cfg, system, model, normalization)
+def scored_model(run: RunSpec, system, model, normalization: dict):
+    """`(predictor, window Normalizer)`: a trained model of the run's formulation as `evaluate`
+    scores it, from the model and its normalization.json (`Task.normalization`)."""
+    return FORMULATIONS[run.formulation].predictor(run, system, model, normalization)
 
 
 @dataclass(frozen=True)
@@ -84,9 +78,9 @@ class Formulation:
     """One way of training a network on a time series, and of scoring it.
 
     Attributes:
-        task: `task(cfg, system, frames) -> Task`: its training and validation data from a
+        task: `task(run, system, frames) -> Task`: its training and validation data from a
             system's splits, and how it builds its Keras model.
-        predictor: `predictor(cfg, system, model, normalization) -> (Predictor, Normalizer)`:
+        predictor: `predictor(run, system, model, normalization) -> (Predictor, Normalizer)`:
             the trained model (and its normalization.json) as `evaluate` scores it.
     """
 

@@ -7,16 +7,16 @@ from whiten import simulation
 from whiten.data_gen import DataError
 from whiten.data_gen.windows import arrays, make_windows, segments
 from whiten.formulations.window import Task, _normalizer, time_series_task
-from whiten.recipe import Config
+from whiten.runspec import RunSpec
 
 
-def task(cfg: Config, system, frames: dict) -> Task:
+def task(run: RunSpec, system, frames: dict) -> Task:
     """The simulation formulation (`simulation.py`): windows of lb look-back rows and T = --horizon
     simulated steps for training and early stopping, normalized like the lf-step windows of
     `time_series_task` (the same Normalizer), on which it is evaluated with every other model."""
-    base = time_series_task(cfg, system, frames)
-    profile, norm = cfg.profile_settings, base.series["norm"]
-    spec = simulation.training_spec(cfg.spec, cfg.horizon)
+    base = time_series_task(run, system, frames)
+    profile, norm, rel = run.settings, base.series["norm"], run.window.relative(system)
+    spec = simulation.training_spec(run.window.spec, run.model.horizon)
     arrays_of = {}
     for split in ("train", "val"):
         df = frames[split]
@@ -26,7 +26,7 @@ def task(cfg: Config, system, frames: dict) -> Task:
                 f"{split}: its longest episode has {longest} samples; --lb {spec.lb} + --horizon "
                 f"{spec.lf} = {spec.lb + spec.lf} are needed ({spec.lb + spec.lf - longest} short)"
             )
-        w = make_windows(df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system))
+        w = make_windows(df, system.inputs, system.outputs, system.dt, spec, rel)
         x_split, y_split = arrays(w, norm, spec)
         arrays_of[split] = (simulation.with_horizon_rows(x_split, spec.lb, spec.lf), y_split)
     x, y = arrays_of["train"]  # every window (deepSI's subsections): not the profile's stride
@@ -37,12 +37,12 @@ def task(cfg: Config, system, frames: dict) -> Task:
         xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
     n_out, n_u = len(system.outputs), len(system.inputs)
 
-    def build(builder, model_cfg):
-        return simulation.build_simulation(cfg.lb, n_out, n_u, cfg.nx, cfg.width)
+    def build(builder, net):  # the run's `SimulationNet`
+        return simulation.build_simulation(spec.lb, n_out, n_u, net.nx, net.width)
 
     return Task(x, y, xv, yv, base.outputs, base.normalization, None, base.series, build)
 
 
-def predictor(cfg: Config, system, model, normalization: dict):
+def predictor(run: RunSpec, system, model, normalization: dict):
     """The state-space model: windows of any horizon, a free run in one call."""
-    return simulation.SimulationPredictor(model, cfg.lf), _normalizer(normalization)
+    return simulation.SimulationPredictor(model, run.window.lf), _normalizer(normalization)

@@ -22,7 +22,8 @@ from whiten.data_gen.windows import (
     series_of,
     window_starts,
 )
-from whiten.recipe import STREAM_ABOVE, Config
+from whiten.recipe import STREAM_ABOVE
+from whiten.runspec import RunSpec
 
 
 @dataclass
@@ -37,7 +38,7 @@ class Task:
     normalization: dict
     evaluate: Callable  # evaluate(model, folder) -> {split: metrics}; may write files into folder
     series: dict | None = None  # time series: the splits, the system, the Normalizer (for peers)
-    build: Callable | None = None  # build(builder, model_cfg) -> keras.Model; None: the default
+    build: Callable | None = None  # build(builder, net) -> keras.Model; None: the default
     stream: object | None = None  # streaming.WindowBatches of the training windows, or None
     refine: Callable | None = None  # refine(model) -> the second stage's model (--rollout), or None
     scoring: Callable | None = None  # scoring(model) -> its Predictor (the formulation's)
@@ -46,11 +47,12 @@ class Task:
     def n_train(self) -> int:
         return len(self.y) if self.stream is None else int(self.stream.start.size)
 
-    def model(self, builder, model_cfg):
+    def model(self, builder, net):
+        """The Keras model of a run's `net` (its `runspec` model), made by `builder`."""
         if self.build:
-            return self.build(builder, model_cfg)
+            return self.build(builder, net)
         shapes = self.stream.shapes if self.stream else (self.x.shape[1:], self.y.shape[1:])
-        return builder(model_cfg, *shapes)
+        return builder(model_config(net), *shapes)
 
     def fit_data(self, seed: int, batch_size: int) -> dict:
         """The training part of `model.fit`'s arguments for one run (`callbacks` to add)."""
@@ -69,32 +71,40 @@ class Task:
         return model if self.scoring is None else self.scoring(model)
 
 
-def time_series_task(cfg: Config, system, frames: dict) -> Task:
+def model_config(net):
+    """The builders' `ModelConfig` of a run's network (`runspec.WindowNet` / `OneStepNet`; the
+    autoencoder's takes none)."""
+    from whiten.models import ModelConfig
+
+    if not hasattr(net, "dropout"):
+        return ModelConfig()
+    layers = {"hidden_layers": net.hidden_layers} if net.hidden_layers else {}
+    return ModelConfig(dropout=net.dropout, recurrent_dropout=net.recurrent_dropout, l2=net.l2,
+                       width=net.width, **layers)  # fmt: skip
+
+
+def time_series_task(run: RunSpec, system, frames: dict) -> Task:
     """Windows per split, the normalizer (training data only), Keras arrays; the evaluation of
     every split is added by `tasks.make_task`."""
-    profile = cfg.profile_settings
-    spec = cfg.spec
+    profile, spec, rel = run.settings, run.window.spec, run.window.relative(system)
     windows, stream = {}, None
     for split, df in frames.items():
         try:
-            if split == "train" and streamed(cfg, df):  # only the start rows
+            if split == "train" and streamed(run, df):  # only the start rows
                 start, _ = window_starts(df["t"].to_numpy(), system.dt, spec)
                 continue
-            windows[split] = make_windows(
-                df, system.inputs, system.outputs, system.dt, spec, cfg.relative(system)
-            )
+            windows[split] = make_windows(df, system.inputs, system.outputs, system.dt, spec, rel)
         except ValueError as exc:
             raise DataError(f"{split}: {exc}") from None
     if "train" not in windows:
         from whiten import streaming
 
-        y_s, u_s, rel = series_of(
-            frames["train"], system.inputs, system.outputs, cfg.relative(system)
-        )
-        norm = streaming.fit_normalizer(y_s, u_s, start, spec, rel)
+        y_s, u_s, mask = series_of(frames["train"], system.inputs, system.outputs, rel)
+        norm = streaming.fit_normalizer(y_s, u_s, start, spec, mask)
         start = start[:: profile.train_stride][: profile.max_train_windows]
-        cut = streaming.window_batch(y_s, u_s, rel, norm, spec)
-        stream = streaming.WindowBatches(start, cut, cfg.resolved.batch_size)
+        cut = streaming.window_batch(y_s, u_s, mask, norm, spec)
+        batch = run.budget.batch_size if run.budget else FIT_BATCH  # a reference trains none
+        stream = streaming.WindowBatches(start, cut, batch)
         x = y = None
     else:
         train = windows["train"]
@@ -112,16 +122,17 @@ def time_series_task(cfg: Config, system, frames: dict) -> Task:
     if profile.max_eval_windows:
         xv, yv = xv[: profile.max_eval_windows], yv[: profile.max_eval_windows]
 
-    series = {"frames": frames, "system": system, "norm": norm, "windows": windows, "cfg": cfg}
+    series = {"frames": frames, "system": system, "norm": norm, "windows": windows, "run": run}
     return Task(x, y, xv, yv, list(system.outputs), norm.to_dict(), None, series, stream=stream)
 
 
-def streamed(cfg: Config, train) -> bool:
+def streamed(run: RunSpec, train) -> bool:
     """Whether the training windows are streamed (`--stream`; auto: a training part of more
     than `STREAM_ABOVE` samples)."""
-    if cfg.stream == "auto":
+    stream = run.data.stream
+    if stream == "auto":
         return len(train) > STREAM_ABOVE
-    return cfg.stream == "on"
+    return stream == "on"
 
 
 FIT_BATCH = 4096  # samples cut at a time from a streamed series for a fit over all of them
@@ -140,6 +151,6 @@ def _normalizer(d: dict) -> Normalizer:
     return Normalizer(**{k: np.asarray(v) for k, v in d.items()})
 
 
-def window_predictor(cfg: Config, system, model, normalization: dict):
+def window_predictor(run: RunSpec, system, model, normalization: dict):
     """A window model (or a peer) is scored as it is; its free run: `lf` samples per call."""
     return WindowPredictor(model), _normalizer(normalization)
