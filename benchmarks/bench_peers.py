@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from whiten import evaluate, peers, tasks, train  # noqa: E402
-from whiten.recipe import parse_args  # noqa: E402
+from whiten.command import parse_args  # noqa: E402
 
 SYSIDENTPY_F16_RRSE = 0.291  # quoted: SysIdentPy's documentation, F-16 example
 

@@ -463,7 +463,7 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
     (here: today's rule gives twice the batch): `command`, `from_run` and `load` give the budget
     it was trained with, so that today's train.py trains it as it was; under the rule it was
     made with, nothing is added."""
-    from whiten import recipe
+    from whiten import plan
 
     data, val, _ = log
     m = Identifier(formulation="onestep", profile="quick", epochs=1, es_patience=1,
@@ -473,9 +473,9 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
     assert_made_by_its_command(m)
     saved = m.save(tmp_path / "run.whiten")
 
-    rule = recipe.training_budget
+    rule = plan.training_budget  # the size rule, where plan.expand applies it
     monkeypatch.setattr(
-        recipe, "training_budget", lambda n, simulation=False: {
+        plan, "training_budget", lambda n, simulation=False: {
             **rule(n, simulation), "batch_size": 2 * rule(n, simulation)["batch_size"]
         },
     )  # fmt: skip
@@ -493,7 +493,7 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
     and train.py takes it: the options of the command that act on none of that run (the
     one-step MLP's --dropout for the simulation model, --ljb-weight for an MSE run) are left
     out, as train.py would refuse them."""
-    from whiten import recipe
+    from whiten import plan
 
     files = Path(fitted.config_.data.log.data).parent
     argv = [
@@ -510,9 +510,9 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
     }
     for folder in folders.values():  # the command of that run alone
         assert_made_by_its_command(Identifier.from_run(folder))
-    rule = recipe.training_budget
+    rule = plan.training_budget  # the size rule, where plan.expand applies it
     monkeypatch.setattr(
-        recipe, "training_budget", lambda n, simulation=False: {
+        plan, "training_budget", lambda n, simulation=False: {
             **rule(n, simulation), "batch_size": 2 * rule(n, simulation)["batch_size"]
         },
     )  # fmt: skip
@@ -552,9 +552,9 @@ def test_the_other_models_of_an_mlp_list_load_without_its_mlp_options(log, fitte
 def assert_made_by_its_command(m):
     """`m.command` makes the run `m` holds and no other (train.py's expansion, sized by its
     training windows); returns it."""
-    from whiten import plan, recipe
+    from whiten import command, plan
 
-    cfg = recipe.parse_args(m.command.split()[2:])
+    cfg = command.parse_args(m.command.split()[2:])
     n = m._stored["n_train_windows"]
     assert plan.expand(cfg, lambda _: n) == [m.config_]
     return m.config_

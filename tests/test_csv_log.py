@@ -12,7 +12,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from whiten import core, diagnostics, plan, predict, recipe, run_folders, sweep, tasks, train
+from whiten import (
+    command,
+    core,
+    diagnostics,
+    plan,
+    predict,
+    run_folders,
+    sweep,
+    tasks,
+    train,
+)
 from whiten.data_gen import csv_log, dc_generator
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, segments
 
@@ -422,10 +432,10 @@ def test_a_bad_log_is_one_line_and_exit_2_and_writes_nothing(case, tmp_path, cap
 
 
 def test_options_of_a_log_need_system_csv():
-    with pytest.raises(recipe.UsageError, match="--data is an option of --system csv"):
-        recipe.parse_args(["--system", "pendulum", "--data", "x.csv"])
-    with pytest.raises(recipe.UsageError, match="--system csv needs --outputs"):
-        recipe.parse_args(["--system", "csv", "--data", "x.csv", "--inputs", "u"])
+    with pytest.raises(command.UsageError, match="--data is an option of --system csv"):
+        command.parse_args(["--system", "pendulum", "--data", "x.csv"])
+    with pytest.raises(command.UsageError, match="--system csv needs --outputs"):
+        command.parse_args(["--system", "csv", "--data", "x.csv", "--inputs", "u"])
 
 
 # ---- the whiteness test where the peer's structure is exact -------------------------------------
@@ -437,7 +447,7 @@ def test_arx_data_fitted_by_arx_leave_white_errors_independent_of_the_input(tmp_
     not pass (the test can fail)."""
     df = arx_log(4000, seed=3)
     df.to_csv(tmp_path / "arx.csv", index=False)
-    cfg = recipe.parse_args(args(tmp_path / "arx.csv", tmp_path / "out", profile="quick"))
+    cfg = command.parse_args(args(tmp_path / "arx.csv", tmp_path / "out", profile="quick"))
     base = plan.reference_base(cfg)
     train.run_references(base, tasks.make_task(base), train.Store(cfg.out))
     m = metrics(tmp_path / "out", "arx", "arx")
@@ -774,7 +784,7 @@ def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
     from whiten.data_gen import DataError
 
     arx_log(800).to_csv(tmp_path / "mine.csv", index=False)
-    cfg = recipe.parse_args(args(tmp_path / "mine.csv", tmp_path, "--model", "mlp",
+    cfg = command.parse_args(args(tmp_path / "mine.csv", tmp_path, "--model", "mlp",
                                  "--formulation", "onestep", "--loss", "mse", "--epochs", "300",
                                  "--workers", "2"))  # fmt: skip
     gone = plan.expand(dataclasses.replace(cfg, data=str(tmp_path / "gone.csv")))[0]
@@ -787,13 +797,13 @@ def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
 
 def test_runs_train_on_every_cpu_by_default(monkeypatch):
     log = ["--system", "csv", "--data", "x.csv", "--inputs", "u", "--outputs", "y"]
-    monkeypatch.setattr(recipe.os, "cpu_count", lambda: 8)
-    assert recipe.parse_args(log).resolved.workers == 8
-    assert recipe.parse_args([]).resolved.workers == 8  # a built-in system as well
-    assert recipe.parse_args(["--profile", "paper"]).resolved.workers == 8
-    assert recipe.parse_args([*log, "--profile", "smoke"]).resolved.workers == 1
-    assert recipe.parse_args(["--system", "cifar10"]).resolved.workers == 1  # one dataset copy
-    assert recipe.parse_args([*log, "--workers", "3"]).resolved.workers == 3
+    monkeypatch.setattr(command.os, "cpu_count", lambda: 8)
+    assert command.parse_args(log).resolved.workers == 8
+    assert command.parse_args([]).resolved.workers == 8  # a built-in system as well
+    assert command.parse_args(["--profile", "paper"]).resolved.workers == 8
+    assert command.parse_args([*log, "--profile", "smoke"]).resolved.workers == 1
+    assert command.parse_args(["--system", "cifar10"]).resolved.workers == 1  # one dataset copy
+    assert command.parse_args([*log, "--workers", "3"]).resolved.workers == 3
 
 
 # ---- REPORT.md's rules ----------------------------------------------------------------------
@@ -833,16 +843,16 @@ def test_width_sizes_a_logs_default_networks(tmp_path):
     from whiten.run_folders import RunKey
 
     arx_log(300).to_csv(tmp_path / "log.csv", index=False)
-    cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
+    cfg = command.parse_args(args(tmp_path / "log.csv", tmp_path / "out", "--width", "32"))
     runs = [r for r in plan.expand(cfg) if r.loss.name == "mse" and r.seed == 0]
     assert [RunKey.of(r).model_variant for r in runs] == ["mlp-sim-wd32", "mlp-onestep-arxlin-wd32"]
-    with pytest.raises(recipe.UsageError, match="--width acts on --model mlp"):
-        recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--model", "lstm", "--width", "32"))
+    with pytest.raises(command.UsageError, match="--width acts on --model mlp"):
+        command.parse_args(args(tmp_path / "log.csv", tmp_path, "--model", "lstm", "--width", "32"))
 
 
 def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path):
     """`--arx-linear` is on by default wherever a CSV log's one-step formulation trains the MLP
-    (`recipe.arx_linear_default`), off for the simulation model, a family without that linear
+    (`command.arx_linear_default`), off for the simulation model, a family without that linear
     map and a built-in system; `--no-arx-linear` turns it off, and the API writes either flag
     back as train.py parses it."""
     from whiten import api as whiten
@@ -851,7 +861,7 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
     arx_log(300).to_csv(tmp_path / "log.csv", index=False)
 
     def plans(*extra, data=tmp_path / "log.csv"):
-        cfg = recipe.parse_args(args(data, tmp_path / "out", *extra))
+        cfg = command.parse_args(args(data, tmp_path / "out", *extra))
         return {r.formulation: getattr(r.model, "arx_linear", False) for r in plan.expand(cfg)}
 
     assert plans() == {"simulation": False, "onestep": True}
@@ -860,14 +870,14 @@ def test_a_logs_one_step_mlp_starts_from_the_arx_fit_unless_told_not_to(tmp_path
     assert plans("--formulation", "onestep", "--model", "dense") == {"onestep": False}
     assert plans("--formulation", "window", "--model", "mlp") == {"window": False}
     pendulum = ["--system", "pendulum", "--formulation", "onestep", "--model", "mlp"]
-    assert not recipe.parse_args(pendulum).arx_linear
-    assert recipe.parse_args([*pendulum, "--arx-linear"]).arx_linear
-    cfg = recipe.parse_args(args(tmp_path / "log.csv", tmp_path, "--no-arx-linear"))
+    assert not command.parse_args(pendulum).arx_linear
+    assert command.parse_args([*pendulum, "--arx-linear"]).arx_linear
+    cfg = command.parse_args(args(tmp_path / "log.csv", tmp_path, "--no-arx-linear"))
     assert RunKey.of(plan.expand(cfg)[-1]).model_variant == "mlp-onestep"
     onestep = args(tmp_path / "log.csv", tmp_path, "--formulation", "onestep", "--model", "mlp")
     for value in (True, False):
         flags = list(whiten._flags({"arx_linear": value}))
-        assert recipe.parse_args([*onestep, *flags]).arx_linear is value
+        assert command.parse_args([*onestep, *flags]).arx_linear is value
     assert list(whiten._flags({"arx_linear": None})) == []  # left out: the default
 
 

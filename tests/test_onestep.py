@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from tests.test_train import smoke_args
-from whiten import core, onestep, plan, train
+from whiten import command, core, onestep, plan, train
 from whiten.data_gen.system import System
 from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows
 
@@ -251,11 +251,11 @@ def test_a_one_step_run_is_trained_and_scored(tmp_path, extra, folder):
 
 def test_delta_outputs_are_relative_and_references_use_the_plain_windows(tmp_path):
     from tests.test_train import SIZES
-    from whiten import recipe, tasks
+    from whiten import command, tasks
     from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
-    cfg = recipe.parse_args(["--profile", "smoke", "--data-dir", str(data), "--delta"])
+    cfg = command.parse_args(["--profile", "smoke", "--data-dir", str(data), "--delta"])
     w = tasks.make_task(plan.expand(cfg)[0]).series["windows"]["val"]
     np.testing.assert_array_equal(w.y_hist[:, -1], 0.0)  # every output relative to y_t
     args = [a for a in smoke_args(data, tmp_path / "out", "--model", "dense", "--loss", "mse")
@@ -470,12 +470,12 @@ def test_an_arx_linear_run_trains_only_the_nonlinear_part_on_the_least_squares_f
     import keras
 
     from tests.test_train import SIZES
-    from whiten import formulations, models, recipe, tasks
+    from whiten import formulations, models, tasks
     from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
-    (run, *_) = plan.expand(recipe.parse_args([*args, "--arx-linear"]))
+    (run, *_) = plan.expand(command.parse_args([*args, "--arx-linear"]))
     task = tasks.make_task(run)
     w, b = onestep.least_squares_linear([(task.x, task.y)])
     keras.utils.set_random_seed(0)
@@ -513,7 +513,7 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
     """A log streamed from its series (`--stream on`, cut in several batches) gets the
     least-squares fit of the same training samples as one held in memory."""
     from tests.test_train import SIZES
-    from whiten import models, recipe, tasks
+    from whiten import models, tasks
     from whiten.data_gen import generate_dataset
     from whiten.formulations import window
 
@@ -522,7 +522,7 @@ def test_an_arx_linear_fit_on_streamed_samples_equals_the_one_on_arrays(tmp_path
     args = smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep")
     fits = []
     for stream in ("off", "on"):
-        (run, *_) = plan.expand(recipe.parse_args([*args, "--arx-linear", "--stream", stream]))
+        (run, *_) = plan.expand(command.parse_args([*args, "--arx-linear", "--stream", stream]))
         task = tasks.make_task(run)
         assert (task.stream is None) == (stream == "off")
         core = onestep.core_of(task.model(models.MODELS["mlp"], run.model))
@@ -535,13 +535,13 @@ def test_an_arx_linear_run_keeps_its_fit_through_the_rollout_stage(tmp_path):
     """`--arx-linear --rollout`: the second stage refines the tanh layers only; the linear map
     of the saved network is still the least-squares fit of the training samples."""
     from tests.test_train import SIZES
-    from whiten import formulations, recipe, tasks
+    from whiten import formulations, tasks
     from whiten.data_gen import generate_dataset
 
     data = generate_dataset("pendulum", tmp_path / "data", 0, SIZES)
     args = [*smoke_args(data, tmp_path / "out", "--model", "mlp", "--formulation", "onestep"),
             "--arx-linear", "--rollout"]  # fmt: skip
-    task = tasks.make_task(plan.expand(recipe.parse_args(args))[0])
+    task = tasks.make_task(plan.expand(command.parse_args(args))[0])
     w, b = onestep.least_squares_linear([(task.x, task.y)])
     assert train.main([*args, "--loss", "mse", "--no-report"]) == 0
     folder = tmp_path / "out/runs/pendulum/mlp-onestep-arxlin-rollout/mse/seed0"

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from whiten import evaluate, oracle, plan, recipe, tasks
+from whiten import command, evaluate, oracle, plan, tasks
 from whiten.data_gen import SYSTEMS, generate_dataset, split_rng
 
 SIZES = {"train": 1000, "val": 500, "test_interp": 500, "test_extrap": 1000}
@@ -38,7 +38,7 @@ def test_true_state_oracle_reproduces_the_clean_rows_exactly(name, noise):
 def noise_free_task(request, tmp_path_factory):
     root = tmp_path_factory.mktemp(request.param)
     generate_dataset(request.param, root / "data", 0, SIZES, noise=False)
-    cfg = recipe.parse_args(
+    cfg = command.parse_args(
         ["--system", request.param, "--profile", "smoke", "--data-dir", str(root / "data")]
     )
     return tasks.make_task(plan.reference_base(cfg))
@@ -128,7 +128,7 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     meta = {"sizes": {split: n}, "seed": 0, "noise": True}
     states = oracle.split_states(system, meta, split)
     past = plan.reference_base(
-        recipe.parse_args(["--system", "pendulum", "--profile", "smoke", "--no-future-inputs"])
+        command.parse_args(["--system", "pendulum", "--profile", "smoke", "--no-future-inputs"])
     )
     w = make_windows(df, system.inputs, system.outputs, system.dt, past.window.spec)
     held = np.repeat(w.u_hist[:, -1:], 10, axis=1)
@@ -155,6 +155,6 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     rmse = np.sqrt(np.mean((sim - y[10 : 10 + steps]) ** 2, axis=0))
     assert m["free_run"]["steps"] == steps
     np.testing.assert_allclose(m["free_run"]["rmse"], rmse, rtol=1e-6)
-    known = plan.reference_base(recipe.parse_args(["--system", "pendulum", "--profile", "smoke"]))
+    known = plan.reference_base(command.parse_args(["--system", "pendulum", "--profile", "smoke"]))
     full = oracle.evaluate_split("true", known, system, meta, split, w, df, norm)
     assert not np.allclose(full["free_run"]["rmse"], rmse, rtol=1e-3)  # the future inputs

@@ -209,7 +209,7 @@ def true_free_run_rmse(df, a, b, first, lb=10):
 @pytest.mark.parametrize("order", [2, 15])
 def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
     from whiten import tasks
-    from whiten.recipe import parse_args
+    from whiten.command import parse_args
 
     df, a, b = high_order_arx(order, 5000, seed=order)
     df.to_csv(tmp_path / "log.csv", index=False)
@@ -273,7 +273,7 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
     import warnings
 
     from whiten import tasks
-    from whiten.recipe import parse_args
+    from whiten.command import parse_args
 
     df, _, _ = high_order_arx(2, 600, seed=1)
     df.to_csv(tmp_path / "log.csv", index=False)

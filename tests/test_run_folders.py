@@ -11,7 +11,7 @@ import pytest
 
 from tests.test_report import fake_run
 from whiten import plan
-from whiten.recipe import parse_args
+from whiten.command import parse_args
 from whiten.report.runs import load_runs
 from whiten.run_folders import RunKey, reference_dir, run_dir
 

@@ -6,7 +6,8 @@ import json
 import pytest
 
 from whiten import plan
-from whiten.recipe import DEFAULT_LJB_WEIGHT, LEARNING_RATE, SIM_LR, parse_args, training_budget
+from whiten.command import parse_args
+from whiten.recipe import DEFAULT_LJB_WEIGHT, LEARNING_RATE, SIM_LR, training_budget
 from whiten.runspec import (
     LJB,
     MSE,

@@ -205,7 +205,8 @@ def test_the_simulation_model_trains_at_batch_64_with_the_steps_it_buys(n, batch
 
 
 def test_a_log_defaults_to_the_simulation_and_one_step_mlps_sized_by_the_log(tmp_path):
-    from whiten.recipe import parse_args, sized
+    from whiten.command import parse_args
+    from whiten.plan import sized
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
     base = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
@@ -272,8 +273,8 @@ def test_bad_simulation_options_are_one_line_and_write_nothing(tmp_path, capsys,
 def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
     """The size rule's values are not options given: rerunning (or resuming) the same command
     finds no other recipe in the folder; a batch size given now that differs is one."""
+    from whiten.command import parse_args
     from whiten.data_gen.io import write_json
-    from whiten.recipe import parse_args
     from whiten.run_folders import recipe, recipe_conflict, run_dir
 
     second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)

@@ -136,9 +136,13 @@ def test_each_stage_imports_only_earlier_stages(graph):
     graph = package(graph)
     assert {m.split(".")[0] for m in closure(graph, "recipe")} <= {"data_gen", "cli"}
     # a run (runspec) is made of the recipe's names; a plan expands into runs; folders name runs
-    run_side = {"data_gen", "cli", "recipe", "models", "runspec"}  # a run builds its model's config
+    run_side = {"data_gen", "cli", "recipe", "runspec"}
     assert {m.split(".")[0] for m in closure(graph, "runspec")} <= run_side - {"runspec"}
-    assert {m.split(".")[0] for m in closure(graph, "plan")} <= run_side
+    # the command's options (by concern) and the command (a plan) sit on the recipe's names
+    assert {m.split(".")[0] for m in closure(graph, "options")} <= {"data_gen", "cli", "recipe"}
+    plan_side = {"data_gen", "cli", "recipe", "options", "command"}
+    assert {m.split(".")[0] for m in closure(graph, "command")} <= plan_side
+    assert {m.split(".")[0] for m in closure(graph, "plan")} <= run_side | plan_side
     assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= run_side
     assert not {m for m in closure(graph, "cli") if not m.startswith("data_gen")}
     assert not {m for m in closure(graph, "data_gen") if not m.startswith("data_gen")}

@@ -12,7 +12,7 @@ import keras
 import numpy as np
 import pytest
 
-from whiten import cli, core, plan, recipe, run_folders, train
+from whiten import cli, command, core, plan, run_folders, train
 from whiten.data_gen import generate_dataset
 from whiten.models import MODELS, ModelConfig
 
@@ -252,8 +252,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Epoch 1/2" in out and "Epoch 2/2" in out
     assert "\r" not in out and "\x1b" not in out and "━" not in out  # no live progress bar
-    assert core._verbosity(recipe.parse_args(args).quiet) == 2
-    assert core._verbosity(recipe.parse_args([*args, "--quiet"]).quiet) == 0
+    assert core._verbosity(command.parse_args(args).quiet) == 2
+    assert core._verbosity(command.parse_args([*args, "--quiet"]).quiet) == 0
 
 
 @pytest.mark.parametrize(
@@ -320,7 +320,7 @@ def test_bad_invocations_exit_2_with_one_line(pendulum_dir, tmp_path, capsys, ex
     ],
 )
 def test_an_option_that_acts_on_one_of_the_runs_is_taken(argv):
-    assert recipe.ignored_options(recipe.parse_args(argv)) == []
+    assert command.ignored_options(command.parse_args(argv)) == []
 
 
 def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
@@ -335,15 +335,15 @@ def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
     plain, l3 = scores
     assert l3["rmse"] == plain["rmse"]  # the same training
     assert l3["sum_autocorr"] == plain["sum_autocorr"] and l3["ljb_q"] == plain["ljb_q"]
-    cfg = recipe.parse_args(["--lf", "4", "--loss", "mse"])
+    cfg = command.parse_args(["--lf", "4", "--loss", "mse"])
     assert cfg.score_lags == 3 == run_folders.RunKey.of(plan.expand(cfg)[0]).score_lags
 
 
 def test_a_stored_command_is_read_again_without_the_check():
     """A run folder made before an option was refused keeps loading (predict.py, from_run)."""
-    with pytest.raises(recipe.UsageError, match="--nx acts on runs of"):
-        recipe.parse_args(["--nx", "4"])
-    assert recipe.parse_args(["--nx", "4"], check=False).nx == 4
+    with pytest.raises(command.UsageError, match="--nx acts on runs of"):
+        command.parse_args(["--nx", "4"])
+    assert command.parse_args(["--nx", "4"], check=False).nx == 4
 
 
 def test_missing_corrupt_data_and_unwritable_output_exit_2(pendulum_dir, tmp_path, capsys):
@@ -382,21 +382,21 @@ def test_each_option_is_stated_once_in_the_config():
     """The parser is built from Config's fields: same defaults, every field has a flag."""
     import dataclasses
 
-    parser = cli.build_parser(recipe.Config, "train.py", "")
+    parser = cli.build_parser(command.Config, "train.py", "")
     defaults = vars(parser.parse_args([]))
     fields = {
         f.name: f.default
-        for f in dataclasses.fields(recipe.Config)
+        for f in dataclasses.fields(command.Config)
         if f.name not in ("argv", "sized_keys")
     }  # not options: what was given, and sized
     assert defaults == fields
-    cfg = recipe.parse_args([])
-    assert cfg == recipe.Config() and cfg.models == ("dense", "rnn", "cnn", "lstm")
+    cfg = command.parse_args([])
+    assert cfg == command.Config() and cfg.models == ("dense", "rnn", "cnn", "lstm")
     assert cfg.losses == ("mse", "mse+ljb") and cfg.resolved.seeds == (0, 1)
-    assert recipe.parse_args(["--loss", "mse+ljb", "--no-baseline"]).losses == ("mse+ljb",)
-    assert recipe.parse_args(["--loss", "mse+ljb"]).losses == ("mse", "mse+ljb")
-    with pytest.raises(recipe.UsageError, match="--lags"):
-        recipe.Config(lags=10)  # a Config built in code is validated too
+    assert command.parse_args(["--loss", "mse+ljb", "--no-baseline"]).losses == ("mse+ljb",)
+    assert command.parse_args(["--loss", "mse+ljb"]).losses == ("mse", "mse+ljb")
+    with pytest.raises(command.UsageError, match="--lags"):
+        command.Config(lags=10)  # a Config built in code is validated too
 
 
 def test_config_json_records_paths_as_given(pendulum_dir, tmp_path, monkeypatch):
@@ -411,7 +411,7 @@ def test_config_json_records_paths_as_given(pendulum_dir, tmp_path, monkeypatch)
 
 
 def test_help_documents_every_flag():
-    text = cli.build_parser(recipe.Config, "train.py", "").format_help()
+    text = cli.build_parser(command.Config, "train.py", "").format_help()
     for flag in (
         "--system",
         "--model",

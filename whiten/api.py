@@ -11,7 +11,7 @@
     Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
 
 It is `train.py --system csv` as a function. `fit` checks the frames as a log's files are
-checked, builds the plan the CLI builds from the same options (`recipe.Config`: the same
+checked, builds the plan the CLI builds from the same options (`command.Config`: the same
 checks) and expands it into its one run as train.py does (`plan.expand`: the same defaults and
 size rule; `config_` is that run, a `runspec.RunSpec`, and `command` the train.py line that
 makes it alone) and fits it in memory with the core (`core.fit_network`, or
@@ -48,10 +48,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from whiten.cli import UsageError, check_writable  # noqa: E402
+from whiten.command import Config, check_options_act  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
 from whiten.migration import FORMAT  # noqa: E402
-from whiten.recipe import FORMULATIONS, PEERS, Config, check_options_act  # noqa: E402
+from whiten.recipe import FORMULATIONS, PEERS  # noqa: E402
 from whiten.residuals import Residuals  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]

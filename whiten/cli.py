@@ -82,32 +82,33 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser(cls, prog: str, description: str) -> argparse.ArgumentParser:
-    """An argparse parser with one option per `opt` field of the dataclass `cls`."""
+    """An argparse parser with one option per `opt` field of the dataclass `cls`; the fields of
+    each dataclass `cls` is made of (e.g. `options.DataOptions`) are one group of `--help`,
+    titled by the first words of its docstring."""
     p = _Parser(prog=prog, description=description)
+    groups = {}
     for f in dataclasses.fields(cls):
         meta = f.metadata
         if "help" not in meta:
             continue
+        base = next((b for b in reversed(cls.__mro__)
+                     if f.name in vars(b).get("__annotations__", {})), cls)  # fmt: skip
+        if base is not cls and base not in groups:
+            title = (base.__doc__ or base.__name__).split(":")[0].split(".")[0].strip()
+            groups[base] = p.add_argument_group(title)
+        add = groups[base].add_argument if base is not cls else p.add_argument
         flag = meta["flag"] or "--" + f.name.replace("_", "-")
         if meta["type"] is bool:  # default None (decided from the other options): --x / --no-x
-            p.add_argument(
-                flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
-                help=meta["help"],
-            )  # fmt: skip
+            add(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None,
+                help=meta["help"])  # fmt: skip
             continue
         if isinstance(f.default, bool):
             action = "store_false" if f.default else "store_true"
-            p.add_argument(flag, dest=f.name, action=action, default=f.default, help=meta["help"])
+            add(flag, dest=f.name, action=action, default=f.default, help=meta["help"])
             continue
         shown = "" if f.default is None else f" (default: {f.default})"
-        p.add_argument(
-            flag,
-            dest=f.name,
-            default=f.default,
-            type=meta["type"] or type(f.default),
-            choices=meta["choices"],
-            help=meta["help"] + shown,
-        )
+        add(flag, dest=f.name, default=f.default, type=meta["type"] or type(f.default),
+            choices=meta["choices"], help=meta["help"] + shown)  # fmt: skip
     return p
 
 

@@ -8,7 +8,7 @@ an older run as it was trained, with no compatibility code of its own.
 Versions:
 - 1 (no `format` field): the runs made before `--arx-linear` existed, which leave it out; it was
   off. Every committed run under results/ made before the package is of this version.
-- 2: `format` is stored, and every option of the command (the flat `recipe.Config`, with what
+- 2: `format` is stored, and every option of the command (the flat `command.Config`, with what
   its defaults resolved to for the run).
 - 3: the run itself (`run`: `runspec.RunSpec.to_json`), which holds only what acts on it.
 
@@ -58,7 +58,7 @@ def _run_v2(stored: dict):
     import dataclasses
 
     from whiten import plan
-    from whiten.recipe import Config, parse_args
+    from whiten.command import Config, parse_args
     from whiten.runspec import Budget, Reference, RunSpec
 
     if stored.get("reference"):  # its command, as train.py fitted it beside its networks

@@ -1,4 +1,4 @@
-"""A plan (a command: `recipe.Config`) expanded into its runs (`runspec.RunSpec`), once.
+"""A plan (a command: `command.Config`) expanded into its runs (`runspec.RunSpec`), once.
 
     runs = expand(cfg, n_train)      # every (formulation, model, loss, seed) of the command
     base = reference_base(cfg)       # what the classical peers and the oracle are fitted on
@@ -9,7 +9,7 @@ rate, the LJB weight, the profile's or the size rule's batch, epochs and patienc
 (`recipe.training_budget`, from `n_train(run)`: the training examples of a formulation's
 data), and the options that act on a run only (a dense network gets no recurrent dropout, the
 one-step mlp alone the ARX start). An option that acts on none of the runs was refused before
-(`recipe.check_options_act`).
+(`command.check_options_act`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from whiten.recipe import DEFAULT_LJB_WEIGHT, Config, sized
+from whiten.command import Config
+from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, training_budget
 from whiten.runspec import (
     LJB,
     MSE,
@@ -124,7 +125,7 @@ def budget_of(cfg: Config) -> Budget:
 
 # ---- a run's own options: what makes `expand` give it (the API's options, a run's command) ----
 
-# The options of one run a command can give (`recipe.Config`'s names), by where the run holds them.
+# The options of one run a command can give (`command.Config`'s names), by where the run holds them.
 _WINDOW = ("lb", "lf", "future_inputs", "delta")
 _MODEL = ("dropout", "recurrent_dropout", "l2", "width", "rollout", "arx_linear", "nx", "horizon")
 BUDGET_OPTIONS = ("lr", "batch_size", "epochs", "es_patience", "lr_patience")
@@ -171,3 +172,16 @@ def _made(base: dict, given: dict, n_train: int | None, model) -> RunSpec:
         return dataclasses.replace(reference_base(cfg), model=model)
     (run,) = expand(cfg, None if n_train is None else (lambda _: n_train))
     return run
+
+
+def sized(cfg: Config, n_examples: int) -> Config:
+    """The config with the size rule's values (`training_budget`) where the options were not
+    given: a CSV log's runs, and the simulation formulation's on any system (quick profile; the
+    smoke and paper profiles, and the built-in systems' window and one-step runs, keep theirs)."""
+    if cfg.profile != "quick" or cfg.image:
+        return cfg
+    if cfg.system != CSV and cfg.formulation != "simulation":
+        return cfg
+    budget = training_budget(n_examples, simulation=cfg.formulation == "simulation")
+    rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
+    return dataclasses.replace(cfg, **rule)

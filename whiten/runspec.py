@@ -5,7 +5,7 @@
                   budget=Budget(lr=0.01, batch_size=512, epochs=15, es_patience=5,
                                 lr_patience=3), profile="quick", seed=0)
 
-`plan.expand` makes every run of a command (`recipe.Config`, the plan: lists of models, losses
+`plan.expand` makes every run of a command (`command.Config`, the plan: lists of models, losses
 and seeds, a profile, workers, an output folder), with the defaults and the size rule applied
 once; the Python API makes its one run the same way. A run holds only what acts on it: a
 setting that would be ignored cannot be written (`TypeError` at construction): an MSE loss

@@ -32,7 +32,7 @@ from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from whiten import pools, recipe, report, run_folders, tasks, train
+from whiten import command, pools, recipe, report, run_folders, tasks, train
 from whiten.cli import UsageError, from_argv, opt, parse_seeds, split_list
 from whiten.data_gen import DataError
 from whiten.plan import expand, reference_base
@@ -118,7 +118,7 @@ def plan(a) -> list[list[str]]:
             )
         runs += _system_runs(a, system, models, loss_names, regs, seeds, weights, noises)
     for argv in runs:  # validate every run now: a typo or a clash fails before anything starts
-        cfg = recipe.parse_args(argv)
+        cfg = command.parse_args(argv)
         # the budget is compared when train.py sizes the run
         conflict = run_folders.recipe_conflict(cfg.out, _one(cfg), budget=False)
         if conflict:
@@ -160,7 +160,7 @@ def _system_runs(a, system, models, loss_names, regs, seeds, weights, noises):
                 if a.cifar_dir:
                     argv += ["--cifar-dir", a.cifar_dir]
             elif system not in ("dc_generator", CSV):  # data/<system>, data/pendulum-pn<SIGMA>
-                name = recipe.parse_args(argv).data_path.name
+                name = command.parse_args(argv).data_path.name
                 argv += ["--data-dir", str(Path(a.data_root) / name)]
             if w is not None:
                 argv += ["--ljb-weight", repr(w)]
@@ -175,7 +175,7 @@ def _one(cfg):
 
 
 def run_path(argv) -> Path:
-    cfg = recipe.parse_args(argv)
+    cfg = command.parse_args(argv)
     return run_folders.run_dir(cfg.out, _one(cfg))
 
 
@@ -248,7 +248,7 @@ def run_references(runs):
     """The peers and the oracle, once per system and window formulation, in this process."""
     first = {}
     for argv in runs:
-        cfg = recipe.parse_args(argv)
+        cfg = command.parse_args(argv)
         if not cfg.image:
             base = reference_base(cfg)
             where = run_folders.reference_dir(cfg.out, base, "arx").parent.parent
@@ -277,11 +277,11 @@ def sweep(a) -> dict:
     # Datasets first, in this process: two workers must not generate the same one at once.
     first = {}
     for argv in todo:
-        cfg = recipe.parse_args(argv)
+        cfg = command.parse_args(argv)
         if cfg.system not in IMAGE_SYSTEMS:  # CIFAR-10 is read, not made
             first.setdefault(cfg.system_name, argv)
     for argv in first.values():
-        tasks.ensure_data(_one(recipe.parse_args(argv)))
+        tasks.ensure_data(_one(command.parse_args(argv)))
     bar = tqdm(total=len(todo), unit="run", desc="sweep")
 
     def progress(result):
@@ -310,7 +310,7 @@ def sweep(a) -> dict:
         flush=True,
     )
     if a.report:
-        systems = sorted({recipe.parse_args(argv).system_name for argv in runs})
+        systems = sorted({command.parse_args(argv).system_name for argv in runs})
         for path in report.write(Path(a.out), systems):
             print(f"wrote {path}")
     return summary

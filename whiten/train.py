@@ -34,9 +34,10 @@ import numpy as np  # noqa: E402
 
 from whiten import core, model_files, plan, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
+from whiten.command import Config, parse_args  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import CSV, Config, parse_args  # noqa: E402
+from whiten.recipe import CSV  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
     RunKey,
     recipe_conflict,
