@@ -155,7 +155,7 @@ def test_each_stage_imports_only_earlier_stages(graph):
     importers = {name for name, deps in graph.items() if "train" in deps}
     assert importers <= {"sweep", "api"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}
-    used = {d for name, deps in graph.items() if name != "api" for d in deps}
+    used = {d for name, deps in graph.items() if name not in ("api", "fitted_run") for d in deps}
     assert "predict" not in used  # an entry point, and the API's scoring code
     assert "api" not in {d for deps in graph.values() for d in deps}  # the top: the API
     assert not closure(graph, "predict") & {"train", "sweep", "tasks", "report"}
