@@ -194,7 +194,7 @@ def test_sum_autocorr_and_the_one_step_acf_against_numpy_and_statsmodels(referen
 def test_the_residual_input_cross_correlation_and_its_statistic_by_hand(reference):
     from scipy import stats
 
-    from whiten.report.log_report import ccf_pvalues
+    from whiten.report.log_residuals import ccf_pvalues
 
     df, w, err, coef, m = reference
     one = m["onestep"]

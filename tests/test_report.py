@@ -347,7 +347,7 @@ def test_log_report_prints_the_p_values_and_accuracy_of_the_metrics(log_report):
 def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
     """(a) for a one-step model: sum_{k=1..lags} |ACF_k| of its 1-step residuals in time, per
     output, means over seeds, then the mean over outputs of MSE+LJB / MSE."""
-    from whiten.report.references import _time_sac_ratio
+    from whiten.report.rows import time_sac_ratio
 
     def run(*acfs):
         return {"splits": {"test_interp": {"onestep": {"acf": [list(a) for a in acfs]}}}}
@@ -357,8 +357,8 @@ def test_the_time_axis_whiteness_ratio_sums_lags_one_to_lags_of_each_output():
            run([1, 0.4, 0.4, 0.2, 9], [1, -0.3, 0.1, 0.0, 9])]  # fmt: skip
     ljb = [run([1, 0.1, 0.0, -0.1, 0], [1, 0.1, 0.0, 0.0, 0])]
     # output 0: 0.2 / 1.0; output 1: 0.1 / mean(0.2, 0.4) = 1/3
-    assert _time_sac_ratio(ljb, mse, "test_interp", 3) == pytest.approx((0.2 + 1 / 3) / 2)
-    assert np.isnan(_time_sac_ratio(ljb, mse, "test_extrap", 3))
+    assert time_sac_ratio(ljb, mse, "test_interp", 3) == pytest.approx((0.2 + 1 / 3) / 2)
+    assert np.isnan(time_sac_ratio(ljb, mse, "test_extrap", 3))
 
 
 def _log_runs(tmp_path, coefs):

@@ -343,7 +343,7 @@ def test_every_formulation_against_the_oracle_in_the_order_of_validation(tmp_pat
     """One row per MSE network and per peer, by validation RMSE, each state's RMSE over the
     estimated-state oracle's on both test sets; the network chosen on validation (here an
     MSE+LJB one, shown beside the MSE rows) in bold; an MSE+LJB one not chosen left out."""
-    from whiten.report.references import best_against_oracle
+    from whiten.report.oracle_rows import best_against_oracle
 
     def rmse(val, interp, extrap):
         return {"val": val, "test_interp": interp, "test_extrap": extrap}
@@ -369,7 +369,7 @@ def test_a_delta_run_is_ranked_by_its_rmse_in_the_plain_scale(tmp_path):
     the plain ones, so 6x its plain value): it is chosen by its RMSE over the plain runs' output
     scale (not an oracle's, whose tiny RMSE gives no scale), where its error (0.08) is below the
     plain MLP's (0.1), and its row shows that value."""
-    from whiten.report.references import best_against_oracle
+    from whiten.report.oracle_rows import best_against_oracle
 
     def rmse(val):
         return {"val": val, "test_interp": 0.1, "test_extrap": 0.2}
@@ -395,7 +395,8 @@ def test_the_seed_a_user_keeps_is_chosen_on_validation(tmp_path):
     """Under the every-formulation table and the DC generator's: of the chosen network's seeds,
     the one of the lowest validation error (seed 1 here), with its own test figures, although
     another seed (0) is better on the test sets."""
-    from whiten.report.references import best_against_oracle, dc_generator_section
+    from whiten.report.oracle_rows import best_against_oracle
+    from whiten.report.references import dc_generator_section
 
     for system in ("pendulum", "dc_generator"):
         fake_run(tmp_path, system, "oracle_est", "none", 0, 0.01, 2.0)
@@ -502,7 +503,7 @@ def test_the_oracle_claim_leaves_out_a_pair_whose_mse_model_beats_the_oracle(tmp
     """(c) against the oracle over the paper's families: the Dense pair, below the oracle's
     extrapolating RMSE (0.08 and 0.09 against 0.1), gets "–" and is not counted; the LSTM pair
     (0.2 -> excess 1, 0.15 -> 0.5) is, with ratio 0.5."""
-    from whiten.report.references import claim_c_oracle
+    from whiten.report.oracle_rows import claim_c_oracle
 
     for model, mse, ljb in (("dense", 0.08, 0.09), ("lstm", 0.2, 0.15)):
         for seed in (0, 1):

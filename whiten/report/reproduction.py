@@ -29,12 +29,12 @@ from pathlib import Path
 from whiten.data_gen.io import atomic_write_text
 from whiten.recipe import DEFAULT_BATCH_SIZE, DEFAULT_LJB_WEIGHT, PROFILES
 from whiten.report.claims import CLAIMS, SIMULATED_SYSTEMS, Results, ratio_rows
+from whiten.report.oracle_rows import oracle_section
 from whiten.report.paired import STALL_FACTOR, stalled_runs
 from whiten.report.references import (
     best_formulation_claims,
     dc_generator_section,
     not_white_section,
-    oracle_section,
     peer_section,
 )
 from whiten.report.runs import finished, fmt, model_label, model_rank, ordinal, plural
