@@ -146,8 +146,8 @@ def test_each_stage_imports_only_earlier_stages(graph):
     assert {m.split(".")[0] for m in closure(graph, "run_folders")} <= run_side
     assert not {m for m in closure(graph, "cli") if not m.startswith("data_gen")}
     assert not {m for m in closure(graph, "data_gen") if not m.startswith("data_gen")}
-    for lower in ("losses", "models", "models.timeseries"):
-        assert not {m for m in closure(graph, lower) if not m.startswith("models")}, lower
+    for lower in ("losses", "ljungbox", "models", "models.timeseries"):  # the math of the loss
+        assert not {m for m in closure(graph, lower) if not m.startswith("models")} - {"ljungbox"}
     report_side = closure(graph, "report")
     assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
     # the core fits in memory: the run store (train), the CLI and the API sit on it
