@@ -319,11 +319,9 @@ def _loss(run: RunSpec):
     """The run's loss (`losses.get_loss`: the one place a loss's name becomes a loss)."""
     from whiten import losses
 
-    loss = run.loss
-    if not isinstance(loss, LJB):
-        return losses.get_loss(loss.name, 0.0, 5, "pooled", spatial=run.data.image)
-    return losses.get_loss(loss.name, loss.weight, loss.lags, loss.estimator,
-                           spatial=run.data.image)  # fmt: skip
+    loss = run.loss  # an MSE loss has no lags nor estimator: get_loss's defaults, unused
+    lags, estimator = getattr(loss, "lags", 5), getattr(loss, "estimator", "pooled")
+    return losses.get_loss(loss.name, _weight(run), lags, estimator, spatial=run.data.image)
 
 
 def _weight(run: RunSpec) -> float:

@@ -45,22 +45,9 @@ def generate_dataset(
     The files are written in a temporary sibling folder that is renamed to `out` at the end, so
     `out` is either complete or absent.
     """
-    if system not in SIMULATED:
-        raise ValueError(
-            f"unknown simulated system {system!r}; choose one of {', '.join(SIMULATED)}"
-        )
+    sizes = _checked(system, sizes, process_noise)
     spec = SYSTEMS[system]
-    if process_noise and system != "pendulum":
-        raise ValueError(f"process noise is a pendulum option, not one of {system}")
-    if process_noise < 0:
-        raise ValueError(f"process noise must be >= 0, got {process_noise}")
     options = {"process_noise": float(process_noise)} if process_noise else {}
-    sizes = {**DEFAULT_SIZES, **(sizes or {})}
-    for split, n in sizes.items():
-        if split not in SPLITS:
-            raise ValueError(f"unknown split {split!r}")
-        if int(n) < 1:
-            raise ValueError(f"size of {split} must be positive, got {n}")
     out = Path(out)
     if out.exists():
         raise FileExistsError(f"{out} already exists")
@@ -79,29 +66,41 @@ def generate_dataset(
             )
             path = write_csv(df, tmp / f"{split}.csv")
             digests[split] = hashlib.sha256(path.read_bytes()).hexdigest()
-        write_json(
-            {
-                "system": system,
-                "version": VERSION,
-                "seed": seed,
-                "sizes": {s: int(sizes[s]) for s in SPLITS},
-                "noise": noise,
-                "process_noise": float(process_noise),
-                "dt": spec.dt,
-                "columns": list(spec.columns),
-                "inputs": list(spec.inputs),
-                "outputs": list(spec.outputs),
-                "relative": list(spec.relative),
-                "sha256": digests,
-                "description": spec.describe(),
-            },
-            tmp / "meta.json",
-        )
+        meta = {"system": system, "version": VERSION, "seed": seed,
+                "sizes": {s: int(sizes[s]) for s in SPLITS}, "noise": noise,
+                "process_noise": float(process_noise), **_described(spec), "sha256": digests,
+                "description": spec.describe()}  # fmt: skip
+        write_json(meta, tmp / "meta.json")
         tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _checked(system: str, sizes: dict | None, process_noise: float) -> dict:
+    """The sizes of every split (the defaults where not given), or a ValueError."""
+    if system not in SIMULATED:
+        raise ValueError(
+            f"unknown simulated system {system!r}; choose one of {', '.join(SIMULATED)}"
+        )
+    if process_noise and system != "pendulum":
+        raise ValueError(f"process noise is a pendulum option, not one of {system}")
+    if process_noise < 0:
+        raise ValueError(f"process noise must be >= 0, got {process_noise}")
+    sizes = {**DEFAULT_SIZES, **(sizes or {})}
+    for split, n in sizes.items():
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}")
+        if int(n) < 1:
+            raise ValueError(f"size of {split} must be positive, got {n}")
+    return sizes
+
+
+def _described(spec) -> dict:
+    """meta.json's description of a system's columns and sampling time."""
+    return {"dt": spec.dt, "columns": list(spec.columns), "inputs": list(spec.inputs),
+            "outputs": list(spec.outputs), "relative": list(spec.relative)}  # fmt: skip
 
 
 def load_splits(system: str, data_dir=None, min_rows: int = 1, process_noise=None) -> dict:

@@ -102,6 +102,27 @@ def read_log(
     Raises:
         DataError: one line naming the file and the problem.
     """
+    raw, path = _read_table(path, label)
+    _check_columns(raw, path, [*inputs, *outputs], time)
+    tname = time or "t"
+    if time and time != "t":  # the named time column is read as t (a column t is not time)
+        raw = raw.drop(columns=["t"], errors="ignore").rename(columns={time: "t"})
+    wanted = [*inputs, *outputs]
+    columns = (["t"] if "t" in raw.columns else []) + wanted
+    frame = {c: _numbers(raw[c], path, tname if c == "t" else c) for c in columns}
+    if "t" in frame and increasing_t:
+        _check_increasing(frame["t"], path, tname)
+    elif "t" not in frame:
+        frame["t"] = np.arange(len(raw), dtype=float)
+    df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]}).iloc[::decimate]
+    df = df.reset_index(drop=True)
+    df.attrs["columns"] = list(raw.columns)  # every column of the file, for the files' check
+    return df
+
+
+def _read_table(path, label):
+    """(the table with its column names stripped, the name messages give it): a DataFrame
+    as it is, or a CSV file read."""
     if isinstance(path, pd.DataFrame):
         raw, path = path.reset_index(drop=True), label or "the DataFrame"
     else:
@@ -114,7 +135,11 @@ def read_log(
                 OSError) as exc:  # fmt: skip
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise DataError(f"{path}: not a readable CSV ({first})") from None
-    raw = raw.set_axis([str(c).strip() for c in raw.columns], axis=1)
+    return raw.set_axis([str(c).strip() for c in raw.columns], axis=1), path
+
+
+def _check_columns(raw, path, wanted, time):
+    """Each wanted column (and the named time column) once in the header, and enough rows."""
     # the names as written (pandas has renamed a file's repeated name u to u.1)
     names = (
         raw.columns
@@ -122,52 +147,41 @@ def read_log(
         else pd.read_csv(path, header=None, nrows=1).iloc[0]
     )
     header = [str(c).strip() for c in names]
-    twice = sorted({c for c in header if header.count(c) > 1} & {*inputs, *outputs, time})
+    twice = sorted({c for c in header if header.count(c) > 1} & {*wanted, time})
     if twice:
         raise DataError(f"{path}: column {twice[0]!r} appears more than once in the header")
     if len(raw) < 2:
         raise DataError(f"{path}: {len(raw)} data rows; a log needs many samples")
-    wanted = [*inputs, *outputs]
     missing = [c for c in [*wanted, *([time] if time else [])] if c not in raw.columns]
     if missing:
         raise DataError(
             f"{path}: no column {', '.join(repr(c) for c in missing)}; "
             f"the file has {', '.join(raw.columns)}"
         )
-    tname = time or "t"
-    if time and time != "t":  # the named time column is read as t (a column t is not time)
-        raw = raw.drop(columns=["t"], errors="ignore").rename(columns={time: "t"})
-    columns = (["t"] if "t" in raw.columns else []) + wanted
-    frame = {}
-    for c in columns:
-        values = pd.to_numeric(raw[c], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(np.isnan(values) & raw[c].notna().to_numpy())
-        if bad.size:
-            raise DataError(
-                f"{path}: non-numeric value {str(raw[c].iloc[bad[0]])!r} in column "
-                f"{tname if c == 't' else c!r} at data row {bad[0] + 1}"
-            )
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise DataError(
-                f"{path}: NaN or inf in column {tname if c == 't' else c!r} at data row "
-                f"{bad[0] + 1}"
-            )
-        frame[c] = values
-    if "t" in frame and increasing_t:
-        steps = np.diff(frame["t"])
-        bad = np.flatnonzero(steps <= 0)
-        if bad.size:
-            raise DataError(
-                f"{path}: column {tname!r} does not increase at data row {bad[0] + 2} "
-                f"({frame['t'][bad[0]]:g} then {frame['t'][bad[0] + 1]:g})"
-            )
-    elif "t" not in frame:
-        frame["t"] = np.arange(len(raw), dtype=float)
-    df = pd.DataFrame({c: frame[c] for c in ["t", *wanted]}).iloc[::decimate]
-    df = df.reset_index(drop=True)
-    df.attrs["columns"] = list(raw.columns)  # every column of the file, for the files' check
-    return df
+
+
+def _numbers(column, path, name) -> np.ndarray:
+    """A column's values as finite floats, or a DataError naming the first bad row."""
+    values = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
+    bad = np.flatnonzero(np.isnan(values) & column.notna().to_numpy())
+    if bad.size:
+        raise DataError(
+            f"{path}: non-numeric value {str(column.iloc[bad[0]])!r} in column {name!r} at data "
+            f"row {bad[0] + 1}"
+        )
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        raise DataError(f"{path}: NaN or inf in column {name!r} at data row {bad[0] + 1}")
+    return values
+
+
+def _check_increasing(t, path, name):
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        raise DataError(
+            f"{path}: column {name!r} does not increase at data row {bad[0] + 2} "
+            f"({t[bad[0]]:g} then {t[bad[0] + 1]:g})"
+        )
 
 
 def sampling_time(df: pd.DataFrame) -> float:
@@ -213,8 +227,18 @@ def load(spec: LogSpec, given: dict | None = None) -> tuple[System, dict]:
         for role, path in spec.files.items()
     }
     train_file = read["data"]
-    columns = train_file.attrs["columns"]
     dt = sampling_time(train_file)
+    _check_like_training(spec, read, dt)
+    frames = _splits(spec, read)
+    check_length(spec, frames, 2, "2 (a log needs many samples in each part)")
+    frames = {split: regular(df, dt) for split, df in frames.items()}
+    _check_values(spec, frames)
+    return system(spec, dt, tuple(frames)), frames
+
+
+def _check_like_training(spec: LogSpec, read: dict, dt: float):
+    """Every other file has the training file's columns and sampling time."""
+    columns = read["data"].attrs["columns"]
     for role, df in read.items():
         if role == "data":
             continue
@@ -228,6 +252,11 @@ def load(spec: LogSpec, given: dict | None = None) -> tuple[System, dict]:
             raise DataError(
                 f"{spec.files[role]}: sampled every {step:g}, the training file every {dt:g}"
             )
+
+
+def _splits(spec: LogSpec, read: dict) -> dict:
+    """{split: DataFrame}: the files given, the parts not given cut from the training file."""
+    train_file = read["data"]
     a, b, c = spec.split
     if "val" not in read and "test" not in read:
         frames = dict(
@@ -243,8 +272,11 @@ def load(spec: LogSpec, given: dict | None = None) -> tuple[System, dict]:
         frames = {"train": train_file, "val": read["val"], "test_interp": read["test"]}
     if "test_extrap" in read:
         frames["test_extrap"] = read["test_extrap"]
-    check_length(spec, frames, 2, "2 (a log needs many samples in each part)")
-    frames = {split: regular(df, dt) for split, df in frames.items()}
+    return frames
+
+
+def _check_values(spec: LogSpec, frames: dict):
+    """Every column's spread finite in every part, and no training column constant."""
     for (split, df), c in itertools.product(frames.items(), (*spec.inputs, *spec.outputs)):
         with np.errstate(over="ignore", invalid="ignore"):
             spread = np.std(df[c].to_numpy())
@@ -262,7 +294,6 @@ def load(spec: LogSpec, given: dict | None = None) -> tuple[System, dict]:
                 f"{spec.data}: {kind} column {c!r} is constant{spread} in the training part "
                 f"({x[0]:g}); nothing can be learned from it"
             )
-    return system(spec, dt, tuple(frames)), frames
 
 
 # A training column whose range is within this fraction of its largest value is constant: its

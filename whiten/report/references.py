@@ -85,25 +85,33 @@ def not_white_section(res: Results) -> list[str]:
                 f"{fmt(output_ratio(ms, groups[est], 'test_extrap'))} | "
                 f"{fmt(group_mean(ms, 'test_extrap', 'sum_autocorr'))} |"
             )
-        mse = next((k for k in groups if k.model == "lstm" and k.loss == "mse"), None)
-        ljb = next((k for k in groups if k.model == "lstm" and k.loss == "mse+ljb"), None)
-        if mse and ljb and true:
-            r = [
-                group_mean(groups[ljb], split, metric) / group_mean(groups[mse], split, metric)
-                for split, metric in (
-                    ("test_interp", "rmse"),
-                    ("test_extrap", "rmse"),
-                    ("test_interp", "sum_autocorr"),
-                )
-            ]
-            floor = group_mean(groups[true], "test_interp", "sum_autocorr")
-            notes.append(
-                f"- {label}: MSE+LJB / MSE = {r[0]:.2f} (interp RMSE), {r[1]:.2f} (extrap RMSE), "
-                f"{r[2]:.2f} (interp ΣAutoCorr); the true-state oracle's interp ΣAutoCorr is "
-                f"{fmt(floor)}, the LSTM+LJB's "
-                f"{fmt(group_mean(groups[ljb], 'test_interp', 'sum_autocorr'))}."
-            )
+        note = _lstm_note(groups, label, true)
+        if note:
+            notes.append(note)
     return lines + [""] + notes + ([""] if notes else [])
+
+
+def _lstm_note(groups: dict, label: str, true) -> str | None:
+    """One setting's LSTM MSE+LJB against its MSE twin, and the true-state oracle's ΣAutoCorr."""
+    mse = next((k for k in groups if k.model == "lstm" and k.loss == "mse"), None)
+    ljb = next((k for k in groups if k.model == "lstm" and k.loss == "mse+ljb"), None)
+    if not (mse and ljb and true):
+        return None
+    r = [
+        group_mean(groups[ljb], split, metric) / group_mean(groups[mse], split, metric)
+        for split, metric in (
+            ("test_interp", "rmse"),
+            ("test_extrap", "rmse"),
+            ("test_interp", "sum_autocorr"),
+        )
+    ]
+    floor = group_mean(groups[true], "test_interp", "sum_autocorr")
+    return (
+        f"- {label}: MSE+LJB / MSE = {r[0]:.2f} (interp RMSE), {r[1]:.2f} (extrap RMSE), "
+        f"{r[2]:.2f} (interp ΣAutoCorr); the true-state oracle's interp ΣAutoCorr is "
+        f"{fmt(floor)}, the LSTM+LJB's "
+        f"{fmt(group_mean(groups[ljb], 'test_interp', 'sum_autocorr'))}."
+    )
 
 
 def dc_generator_section(res: Results) -> list[str]:
@@ -228,41 +236,9 @@ def best_formulation_claims(res: Results) -> Claim:
     ]
     checks = {"a": [], "b": [], "c": [], "c_oracle": [], "c_every_seed": []}
     for s in (*res.simulated, "dc_generator"):
-        groups = groups_of([m for m in res.ok(s) if not setting_of(m["key"])])
-        nets = [k for k in groups if k.network and k.loss == "mse"]
-        twin = {k: ljb_twin(k) for k in nets}
-        nets = [k for k in nets if twin[k] in groups]
-        if not nets:
-            continue
-        scales = plain_scales(res.ok(s))
-        best = min(nets, key=lambda k: val_error(groups[k], scales))
-        a_ms, b_ms = groups[best], groups[twin[best]]
-        sac = output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
-        sac_time = time_sac_ratio(b_ms, a_ms, "test_interp", twin[best].lags)
-        interp = output_ratio(b_ms, a_ms, "test_interp")
-        extrap = output_ratio(b_ms, a_ms, "test_extrap")
-        est = next((k for k in groups if k.model == "oracle_est"), None)
-        excess = float("nan")
-        if est is not None and np.isfinite(extrap):
-            excess = excess_ratio(a_ms, b_ms, groups[est])[2]
-        # (a) on the axis LJB acts on: time for a one-step model, the horizon for the others
-        in_time = best.formulation == "onestep" and not best.rollout  # else along the horizon
-        checks["a"].append((sac_time if in_time else sac) <= SAC_RATIO_MAX)
-        checks["b"].append(interp <= INTERP_RATIO_MAX)
-        for name, value in (("c", extrap), ("c_oracle", excess)):
-            if np.isfinite(value):
-                checks[name].append(value)
-        cells = [f"{v:.3f}" if np.isfinite(v) else "–"
-                 for v in (sac, sac_time, interp, extrap, excess)]  # fmt: skip
-        per_seed = seed_ratios(b_ms, a_ms, "test_extrap")
-        cells.insert(4, range_cell(per_seed))
-        if per_seed and np.all(np.isfinite(per_seed)):
-            checks["c_every_seed"].append(all(r < EXTRAP_RATIO_BETTER for r in per_seed))
-        table.append(
-            f"| {s} | {model_label(best)} | {min(len(a_ms), len(b_ms))} | "
-            + " | ".join(cells)
-            + " |"
-        )
+        row = _best_network_row(res, s, checks)
+        if row is not None:
+            table.append(row)
     if len(table) == 2:
         return Claim("The claims on each system's best network", "No paired runs yet.")
     c_pass, c_worse, c_v = extrapolation_rule(checks["c"])
@@ -296,6 +272,45 @@ def best_formulation_claims(res: Results) -> Claim:
         f"{len(checks['c_oracle'])} closer, {o_worse} farther)."
     )
     return Claim("The claims on each system's best network", rule, table, verdicts)
+
+
+def _best_network_row(res: Results, s: str, checks: dict) -> str | None:
+    """System `s`'s row of `best_formulation_claims` (None: no paired runs), its checks added
+    to `checks`."""
+    from whiten.report.claims import INTERP_RATIO_MAX, SAC_RATIO_MAX
+
+    groups = groups_of([m for m in res.ok(s) if not setting_of(m["key"])])
+    nets = [k for k in groups if k.network and k.loss == "mse"]
+    twin = {k: ljb_twin(k) for k in nets}
+    nets = [k for k in nets if twin[k] in groups]
+    if not nets:
+        return None
+    scales = plain_scales(res.ok(s))
+    best = min(nets, key=lambda k: val_error(groups[k], scales))
+    a_ms, b_ms = groups[best], groups[twin[best]]
+    sac = output_ratio(b_ms, a_ms, "test_interp", "sum_autocorr")
+    sac_time = time_sac_ratio(b_ms, a_ms, "test_interp", twin[best].lags)
+    interp = output_ratio(b_ms, a_ms, "test_interp")
+    extrap = output_ratio(b_ms, a_ms, "test_extrap")
+    est = next((k for k in groups if k.model == "oracle_est"), None)
+    excess = float("nan")
+    if est is not None and np.isfinite(extrap):
+        excess = excess_ratio(a_ms, b_ms, groups[est])[2]
+    # (a) on the axis LJB acts on: time for a one-step model, the horizon for the others
+    in_time = best.formulation == "onestep" and not best.rollout  # else along the horizon
+    checks["a"].append((sac_time if in_time else sac) <= SAC_RATIO_MAX)
+    checks["b"].append(interp <= INTERP_RATIO_MAX)
+    for name, value in (("c", extrap), ("c_oracle", excess)):
+        if np.isfinite(value):
+            checks[name].append(value)
+    cells = [f"{v:.3f}" if np.isfinite(v) else "–"
+             for v in (sac, sac_time, interp, extrap, excess)]  # fmt: skip
+    per_seed = seed_ratios(b_ms, a_ms, "test_extrap")
+    cells.insert(4, range_cell(per_seed))
+    if per_seed and np.all(np.isfinite(per_seed)):
+        checks["c_every_seed"].append(all(r < EXTRAP_RATIO_BETTER for r in per_seed))
+    seeds = min(len(a_ms), len(b_ms))
+    return f"| {s} | {model_label(best)} | {seeds} | " + " | ".join(cells) + " |"
 
 
 def verdict_of(passed: list) -> str:
