@@ -185,9 +185,12 @@ def test_the_migration_reads_every_committed_run_and_todays_format():
         key = json.loads((path.parent / "metrics.json").read_text())["key"]
         run = migration.run_of(stored)
         assert RunKey.of(run) == RunKey.from_json(key) and run.seed == key["seed"], path
-        if run.budget is not None:  # the budget it stored, resolved
+        if run.budget is not None:  # the budget it stored, resolved (None: the profile's)
+            settings = stored["profile_settings"]
             assert (run.budget.lr, run.budget.batch_size) == (stored["learning_rate"],
                                                              stored["batch_size"])  # fmt: skip
+            assert [getattr(run.budget, k) for k in ("epochs", "es_patience", "lr_patience")] == [
+                stored.get(k) or settings[k] for k in ("epochs", "es_patience", "lr_patience")]
     (run,) = plan.expand(parse_args(["--formulation", "onestep", "--model", "mlp", "--arx-linear",
                                      "--loss", "mse", "--seeds", "2"]))  # fmt: skip
     today = {"format": migration.FORMAT, "run": run.to_json()}
