@@ -12,7 +12,7 @@ import keras
 import numpy as np
 import pytest
 
-from whiten import cli, command, core, plan, run_folders, train
+from whiten import checkpoint, cli, command, plan, run_folders, train
 from whiten.data_gen import generate_dataset
 from whiten.models import MODELS, ModelConfig
 
@@ -252,8 +252,8 @@ def test_a_log_file_gets_one_line_per_epoch(pendulum_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Epoch 1/2" in out and "Epoch 2/2" in out
     assert "\r" not in out and "\x1b" not in out and "━" not in out  # no live progress bar
-    assert core._verbosity(command.parse_args(args).quiet) == 2
-    assert core._verbosity(command.parse_args([*args, "--quiet"]).quiet) == 0
+    assert checkpoint.verbosity(command.parse_args(args).quiet) == 2
+    assert checkpoint.verbosity(command.parse_args([*args, "--quiet"]).quiet) == 0
 
 
 @pytest.mark.parametrize(

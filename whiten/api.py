@@ -175,9 +175,7 @@ class Identifier(FittedRun):
         from whiten.tasks import make_task
 
         run, task = self._run(cfg, lambda first: make_task(first, frames))
-        if self.peer:
-            return core.fit_reference(run, task, cfg.argv), run
-        fitted = core.fit_network(run, task, argv=cfg.argv)
+        fitted = core.fit_run(run, task, argv=cfg.argv)  # a network, or a peer
         if fitted.metrics["status"] != "ok":
             raise RuntimeError(f"the run failed: {fitted.metrics.get('reason')}")
         return fitted, run
@@ -237,13 +235,10 @@ class Identifier(FittedRun):
 
         store = train.Store(cfg.out, tuple(cfg.argv), cfg.quiet)
         run, task = self._run(cfg, make_task)
-        if self.peer:
-            train.reference(run, task, store)
-        else:
-            train._check_conflicts([run], store)
-            metrics = train.train_one(run, task, store)
-            if metrics.get("status") != "ok":
-                raise RuntimeError(f"the run failed: {metrics.get('reason')}")
+        train._check_conflicts([run], store)
+        metrics = train.keep(run, task, store)  # a network, or a peer
+        if metrics.get("status") != "ok":
+            raise RuntimeError(f"the run failed: {metrics.get('reason')}")
         return run_dir(store.out, run), run
 
     def _saved(self) -> dict:

@@ -29,6 +29,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -197,3 +198,23 @@ def _csv(v) -> str:
     if v is None:
         return ""
     return repr(float(v)) if not isinstance(v, int) else str(v)
+
+
+def epoch_lines(label: str, epochs: int):
+    """A callback printing one line per epoch that names its run (the runs of a pool share
+    the output): `LABEL: epoch 12/80, loss 0.0123, val_loss 0.0145 (0.9 s)`."""
+    clock = [time.perf_counter()]
+
+    def line(epoch, logs):
+        now = time.perf_counter()
+        seconds, clock[0] = now - clock[0], now
+        shown = "".join(f", {k} {logs[k]:.4g}" for k in ("loss", "val_loss") if k in (logs or {}))
+        print(f"{label}: epoch {epoch + 1}/{epochs}{shown} ({seconds:.1f} s)", flush=True)
+
+    return keras.callbacks.LambdaCallback(on_epoch_end=line)
+
+def verbosity(quiet: bool) -> int:
+    """Keras verbose: a live bar on a terminal, one line per epoch in a log file, none if quiet."""
+    if quiet:
+        return 0
+    return 1 if sys.stdout.isatty() else 2

@@ -13,7 +13,6 @@ memory. Both give the same numbers: the checkpoint only records.
 from __future__ import annotations
 
 import json
-import sys
 import time
 import warnings
 from dataclasses import asdict, dataclass
@@ -25,7 +24,7 @@ from whiten import pools
 from whiten.migration import FORMAT
 from whiten.recipe import ORACLES, PEERS, ROLLOUT_LR_FACTOR
 from whiten.run_folders import RunKey, log_recipe, recipe
-from whiten.runspec import LJB, RunSpec
+from whiten.runspec import LJB, Reference, RunSpec
 from whiten.tasks import Task
 
 
@@ -55,6 +54,15 @@ class Fitted:
     def history(self) -> list[dict]:
         """One row per epoch of the first stage (epoch, learning_rate, loss, val_loss, ...)."""
         return self.checkpoints[0].rows if self.checkpoints else []
+
+
+def fit_run(run: RunSpec, task: Task, folder: Path | None = None, label: str | None = None,
+            quiet: bool = True, argv=()) -> Fitted:  # fmt: skip
+    """Fit one run of either kind: a network (`fit_network`) or a reference row, which trains
+    nothing (`fit_reference`: its run's model is a `runspec.Reference`)."""
+    if isinstance(run.model, Reference):
+        return fit_reference(run, task, argv)
+    return fit_network(run, task, folder, label, quiet, argv)
 
 
 def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str | None = None,
@@ -250,7 +258,7 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
     where `folder` is None)."""
     import keras
 
-    from whiten.checkpoint import STATE, RunCheckpoint
+    from whiten.checkpoint import STATE, RunCheckpoint, epoch_lines, verbosity
 
     budget = run.budget
     model.compile(keras.optimizers.Adam(lr), _loss(run), metrics=["mse"],
@@ -269,13 +277,13 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
     data = task.fit_data(run.seed, budget.batch_size)
     callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
     if label is not None and not quiet:
-        callbacks.append(_epoch_lines(f"{label} {stage}".strip(), budget.epochs))
+        callbacks.append(epoch_lines(f"{label} {stage}".strip(), budget.epochs))
     model.fit(  # ckpt last: see its doc
         **data,
         validation_data=(task.xv, task.yv),
         epochs=budget.epochs,
         callbacks=callbacks,
-        verbose=0 if label is not None else _verbosity(quiet),
+        verbose=0 if label is not None else verbosity(quiet),
     )
     return ckpt
 
@@ -326,29 +334,6 @@ def _loss(run: RunSpec):
 
 def _weight(run: RunSpec) -> float:
     return run.loss.weight if isinstance(run.loss, LJB) else 0.0
-
-
-def _epoch_lines(label: str, epochs: int):
-    """A callback printing one line per epoch that names its run (the runs of a pool share
-    the output): `LABEL: epoch 12/80, loss 0.0123, val_loss 0.0145 (0.9 s)`."""
-    import keras
-
-    clock = [time.perf_counter()]
-
-    def line(epoch, logs):
-        now = time.perf_counter()
-        seconds, clock[0] = now - clock[0], now
-        shown = "".join(f", {k} {logs[k]:.4g}" for k in ("loss", "val_loss") if k in (logs or {}))
-        print(f"{label}: epoch {epoch + 1}/{epochs}{shown} ({seconds:.1f} s)", flush=True)
-
-    return keras.callbacks.LambdaCallback(on_epoch_end=line)
-
-
-def _verbosity(quiet: bool) -> int:
-    """Keras verbose: a live bar on a terminal, one line per epoch in a log file, none if quiet."""
-    if quiet:
-        return 0
-    return 1 if sys.stdout.isatty() else 2
 
 
 def _set_seed(seed: int):

@@ -242,7 +242,10 @@ def recipe(run: RunSpec) -> dict:
 def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
     """A one-line reason when a finished or interrupted run in this run's folder was made with
     another recipe (it would be skipped or resumed as if it were this one), else None.
-    `budget=False`: before the size rule has sized the run, its budget is not compared."""
+    `budget=False`: before the size rule has sized the run, its budget is not compared. A
+    reference trains nothing: one made otherwise is made again (`train.reference`)."""
+    if run.budget is None:
+        return None
     final = run_dir(out, run)
     want = recipe(run)
     if not budget:

@@ -46,7 +46,7 @@ from whiten.run_folders import (  # noqa: E402
     same_log,
     same_reference_settings,
 )
-from whiten.runspec import RunSpec  # noqa: E402
+from whiten.runspec import Reference, RunSpec  # noqa: E402
 from whiten.tasks import Task, make_task, task_key  # noqa: E402
 
 
@@ -181,6 +181,14 @@ def _check_conflicts(runs, store: Store, budget: bool = True):
         conflict = recipe_conflict(store.out, run, budget)
         if conflict:
             raise UsageError(conflict)
+
+
+def keep(run: RunSpec, task: Task, store: Store, label: str | None = None) -> dict:
+    """Make (or keep) one run's folder, of either kind: a network's (`train_one`) or a
+    reference's (`reference`)."""
+    if isinstance(run.model, Reference):
+        return reference(run, task, store)
+    return train_one(run, task, store, label)
 
 
 def train_one(run: RunSpec, task: Task, store: Store, label: str | None = None) -> dict:
