@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from whiten import evaluate, peers, tasks, train  # noqa: E402
+from whiten import evaluate, peers, plan, tasks, train  # noqa: E402
 from whiten.command import parse_args  # noqa: E402
 
 SYSIDENTPY_F16_RRSE = 0.291  # quoted: SysIdentPy's documentation, F-16 example
@@ -38,7 +38,8 @@ SYSIDENTPY_F16_RRSE = 0.291  # quoted: SysIdentPy's documentation, F-16 example
 def layout_of(task):
     system = task.series["system"]
     return peers.Layout(
-        task.series["cfg"].lb, task.series["cfg"].lf, len(system.outputs), len(system.inputs),
+        task.series["run"].window.lb, task.series["run"].window.lf, len(system.outputs),
+        len(system.inputs),
         tuple(o in system.relative for o in system.outputs),
     )  # fmt: skip
 
@@ -47,7 +48,8 @@ def example_structure(f16: str, out: Path) -> float:
     """SysIdentPy's example split and structure through the project's peer code."""
     cfg = parse_args(["--system", "csv", "--data", f16, "--inputs", "x1,x2", "--outputs", "y",
                       "--split", "0.49,0.01,0.5", "--name", "f16", "--out", str(out)])  # fmt: skip
-    task = tasks.make_task(cfg)
+    run = plan.reference_base(cfg)  # the peers' data: the plain windows
+    task = tasks.make_task(run)
     frames, system, norm = task.series["frames"], task.series["system"], task.series["norm"]
     import pandas as pd
 
@@ -55,17 +57,17 @@ def example_structure(f16: str, out: Path) -> float:
     episodes = peers.training_series({"train": first}, "train", system, norm)
     peer = peers.fit_narx(episodes, layout_of(task), lag=20, degree=1, input_lag=9)
     test = evaluate.Split(task.series["windows"]["test_interp"], frames["test_interp"], norm)
-    scoring = evaluate.Scoring(cfg.spec, system.inputs, system.outputs, (), cfg.score_lags,
-                               cfg.free_run_steps)  # fmt: skip
+    scoring = evaluate.Scoring(run.window.spec, system.inputs, system.outputs, (),
+                               run.window.score_lags, run.free_run_steps)  # fmt: skip
     m = evaluate.evaluate_split(peer, test, scoring)
     return float(m["free_run"]["rrse"][0]), len(peer.theta[0])
 
 
 def search(argv: list, out: Path) -> dict:
     cfg = parse_args([*argv, "--out", str(out)])
-    task = tasks.make_task(cfg)
+    base = plan.reference_base(cfg)
     rows = {}
-    for m in train.run_references(cfg, task):
+    for m in train.run_references(base, tasks.make_task(base), train.Store(cfg.out)):
         if m["model"] not in peers_names():
             continue
         folder = next((out / "runs").glob(f"*/{m['model']}/mse/seed0"))

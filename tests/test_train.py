@@ -336,7 +336,8 @@ def test_every_run_is_scored_over_the_same_lags(pendulum_dir, tmp_path):
     assert l3["rmse"] == plain["rmse"]  # the same training
     assert l3["sum_autocorr"] == plain["sum_autocorr"] and l3["ljb_q"] == plain["ljb_q"]
     cfg = command.parse_args(["--lf", "4", "--loss", "mse"])
-    assert cfg.score_lags == 3 == run_folders.RunKey.of(plan.expand(cfg)[0]).score_lags
+    run = plan.expand(cfg)[0]
+    assert run.window.score_lags == 3 == run_folders.RunKey.of(run).score_lags
 
 
 def test_a_stored_command_is_read_again_without_the_check():

@@ -14,9 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from whiten.cli import UsageError, from_argv, parse_seeds, split_list
-from whiten.data_gen import SYSTEMS, csv_log
+from whiten.data_gen import csv_log
 from whiten.data_gen.io import DataError
-from whiten.data_gen.windows import WindowSpec
 from whiten.options import DataOptions, LossOptions, ModelOptions, RunOptions, TrainingOptions
 from whiten.recipe import (
     ALL_SYSTEMS,
@@ -37,7 +36,6 @@ from whiten.recipe import (
     SIM_NX,
     Profile,
     profile_for,
-    score_lags,
     system_models,
 )
 
@@ -205,10 +203,6 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
         )
 
     @property
-    def inputs_of_system(self) -> tuple:
-        return self.log_spec.inputs if self.system == CSV else SYSTEMS[self.system].inputs
-
-    @property
     def models(self) -> tuple:
         allowed, default = system_models(self.system)
         if self.formulation == "simulation" and not self.image:  # cifar10's: refused below
@@ -257,28 +251,6 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
             workers=self.workers or (1 if self.image or self.profile == "smoke"
                                      else os.cpu_count() or 1),
         )  # fmt: skip
-
-    @property
-    def free_run_steps(self) -> int:
-        """Samples of the free-run simulation: a CSV log's whole test file (its longest episode;
-        the smoke profile's few samples in tests), else the profile's."""
-        steps = self.profile_settings.free_run_steps
-        return 10**12 if self.system == CSV and self.profile != "smoke" else steps
-
-    @property
-    def score_lags(self) -> int:
-        """The lags of every run's ΣAutoCorr and Ljung-Box Q along the look-forward axis
-        (`evaluate.window_metrics`): SCORE_LAGS, whatever its loss's --lags (fewer where the
-        horizon is shorter), so that the rows of one table, MSE and LJB of any L, compare."""
-        return score_lags(self.lf)
-
-    @property
-    def spec(self) -> WindowSpec:
-        return WindowSpec(self.lb, self.lf, self.future_inputs)
-
-    def relative(self, system) -> tuple:
-        """The outputs windows express relative to the last observation."""
-        return tuple(system.outputs) if self.delta else tuple(system.relative)
 
     @property
     def data_path(self) -> Path | None:

@@ -195,7 +195,7 @@ SIZED_EPOCHS = (20, 500)
 
 def score_lags(lf: int) -> int:
     """The lags 1..L of the residuals' ΣAutoCorr and Ljung-Box Q for a look-forward of `lf`:
-    SCORE_LAGS, fewer where the horizon is shorter (a run's `Config.score_lags`, its key's)."""
+    SCORE_LAGS, fewer where the horizon is shorter (a run's `Window.score_lags`, its key's)."""
     return min(SCORE_LAGS, lf - 1)
 
 

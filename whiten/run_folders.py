@@ -174,7 +174,7 @@ class RunKey:
 
     @property
     def score_lags(self) -> int:
-        """The lags its residuals' ΣAutoCorr and Ljung-Box Q are taken over (`Config.score_lags`:
+        """The lags its residuals' ΣAutoCorr and Ljung-Box Q are taken over (`Window.score_lags`:
         1-5, fewer for a look-forward of 5 or less)."""
         return score_lags(self.lf)
 
