@@ -1,20 +1,8 @@
 """The Ljung-Box (LJB) whitening loss of Ramakrishnan, Jackson & Evans, in `keras.ops`.
 
-Everything numeric here uses `keras.ops` only; it is tested on the TensorFlow and JAX backends
-(`tests/test_backends.py`), not on PyTorch. The module knows nothing of systems or models.
-
-Shapes follow the project's conventions: time-series residuals are `(batch, n, channels)` with `n`
-the look-forward length; image residuals are `(batch, height, width, channels)`. The residual is
-`e = y_true - y_pred`.
-
-Two estimators of the lag-k correlation `rho_k`:
-
-- ``"pooled"`` (default; our reading of the paper's eq. 5, "time-averaged correlations"): the lag-k
-  products are summed over every sample and every position and normalized by the lag-0 sum, giving
-  one `rho_k` per channel for the whole batch. It is *not* demeaned: a systematic bias is a
-  correlation the paper wants gone too.
-- ``"window"``: the classical statistic of each window on its own: the window is demeaned and
-  normalized by its own lag-0 sum, exactly as `statsmodels.tsa.stattools.acf(adjusted=False)`.
+It uses `keras.ops` only (tested on the TensorFlow and JAX backends) and knows nothing of
+systems or models. The statistic, its shapes and its two estimators of `rho_k` ("pooled", the
+paper's eq. 5 as we read it, and "window", statsmodels' per-window ACF) are `whiten.ljungbox`.
 
 The public functions:
 
