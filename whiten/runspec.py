@@ -209,7 +209,6 @@ class Budget:
     jit_compile: bool = False
 
 
-LOSSES = {"mse": MSE, "mse+ljb": LJB, "mse+ljb-scaled": LJB}
 NETS = {c.__name__: c for c in (WindowNet, OneStepNet, SimulationNet, Autoencoder, Reference)}
 
 
