@@ -112,7 +112,8 @@ def per_run(folders):
         if not isinstance(scored, WindowPredictor):
             fail(f"{folder}: not a window or one-step run (a simulation run has one call)")
         found, seconds = {}, {}
-        for name, model in (("compiled", scored), ("eager", WindowPredictor(Eager(scored.model)))):
+        eager = WindowPredictor(Eager(scored.model), scored.norm)
+        for name, model in (("compiled", scored), ("eager", eager)):
             start = time.perf_counter()
             with tempfile.TemporaryDirectory() as scratch:
                 found[name] = dict(leaves(task.evaluate(model, Path(scratch))))

@@ -56,10 +56,10 @@ def example_structure(f16: str, out: Path) -> float:
     first = pd.concat([frames["train"], frames["val"]])  # the whole first half identifies
     episodes = peers.training_series({"train": first}, "train", system, norm)
     peer = peers.fit_narx(episodes, layout_of(task), lag=20, degree=1, input_lag=9)
-    test = evaluate.Split(task.series["windows"]["test_interp"], frames["test_interp"], norm)
+    test = evaluate.Split(task.series["windows"]["test_interp"], frames["test_interp"])
     scoring = evaluate.Scoring(run.window.spec, system.inputs, system.outputs, (),
                                run.window.score_lags, run.free_run_steps)  # fmt: skip
-    m = evaluate.evaluate_split(peer, test, scoring)
+    m = evaluate.evaluate_split(task.scored(peer), test, scoring)
     return float(m["free_run"]["rrse"][0]), len(peer.theta[0])
 
 

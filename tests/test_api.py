@@ -266,9 +266,10 @@ def test_save_and_load_give_the_same_predictions(log, fitted, tmp_path):
 def test_a_peer_round_trips_through_json(log):
     data, val, _ = log
     m = Identifier(model="arx", profile="smoke").fit(data, inputs="u1", outputs="y1", val=val)
-    again = peers.from_json(json.loads(json.dumps(peers.to_json(m._model))))
+    peer = m._model.model  # the fitted peer inside its predictor
+    again = peers.from_json(json.loads(json.dumps(peers.to_json(peer))))
     x = np.random.default_rng(0).standard_normal((5, 20, 2)).astype("float32")
-    np.testing.assert_array_equal(again(x), m._model(x))
+    np.testing.assert_array_equal(again(x), peer(x))
 
 
 @pytest.mark.parametrize(

@@ -6,7 +6,13 @@ import pandas as pd
 import pytest
 
 from whiten import evaluate
-from whiten.data_gen.windows import Normalizer, WindowPredictor, WindowSpec, make_windows
+from whiten.data_gen.windows import (
+    Normalizer,
+    Segment,
+    WindowPredictor,
+    WindowSpec,
+    make_windows,
+)
 
 LB, LF, B = 2, 3, 0.5
 SPEC = WindowSpec(LB, LF, True)
@@ -35,7 +41,8 @@ def case():
     df = pd.DataFrame({"t": np.arange(30.0), "u": u, "y": y})
     w = make_windows(df, ("u",), ("y",), 1.0, SPEC)
     scoring = evaluate.Scoring(SPEC, ("u",), ("y",), (), lags=2, free_run_steps=9)
-    metrics = evaluate.evaluate_split(BiasedPhysics(), evaluate.Split(w, df, NORM), scoring)
+    model = WindowPredictor(BiasedPhysics(), NORM)
+    metrics = evaluate.evaluate_split(model, evaluate.Split(w, df), scoring)
     return df, w, metrics
 
 
@@ -112,7 +119,8 @@ def test_a_free_run_calls_the_compiled_model_and_agrees_with_the_eager_one():
             return np.zeros((len(x), 10, 1), np.float32)
 
     spy = Spy()
-    assert WindowPredictor(spy).free_run(y0, u, norm, spec, mask, 25).shape == (25, 1)
+    seg = Segment(y0, u, mask, 25)
+    assert WindowPredictor(spy, norm).free_run(seg, spec).shape == (25, 1)
     assert spy.calls == ["compiled"] * 3
 
 

@@ -95,7 +95,7 @@ def test_recursive_forecast_equals_a_hand_rolled_recursion():
 def test_free_run_of_the_recursive_forecast_is_the_systems_own_simulation():
     """The scored one-step model's free run (`WindowPredictor`: lf samples per call, each fed
     back) over a whole record is the toy simulated from its first lb samples, sample for sample."""
-    from whiten.data_gen.windows import WindowPredictor
+    from whiten.data_gen.windows import Segment, WindowPredictor
 
     df = toy(n=120)
     xr, yr = onestep.sequences(df, SYSTEM, (), LB, LF)
@@ -104,10 +104,10 @@ def test_free_run_of_the_recursive_forecast_is_the_systems_own_simulation():
     w = make_windows(df, ("u",), ("y",), 1.0, spec)
     norm = Normalizer.fit(w.y_next, df[["u"]].to_numpy())
     core = onestep.OneStepPredictor(ExactCore(scaler), scaler, norm, LB, LF, np.array([False]))
-    predictor = WindowPredictor(core)
+    predictor = WindowPredictor(core, norm)
     steps = 110  # not a multiple of lf: the last call is cut
     u = df[["u"]].to_numpy()[: LB + steps]
-    sim = predictor.free_run(df[["y"]].to_numpy()[:LB], u, norm, spec, np.array([False]), steps)
+    sim = predictor.free_run(Segment(df[["y"]].to_numpy()[:LB], u, np.array([False]), steps), spec)
     assert sim.shape == (steps, 1)
     y_hat, ref = df.y[LB - 1], []
     for k in range(LB - 1, LB - 1 + steps):  # on its own outputs from y_{lb-1}: u alone drives it
@@ -115,11 +115,9 @@ def test_free_run_of_the_recursive_forecast_is_the_systems_own_simulation():
         ref.append(y_hat)
     np.testing.assert_allclose(sim[:, 0], ref, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(sim[:, 0], df.y[LB : LB + steps], rtol=1e-5, atol=1e-6)
-    assert predictor.lb == LB and predictor.predict(x := arrays(w, norm, spec)[0]).shape == (
-        len(x),
-        LF,
-        1,
-    )  # the model's own attributes and windows, as they are
+    x = arrays(w, norm, spec)[0]  # the windows of the record, as they are
+    assert predictor.look_back == LB and predictor.predict(x).shape == (len(x), LF, 1)
+    np.testing.assert_array_equal(predictor.predict_windows(w, spec), predictor.predict(x))
 
 
 def drifting(n=80, seed=1):

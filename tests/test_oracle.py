@@ -60,12 +60,9 @@ def test_estimated_state_oracle_on_noise_free_data(noise_free_task):
     (the gear's play is seen only through the load's motion)."""
     series = noise_free_task.series
     name, split = series["system"].name, "test_interp"
-    meta = json.loads((series["run"].data.path / "meta.json").read_text())
-    w = series["windows"][split]
-    m = oracle.evaluate_split(
-        "estimated", series["run"], series["system"], meta, split, w, series["frames"][split],
-        series["norm"],
-    )  # fmt: skip
+    split_of = evaluate.Split(series["windows"][split], series["frames"][split])
+    m = evaluate.evaluate_split(oracle.predictor("estimated", noise_free_task, split), split_of,
+                                evaluate.Scoring.of(series["run"], series["system"]))  # fmt: skip
     truth_std = np.std(noise_free_task.series["windows"]["test_interp"].y_next, axis=(0, 1))
     ratio = np.array(m["rmse"]) / truth_std
     bound = {"pendulum": 1e-4, "double_pendulum": 0.05, "dc_motor": 0.05}[name]
@@ -145,7 +142,12 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     # The free run over the split's longest episode: from the true state at its lb-th sample,
     # u held at that sample's value for every step.
     norm = Normalizer(np.zeros(3), np.ones(3), np.zeros(1), np.ones(1))
-    m = oracle.evaluate_split("true", past, system, meta, split, w, df, norm)
+    def scored(run):  # the true-state oracle on the split, as `oracle.evaluate_all` scores it
+        model = oracle.OraclePredictor("true", system, states, True, run.window.future_inputs, norm)
+        scoring = evaluate.Scoring.of(run, system)
+        return evaluate.evaluate_split(model, evaluate.Split(w, df), scoring)
+
+    m = scored(past)
     steps = past.settings.free_run_steps
     a, y, u, _, _ = evaluate.free_run_segment(
         df, past.window.spec, system.inputs, system.outputs, (), steps
@@ -156,5 +158,33 @@ def test_without_future_inputs_the_oracle_holds_the_last_observed_input():
     assert m["free_run"]["steps"] == steps
     np.testing.assert_allclose(m["free_run"]["rmse"], rmse, rtol=1e-6)
     known = plan.reference_base(command.parse_args(["--system", "pendulum", "--profile", "smoke"]))
-    full = oracle.evaluate_split("true", known, system, meta, split, w, df, norm)
+    full = scored(known)
     assert not np.allclose(full["free_run"]["rmse"], rmse, rtol=1e-3)  # the future inputs
+
+
+@pytest.mark.parametrize("kind", ["true", "estimated"])
+def test_the_oracle_keeps_the_predictor_contract(noise_free_task, kind):
+    """Each variant is a `formulations.Predictor`: its free run of N samples is the first N of
+    a longer one started at the same row, and its window predictions are the free run's
+    first lf samples where a window starts at that row (the same simulator, the same state)."""
+    from whiten import formulations
+    from whiten.data_gen.windows import Segment
+
+    series, split = noise_free_task.series, "test_interp"
+    model = oracle.predictor(kind, noise_free_task, split)
+    assert isinstance(model, formulations.Predictor) and model.count_params() == 0
+    run, system = series["run"], series["system"]
+    scoring = evaluate.Scoring.of(run, system, free_run_steps=60)
+    spec, frame = scoring.spec, series["frames"][split]
+    a, y, u, rel, steps = evaluate.free_run_segment(frame, spec, system.inputs, system.outputs,
+                                                    scoring.relative, 60)  # fmt: skip
+    start = a + spec.lb - 1
+    long = model.free_run(Segment(y[: spec.lb], u, rel, steps, start), spec)
+    short = model.free_run(Segment(y[: spec.lb], u[: spec.lb + 25], rel, 25, start), spec)
+    np.testing.assert_allclose(short, long[:25], rtol=1e-9, atol=1e-12)
+    w = series["windows"][split]
+    (i,) = np.flatnonzero(w.start == start)
+    pred = model.predict_windows(w, spec)[i] * model.norm.y_std + model.norm.y_mean
+    np.testing.assert_allclose(pred + w.offset[i], long[: spec.lf], rtol=1e-6, atol=1e-9)
+    with pytest.raises(TypeError, match="fits nothing"):
+        model.save(None)

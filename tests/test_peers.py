@@ -10,7 +10,14 @@ import pytest
 from tests.test_train import smoke_args
 from whiten import core, peers, plan, train
 from whiten.data_gen.system import System
-from whiten.data_gen.windows import Normalizer, WindowSpec, arrays, make_windows, model_inputs
+from whiten.data_gen.windows import (
+    Normalizer,
+    WindowPredictor,
+    WindowSpec,
+    arrays,
+    make_windows,
+    model_inputs,
+)
 
 
 def simulate_arx(n, rng, a=(0.5, -0.2), b=(0.8, 0.3), c=0.05, cross=0.0):
@@ -224,7 +231,7 @@ def test_the_arx_lag_search_finds_the_order_of_the_log(tmp_path, order):
     peer, tried = peers.fit_best("arx", episodes, layout, scorer)
     assert abs(peer.settings["lag"] - order) <= (0 if order == 2 else 2)
     assert max(r["lag"] for r in tried) >= 2 * order  # searched past it, then stopped
-    metrics = task.evaluate(peer, tmp_path)["test_interp"]
+    metrics = task.evaluate(task.scored(peer), tmp_path)["test_interp"]
     first = int(0.8 * len(df))
     ratio = metrics["free_run"]["rmse"][0] / true_free_run_rmse(df, a, b, first)
     assert ratio <= 1.2
@@ -245,7 +252,7 @@ def test_a_peer_of_a_lag_longer_than_the_window_reads_the_series_history():
     assert peer.look_back == 15
     keep = {}
     scoring = evaluate.Scoring(spec, ("u",), ("y",), (), lags=5, free_run_steps=50)
-    evaluate.evaluate_split(peer, evaluate.Split(w, df, norm), scoring, keep=keep)
+    evaluate.evaluate_split(WindowPredictor(peer, norm), evaluate.Split(w, df), scoring, keep=keep)
     coef = peer.theta[0]  # constant, y lags 1..15, u lags 1..15
     for n in (0, 3, 300):  # the first windows need samples before the episode's first one
         t = int(w.start[n])

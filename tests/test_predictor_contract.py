@@ -84,3 +84,27 @@ def test_a_saved_model_predicts_as_it_did(fitted, log, tmp_path):
     np.testing.assert_array_equal(back.predict(test, steps=4), m.predict(test, steps=4))
     np.testing.assert_array_equal(back.simulate(test), m.simulate(test))
     assert back.metrics_ == m.metrics_
+
+
+def test_a_saved_predictor_holds_its_normalization(fitted, log, tmp_path):
+    """`Predictor.save` writes its model file and normalization.json, and `formulations.load`
+    reads back a predictor of the same normalization that predicts and simulates as it did."""
+    from whiten import evaluate
+    from whiten.data_gen.windows import make_windows
+
+    _, m = fitted
+    model, run, system = m._model, m.config_, m._system
+    model.save(tmp_path)
+    assert (tmp_path / "normalization.json").is_file()
+    back = formulations.load(tmp_path, run, system)
+    assert type(back) is type(model)
+    for field in ("y_mean", "y_std", "u_mean", "u_std"):
+        np.testing.assert_array_equal(getattr(back.norm, field), getattr(model.norm, field))
+    test = log[2].assign(t=np.arange(len(log[2]), dtype=float))
+    spec = run.window.spec
+    w = make_windows(test, system.inputs, system.outputs, 1.0, spec, run.window.relative(system))
+    np.testing.assert_array_equal(back.predict_windows(w, spec), model.predict_windows(w, spec))
+    scoring = evaluate.Scoring.of(run, system, free_run_steps=200)
+    split = evaluate.Split(w, test)
+    np.testing.assert_array_equal(evaluate.free_run(back, split, scoring)[1],
+                                  evaluate.free_run(model, split, scoring)[1])  # fmt: skip

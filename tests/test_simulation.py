@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from whiten import plan, simulation, train
-from whiten.data_gen.windows import Normalizer, WindowSpec, model_inputs
+from whiten.data_gen.windows import Normalizer, Segment, WindowSpec, model_inputs
 
 LB, H, C, U = 4, 6, 2, 1
 
@@ -113,8 +113,8 @@ def test_the_free_run_is_one_call_equal_to_a_long_window(model):
     u = rng.normal(size=(LB + steps, U))
     norm = Normalizer(np.array([1.0, -1.0]), np.array([2.0, 0.5]), np.zeros(1), np.ones(1))
     rel = np.array([True, False])
-    sim = simulation.SimulationPredictor(model, 10).free_run(y0, u, norm, WindowSpec(LB, 10), rel,
-                                                             steps)  # fmt: skip
+    sim = simulation.SimulationPredictor(model, 10, norm).free_run(Segment(y0, u, rel, steps),
+                                                                   WindowSpec(LB, 10))  # fmt: skip
     off = np.array([y0[-1, 0], 0.0])
     x = model_inputs((y0 - off)[None], u[None, :LB], u[None, LB - 1 : LB - 1 + steps], norm,
                      WindowSpec(LB, steps, True))  # fmt: skip
@@ -128,7 +128,7 @@ def test_a_system_without_inputs_is_simulated_autonomously():
     keras.utils.set_random_seed(1)
     auto = simulation.build_simulation(LB, C, 0, nx=3, width=8)
     x = np.random.default_rng(5).normal(size=(4, LB, C)).astype(np.float32)
-    pred = simulation.SimulationPredictor(auto, 7).predict(x)
+    pred = simulation.SimulationPredictor(auto, 7, None).predict(x)
     assert pred.shape == (4, 7, C)
     longer = simulation.with_horizon_rows(x, LB, 12)
     assert longer.shape == (4, LB + 12, C + 1) and np.all(longer[:, :LB, -1] == 1)

@@ -256,7 +256,7 @@ class Identifier(FittedRun):
         from whiten import predict
 
         folder = Path(folder)
-        run, stored, norm_json = predict.load_run(folder)
+        run, stored = predict.load_run(folder)
         if run.data.log is None:
             raise InputError(
                 f"{folder}: a run of the built-in system {run.data.system}; the API takes runs "
@@ -264,7 +264,7 @@ class Identifier(FittedRun):
             )
         m = cls("window" if run.budget is None else run.formulation, run.family, run.loss.name,
                 seed=run.seed, profile=run.profile)  # fmt: skip
-        m._load(folder, run, norm_json)
+        m._load(folder, run)
         m.options = m.options_
         if folder.parent.parent.parent.parent.name == "runs":  # <out>/runs/<log>/<model>/<loss>/
             m._out = folder.parents[4]

@@ -119,7 +119,8 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
     start, name = time.perf_counter(), run.family
     if name in PEERS:
         about, peer = _fit_peer(run, task, name)
-        n_params, splits = peer.count_params(), task.evaluate(peer, None)
+        predictor = task.scored(peer)
+        n_params, splits = predictor.count_params(), task.evaluate(predictor, None)
     else:
         from whiten import oracle
 
@@ -129,7 +130,7 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
             if kind == "true"
             else system.oracle.estimate_how
         )
-        about, peer, n_params = {"oracle": kind, "state": how}, None, 0
+        about, peer, predictor, n_params = {"oracle": kind, "state": how}, None, None, 0
         splits = oracle.evaluate_all(kind, task)
     argv = [a for a in argv if a != "--no-references"]
     config = {
@@ -169,7 +170,7 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
         "n_params": n_params,
         "splits": splits,
     }
-    return Fitted(peer, peer, task.normalization, config, metrics)
+    return Fitted(peer, predictor, task.normalization, config, metrics)
 
 
 def _fit_peer(run: RunSpec, task: Task, name: str):
@@ -203,14 +204,14 @@ def peer_scorer(run: RunSpec, task: Task):
     the metric code of every table on the validation windows and record."""
     from whiten import evaluate, peers
 
-    system, frames, norm = (task.series[k] for k in ("system", "frames", "norm"))
-    val = evaluate.Split(task.series["windows"]["val"], frames["val"], norm)
+    system, frames = task.series["system"], task.series["frames"]
+    val = evaluate.Split(task.series["windows"]["val"], frames["val"])
     scoring = evaluate.Scoring.of(run, system)
 
     def score(peer):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverging candidate scores inf
-            m = evaluate.evaluate_split(peer, val, scoring)
+            m = evaluate.evaluate_split(task.scored(peer), val, scoring)
         return peers.selection_score(m["rmse_norm"], m["free_run"].get("rrse"))
 
     return score

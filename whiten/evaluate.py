@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from whiten import diagnostics, losses
-from whiten.data_gen.windows import WindowSpec, arrays, as_predictor, segments, with_history
+from whiten.data_gen.windows import Segment, WindowSpec, segments, with_history
 
 ACF_LAGS = 40
 LB_LAGS = 5
@@ -51,13 +51,11 @@ def _list(a):
 
 @dataclass(frozen=True)
 class Split:
-    """One part of a log as it is scored: its windows (`data_gen.windows.make_windows`), its
-    record (for the free run and a look-back longer than the windows'), and the training
-    normalizer."""
+    """One part of a log as it is scored: its windows (`data_gen.windows.make_windows`) and its
+    record (for the free run and a look-back longer than the windows')."""
 
     windows: object
     frame: object
-    norm: object
 
 
 @dataclass(frozen=True)
@@ -90,16 +88,15 @@ class Scoring:
 
 
 def evaluate_split(model, split: Split, scoring: Scoring, keep: dict | None = None) -> dict:
-    """Metrics dict for one split (see the module docstring): a model's window predictions and
-    its free run (`model.free_run`, or `lf` samples per call for a model of windows only:
-    `data_gen.windows.as_predictor`), through `window_metrics` and `free_run_scores` (the same
-    for every model).
+    """Metrics dict for one split (see the module docstring) of a predictor
+    (`formulations.Predictor`): its window predictions and its free run, through
+    `window_metrics` and `free_run_scores` (the same for every predictor), in the
+    normalization it holds (`model.norm`).
     With `keep` (a dict), the predictions are left in it too: `pred_norm` `(N, lf, C)`,
     `segment` (`free_run_segment`'s) and `sim` (the free run, or None)."""
     split = dataclasses.replace(split, windows=first_windows(split.windows, scoring.max_windows))
-    model = as_predictor(model)
     pred_norm, _ = window_predictions(model, split, scoring)
-    out = window_metrics(split.windows, pred_norm, split.norm, scoring.lags, scoring.prewhiten)
+    out = window_metrics(split.windows, pred_norm, model.norm, scoring.lags, scoring.prewhiten)
     segment, sim = free_run(model, split, scoring)
     lb = scoring.spec.lb
     out["free_run"] = {"steps": 0} if segment is None else free_run_scores(sim, segment[1][lb:])
@@ -118,12 +115,11 @@ def window_predictions(model, split: Split, scoring: Scoring):
     """A predictor's normalized predictions `(N, lf, C)` of a split's windows, and the window
     spec its inputs were cut with (a longer look-back reads further into the record). No
     metric: `Identifier.predict` calls this alone."""
-    model, df, spec = as_predictor(model), split.frame, scoring.spec
+    df, spec = split.frame, scoring.spec
     dt = float(df["t"].iloc[1] - df["t"].iloc[0])
     w_in, spec_in = with_history(split.windows, df, scoring.inputs, scoring.outputs, dt, spec,
                                  _history(model, spec), scoring.relative)  # fmt: skip
-    x, _ = arrays(w_in, split.norm, spec_in)
-    return model.predict(x, batch_size=scoring.batch_size, verbose=0), spec_in
+    return model.predict_windows(w_in, spec_in, batch_size=scoring.batch_size), spec_in
 
 
 def free_run(model, split: Split, scoring: Scoring):
@@ -131,18 +127,18 @@ def free_run(model, split: Split, scoring: Scoring):
     longest episode of a split's record, from its first lb samples, for up to
     `scoring.free_run_steps` samples; `(None, None)` when that episode is shorter than lb + lf.
     No metric: `Identifier.simulate` calls this alone."""
-    model, spec = as_predictor(model), scoring.spec
+    spec = scoring.spec
     segment = free_run_segment(split.frame, spec, scoring.inputs, scoring.outputs,
                                scoring.relative, scoring.free_run_steps)  # fmt: skip
     if segment is None:
         return None, None
-    _, y, u, rel, steps = segment
+    a, y, u, rel, steps = segment
     history = _history(model, spec)
     pad = history - spec.lb  # a longer look-back repeats the first sample before it
     y0 = np.concatenate([np.repeat(y[:1], pad, axis=0), y[: spec.lb]])
     u = np.concatenate([np.repeat(u[:1], pad, axis=0), u])
     spec_in = dataclasses.replace(spec, lb=history)
-    return segment, model.free_run(y0, u, split.norm, spec_in, rel, steps)
+    return segment, model.free_run(Segment(y0, u, rel, steps, start=a + spec.lb - 1), spec_in)
 
 
 def first_windows(w, max_windows=None):

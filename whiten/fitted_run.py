@@ -65,32 +65,30 @@ class FittedRun:
                 "baseline": False, "seeds": str(run.seed), "profile": run.profile,
                 "references": False, "report": False}  # fmt: skip
 
-    def _load(self, folder: Path, run, norm_json: dict | None = None):
+    def _load(self, folder: Path, run):
         """The run of a run folder (train.py's, `fit(out=...)`'s or a saved one's)."""
-        from whiten import model_files
+        from whiten import formulations
 
-        if norm_json is None:
-            norm_json = json.loads((folder / "normalization.json").read_text())
         stored, metrics = (json.loads((folder / f"{n}.json").read_text())
                            for n in ("config", "metrics"))  # fmt: skip
-        self._hold(run, stored, metrics, model_files.load(folder), norm_json)
+        system = self._hold(run, stored, metrics)
+        self._model = formulations.load(folder, run, system)
         self._folder = folder
 
     def _use(self, fitted, run):
-        """The run the core fitted in memory (`core.Fitted`)."""
-        self._hold(run, fitted.config, fitted.metrics, fitted.model, fitted.normalization)
-        self._fitted = fitted
+        """The run the core fitted in memory (`core.Fitted`): its predictor as it was scored."""
+        self._hold(run, fitted.config, fitted.metrics)
+        self._model, self._fitted = fitted.predictor, fitted
 
-    def _hold(self, run, stored: dict, metrics: dict, model, normalization: dict):
-        """Keep a fitted run: its settings, metrics and model, scored as its training scored it."""
-        from whiten import formulations, predict
+    def _hold(self, run, stored: dict, metrics: dict):
+        """Keep a fitted run's settings and metrics; returns the system of its log."""
+        from whiten import predict
 
         self._stored, self.metrics_, self.config_ = stored, metrics, run
         self._system = csv_log.system(run.data.log, stored["log"]["dt"], ("test",))
-        self._model, self._norm = formulations.scored_model(run, self._system, model,
-                                                            normalization)  # fmt: skip
         self._prewhiten = predict.prewhitening(metrics)
         self._folder = self._fitted = None
+        return self._system
 
     @property
     def history_(self) -> list[dict]:
@@ -123,9 +121,7 @@ class FittedRun:
         from whiten import predict
 
         system, df = self._log(data, label)
-        return predict.score_log(
-            self._model, self._norm, self.config_, system, df, self._prewhiten
-        ), data.index
+        return predict.score_log(self._model, self.config_, system, df, self._prewhiten), data.index
 
     def predict(self, data, steps: int | None = None) -> pd.DataFrame:
         """Each sample of `data` as predicted `steps` samples earlier (1..lf, default lf) from
@@ -140,7 +136,7 @@ class FittedRun:
         from whiten import predict
 
         system, df = self._log(data, "predict(data)")
-        kstep = predict.kstep_predictions(self._model, self._norm, self.config_, system, df)
+        kstep = predict.kstep_predictions(self._model, self.config_, system, df)
         outputs = self._system.outputs
         frame = kstep[[f"{y}_pred_{steps}" for y in outputs]].set_axis(list(outputs), axis=1)
         return frame.set_axis(data.index)
@@ -152,7 +148,7 @@ class FittedRun:
         from whiten import predict
 
         system, df = self._log(data, "simulate(data)")
-        free = predict.simulated(self._model, self._norm, self.config_, system, df)
+        free = predict.simulated(self._model, self.config_, system, df)
         index = data.index
         if free is None:
             raise InputError(
@@ -210,14 +206,12 @@ class FittedRun:
 
 def _write_run(fitted, folder: Path) -> Path:
     """The files of a run folder, from a run fitted in memory: what `save` archives."""
-    from whiten import model_files
     from whiten.checkpoint import history_text
     from whiten.data_gen.io import write_json
 
-    for name, d in (("config", fitted.config), ("metrics", fitted.metrics),
-                    ("normalization", fitted.normalization)):  # fmt: skip
+    for name, d in (("config", fitted.config), ("metrics", fitted.metrics)):
         write_json(d, folder / f"{name}.json")
-    model_files.save(fitted.model, folder)
+    fitted.predictor.save(folder)  # its model file and normalization.json
     for ckpt, name in zip(fitted.checkpoints, ("history.csv", "history_rollout.csv"), strict=False):
         if ckpt.rows:  # the first stage's, and a --rollout run's second stage's
             atomic_write_text(folder / name, history_text(ckpt.rows))

@@ -1,16 +1,33 @@
 """A fitted model's file in a run folder: a network's `model.keras`, a classical peer's
 `peer.json` (its terms and coefficients, `peers.to_json`). `save` writes the file of whichever
 model it is given, `load` reads whichever file a folder holds: the run store (train.py), the
-Python API and predict.py keep and read every fitted model through these two."""
+Python API and predict.py keep and read every fitted model through these two. A scored model
+(`formulations.Predictor`) keeps its `Saved`: the model as it was fitted and its normalization,
+what `formulations.load` reads back."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 from whiten.data_gen.io import write_json
 
-NETWORK, PEER = "model.keras", "peer.json"
+NETWORK, PEER, NORMALIZATION = "model.keras", "peer.json", "normalization.json"
+
+
+@dataclass(frozen=True)
+class Saved:
+    """The files a predictor is read back from (`formulations.load`): its fitted model (a Keras
+    network as it trained, a peer) and its normalization (normalization.json)."""
+
+    model: object
+    normalization: dict
+
+    def save(self, folder: Path) -> Path:
+        """Write both into `folder`; returns the model's file."""
+        write_json(self.normalization, folder / NORMALIZATION)
+        return save(self.model, folder)
 
 
 def save(model, folder: Path) -> Path:
@@ -30,6 +47,19 @@ def load(folder: Path):
         from whiten import peers
 
         return peers.from_json(json.loads((folder / PEER).read_text()))
-    from whiten import formulations
+    return load_model(folder / NETWORK)
 
-    return formulations.load_model(folder / NETWORK)
+
+def load_model(path):
+    """A run's saved `model.keras` (uncompiled: scoring needs no loss). Keras finds a custom
+    layer only once its registering decorator has run, so the simulation model's module is
+    imported first, in a fresh process too."""
+    import keras
+
+    from whiten import (
+        onestep,
+        simulation,  # noqa: F401  registers NeuralStateSpace and its residual MLPs
+    )
+
+    onestep.Rollout  # noqa: B018  registers the one-step rollout layer
+    return keras.models.load_model(path, compile=False)

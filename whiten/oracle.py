@@ -12,8 +12,8 @@ driven by the window's known future actuation, predicts the look-forward horizon
 With the paper-literal inputs (`--no-future-inputs`) the oracle knows only the past, as a model
 does: it holds the last actuation over the horizon. With process noise (`--process-noise`) it
 does not know the disturbance torque either: the true state carries the disturbances so far, the
-prediction none of those to come. Both variants go through
-`evaluate.window_metrics` and `evaluate.free_run_scores`, the networks' metric code.
+prediction none of those to come. Both variants are predictors (`OraclePredictor`) scored by
+`evaluate.evaluate_split`, the networks' metric code.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 from whiten import recipe
 from whiten.data_gen import split_rng
 from whiten.data_gen.io import read_json
-from whiten.evaluate import first_windows, free_run_scores, free_run_segment, window_metrics
+from whiten.evaluate import Scoring, Split, evaluate_split
 
 ORACLES = dict(zip(recipe.ORACLES, ("true", "estimated"), strict=True))  # name -> state kind
 
@@ -52,43 +52,63 @@ def window_predictions(kind, system, w, states, noise, future_inputs) -> np.ndar
     return pred - w.offset[:, None, :]
 
 
-def evaluate_split(kind, run, system, meta, split, w, df, norm) -> dict:
-    """Metrics of one oracle variant on one split, as for a network (`evaluate.evaluate_split`)."""
-    profile, window = run.settings, run.window
+class OraclePredictor:
+    """An oracle variant on one split (`formulations.Predictor`): the system's simulator from
+    the true state of the split's rows (`states`, re-simulated from the dataset's seed) or from
+    a state estimated from each look-back. It fits nothing, so it has no file to save: it is
+    remade from its dataset (`predictor`)."""
+
+    look_back = None  # the windows' own
+
+    def __init__(self, kind: str, system, states, noise: bool, future_inputs: bool, norm):
+        self.kind, self.system, self.states, self.noise = kind, system, states, noise
+        self.future_inputs, self.norm = future_inputs, norm
+
+    def count_params(self) -> int:
+        return 0
+
+    def predict_windows(self, w, spec, batch_size=None) -> np.ndarray:
+        """Normalized predictions `(N, lf, C)` of a split's windows (`window_predictions`)."""
+        pred = window_predictions(self.kind, self.system, w, self.states, self.noise,
+                                  self.future_inputs)  # fmt: skip
+        return (pred - self.norm.y_mean) / self.norm.y_std
+
+    def free_run(self, seg, spec) -> np.ndarray:
+        """`(steps, C)`: the simulator started at the segment's look-back (its true state at
+        `seg.start`, or one estimated from `seg.y0`) and driven by `seg.u` (held at its last
+        look-back value with the paper-literal inputs)."""
+        lb, u, steps = spec.lb, seg.u, seg.steps
+        state = start_states(self.kind, self.system, seg.y0[None], u[None, :lb],
+                             np.array([seg.start]), self.states, self.noise)  # fmt: skip
+        u_run = u[lb - 1 : lb - 1 + steps][None]
+        if not self.future_inputs:
+            u_run = np.repeat(u[None, lb - 1 : lb], steps, axis=1)
+        return self.system.oracle.predict(state, u_run, seg.y0[None, -1], self.noise)[0]
+
+    def save(self, folder) -> None:
+        raise TypeError("an oracle fits nothing to save: it is remade from its dataset")
+
+
+def predictor(kind: str, task, split: str) -> OraclePredictor:
+    """An oracle variant on one split of a task's simulated dataset (its meta.json)."""
+    series = task.series
+    run, system, df = series["run"], series["system"], series["frames"][split]
+    meta = read_json(run.data.path / "meta.json")
     noise = bool(meta.get("noise", True))
     states = split_states(system, meta, split) if kind == "true" else None
     if states is not None and len(states) != len(df):
         raise ValueError(f"{split}: {len(df)} rows but the seed re-simulates {len(states)}")
-    w = first_windows(w, profile.max_eval_windows)
-    pred = window_predictions(kind, system, w, states, noise, window.future_inputs)
-    out = window_metrics(w, (pred - norm.y_mean) / norm.y_std, norm, window.score_lags)
-    segment = free_run_segment(
-        df, window.spec, system.inputs, system.outputs, system.relative, profile.free_run_steps
-    )
-    if segment is None:
-        out["free_run"] = {"steps": 0}
-        return out
-    a, y, u, _, steps = segment
-    lb = window.lb
-    rows = np.array([a + lb - 1])
-    state = start_states(kind, system, y[None, :lb], u[None, :lb], rows, states, noise)
-    u_run = u[lb - 1 : lb - 1 + steps][None]
-    if not window.future_inputs:
-        u_run = np.repeat(u[None, lb - 1 : lb], steps, axis=1)
-    sim = system.oracle.predict(state, u_run, y[None, lb - 1], noise)[0]
-    out["free_run"] = free_run_scores(sim, y[lb:])
-    return out
+    return OraclePredictor(kind, system, states, noise, run.window.future_inputs, series["norm"])
 
 
 def evaluate_all(kind: str, task) -> dict:
-    """Every evaluation split of a time-series task (what `task.evaluate` gives a network)."""
+    """Every evaluation split of a time-series task, by the metric code of every network
+    (`evaluate.evaluate_split`, with no prewhitening filter: what the oracle tables show)."""
     series = task.series
-    run, system = series["run"], series["system"]
-    meta = read_json(run.data.path / "meta.json")
+    scoring = Scoring.of(series["run"], series["system"])
     return {
-        split: evaluate_split(
-            kind, run, system, meta, split, w, series["frames"][split], series["norm"]
-        )
+        split: evaluate_split(predictor(kind, task, split), Split(w, series["frames"][split]),
+                              scoring)  # fmt: skip
         for split, w in series["windows"].items()
         if split != "train"
     }

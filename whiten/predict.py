@@ -39,7 +39,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from whiten import diagnostics, evaluate  # noqa: E402
+from whiten import diagnostics, evaluate, formulations  # noqa: E402
 from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from whiten.data_gen.io import save_figure, write_csv, write_json  # noqa: E402
@@ -82,8 +82,9 @@ def _json(path: Path) -> dict:
 
 
 def load_run(folder: Path):
-    """(RunSpec, config.json, normalization.json) of a finished network or peer run; the stored
-    config carries the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
+    """(RunSpec, config.json) of a finished network or peer run (its normalization.json read
+    as a JSON object: `formulations.load` reads it with the model); the stored config carries
+    the run's `model`, `loss` and `seed` (a peer's from its metrics.json)."""
     for name in ("config.json", "metrics.json", "normalization.json"):
         if not (folder / name).is_file():
             raise UsageError(f"{folder}: no {name}; --run must name a finished run folder")
@@ -108,14 +109,16 @@ def load_run(folder: Path):
                 f"{folder}: a peer run made before its fitted model was stored (no peer.json); "
                 "fit it again with its train.py command (config.json) into another --out"
             )
+        _json(folder / "normalization.json")
         stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
-        return peer_run(folder, stored), stored, _normalization(folder)
+        return peer_run(folder, stored), stored
     if not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     run = run_of(stored)
     if run.data.image:
         raise UsageError(f"{folder}: an image run; predict.py takes time-series runs")
-    return run, stored, _normalization(folder)
+    _json(folder / "normalization.json")
+    return run, stored
 
 
 def peer_run(folder: Path, stored: dict) -> RunSpec:
@@ -135,10 +138,6 @@ def peer_run(folder: Path, stored: dict) -> RunSpec:
     if made != was:
         raise UsageError(f"{folder}: its train.py command does not make this run")
     return run
-
-
-def _normalization(folder: Path) -> dict:
-    return _json(folder / "normalization.json")
 
 
 def read_new_log(run: RunSpec, stored: dict, path, label: str | None = None):
@@ -168,14 +167,6 @@ def read_new_log(run: RunSpec, stored: dict, path, label: str | None = None):
     return csv_log.system(log, dt, ("test",)), df
 
 
-def scored_model(folder: Path, run: RunSpec, norm_json: dict, system):
-    """The run's model as `evaluate` scores it: a peer (its `peer.json`), or the network of its
-    formulation, loaded as training scored it (`formulations.scored_model`)."""
-    from whiten import formulations, model_files
-
-    return formulations.scored_model(run, system, model_files.load(folder), norm_json)
-
-
 def training_prewhitening(folder: Path):
     """The input prewhitening filters the run of a folder was scored with (`prewhitening`)."""
     return prewhitening(json.loads((folder / "metrics.json").read_text()))
@@ -191,14 +182,14 @@ def prewhitening(metrics: dict):
 
 def predict(a: PredictConfig) -> Path:
     folder = Path(a.run)
-    run, stored, norm_json = load_run(folder)
+    run, stored = load_run(folder)
     system, df = read_new_log(run, stored, a.data)
     out = Path(a.out) if a.out else folder / f"on_{Path(a.data).stem}"
     if out.exists():
         raise UsageError(f"{out} exists; remove it or pass another --out")
     check_writable(out)
-    model, norm = scored_model(folder, run, norm_json, system)
-    metrics, kstep, free = score_log(model, norm, run, system, df, training_prewhitening(folder))
+    model = formulations.load(folder, run, system)
+    metrics, kstep, free = score_log(model, run, system, df, training_prewhitening(folder))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -227,30 +218,28 @@ def predict(a: PredictConfig) -> Path:
     return out
 
 
-def score_log(model, norm, run: RunSpec, system, df, prewhiten=None):
-    """`(metrics, k-step frame, free-run frame or None)` of a scored model on one log (`df` as
+def score_log(model, run: RunSpec, system, df, prewhiten=None):
+    """`(metrics, k-step frame, free-run frame or None)` of a predictor on one log (`df` as
     `read_new_log` returns it): the metrics of `evaluate.evaluate_split` over every window and
     the whole longest episode, `kstep_frame`'s predictions and `free_run_frame`'s free run."""
     w = _windows(run, system, df)
     kept = {}
     scoring = _scoring(run, system, prewhiten=prewhiten)
-    metrics = evaluate.evaluate_split(model, evaluate.Split(w, df, norm), scoring, keep=kept)
-    kstep = kstep_frame(df, w, _physical(kept["pred_norm"], norm, w), system.outputs)
+    metrics = evaluate.evaluate_split(model, evaluate.Split(w, df), scoring, keep=kept)
+    kstep = kstep_frame(df, w, _physical(kept["pred_norm"], model.norm, w), system.outputs)
     return metrics, kstep, free_run_frame(run, system, df, kept["segment"], kept["sim"])
 
 
-def kstep_predictions(model, norm, run: RunSpec, system, df) -> pd.DataFrame:
-    """`kstep_frame` of a scored model on one log, computing no metric."""
+def kstep_predictions(model, run: RunSpec, system, df) -> pd.DataFrame:
+    """`kstep_frame` of a predictor on one log, computing no metric."""
     w = _windows(run, system, df)
-    pred_norm, _ = evaluate.window_predictions(
-        model, evaluate.Split(w, df, norm), _scoring(run, system)
-    )
-    return kstep_frame(df, w, _physical(pred_norm, norm, w), system.outputs)
+    pred_norm, _ = evaluate.window_predictions(model, evaluate.Split(w, df), _scoring(run, system))
+    return kstep_frame(df, w, _physical(pred_norm, model.norm, w), system.outputs)
 
 
-def simulated(model, norm, run: RunSpec, system, df) -> pd.DataFrame | None:
-    """`free_run_frame` of a scored model on one log, computing no metric."""
-    split = evaluate.Split(None, df, norm)  # a free run needs the record alone
+def simulated(model, run: RunSpec, system, df) -> pd.DataFrame | None:
+    """`free_run_frame` of a predictor on one log, computing no metric."""
+    split = evaluate.Split(None, df)  # a free run needs the record alone
     segment, sim = evaluate.free_run(model, split, _scoring(run, system))
     return free_run_frame(run, system, df, segment, sim)
 

@@ -163,21 +163,26 @@ def training_spec(spec: WindowSpec, horizon: int) -> WindowSpec:
 
 @dataclass
 class SimulationPredictor:
-    """A trained simulation model as `evaluate` scores it: the window interface (`predict`) and
-    a free run that encodes once and simulates the whole record in one compiled call."""
+    """A trained simulation model as `evaluate` scores it, with the normalization it was trained
+    with (`norm`): the window interface (`predict`, `predict_windows`) and a free run that
+    encodes once and simulates the whole record in one compiled call. `saved` writes the files
+    it is read back from (`model_files.Saved`)."""
 
     model: object  # keras.Model from `build_simulation`
     lf: int  # the horizon of look-back-only windows (a system without inputs)
+    norm: object  # data_gen.windows.Normalizer
+    saved: object = None
     batch_size: int = 2048
 
-    def predict(self, x, batch_size=None, verbose=0):
+    def predict(self, x, batch_size=None):
         x = with_horizon_rows(x, self.model.get_layer("state_space").lb, self.lf)
         return np.asarray(self.model.predict(x, batch_size=batch_size or self.batch_size,
                                              verbose=0))  # fmt: skip
 
-    def __call__(self, x, training=False):
-        x = with_horizon_rows(x, self.model.get_layer("state_space").lb, self.lf)
-        return np.asarray(self.model(x, training=False))
+    def predict_windows(self, w, spec: WindowSpec, batch_size=None) -> np.ndarray:
+        """Normalized predictions `(N, lf, C)` of windows cut from a record (physical units)."""
+        return self.predict(model_inputs(w.y_hist, w.u_hist, w.u_future, self.norm, spec),
+                            batch_size)  # fmt: skip
 
     def count_params(self) -> int:
         return self.model.count_params()
@@ -187,13 +192,18 @@ class SimulationPredictor:
         """The samples its encoder reads."""
         return self.model.get_layer("state_space").lb
 
-    def free_run(self, y0, u, norm, spec: WindowSpec, relative_mask, steps: int) -> np.ndarray:
-        """`(steps, C)` outputs simulated from the look-back y0 `(lb, C)` with the actuation u
-        `(lb + steps, U)` (rows aligned with y0 first): one call of the model."""
-        lb = spec.lb
-        off = np.where(relative_mask, y0[-1], 0.0)
+    def free_run(self, seg, spec: WindowSpec) -> np.ndarray:
+        """`(steps, C)` outputs simulated from the look-back `seg.y0` `(lb, C)` with the
+        actuation `seg.u` `(lb + steps, U)` (rows aligned with y0 first): one call of the
+        model (`data_gen.windows.Segment`)."""
+        lb, y0, u, steps, norm = spec.lb, seg.y0, seg.u, seg.steps, self.norm
+        off = np.where(seg.relative, y0[-1], 0.0)
         x = model_inputs((y0 - off)[None], u[None, :lb], u[None, lb - 1 : lb - 1 + steps], norm,
                          WindowSpec(lb, steps, True))  # fmt: skip
         x = with_horizon_rows(x, lb, steps)
         y = np.asarray(self.model.predict_on_batch(x))[0]
         return y * norm.y_std + norm.y_mean + off
+
+    def save(self, folder) -> None:
+        """Its model.keras and normalization.json into `folder` (`model_files.Saved`)."""
+        self.saved.save(folder)

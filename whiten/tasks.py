@@ -73,7 +73,7 @@ def make_task(run: RunSpec, given: dict | None = None, progress: bool = False) -
     task = formulations.FORMULATIONS[run.formulation].task(run, system, frames)
 
     def scoring(model):
-        return formulations.scored_model(run, system, model, task.normalization)[0]
+        return formulations.scored_model(run, system, model, task.normalization)
 
     return dataclasses.replace(task, evaluate=_evaluation(run, system, task.series),
                                scoring=scoring)  # fmt: skip
@@ -97,7 +97,7 @@ def task_key(run: RunSpec) -> tuple:
 def _evaluation(run: RunSpec, system, series: dict):
     """`evaluate(predictor, folder) -> {split: metrics}` of a time-series task: every split but
     the training one, by `evaluate.evaluate_split`, the same for every formulation."""
-    frames, windows, norm = series["frames"], series["windows"], series["norm"]
+    frames, windows = series["frames"], series["windows"]
     prewhiten = [diagnostics.prewhitening_filter(frames["train"][c].to_numpy(float))
                  for c in system.inputs]  # fmt: skip
 
@@ -105,7 +105,7 @@ def _evaluation(run: RunSpec, system, series: dict):
 
     def evaluate_all(model, folder):
         return {
-            split: evaluate.evaluate_split(model, evaluate.Split(w, frames[split], norm), scoring)
+            split: evaluate.evaluate_split(model, evaluate.Split(w, frames[split]), scoring)
             for split, w in windows.items()
             if split != "train"
         }

@@ -181,13 +181,30 @@ def free_run_predictor(model):
     return lambda x: model(x, training=False)
 
 
+@dataclass(frozen=True)
+class Segment:
+    """A stretch of a record a model is simulated over (`evaluate.free_run`): the measured
+    look-back `y0` `(lb, C)`, the input `u` `(lb + steps, U)` from the look-back's first row,
+    which outputs are relative (`(C,)` booleans), the samples to simulate after the look-back,
+    and `start`, the record's row of the look-back's last sample (the instant the run starts
+    from, as a window's `start`: where a model of the record's hidden states reads them)."""
+
+    y0: np.ndarray
+    u: np.ndarray
+    relative: np.ndarray
+    steps: int
+    start: int = 0
+
+
 class WindowPredictor:
     """A model of windows (a Keras window network, a peer, the one-step network run recursively)
-    as every predictor is scored: its windows as they are (`predict`, `__call__` and every other
-    attribute are the model's), and `free_run`, `lf` samples per call (module `free_run`)."""
+    with the normalization it was trained with (`norm`), as every predictor is scored: its
+    normalized windows as they are (`predict`), the windows of a record (`predict_windows`),
+    and a free run of `lf` samples per call (module `free_run`). `saved` writes the files it
+    is read back from (`model_files.Saved`)."""
 
-    def __init__(self, model):
-        self.model = model
+    def __init__(self, model, norm: Normalizer, saved=None):
+        self.model, self.norm, self.saved = model, norm, saved
 
     @property
     def look_back(self) -> int | None:
@@ -195,24 +212,26 @@ class WindowPredictor:
         long lag), or None where that is the windows' lb."""
         return getattr(self.model, "look_back", None)
 
-    def __getattr__(self, name):  # predict, predict_on_batch, count_params, ...
-        if name == "model":
-            raise AttributeError(name)
-        return getattr(self.model, name)
+    def count_params(self) -> int:
+        return int(self.model.count_params())
 
-    def __call__(self, x, training=False):
-        return self.model(x, training=training)
+    def predict(self, x, batch_size=None) -> np.ndarray:
+        """Normalized predictions `(N, lf, C)` of normalized model inputs `x`."""
+        return self.model.predict(x, batch_size=batch_size, verbose=0)
 
-    def free_run(self, y0, u, norm, spec: WindowSpec, relative_mask, steps: int) -> np.ndarray:
+    def predict_windows(self, w: Windows, spec: WindowSpec, batch_size=None) -> np.ndarray:
+        """Normalized predictions `(N, lf, C)` of windows cut from a record (physical units)."""
+        return self.predict(model_inputs(w.y_hist, w.u_hist, w.u_future, self.norm, spec),
+                            batch_size)  # fmt: skip
+
+    def free_run(self, seg: Segment, spec: WindowSpec) -> np.ndarray:
         """`(steps, C)` outputs simulated on the model's own predictions (module `free_run`)."""
         call = free_run_predictor(self.model)
-        return free_run(call, y0, u, norm, spec, relative_mask, steps)
+        return free_run(call, seg.y0, seg.u, self.norm, spec, seg.relative, seg.steps)
 
-
-def as_predictor(model):
-    """The model itself where it simulates a record in one call (it has `free_run`), else the
-    model as a `WindowPredictor`."""
-    return model if hasattr(model, "free_run") else WindowPredictor(model)
+    def save(self, folder) -> None:
+        """Its model file and normalization.json into `folder` (`model_files.Saved`)."""
+        self.saved.save(folder)
 
 
 def free_run(predict, y0, u, norm: Normalizer, spec: WindowSpec, relative_mask, steps: int):

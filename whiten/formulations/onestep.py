@@ -17,6 +17,7 @@ from whiten.formulations.window import (
     time_series_task,
     training_batches,
 )
+from whiten.model_files import Saved
 from whiten.runspec import RunSpec
 
 
@@ -75,4 +76,5 @@ def predictor(run: RunSpec, system, model, normalization: dict):
     scaler = onestep.OneStepScaler(**{k: np.asarray(v) for k, v in one_step.items()})
     mask = np.array([o in run.window.relative(system) for o in system.outputs])
     core, w = onestep.core_of(model), run.window
-    return WindowPredictor(onestep.OneStepPredictor(core, scaler, norm, w.lb, w.lf, mask)), norm
+    recursive = onestep.OneStepPredictor(core, scaler, norm, w.lb, w.lf, mask)
+    return WindowPredictor(recursive, norm, Saved(model, normalization))

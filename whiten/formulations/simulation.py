@@ -7,6 +7,7 @@ from whiten import simulation
 from whiten.data_gen import DataError
 from whiten.data_gen.windows import arrays, make_windows, segments
 from whiten.formulations.window import Task, _normalizer, time_series_task
+from whiten.model_files import Saved
 from whiten.runspec import RunSpec
 
 
@@ -45,4 +46,5 @@ def task(run: RunSpec, system, frames: dict) -> Task:
 
 def predictor(run: RunSpec, system, model, normalization: dict):
     """The state-space model: windows of any horizon, a free run in one call."""
-    return simulation.SimulationPredictor(model, run.window.lf), _normalizer(normalization)
+    norm, saved = _normalizer(normalization), Saved(model, normalization)
+    return simulation.SimulationPredictor(model, run.window.lf, norm, saved)

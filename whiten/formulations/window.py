@@ -22,6 +22,7 @@ from whiten.data_gen.windows import (
     series_of,
     window_starts,
 )
+from whiten.model_files import Saved
 from whiten.recipe import STREAM_ABOVE
 from whiten.runspec import RunSpec
 
@@ -151,6 +152,7 @@ def _normalizer(d: dict) -> Normalizer:
     return Normalizer(**{k: np.asarray(v) for k, v in d.items()})
 
 
-def window_predictor(run: RunSpec, system, model, normalization: dict):
+def window_predictor(run: RunSpec, system, model, normalization: dict) -> WindowPredictor:
     """A window model (or a peer) is scored as it is; its free run: `lf` samples per call."""
-    return WindowPredictor(model), _normalizer(normalization)
+    saved = Saved(model, normalization)
+    return WindowPredictor(model, _normalizer(normalization), saved)
