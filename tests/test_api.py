@@ -1,6 +1,7 @@
 """The Python API (`whiten.Identifier`) is the train.py / predict.py path on DataFrames."""
 
 import json
+import shlex
 import zipfile
 from pathlib import Path
 
@@ -10,7 +11,8 @@ import pytest
 from statsmodels.tsa.stattools import acf as sm_acf
 
 from tests.test_csv_log import arx_log
-from whiten import Identifier, InputError, peers, train
+from whiten import Identifier, InputError, peers, plan, train
+from whiten.command import parse_args
 
 
 def rmse(a, b):
@@ -326,22 +328,33 @@ def test_predict_refuses_a_horizon_past_lf(log, fitted):
         fitted.predict(log[2], steps=11)
 
 
-def test_a_peer_is_the_cli_peer_whatever_the_network_options(log, tmp_path):
+def test_a_peer_is_the_cli_peer_and_refuses_the_networks_options(log, tmp_path):
+    """`Identifier(model="arx")` is `train.py --model arx`: the same run (the references' data,
+    none of the networks' options), the same metrics as the peer train.py fits beside the
+    networks; an option that acts on networks only is refused in one line, as on the CLI."""
     data, val, _ = log
-    m = Identifier(model="arx", profile="smoke", delta=True, dropout=0.1, width=32, rollout=True)
+    m = Identifier(model="arx", profile="smoke", lb=12)
     m.fit(data, inputs="u1", outputs="y1", val=val, out=tmp_path / "api")
     files = tmp_path / "api" / "logs" / "log"
     argv = [
         "--system", "csv", "--data", str(files / "data.csv"), "--val", str(files / "val.csv"),
         "--test", str(files / "test.csv"), "--inputs", "u1", "--outputs", "y1", "--name", "log",
-        "--model", "linear", "--loss", "mse", "--seeds", "0", "--profile", "smoke",
+        "--model", "linear", "--loss", "mse", "--seeds", "0", "--profile", "smoke", "--lb", "12",
         "--out", str(tmp_path / "cli"), "--no-report", "--quiet",
     ]  # fmt: skip
     assert train.main(argv) == 0
-    cli = json.loads((tmp_path / "cli/runs/log/arx/mse/seed0/metrics.json").read_text())
+    (path,) = (tmp_path / "cli/runs/log").glob("arx*/mse/seed0/metrics.json")
+    cli = json.loads(path.read_text())
     assert m.metrics_["splits"] == cli["splits"]
-    assert m.config_.window.delta is False and not hasattr(m.config_.model, "dropout")
     assert m.config_.budget is None and m.config_.model.name == "arx"
+    assert "--model arx" in m.command and plan.expand(parse_args(shlex.split(m.command)[2:])) == [
+        m.config_
+    ]
+    for option, flag in (("delta", True), ("dropout", 0.1), ("width", 32), ("rollout", True),
+                         ("lr", 0.01), ("nx", 4)):  # fmt: skip
+        with pytest.raises(InputError) as info:
+            Identifier(model="arx", profile="smoke", **{option: flag}).fit(data, "u1", "y1")
+        assert "\n" not in str(info.value) and option.replace("_", "-") in str(info.value)
 
 
 def test_a_run_folder_of_train_py_loads_as_an_identifier(log, fitted, tmp_path):

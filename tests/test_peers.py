@@ -296,3 +296,17 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
         warnings.simplefilter("error")
         value, _ = core.peer_scorer(plan.reference_base(cfg), task)(peer)
     assert value == np.inf
+
+
+def test_train_py_fits_one_peer_alone(tmp_path):
+    """`--model narx`: that peer's run folder and no other (no network, no other reference)."""
+    from tests.test_csv_log import arx_log
+
+    arx_log(n=900, seed=2).to_csv(tmp_path / "log.csv", index=False)
+    argv = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u1",
+            "--outputs", "y1", "--model", "narx", "--profile", "smoke", "--out",
+            str(tmp_path / "out"), "--no-report", "--quiet"]  # fmt: skip
+    assert train.main(argv) == 0
+    runs = sorted(p.parent.relative_to(tmp_path / "out/runs")
+                  for p in (tmp_path / "out/runs").rglob("metrics.json"))  # fmt: skip
+    assert [str(r) for r in runs] == ["log/narx/mse/seed0"]

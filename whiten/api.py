@@ -62,7 +62,6 @@ OPTIONS = (
     "future_inputs", "nx", "horizon", "width", "rollout", "arx_linear", "delta", "lr",
     "batch_size", "epochs", "es_patience", "lr_patience", "stream", "jit_compile",
 )  # fmt: skip
-NETWORK_ONLY = ("width", "rollout", "arx_linear")  # options a peer's config cannot even hold
 
 
 class Identifier(FittedRun):
@@ -70,7 +69,7 @@ class Identifier(FittedRun):
 
     Args:
         formulation: "simulation" (the neural state-space model, trained on its simulation
-            error), "onestep" or "window" (the paper's); ignored by the peers.
+            error), "onestep" or "window" (the paper's); a peer has none (`train.py --model arx`).
         model: the family ("mlp" by default; the window formulation also takes "dense",
             "rnn", "cnn", "lstm", "linear"), or a peer: "arx", "narx".
         loss: "mse", "mse+ljb" or "mse+ljb-scaled" (the networks; peers are least squares).
@@ -182,13 +181,9 @@ class Identifier(FittedRun):
 
     def _run(self, cfg: Config, make):
         """(the one run of `cfg`, as train.py expands it, sized by its data; its task, `make`
-        of the run's first, unsized form): a peer's beside the plain windows."""
+        of the run's first, unsized form): a network's or a peer's (`--model arx`)."""
         from whiten import plan
-        from whiten.run_folders import reference_run
 
-        if self.peer:
-            base = plan.reference_base(cfg)
-            return reference_run(base, self.model), make(base)
         (first,) = plan.expand(cfg)
         task = make(first)
         (run,) = plan.expand(cfg, lambda _: task.n_train)  # the size rule, as train.run applies it
@@ -203,26 +198,23 @@ class Identifier(FittedRun):
             inputs=",".join(inputs),
             outputs=",".join(outputs),
             name=name,
-            model="all" if self.peer else self.model,
-            loss="mse" if self.peer else self.loss,
+            model=self.model,
+            loss=self.loss,
             baseline=False,
             seeds=str(self.seed),
             profile=self.profile,
             **({"out": str(out)} if out is not None else {}),
-            formulation="window" if self.peer else self.formulation,
-            references=self.peer,
+            formulation=self.formulation,
+            references=False,
             report=False,
             quiet=not self.verbose,
-            **{
-                k: v for k, v in self.options.items() if not (self.peer and k in NETWORK_ONLY)
-            },  # fmt: skip
+            **self.options,
         )
         try:
             cfg = Config(**fields, argv=tuple(_flags(fields)))
         except TypeError as exc:  # e.g. lb="10": a comparison of the checks fails
             raise InputError(f"Identifier: an option of the wrong type ({exc})") from None
-        if not self.peer:  # an option that acts on none of its runs is refused, as train.py does
-            check_options_act(cfg)
+        check_options_act(cfg)  # an option acting on none of its runs is refused, as in train.py
         if out is not None:
             check_writable(Path(out))
         return cfg

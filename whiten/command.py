@@ -29,6 +29,7 @@ from whiten.recipe import (
     LOSS_NAMES,
     MLP_WIDTH,
     MODEL_NAMES,
+    PEERS,
     PROFILES,
     SIM_HORIZON,
     SIM_LR,
@@ -203,7 +204,14 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
         )
 
     @property
+    def peer(self) -> bool:
+        """Whether the command fits one classical peer alone (`--model arx` or `narx`)."""
+        return self.model in PEERS and not self.image
+
+    @property
     def models(self) -> tuple:
+        if self.peer:
+            return (self.model,)
         allowed, default = system_models(self.system)
         if self.formulation == "simulation" and not self.image:  # cifar10's: refused below
             allowed, default = SIM_MODELS, SIM_MODELS
@@ -216,7 +224,10 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
 
     @property
     def formulations(self) -> tuple:
-        """The formulations to train (see --formulation; `plan.formulation_plans` splits them)."""
+        """The formulations to train (see --formulation; `plan.formulation_plans` splits them);
+        a peer's data is the window formulation's, whatever the formulation."""
+        if self.peer:
+            return ("window",)
         if self.formulation == "auto":
             if self.system != CSV or self.model != "all":
                 return ("window",)
@@ -309,15 +320,21 @@ def ignored_options(cfg: Config) -> list:
     log_default = cfg.formulation == "auto" and forms != ("window",)
     models = set(("mlp",) if log_default else cfg.models)
     ljb = any(lo != "mse" for lo in cfg.losses)
-    layers = not cfg.image and forms != ("simulation",)  # the window and one-step networks
+    layers = not cfg.image and forms != ("simulation",) and not cfg.peer  # window and one-step
+    net = not cfg.peer  # a peer alone (--model arx): none of the networks' options acts on it
+    ljb = ljb and net
     acts = (  # (field, given, acts on one of the runs, the runs it acts on)
+        ("loss", cfg.loss != LOSS_DEFAULT and cfg.losses != ("mse",), net, "the networks"),
+        ("delta", cfg.delta, net, "the networks"),
+        *((k, getattr(cfg, k) is not None, net, "the networks")
+          for k in ("lr", "batch_size", "epochs", "es_patience", "lr_patience")),
         ("lags", cfg.lags != 5, ljb and not cfg.image, "an LJB loss on a time series"),
         ("nx", cfg.nx != SIM_NX, "simulation" in forms, "--formulation simulation"),
         ("horizon", cfg.horizon != SIM_HORIZON, "simulation" in forms,
          "--formulation simulation"),
         ("ljb_weight", cfg.ljb_weight is not None, ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
         ("estimator", cfg.estimator != "pooled", ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
-        ("recurrent_dropout", cfg.recurrent_dropout > 0, not cfg.image and models & {"rnn", "lstm"},
+        ("recurrent_dropout", cfg.recurrent_dropout > 0, net and models & {"rnn", "lstm"},
          "--model rnn or lstm"),
         ("dropout", cfg.dropout > 0, layers and models - {"linear"},
          "the time-series window and one-step networks other than linear"),
@@ -350,6 +367,8 @@ def arx_linear_default(cfg: Config) -> bool:
         return False
     return cfg.formulation == "auto" or "mlp" in cfg.models  # auto with onestep: the defaults
 
+
+LOSS_DEFAULT = Config.__dataclass_fields__["loss"].default
 
 _LOG_OPTIONS = (
     "data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split", "time",

@@ -35,8 +35,8 @@ class FittedRun:
     def command(self) -> str:
         """The train.py command line that makes the fitted run, and no other, from its log files
         (the paths `fit(out=...)` kept them at; in memory, the frames' names): its data, its
-        formulation, family, loss, seed and profile, and the options `options_` holds. A peer's
-        command fits it beside the networks of its data, as train.py fits every peer."""
+        formulation, family, loss, seed and profile, and the options `options_` holds (a peer's:
+        `--model arx` or `narx`, that peer alone)."""
         self._check_fitted()
         run = self.config_
         fields = {**_data_fields(run), **self._base(run), **self.options_}
@@ -59,8 +59,8 @@ class FittedRun:
     @staticmethod
     def _base(run) -> dict:
         """The Config fields that name the run's formulation, family, loss, seed and profile."""
-        if run.budget is None:  # a peer: beside the networks of its data (no report)
-            return {"formulation": "window", "profile": run.profile, "report": False}
+        if run.budget is None:  # a peer alone (--model arx)
+            return {"model": run.family, "profile": run.profile, "report": False}
         return {"formulation": run.formulation, "model": run.family, "loss": run.loss.name,
                 "baseline": False, "seeds": str(run.seed), "profile": run.profile,
                 "references": False, "report": False}  # fmt: skip

@@ -117,7 +117,8 @@ class ModelOptions:
     model: str = opt(
         "all",
         f"model family or comma list: {','.join(MODEL_NAMES)}, or 'all' (the paper's "
-        f"{','.join(PAPER_MODELS)}); a CSV log's default: mlp, in --formulation auto",
+        f"{','.join(PAPER_MODELS)}); a CSV log's default: mlp, in --formulation auto; or "
+        "arx / narx: that classical peer alone, on the windows' data",
     )
     formulation: str = opt(
         "auto",

@@ -1,6 +1,7 @@
 """A plan (a command: `command.Config`) expanded into its runs (`runspec.RunSpec`), once.
 
-    runs = expand(cfg, n_train)      # every (formulation, model, loss, seed) of the command
+    runs = expand(cfg, n_train)      # every (formulation, model, loss, seed) of the command,
+                                     # or the one peer of `--model arx` / `narx`
     base = reference_base(cfg)       # what the classical peers and the oracle are fitted on
 
 `expand` is the one place where a command's defaults are applied to its runs: the formulations
@@ -39,6 +40,8 @@ def expand(cfg: Config, n_train: Callable[[RunSpec], int] | None = None) -> list
     `n_train`, the size rule sizes each formulation's runs from the training examples of its
     first run's data (a log's runs and the simulation model's, quick profile); without, the
     runs are those of the unsized budget (what names a run's folder is the same)."""
+    if cfg.peer:  # a classical peer alone, on the references' data
+        return [dataclasses.replace(reference_base(cfg), model=Reference(cfg.model))]
     runs = []
     for sub in formulation_plans(cfg):
         group = _runs(sub)

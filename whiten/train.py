@@ -79,9 +79,9 @@ def run(cfg: Config) -> list:
 
     runs = plan.expand(cfg, lambda run: task_of(run).n_train)
     _check_conflicts(runs, store)
-    jobs = [(run, task_of(run)) for run in runs]
-    refs = []
-    if cfg.references and not cfg.image:
+    jobs = [(run, task_of(run)) for run in runs if run.budget is not None]  # the networks
+    refs = [(run, task_of(run)) for run in runs if run.budget is None]  # --model arx: that peer
+    if cfg.references and not cfg.image and not cfg.peer:
         base = plan.reference_base(cfg)
         refs = [(reference_run(base, name), task_of(base))
                 for name in core.reference_names(task_of(base))]  # fmt: skip
