@@ -572,3 +572,21 @@ def assert_made_by_its_command(m):
     n = m._stored["n_train_windows"]
     assert plan.expand(cfg, lambda _: n) == [m.config_]
     return m.config_
+
+
+def test_compare_draws_each_models_free_run_and_fit(log, fitted):
+    """`compare(df, other)`: the measured output against both free runs over the samples both
+    simulate, each legend naming its model's fit, 100 (1 - the free run's RRSE of `score`)."""
+    data, val, test = log
+    peer = Identifier(model="arx", profile="smoke").fit(data, "u1", "y1", val=val)
+    fig = fitted.compare(test, peer)
+    full, zoom, err = fig.axes
+    legend = [t.get_text() for t in zoom.get_legend().get_texts()]
+    assert legend[0] == "measured" and len(legend) == 3
+    for m, text in zip((fitted, peer), legend[1:], strict=True):
+        fit = 100 * (1 - m.score(test)["free_run"]["rrse"][0])
+        assert text.startswith(m._label()) and text.endswith(f"(fit {fit:.1f}%)")
+    sim = fitted.simulate(test)["y1"]
+    np.testing.assert_allclose(full.lines[1].get_ydata(), sim[sim.notna()])
+    with pytest.raises(InputError, match="compare"):
+        fitted.compare(test.drop(columns="y1"))

@@ -508,7 +508,7 @@ def test_predict_scores_a_run_on_a_new_log_as_training_did(trained, tmp_path):
     rmse_sim = np.sqrt(np.mean((fr["y1"] - fr["y1_sim"]) ** 2))
     assert rmse_sim == pytest.approx(new["free_run"]["rmse"][0], rel=1e-5)
     assert fr["t"].iloc[0] == pytest.approx(k["t"].iloc[10])  # the first sample after lb = 10
-    for name in ("residual_acf.png", "input_ccf.png", "free_run.png"):
+    for name in ("residual_acf.png", "input_ccf.png", "compare.png"):
         assert (tmp_path / "ev" / name).is_file()
 
 

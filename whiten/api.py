@@ -5,6 +5,7 @@
     m.predict(df_test, steps=10)     # each sample predicted 10 steps earlier, aligned with df_test
     m.simulate(df_test)              # free run from the first lb samples, on the measured input
     m.residuals(df_test).plot()      # 1-step error ACF and error-input CCF, with 95% bands
+    m.compare(df_test, other)        # measured vs free runs with each fit % (MATLAB's compare)
     m.score(df_test)                 # every metric of the tables (RMSE per step, RRSE, free run)
     m.save("m.whiten"); m = Identifier.load("m.whiten")
     m = Identifier.from_run("mine/runs/mylog/narx/mse/seed0")  # a run folder train.py made

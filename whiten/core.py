@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import time
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,9 @@ class Fitted:
         config: the run's options and what they resolved to (config.json).
         metrics: the run's identity and every split's metrics (metrics.json).
         checkpoints: the stages' `RunCheckpoint`s (their per-epoch history in `.rows`).
+        free_runs: each test split's free run (`evaluate.free_run_frame`), what the run
+            store keeps beside the metrics (`compare.write_free_runs`) for the compare
+            figure; {} for an oracle or an image model.
     """
 
     model: object
@@ -49,6 +52,7 @@ class Fitted:
     config: dict
     metrics: dict
     checkpoints: tuple = ()
+    free_runs: dict = field(default_factory=dict)
 
     @property
     def history(self) -> list[dict]:
@@ -95,7 +99,7 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
     }
     if refined:
         metrics["rollout"] = refined  # the second stage (--rollout): kept or not, and why
-    predictor = None
+    predictor, free_runs = None, {}
     if not np.all(np.isfinite(losses_seen)):
         metrics.update(status="failed", reason=f"loss became NaN/inf at epoch {len(losses_seen)}")
     else:
@@ -105,11 +109,11 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
             status="ok",
             best_epoch=int(np.nanargmin(val_hist)) + 1 if val_hist.size else None,
             n_params=int(model.count_params()),
-            splits=task.evaluate(predictor, folder),
+            splits=task.evaluate(predictor, folder, free_runs),
         )
     config = run_config(run, task, argv)
     stages = (ckpt, stage) if stage else (ckpt,)
-    return Fitted(model, predictor, task.normalization, config, metrics, stages)
+    return Fitted(model, predictor, task.normalization, config, metrics, stages, free_runs)
 
 
 def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
@@ -119,8 +123,8 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
     start, name = time.perf_counter(), run.family
     if name in PEERS:
         about, peer = _fit_peer(run, task, name)
-        predictor = task.scored(peer)
-        n_params, splits = predictor.count_params(), task.evaluate(predictor, None)
+        predictor, free_runs = task.scored(peer), {}
+        n_params, splits = predictor.count_params(), task.evaluate(predictor, None, free_runs)
     else:
         from whiten import oracle
 
@@ -131,6 +135,7 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
             else system.oracle.estimate_how
         )
         about, peer, predictor, n_params = {"oracle": kind, "state": how}, None, None, 0
+        free_runs = {}
         splits = oracle.evaluate_all(kind, task)
     argv = [a for a in argv if a != "--no-references"]
     config = {
@@ -170,7 +175,7 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
         "n_params": n_params,
         "splits": splits,
     }
-    return Fitted(peer, predictor, task.normalization, config, metrics)
+    return Fitted(peer, predictor, task.normalization, config, metrics, free_runs=free_runs)
 
 
 def _fit_peer(run: RunSpec, task: Task, name: str):

@@ -222,6 +222,19 @@ def free_run_segment(df, spec, inputs, outputs, relative, steps):
     return a, y, u, np.array([c in relative for c in outputs]), steps
 
 
+def free_run_frame(df, outputs, lb: int, segment, sim):
+    """The free run as a frame: t, the measured outputs and `<y>_sim`, from the first window of
+    the longest episode (`free_run`'s segment); its index is the rows of `df` it covers. None
+    where the episode was too short for one."""
+    if segment is None:
+        return None
+    start, steps = segment[0], segment[-1]
+    free = df.iloc[start + lb : start + lb + steps][["t", *outputs]].copy()
+    for c, name in enumerate(outputs):
+        free[f"{name}_sim"] = sim[:, c]
+    return free
+
+
 def free_run_scores(sim, truth) -> dict:
     """RMSE and RRSE of a simulated segment `(steps, C)` against the measured one."""
     err = truth - sim

@@ -145,20 +145,57 @@ class FittedRun:
         """The free run: the model started from the first lb samples of `data`'s longest
         episode and then driven by the measured input alone, on its own outputs; a DataFrame
         with `data`'s index and one column per output, NaN before and after the run."""
+        return self._simulated(data, "simulate(data)")
+
+    def _simulated(self, data, label: str) -> pd.DataFrame:
         from whiten import predict
 
-        system, df = self._log(data, "simulate(data)")
+        system, df = self._log(data, label)
         free = predict.simulated(self._model, self.config_, system, df)
         index = data.index
         if free is None:
             raise InputError(
-                f"simulate(data): its longest episode is shorter than lb + lf = "
+                f"{label}: its longest episode is shorter than lb + lf = "
                 f"{self.config_.window.lb + self.config_.window.lf} samples"
             )
         sim = pd.DataFrame(np.nan, index=index, columns=list(self._system.outputs))
         for name in self._system.outputs:
             sim.iloc[free.index, sim.columns.get_loc(name)] = free[f"{name}_sim"].to_numpy()
         return sim
+
+    def compare(self, data, *others: FittedRun, path=None):
+        """MATLAB's `compare`: the measured output of `data` against this model's free run and
+        each of `others`' (fitted runs of the same outputs, e.g. a peer), over the samples they
+        all simulate, each model's fit `100 (1 - ||y - ŷ|| / ||y - ȳ||)` % in the legend, a
+        zoom and the error below (`whiten.compare.figure`). Returns the matplotlib Figure;
+        `path`: also written there as a PNG."""
+        from whiten import compare
+
+        sims = {}
+        for m in (self, *others):
+            if list(m._system.outputs) != list(self._system.outputs):
+                raise InputError("compare: every model must have the same outputs")
+            label = m._label()
+            name = label if label not in sims else f"{label} ({len(sims) + 1})"
+            sims[name] = m._simulated(data, "compare(data)")
+        rows = np.flatnonzero(np.all([s.notna().all(axis=1) for s in sims.values()], axis=0))
+        outputs = list(self._system.outputs)
+        measured = _as_log(data, "compare(data)").iloc[rows]
+        if "t" not in measured:
+            measured = measured.assign(t=rows.astype(float))
+        sims = {k: s.iloc[rows].set_axis(measured.index).add_suffix("_sim")
+                for k, s in sims.items()}  # fmt: skip
+        return compare.figure(measured, sims, outputs, path, "measured and free-run simulation")
+
+    def _label(self) -> str:
+        """The model's name in a legend: its folder's name (`RunKey`), loss and seed."""
+        from whiten.run_folders import RunKey
+
+        self._check_fitted()
+        key, run = RunKey.of(self.config_), self.config_
+        if run.budget is None:
+            return key.model_variant
+        return f"{key.model_variant} {key.loss_variant} seed {run.seed}"
 
     def score(self, data) -> dict:
         """Every metric of a split (`evaluate.evaluate_split`): RMSE per output and step,
@@ -206,12 +243,14 @@ class FittedRun:
 
 def _write_run(fitted, folder: Path) -> Path:
     """The files of a run folder, from a run fitted in memory: what `save` archives."""
+    from whiten import compare
     from whiten.checkpoint import history_text
     from whiten.data_gen.io import write_json
 
     for name, d in (("config", fitted.config), ("metrics", fitted.metrics)):
         write_json(d, folder / f"{name}.json")
     fitted.predictor.save(folder)  # its model file and normalization.json
+    compare.write_free_runs(fitted.free_runs, folder)
     for ckpt, name in zip(fitted.checkpoints, ("history.csv", "history_rollout.csv"), strict=False):
         if ckpt.rows:  # the first stage's, and a --rollout run's second stage's
             atomic_write_text(folder / name, history_text(ckpt.rows))

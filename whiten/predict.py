@@ -20,7 +20,8 @@ and its sampling time after the run's `--decimate`; otherwise the command stops 
   (j = 1..lf), empty where no window ends j steps before;
 - `predictions_free_run.csv`: t, the measured outputs and `<y>_sim`, the model simulated on its
   own outputs from the first window of the longest episode;
-- `residual_acf.png`, `input_ccf.png`, `free_run.png`.
+- `residual_acf.png`, `input_ccf.png`, `compare.png` (the measured output and the free run, with
+  the zoom, the error and the fit: `whiten.compare`).
 """
 
 from __future__ import annotations
@@ -39,10 +40,10 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from whiten import diagnostics, evaluate, formulations  # noqa: E402
+from whiten import compare, diagnostics, evaluate, formulations  # noqa: E402
 from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
-from whiten.data_gen.io import save_figure, write_csv, write_json  # noqa: E402
+from whiten.data_gen.io import write_csv, write_json  # noqa: E402
 from whiten.data_gen.windows import make_windows  # noqa: E402
 from whiten.migration import run_of  # noqa: E402
 from whiten.recipe import CSV, ORACLES  # noqa: E402
@@ -209,7 +210,9 @@ def predict(a: PredictConfig) -> Path:
         write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
             write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")
-            free_run_figure(free, system.outputs, tmp / "free_run.png", a.data, time.get("t"))
+            label = f"{stored['model']} {stored['loss']} seed {stored['seed']}"
+            compare.figure(free, {label: free}, system.outputs, tmp / "compare.png",
+                           f"{Path(a.data).name}: measured and free-run simulation", time.get("t"))
         figures(metrics, system, tmp, a.data)
         tmp.rename(out)
     except BaseException:
@@ -227,7 +230,8 @@ def score_log(model, run: RunSpec, system, df, prewhiten=None):
     scoring = _scoring(run, system, prewhiten=prewhiten)
     metrics = evaluate.evaluate_split(model, evaluate.Split(w, df), scoring, keep=kept)
     kstep = kstep_frame(df, w, _physical(kept["pred_norm"], model.norm, w), system.outputs)
-    return metrics, kstep, free_run_frame(run, system, df, kept["segment"], kept["sim"])
+    free = evaluate.free_run_frame(df, system.outputs, run.window.lb, kept["segment"], kept["sim"])
+    return metrics, kstep, free
 
 
 def kstep_predictions(model, run: RunSpec, system, df) -> pd.DataFrame:
@@ -241,7 +245,7 @@ def simulated(model, run: RunSpec, system, df) -> pd.DataFrame | None:
     """`free_run_frame` of a predictor on one log, computing no metric."""
     split = evaluate.Split(None, df)  # a free run needs the record alone
     segment, sim = evaluate.free_run(model, split, _scoring(run, system))
-    return free_run_frame(run, system, df, segment, sim)
+    return evaluate.free_run_frame(df, system.outputs, run.window.lb, segment, sim)
 
 
 def _scoring(run: RunSpec, system, **overrides) -> evaluate.Scoring:
@@ -257,20 +261,6 @@ def _windows(run: RunSpec, system, df):
 def _physical(pred_norm, norm, w) -> np.ndarray:
     """Normalized window predictions in the outputs' units (a relative output's offset back)."""
     return pred_norm * norm.y_std + norm.y_mean + w.offset[:, None, :]
-
-
-def free_run_frame(run: RunSpec, system, df, segment, sim) -> pd.DataFrame | None:
-    """The free run as a frame: t, the measured outputs and `<y>_sim`, from the first window of
-    the longest episode (`evaluate.free_run`'s segment); its index is the rows of `df` it covers.
-    None where the episode was too short for one."""
-    if segment is None:
-        return None
-    start, steps = segment[0], segment[-1]
-    lb = run.window.lb
-    free = df.iloc[start + lb : start + lb + steps][["t", *system.outputs]].copy()
-    for c, name in enumerate(system.outputs):
-        free[f"{name}_sim"] = sim[:, c]
-    return free
 
 
 def kstep_frame(df, w, pred, outputs) -> pd.DataFrame:
@@ -303,23 +293,6 @@ def figures(metrics, system, folder: Path, data: str):
             ccf, folder / "input_ccf.png", title=f"{stem}: errors vs past inputs", lag0=True,
             ylabel="CCF",
         )  # fmt: skip
-
-
-def free_run_figure(frame, outputs, path, data, time: str | None = None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(outputs), 1, figsize=(8, 2.4 * len(outputs)), squeeze=False)
-    for ax, name in zip(axes[:, 0], outputs, strict=True):
-        ax.plot(frame["t"], frame[name], color="k", lw=1, label="measured")
-        ax.plot(frame["t"], frame[f"{name}_sim"], color="C0", lw=1, label="free run")
-        ax.set_ylabel(name)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel(time or "t")
-    fig.suptitle(f"{Path(data).name}: free-run simulation", fontsize=10)
-    save_figure(fig, path)
 
 
 def main(argv=None) -> int:

@@ -95,20 +95,29 @@ def task_key(run: RunSpec) -> tuple:
 
 
 def _evaluation(run: RunSpec, system, series: dict):
-    """`evaluate(predictor, folder) -> {split: metrics}` of a time-series task: every split but
-    the training one, by `evaluate.evaluate_split`, the same for every formulation."""
+    """`evaluate(predictor, folder, free_runs=None) -> {split: metrics}` of a time-series task:
+    every split but the training one, by `evaluate.evaluate_split`, the same for every
+    formulation; `free_runs` (a dict) gets each test split's free run
+    (`evaluate.free_run_frame`: what the compare figure draws)."""
     frames, windows = series["frames"], series["windows"]
     prewhiten = [diagnostics.prewhitening_filter(frames["train"][c].to_numpy(float))
                  for c in system.inputs]  # fmt: skip
 
     scoring = evaluate.Scoring.of(run, system, prewhiten=prewhiten or None)
 
-    def evaluate_all(model, folder):
-        return {
-            split: evaluate.evaluate_split(model, evaluate.Split(w, frames[split]), scoring)
-            for split, w in windows.items()
-            if split != "train"
-        }
+    def evaluate_all(model, folder, free_runs: dict | None = None):
+        out = {}
+        for split, w in windows.items():
+            if split == "train":
+                continue
+            kept = {}
+            out[split] = evaluate.evaluate_split(model, evaluate.Split(w, frames[split]), scoring,
+                                                 keep=kept)  # fmt: skip
+            if free_runs is not None and split.startswith("test"):
+                free_runs[split] = evaluate.free_run_frame(
+                    frames[split], system.outputs, run.window.lb, kept["segment"], kept["sim"]
+                )
+        return out
 
     return evaluate_all
 
@@ -139,7 +148,7 @@ def image_task(run: RunSpec) -> Task:
     inputs = {k: noisy(k, v) for k, v in clean.items()}
     source = data["source"]
 
-    def evaluate_all(model, folder):
+    def evaluate_all(model, folder, free_runs=None):  # an image has no free run
         out = {}
         for split in ("val", "test"):
             # the 2-D Ljung-Box score at its default K = 2 for every run, as the tables say

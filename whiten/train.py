@@ -32,7 +32,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-from whiten import core, model_files, plan, pools, report  # noqa: E402
+from whiten import compare, core, model_files, plan, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, parse_args  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
@@ -232,6 +232,7 @@ def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label
         print(f"FAILED {final}: {metrics['reason']}", flush=True)
     else:
         model_files.save(fitted.model, partial)
+        compare.write_free_runs(fitted.free_runs, partial)
     write_json(metrics, partial / "metrics.json")
     ckpt, *stage = fitted.checkpoints
     if stage:  # the second stage's files first: a kill in between resumes a consistent state
@@ -268,6 +269,7 @@ def reference(run: RunSpec, task: Task, store: Store) -> dict:
     fitted = core.fit_reference(run, task, store.argv)
     if fitted.model is not None:  # a peer: the fitted model itself (an oracle has none)
         model_files.save(fitted.model, partial)
+    compare.write_free_runs(fitted.free_runs, partial)
     write_json(fitted.config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
     write_json(fitted.metrics, partial / "metrics.json")

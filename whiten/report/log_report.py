@@ -27,6 +27,7 @@ import numpy as np
 
 from whiten.data_gen.io import atomic_write_text
 from whiten.peers import selection_score
+from whiten.report.log_compare import compare_figure, compare_section
 from whiten.report.log_residuals import (
     SPLIT,
     ccf_pvalues,
@@ -42,6 +43,7 @@ from whiten.report.runs import (
     default_ljb_variant,
     diverged,
     finished,
+    fit_text,
     fmt,
     load_runs,
     model_label,
@@ -70,6 +72,7 @@ def write(out: Path, system: str, command: str) -> list[Path]:
     figures = {
         "acf": residual_figure(shown, system, out / "figures" / f"{system}_residual_acf.png"),
         "ccf": input_figure(shown, log, system, out / "figures" / f"{system}_input_ccf.png"),
+        "compare": compare_figure(out, system, compared(table), log),
     }
     path = report_path(out, system)
     paired_table = (out / "tables" / f"{system}_paired.md").is_file()  # window networks only
@@ -113,6 +116,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
             if finite and len(finite) + n_diverged == len(fr)
             else None,
             "free_run_diverged": n_diverged,
+            "free_run_rrse_seeds": finite,  # each finite seed's, for the spread over seeds
             "free_run_steps": fr[0].get("steps", 0),
             "lb_p_min": np.min([x["onestep"]["lb_pvalue"] for x in s], axis=0),
             "ccf_p_min": np.min([ccf_pvalues(x["onestep"]) for x in s], axis=0),
@@ -144,6 +148,14 @@ def peer_is_better(net, peer) -> bool:
     return peer["val_score"] < net["val_score"]
 
 
+def compared(table) -> list:
+    """The rows the compare figure draws: the best network's and the best peer's kept seeds,
+    the model to use first (`peer_is_better`)."""
+    net, peer = best(table, True), best(table, False)
+    rows_ = [r for r in (net, peer) if r is not None and r["kept_run"]]
+    return rows_[::-1] if net and peer and peer_is_better(net, peer) else rows_
+
+
 def _mean(a) -> float:
     return float(np.mean(a)) if a is not None else np.nan
 
@@ -162,6 +174,7 @@ def document(
     for split in tests:
         lines += _accuracy_section(table if split == SPLIT else rows(ok, split), outputs, split)
     lines += _choice_section(table)
+    lines += compare_section(compared(table), figures)
     for split in tests:
         lines += _ljb_section(ok, system, split)
     lines += whiteness_section(table, outputs, figures)
@@ -222,12 +235,13 @@ def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
         "1-step and of the last-step predictions, RRSE of the free run (the model simulated on "
         f"its own outputs over {steps:,} test samples, from the true first window only), and "
         f"ΣAutoCorr (sum of |ACF| at lags {lags_text(table)} along the horizon, what LJB "
-        "minimizes). RRSE = sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean. "
+        "minimizes). RRSE = sqrt(Σ e² / Σ (y - ȳ)²): 0 is perfect, 1 is no better than the mean; "
+        "the free run's fit = 100 (1 - RRSE) %, MATLAB `compare`'s (100 perfect, 0 the mean). "
         "Means over seeds "
         "(the free run's over the seeds whose free run stayed finite; the others are counted).",
         "",
     ]
-    cols = ["RMSE", "RRSE 1-step", "RRSE last step", "RRSE free run", "ΣAC"]
+    cols = ["RMSE", "RRSE 1-step", "RRSE last step", "RRSE free run", "fit % free run", "ΣAC"]
     header = "| Model | seeds | " + " | ".join(f"{o} {c}" for o in outputs for c in cols) + " |"
     lines += [header, "|" + "---|" * (2 + len(cols) * len(outputs))]
     for r in table:
@@ -239,6 +253,7 @@ def _accuracy_section(table, outputs, split=SPLIT) -> list[str]:
                 fmt(r["rrse_1step"][c]),
                 fmt(r["rrse_lf"][c]),
                 free_run_cell(fr, r["free_run_diverged"], r["seeds"]),
+                fit_text(fr),
                 fmt(r["sum_autocorr"][c]),
             ]
         lines.append(f"| {row_label(r['key'])} | {r['seeds']} | " + " | ".join(cells) + " |")
@@ -277,7 +292,7 @@ def _choice_section(table) -> list[str]:
             "`python predict.py --run <that folder> --data NEW.csv` (in Python: "
             "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(net)
         )
-    lines.append("")
+    lines += [*seed_spread(net), ""]
     for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
         a, b = _mean(net[key]), _mean(peer[key])
         if not (np.isfinite(a) and np.isfinite(b)) or b == 0:
@@ -290,6 +305,24 @@ def _choice_section(table) -> list[str]:
             + "."
         )
     return [*lines, ""]
+
+
+def seed_spread(row) -> list[str]:
+    """How much the network's test free run owes to its seed: the median, min and max over its
+    seeds of the free-run RRSE, per output, beside the seed kept on validation."""
+    per_seed = np.array(row["free_run_rrse_seeds"], dtype=float)
+    free = (row["kept_split"] or {}).get("free_run", {})
+    if len(per_seed) < 2 or not free.get("rrse"):
+        return []
+    text = lambda a: " / ".join(map(fmt, a))  # noqa: E731  (per output)
+    med, lo, hi = np.median(per_seed, axis=0), per_seed.min(axis=0), per_seed.max(axis=0)
+    left = row["free_run_diverged"]
+    return ["", (
+        f"Over the best network's {plural(len(per_seed), 'seed')} with a "
+        f"finite free run{f' ({left} diverged)' if left else ''}, its test free-run RRSE is "
+        f"{text(med)} at the median (min {text(lo)}, max {text(hi)}); the seed kept on "
+        f"validation has {text(free['rrse'])} (fit {' / '.join(map(fit_text, free['rrse']))} %)."
+    )]
 
 
 def _kept_figures(row) -> str:

@@ -30,6 +30,7 @@ from whiten.report.rows import (
 )
 from whiten.report.runs import (
     default_ljb_variant,
+    fit_text,
     fmt,
     ljb_twin,
     model_label,
@@ -129,8 +130,9 @@ def dc_generator_section(res: Results) -> list[str]:
         f"Best by validation RMSE: {' and '.join(picks)}. RRSE on the peers' validation half "
         "(test_interp):",
         "",
-        "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE |",
-        "|---|---|---|---|---|---|",
+        "| model | seeds | val RMSE | 1-step RRSE | 10-step RRSE | free-run RRSE | free-run "
+        "fit % |",
+        "|---|---|---|---|---|---|---|",
     ]
     order = sorted(groups, key=lambda k: (model_rank(k), k.model_variant, k.loss_variant))
     for key in order:
@@ -140,7 +142,8 @@ def dc_generator_section(res: Results) -> list[str]:
             f"{fmt(group_mean(ms, 'val', 'rmse'))} | "
             f"{fmt(group_mean(ms, 'test_interp', 'rrse_1step'))} | "
             f"{fmt(group_mean(ms, 'test_interp', 'rrse_lf'))} | "
-            f"{fmt(group_mean(ms, 'test_interp', 'free_run', 'rrse'))} |"
+            f"{fmt(rrse := group_mean(ms, 'test_interp', 'free_run', 'rrse'))} | "
+            f"{fit_text(rrse)} |"
         )
     lines += [
         "",

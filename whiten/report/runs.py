@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from whiten import compare
 from whiten.data_gen.io import DataError, atomic_write_text
 from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, LABELS, MODEL_ORDER, ORACLES, PEERS
 from whiten.run_folders import RunKey
@@ -140,6 +141,14 @@ def fmt(x) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "–"
     return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.2e}"
+
+
+def fit_text(rrse) -> str:
+    """The fit % of a free-run RRSE, 100 (1 - RRSE) (`whiten.compare.fit_percent`), to one
+    decimal, as MATLAB's `compare` shows it; a dash for a missing one (a diverged run)."""
+    if rrse is None or not np.isfinite(rrse):
+        return "–"
+    return f"{float(compare.fit_percent(rrse)):.1f}"
 
 
 def plural(n: int, word: str, words: str | None = None) -> str:
