@@ -5,10 +5,12 @@
 The network of a CSV log's default runs (the simulation model: nx 8, width 64, T 50, look-back
 10; or the one-step MLP over lf = 10 steps), batch 128, SISO, random data, Adam, MSE, with
 validation data as `core.fit` gives it: two runs (seeds 0 and 1) of `--epochs` epochs each,
-(a) one after another in a fresh process with TensorFlow's default threads (every CPU), and (b)
-at once in `pools.pool(2)` (what `train.py --workers 2` does, `pools.threads(2)` threads each).
-Printed: the training time of each (a: the sum of both runs; b: the slower of the two, which
-start together), side by side in this one invocation, and (a) / (b).
+(a) one after another in a fresh process with TensorFlow's default threads (every CPU), (b)
+one after another on `pools.RUN_THREADS` threads (`pools.fix_threads`: what `train.py
+--workers 1` does), and (c) at once in `pools.pool(2)` (what `train.py --workers 2` does,
+`pools.RUN_THREADS` threads each). Printed: the training time of each (a, b: the sum of both
+runs; c: the slower of the two, which start together), side by side in this one invocation,
+and (a) / (b), (a) / (c).
 """
 
 from __future__ import annotations
@@ -55,9 +57,11 @@ def fit(network: str, n: int, epochs: int, seed: int) -> float:
     return time.perf_counter() - start
 
 
-def one_after_another(network: str, n: int, epochs: int) -> float:
-    code = (f"import sys; sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); import bench_workers "
-            f"as b; print(sum(b.fit({network!r}, {n}, {epochs}, s) for s in (0, 1)))")  # fmt: skip
+def one_after_another(network: str, n: int, epochs: int, fixed: bool = False) -> float:
+    fix = "from whiten import pools; pools.fix_threads(); " if fixed else ""
+    code = (f"import sys; sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); "
+            f"sys.path.insert(0, {str(ROOT)!r}); {fix}import bench_workers as b; "
+            f"print(sum(b.fit({network!r}, {n}, {epochs}, s) for s in (0, 1)))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
@@ -78,12 +82,16 @@ def main(argv=None) -> int:
     from whiten import pools
 
     serial = one_after_another(a.network, a.n, a.epochs)
+    fixed = one_after_another(a.network, a.n, a.epochs, fixed=True)
     pooled = at_once(a.network, a.n, a.epochs)
     print(f"{a.network}, 2 runs x {a.epochs} epochs of {a.n * 4 // 5} examples, batch {BATCH}, "
           f"{pools.cpus()} CPUs")  # fmt: skip
-    print("| one after another (one process) | at once (pool of 2, "
-          f"{pools.threads(2)} thread(s) each) | ratio |\n|---|---|---|")  # fmt: skip
-    print(f"| {serial:.1f} s | {pooled:.1f} s | {serial / pooled:.2f} |")
+    k = pools.RUN_THREADS
+    print("| (a) one after another, default threads | (b) one after another, "
+          f"{k} thread(s) | (c) at once, pool of 2, {k} thread(s) each | a / b | a / c |\n"
+          "|---|---|---|---|---|")  # fmt: skip
+    print(f"| {serial:.1f} s | {fixed:.1f} s | {pooled:.1f} s | {serial / fixed:.2f} | "
+          f"{serial / pooled:.2f} |")
     return 0
 
 

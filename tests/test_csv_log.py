@@ -2,7 +2,6 @@
 white residuals where the peer's structure is exact, predict.py, streamed training windows."""
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from whiten import (
     core,
     diagnostics,
     plan,
+    pools,
     predict,
     run_folders,
     sweep,
@@ -706,7 +706,8 @@ def test_runs_trained_at_once_are_the_runs_of_one_process_and_reproduce(tmp_path
         assert pool == again
         threads = [json.loads((tmp_path / k / "runs/mine" / model / loss / "seed0/config.json")
                               .read_text())["cpu_threads"] for k in ("pool", "here")]  # fmt: skip
-        assert threads == [max(1, (os.cpu_count() or 1) // 2), None]
+        # in a pool, one thread; here as well, unless TensorFlow was already running (the tests)
+        assert threads[0] == pools.RUN_THREADS and threads[1] in (None, pools.RUN_THREADS)
         for split in pool:
             np.testing.assert_allclose(pool[split]["rmse"], here[split]["rmse"], rtol=1e-3)
 

@@ -1,9 +1,10 @@
-"""The process pool of train.py --workers and sweep.py (pools.py): the CPUs shared out, the
-workers' thread setting, and an error in one job ending every worker at once."""
+"""The process pool of train.py --workers and sweep.py (pools.py): one thread per run in a pool of
+any size, the same numbers with any --workers, and an error in one job ending every worker."""
 
 import os
 import time
 from concurrent.futures import as_completed
+from pathlib import Path
 
 import pytest
 
@@ -76,6 +77,30 @@ def test_an_error_in_one_job_ends_every_worker_at_once():
     assert time.perf_counter() - start < 60
 
 
-def test_the_cpus_are_shared_out(monkeypatch):
+def test_every_run_has_the_same_threads_in_a_pool_of_any_size(monkeypatch):
+    """A run's thread count does not follow --workers (its numbers would): RUN_THREADS each."""
     monkeypatch.setattr(pools.os, "cpu_count", lambda: 8)
-    assert [pools.threads(w) for w in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
+    assert [pools.threads(w) for w in (1, 2, 3, 8, 16)] == [pools.RUN_THREADS] * 5 == [1] * 5
+
+
+@pytest.mark.slow
+def test_a_runs_numbers_do_not_depend_on_the_workers(tmp_path):
+    """The same smoke runs (a convolution and the state-space model: where a thread count
+    changes the sums) with --workers 1 (in the driver) and 2 (a pool) give the same metrics."""
+    import json
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    splits = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        for argv in (["--model", "cnn"], ["--formulation", "simulation"]):
+            subprocess.run([sys.executable, "train.py", "--system", "pendulum", *argv, "--loss",
+                            "mse", "--seeds", "0", "--profile", "smoke", "--no-references",
+                            "--no-report", "--quiet", "--workers", str(workers), "--out",
+                            str(out), "--data-dir", str(tmp_path / "data")],
+                           cwd=root, check=True, capture_output=True)  # fmt: skip
+        splits[workers] = {str(p.relative_to(out)): json.loads(p.read_text())["splits"]
+                           for p in sorted(out.rglob("metrics.json"))}  # fmt: skip
+    assert len(splits[1]) == 2 and splits[1] == splits[2]

@@ -256,7 +256,7 @@ class RunOptions:
     out: str = opt("results", "results root: runs/, tables/, figures/")
     workers: int | None = opt(
         None,
-        "runs trained at once, each in a process of its own with the CPUs shared out (default: "
+        "runs trained at once, each in a process of its own on one CPU thread, as with 1 (default: "
         "the CPUs; 1 for the smoke profile and cifar10)",
         type=int,
     )

@@ -1,11 +1,12 @@
 """Training runs in a pool of processes: `train.py --workers` and `sweep.py --executor local`.
 
-    with pools.pool(workers) as pool:   # spawned processes, `threads(workers)` CPU threads each
+    with pools.pool(workers) as pool:   # spawned processes, `RUN_THREADS` CPU threads each
         futures = [pool.submit(fn, ...) for ...]
         for fut in as_completed(futures): ...   # an error or Ctrl-C here ends every worker
 
 Each worker sets TensorFlow's thread pools before it imports anything else (one inter-op
-thread, `threads(workers)` intra-op threads: the CPUs shared out, at least one; GPU memory
+thread, `RUN_THREADS` intra-op threads, as a run trained in the driver has (`fix_threads`),
+so that its numbers do not depend on the pool's size; GPU memory
 grown as needed, so that several workers share a GPU), ignores Ctrl-C (the driver's to
 handle), and ends within a second of the process that started it, so that a driver killed by
 SIGKILL leaves no worker training on (and holding a run's lock). When the block raises (a run's
@@ -25,7 +26,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-THREADS: int | None = None  # this process's intra-op threads, where a pool set them (else None)
+THREADS: int | None = None  # this process's intra-op threads, where they were set (else None)
+# Every run's TensorFlow threads, in a pool or not: a thread count changes how a convolution or a
+# matrix product sums, so a run's numbers would change with --workers. One thread per run, and as
+# many runs side by side as there are CPUs (`train.py --workers`' default).
+RUN_THREADS = 1
 # The BLAS libraries (numpy's and scipy's OpenBLAS: the peers' least squares and lag search) read
 # their thread count once, when they load, and a spawned worker loads them before its initializer
 # runs (it imports the driver's main module first): so the pool starts its workers from an
@@ -38,8 +43,25 @@ def cpus() -> int:
 
 
 def threads(workers: int) -> int:
-    """Intra-op threads of each of `workers` processes: the CPUs shared out, at least one."""
-    return max(1, cpus() // max(workers, 1))
+    """Intra-op threads of each of `workers` processes: `RUN_THREADS` whatever their number,
+    so that a run trains alike in a pool of any size and in the driver (`fix_threads`)."""
+    return RUN_THREADS
+
+
+def fix_threads() -> bool:
+    """This process's TensorFlow threads as a pool worker's (`RUN_THREADS` intra-op, one
+    inter-op), for runs trained in the driver (`train.py --workers 1`). Only before TensorFlow
+    has run an op: False where it has (a notebook, the tests), which keep their own."""
+    global THREADS
+    import tensorflow as tf
+
+    try:
+        tf.config.threading.set_intra_op_parallelism_threads(RUN_THREADS)
+        tf.config.threading.set_inter_op_parallelism_threads(1)
+    except RuntimeError:  # "cannot be modified after initialization"
+        return False
+    THREADS = RUN_THREADS
+    return True
 
 
 @contextlib.contextmanager

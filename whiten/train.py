@@ -100,8 +100,8 @@ def label_of(run: RunSpec) -> str:
 def train_all(jobs: list, workers: int, store: Store, refs=()) -> list:
     """`train_one` of every job `(run, task)`, in order, then the reference runs `refs`
     (`(run, task)`, `run_references`): in this process (`workers` 1), or the unfinished ones
-    in a pool of up to `workers` processes (`pools.py`, `pools.threads(workers)` CPU threads
-    each, however many runs are left, so that a resumed run trains as it began), each of which
+    in a pool of up to `workers` processes (`pools.py`), each run on `pools.RUN_THREADS` CPU
+    threads either way (the same numbers for any --workers), each of which
     makes the task again from its run and prints one labelled line per epoch.
     In a pool the references go first, beside the networks: the peers' lag search is the
     longest single job of a simulated system (minutes) and would otherwise run alone on one CPU
@@ -112,6 +112,8 @@ def train_all(jobs: list, workers: int, store: Store, refs=()) -> list:
     todo = [i for i, (run, _) in enumerate(jobs) if not _finished(run_dir(store.out, run))]
     ref_todo = [i for i, (run, _) in enumerate(refs) if not _reference_kept(store, run)]
     results, ref_results = [None] * len(jobs), [None] * len(refs)
+    if workers <= 1 and todo + ref_todo:
+        pools.fix_threads()  # the threads a pool's worker has: the same numbers either way
     if workers > 1 and todo + ref_todo:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
