@@ -247,3 +247,24 @@ def test_the_fewest_windows_keep_every_residual_test_defined(reference):
     assert onestep(evaluate.MIN_WINDOWS - 1)["n_white"] == [1]
     m = onestep(200)  # a part of normal size: every lag of the ACF, after the filter too
     assert all(len(r[0]) == evaluate.ACF_LAGS + 1 for r in m["ccf_white"])
+
+
+def test_a_relative_outputs_free_run_adds_its_last_value_back(case):
+    """A model of windows relative to y_t (y_{t+j} - y_t = u_t + ... + u_{t+j-1}, the
+    integrator's own increments) simulates the record itself once each call's last value is
+    added back: the relative mask of the segment is what puts the level (about 10) back."""
+
+    class RelativePhysics:
+        def predict(self, x, batch_size=None, verbose=0):
+            u = x[:, LB:, 1] * NORM.u_std[0] + NORM.u_mean[0]  # u_t .. u_{t+lf-1}
+            pred = np.cumsum(u, axis=1)  # relative to y_t
+            return ((pred - NORM.y_mean[0]) / NORM.y_std[0])[:, :, None].astype(np.float32)
+
+        def __call__(self, x, training=False):
+            return self.predict(x)
+
+    df, _, _ = case
+    y, u, steps = df[["y"]].to_numpy(), df[["u"]].to_numpy(), 16
+    seg = Segment(y[:LB], u[: LB + steps], np.array([True]), steps)
+    sim = WindowPredictor(RelativePhysics(), NORM).free_run(seg, SPEC)
+    np.testing.assert_allclose(sim, y[LB : LB + steps], rtol=1e-5, atol=1e-5)

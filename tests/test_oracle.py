@@ -188,3 +188,28 @@ def test_the_oracle_keeps_the_predictor_contract(noise_free_task, kind):
     np.testing.assert_allclose(pred + w.offset[i], long[: spec.lf], rtol=1e-6, atol=1e-9)
     with pytest.raises(TypeError, match="fits nothing"):
         model.save(None)
+
+
+def test_the_oracle_without_future_inputs_holds_the_last_look_back_input():
+    """`OraclePredictor(future_inputs=False)`: its free run is the simulator driven by the
+    look-back's last input held (not the one after it: the input here changes at every
+    sample), and its window predictions are `window_predictions`' held-input ones."""
+    from whiten.data_gen.windows import Normalizer, Segment, WindowSpec, make_windows
+
+    system, split, n = SYSTEMS["pendulum"], "val", 400
+    df = system.generate(split, n, split_rng(0, split))
+    states = oracle.split_states(system, {"sizes": {split: n}, "seed": 0, "noise": True}, split)
+    norm = Normalizer(np.zeros(3), np.ones(3), np.zeros(1), np.ones(1))
+    spec, start, steps = WindowSpec(10, 10, False), 49, 30
+    y = df[list(system.outputs)].to_numpy()[start - 9 : start + 1]
+    u = np.random.default_rng(1).uniform(-2, 2, size=(10 + steps, 1))  # a new value each sample
+    held = oracle.OraclePredictor("true", system, states, True, False, norm)
+    sim = held.free_run(Segment(y, u, np.zeros(3, bool), steps, start), spec)
+    want = system.oracle.predict(states[start : start + 1], np.full((1, steps, 1), u[9, 0]),
+                                 y[None, -1], True)[0]  # fmt: skip
+    np.testing.assert_array_equal(sim, want)
+    w = make_windows(df, system.inputs, system.outputs, system.dt, spec)
+    np.testing.assert_array_equal(held.predict_windows(w, spec),
+                                  oracle.window_predictions("true", system, w, states, True, False))
+    told = oracle.OraclePredictor("true", system, states, True, True, norm)
+    assert np.max(np.abs(told.predict_windows(w, spec) - held.predict_windows(w, spec))) > 0.01

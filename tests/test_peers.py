@@ -299,12 +299,13 @@ def test_a_diverging_candidate_scores_inf_without_warnings(tmp_path):
 
 
 def test_train_py_fits_one_peer_alone(tmp_path):
-    """`--model narx`: that peer's run folder and no other (no network, no other reference)."""
+    """`--model narx`: that peer's run folder and no other (no network, no other reference),
+    seed 0 whatever `--seeds` (a peer is fitted by least squares: it has none)."""
     from tests.test_csv_log import arx_log
 
     arx_log(n=900, seed=2).to_csv(tmp_path / "log.csv", index=False)
     argv = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u1",
-            "--outputs", "y1", "--model", "narx", "--profile", "smoke", "--out",
+            "--outputs", "y1", "--model", "narx", "--seeds", "3", "--profile", "smoke", "--out",
             str(tmp_path / "out"), "--no-report", "--quiet"]  # fmt: skip
     assert train.main(argv) == 0
     runs = sorted(p.parent.relative_to(tmp_path / "out/runs")

@@ -103,6 +103,8 @@ def test_smoke_run_writes_a_complete_run_and_a_table(pendulum_dir, tmp_path, cap
     for run in runs:
         assert sorted(p.name for p in run.iterdir()) == [
             "config.json",
+            "free_run_test_extrap.csv",  # each test split's free run (the compare figure)
+            "free_run_test_interp.csv",
             "history.csv",
             "metrics.json",
             "model.keras",
