@@ -61,7 +61,8 @@ __all__ = ["Identifier", "InputError", "Residuals"]
 OPTIONS = (
     "lb", "lf", "lags", "ljb_weight", "estimator", "dropout", "recurrent_dropout", "l2",
     "future_inputs", "nx", "horizon", "width", "rollout", "arx_linear", "delta", "lr",
-    "batch_size", "epochs", "es_patience", "lr_patience", "stream", "jit_compile",
+    "batch_size", "epochs", "es_patience", "lr_patience", "select", "check_every", "stream",
+    "jit_compile",
 )  # fmt: skip
 
 

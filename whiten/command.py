@@ -75,7 +75,8 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
             f"--ljb-weight must be a finite number >= 0, got {w}",
         )
         for name in ("lb", "lf", "spatial_lag", "batch_size", "epochs", "es_patience",
-                     "lr_patience", "nx", "horizon", "width", "workers"):  # fmt: skip
+                     "lr_patience", "nx", "horizon", "width", "workers",
+                     "check_every"):  # fmt: skip
             v = getattr(self, name)
             _check(v is None or v >= 1, f"--{name.replace('_', '-')} must be >= 1")
         _check(
@@ -258,6 +259,7 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
             epochs=self.epochs or p.epochs,
             es_patience=self.es_patience or p.es_patience,
             lr_patience=self.lr_patience or p.lr_patience,
+            check_every=self.check_every,  # None: one pass (the size rule gives a log's)
             seeds=parse_seeds(self.seeds or p.seeds),
             workers=self.workers or (1 if self.image or self.profile == "smoke"
                                      else os.cpu_count() or 1),
@@ -283,6 +285,7 @@ class Resolved:
     epochs: int
     es_patience: int
     lr_patience: int
+    check_every: int | None
     seeds: tuple
     workers: int
 
@@ -332,6 +335,11 @@ def ignored_options(cfg: Config) -> list:
         ("nx", cfg.nx != SIM_NX, "simulation" in forms, "--formulation simulation"),
         ("horizon", cfg.horizon != SIM_HORIZON, "simulation" in forms,
          "--formulation simulation"),
+        ("select", cfg.select != SELECT_DEFAULT, "simulation" in forms and net,
+         "--formulation simulation"),
+        ("check_every", cfg.check_every is not None,
+         "simulation" in forms and net and cfg.select == "free-run",
+         "--formulation simulation --select free-run"),
         ("ljb_weight", cfg.ljb_weight is not None, ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
         ("estimator", cfg.estimator != "pooled", ljb, "an LJB loss (mse+ljb, mse+ljb-scaled)"),
         ("recurrent_dropout", cfg.recurrent_dropout > 0, net and models & {"rnn", "lstm"},
@@ -369,6 +377,7 @@ def arx_linear_default(cfg: Config) -> bool:
 
 
 LOSS_DEFAULT = Config.__dataclass_fields__["loss"].default
+SELECT_DEFAULT = Config.__dataclass_fields__["select"].default
 
 _LOG_OPTIONS = (
     "data", "val", "test", "test_extrap", "inputs", "outputs", "name", "split", "time",

@@ -103,7 +103,7 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
     if not np.all(np.isfinite(losses_seen)):
         metrics.update(status="failed", reason=f"loss became NaN/inf at epoch {len(losses_seen)}")
     else:
-        val_hist = ckpt.history("val_loss")
+        val_hist = ckpt.history(run.budget.monitor)
         predictor = task.scored(model)
         metrics.update(
             status="ok",
@@ -227,7 +227,8 @@ def fit(run: RunSpec, task: Task, folder: Path | None = None, label=None, quiet:
     seconds): `refined` is the `--rollout` stage's summary (`refine`), or None.
 
     Adam at the system's learning rate, ReduceLROnPlateau (x0.5) and EarlyStopping (best weights
-    restored) on the validation loss, TerminateOnNaN, and the crash-safe checkpoint (last) in
+    restored) on the validation loss or, for the simulation model, its validation free run
+    (`run.budget.monitor`), TerminateOnNaN, and the crash-safe checkpoint (last) in
     `folder`, a run folder; with no folder, in memory: the same numbers, nothing written.
     """
     from whiten.checkpoint import RunCheckpoint
@@ -265,13 +266,16 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
     import keras
 
     from whiten.checkpoint import STATE, RunCheckpoint, epoch_lines, verbosity
+    from whiten.selection import FreeRunCheck
 
     budget = run.budget
     model.compile(keras.optimizers.Adam(lr), _loss(run), metrics=["mse"],
                   jit_compile=budget.jit_compile)  # fmt: skip
-    plateau = keras.callbacks.ReduceLROnPlateau("val_loss", factor=0.5, patience=budget.lr_patience)
+    monitor = budget.monitor
+    plateau = keras.callbacks.ReduceLROnPlateau(monitor, factor=0.5, patience=budget.lr_patience,
+                                                mode="min")  # fmt: skip
     early = keras.callbacks.EarlyStopping(
-        "val_loss", patience=budget.es_patience, restore_best_weights=True
+        monitor, patience=budget.es_patience, restore_best_weights=True, mode="min"
     )
     suffix = f"_{stage}" if stage else ""
     ckpt = RunCheckpoint(folder and folder / f"backup{suffix}",
@@ -280,8 +284,10 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
     if state and state.is_file():  # a killed run's: it goes on after its last finished epoch
         done, what = json.loads(state.read_text())["epoch"], f"{folder} {stage}".strip()
         print(f"resume {what} after epoch {done} of {budget.epochs}", flush=True)
-    data = task.fit_data(run.seed, budget.batch_size)
-    callbacks = [*data.pop("callbacks"), plateau, early, keras.callbacks.TerminateOnNaN(), ckpt]
+    data = task.fit_data(run.seed, budget.batch_size, budget.check_every)
+    checks = [FreeRunCheck(task.free_run_error)] if monitor == "val_free_run" else []
+    callbacks = [*data.pop("callbacks"), *checks, plateau, early, keras.callbacks.TerminateOnNaN(),
+                 ckpt]  # fmt: skip
     if label is not None and not quiet:
         callbacks.append(epoch_lines(f"{label} {stage}".strip(), budget.epochs))
     model.fit(  # ckpt last: see its doc

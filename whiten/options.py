@@ -233,8 +233,8 @@ class TrainingOptions:
         type=int,
     )
     epochs: int | None = opt(
-        None, "maximum epochs (default: the profile's, or the size rule's: see --batch-size)",
-        type=int,
+        None, "maximum epochs (default: the profile's, or the size rule's: see --batch-size); "
+        "an epoch of the simulation model is --check-every steps", type=int,
     )  # fmt: skip
     es_patience: int | None = opt(
         None, "EarlyStopping patience in epochs (default: the profile's or the size rule's; "
@@ -244,6 +244,20 @@ class TrainingOptions:
         None, "ReduceLROnPlateau patience in epochs (default: the profile's or the size rule's; "
         "paper 10)", type=int,
     )  # fmt: skip
+    select: str = opt(
+        "free-run",
+        "simulation: what keeps its weights and stops it: free-run (the lowest free-run error "
+        "over the whole validation part, checked every --check-every gradient steps) or loss "
+        "(the lowest validation loss over T steps, each window encoded from the true past)",
+        choices=("free-run", "loss"),
+    )
+    check_every: int | None = opt(
+        None,
+        "simulation --select free-run: gradient steps between validation free runs; an epoch is "
+        "that many steps, and --epochs, --es-patience and --lr-patience count them (default: "
+        "the size rule's, one pass over the windows up to 250 steps; smoke and paper: one pass)",
+        type=int,
+    )
     jit_compile: bool = opt(
         False, "XLA-compile the training step (slower on CPU here, see benchmarks/)"
     )

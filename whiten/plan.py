@@ -121,9 +121,18 @@ def model_of(cfg: Config, family: str):
 
 
 def budget_of(cfg: Config) -> Budget:
+    """The run's budget; the simulation model's weights are kept on its validation free run
+    unless `--select loss` (`Budget.select`)."""
     r = cfg.resolved
-    return Budget(r.lr, r.batch_size, r.epochs, r.es_patience, r.lr_patience, cfg.jit_compile)
+    free_run = free_run_selected(cfg)
+    select, every = ("free_run", r.check_every) if free_run else ("loss", None)
+    return Budget(r.lr, r.batch_size, r.epochs, r.es_patience, r.lr_patience, cfg.jit_compile,
+                  select, every)  # fmt: skip
 
+
+def free_run_selected(cfg: Config) -> bool:
+    """Whether a config's runs keep the weights of the lowest validation free run."""
+    return cfg.formulation == "simulation" and cfg.select == "free-run"
 
 
 # ---- a run's own options: what makes `expand` give it (the API's options, a run's command) ----
@@ -131,7 +140,7 @@ def budget_of(cfg: Config) -> Budget:
 # The options of one run a command can give (`command.Config`'s names), by where the run holds them.
 _WINDOW = ("lb", "lf", "future_inputs", "delta")
 _MODEL = ("dropout", "recurrent_dropout", "l2", "width", "rollout", "arx_linear", "nx", "horizon")
-BUDGET_OPTIONS = ("lr", "batch_size", "epochs", "es_patience", "lr_patience")
+BUDGET_OPTIONS = ("lr", "batch_size", "epochs", "es_patience", "lr_patience", "check_every")
 
 
 def options_of(run: RunSpec, n_train: int | None, base: dict) -> dict:
@@ -151,6 +160,8 @@ def options_of(run: RunSpec, n_train: int | None, base: dict) -> dict:
         held.update(stream=run.data.stream, process_noise=run.data.process_noise)
     if run.budget is not None:
         held["jit_compile"] = run.budget.jit_compile
+        if run.formulation == "simulation":
+            held["select"] = run.budget.select.replace("_", "-")
     given = {k: v for k, v in held.items() if v != defaults[k] and k != "arx_linear"}
     if isinstance(run.loss, LJB) and run.loss.weight != DEFAULT_LJB_WEIGHT[run.data.system]:
         given["ljb_weight"] = run.loss.weight
@@ -185,6 +196,7 @@ def sized(cfg: Config, n_examples: int) -> Config:
         return cfg
     if cfg.system != CSV and cfg.formulation != "simulation":
         return cfg
-    budget = training_budget(n_examples, simulation=cfg.formulation == "simulation")
+    budget = training_budget(n_examples, simulation=cfg.formulation == "simulation",
+                             checked=free_run_selected(cfg))  # fmt: skip
     rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **rule)

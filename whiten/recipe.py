@@ -190,6 +190,11 @@ SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within th
 # 128 (a 10,000-sample log), batch 64 with sqrt(2) times the steps was worse (RESULTS.md, "The
 # simulation model's budget"), so a smaller batch than 256 is left as it is.
 SIM_BATCH, SIM_STEPS_X = 64, 2
+# The simulation model's weights are kept on its validation free run (`--select free-run`),
+# checked after every pass over the training windows or every SIM_CHECK_STEPS gradient steps
+# where a pass is longer (deepSI checks every 250 iterations), over its whole budget at a
+# constant rate (`training_budget`'s `checked`).
+SIM_CHECK_STEPS = 250
 SIZED_EPOCHS = (20, 500)
 
 
@@ -199,7 +204,7 @@ def score_lags(lf: int) -> int:
     return min(SCORE_LAGS, lf - 1)
 
 
-def training_budget(n_examples: int, simulation: bool = False) -> dict:
+def training_budget(n_examples: int, simulation: bool = False, checked: bool = False) -> dict:
     """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
     sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
     on a small log, deepSI's 256 on a large one); epochs to reach
@@ -212,7 +217,14 @@ def training_budget(n_examples: int, simulation: bool = False) -> dict:
     windows), batch `SIM_BATCH` = 64 and `SIM_STEPS_X` = 2 times the steps, in about the same
     training time (see `SIM_BATCH`), if those fill at least 20 epochs,
     `2 * steps / ceil(n / 64) >= 20` (up to 64,000 windows; a longer log keeps batch 256, as the
-    epoch floor would cost it more steps than that time); the patience as above, at batch 64."""
+    epoch floor would cost it more steps than that time); the patience as above, at batch 64.
+
+    `checked`: the simulation model kept on its validation free run (`--select free-run`),
+    checked every `check_every` = min(one pass, `SIM_CHECK_STEPS`) gradient steps: the same
+    steps as above, counted in those checks, all of them at a constant rate (deepSI's protocol:
+    the patiences are the budget, so nothing halves the rate or stops the run), the best check's
+    weights kept. On the development logs' validation parts this beat early stopping and plateau
+    halving on the same check (benchmarks/RESULTS.md, "What keeps the simulation model")."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)
@@ -226,9 +238,11 @@ def training_budget(n_examples: int, simulation: bool = False) -> dict:
         return min(max(math.ceil(steps / per_epoch), SIZED_EPOCHS[0]), SIZED_EPOCHS[1])
 
     es = max(10, epochs_for(SIZED_STEPS) // 5)
-    return {
-        "batch_size": batch,
-        "epochs": epochs_for(SIZED_STEPS * growth),
-        "es_patience": es,
-        "lr_patience": max(5, es // 2),
-    }
+    budget = {"epochs": epochs_for(SIZED_STEPS * growth), "es_patience": es,
+              "lr_patience": max(5, es // 2)}  # fmt: skip
+    if not checked:
+        return {"batch_size": batch, **budget}
+    check = min(per_epoch, SIM_CHECK_STEPS)
+    checks = math.ceil(budget["epochs"] * per_epoch / check)
+    return {"batch_size": batch, "epochs": checks, "es_patience": checks, "lr_patience": checks,
+            "check_every": check}  # fmt: skip

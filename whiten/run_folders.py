@@ -219,13 +219,14 @@ def _named(x: float) -> float:
 # ---- the recipe of a finished run -------------------------------------------------------------
 
 
-BUDGET = ("learning_rate", "batch_size", "es_patience", "lr_patience")
+BUDGET = ("learning_rate", "batch_size", "es_patience", "lr_patience", "check_every")
 
 
 def recipe(run: RunSpec) -> dict:
     """What a run folder's name does not say but its numbers depend on: the profile (epochs,
     patience, training-window stride), learning rate, batch size and patiences, the log, the
-    batches' making. `epochs` is left out on purpose: raising it resumes or extends a run."""
+    batches' making, what keeps the weights. `epochs` is left out on purpose: raising it
+    resumes or extends a run."""
     b = run.budget
     return {
         "profile": run.profile,
@@ -236,6 +237,8 @@ def recipe(run: RunSpec) -> dict:
         "lr_patience": b.lr_patience,
         **({"log": log_recipe(run.data.log)} if run.data.log is not None else {}),
         **({"stream": run.data.stream} if run.data.stream != "auto" else {}),
+        # kept on the validation free run (the simulation model's default), checked so often
+        **({"select": b.select, "check_every": b.check_every} if b.select != "loss" else {}),
     }
 
 

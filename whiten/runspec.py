@@ -199,7 +199,10 @@ class Reference:
 @dataclass(frozen=True)
 class Budget:
     """How a network trains: Adam's initial rate, batch, epochs, the patiences of early
-    stopping and of plateau halving, XLA."""
+    stopping and of plateau halving, XLA, and what keeps its weights and stops it: `select`
+    "loss" (the lowest validation loss) or "free_run" (the simulation model's: the lowest
+    validation free-run error, `Task.free_run_error`, checked after each epoch); `check_every`:
+    epochs of that many gradient steps (the epochs and patiences count them), else one pass."""
 
     lr: float
     batch_size: int
@@ -207,6 +210,13 @@ class Budget:
     es_patience: int
     lr_patience: int
     jit_compile: bool = False
+    select: str = "loss"
+    check_every: int | None = None
+
+    @property
+    def monitor(self) -> str:
+        """The logged quantity that keeps the weights and stops the run."""
+        return "val_free_run" if self.select == "free_run" else "val_loss"
 
 
 NETS = {c.__name__: c for c in (WindowNet, OneStepNet, SimulationNet, Autoencoder, Reference)}

@@ -8,10 +8,12 @@ in-memory arrays (`window_batch`: `data_gen.windows.cut_windows` and `arrays`; `
 `onestep.cut_sequences` and the `OneStepScaler`): a batch holds exactly what the arrays would
 hold at those rows.
 
-Order: every epoch visits the windows in the permutation `default_rng([seed, epoch])`, set by the
-`EpochOrder` callback at the start of each epoch, so a run is the same for the same seed, and a
-resumed run sees the epochs it would have seen. (The in-memory path shuffles with Keras' own
-generator: the two paths give different, each reproducible, numbers.)
+Order: every pass visits the windows in the permutation `default_rng([seed, pass])`; the
+`EpochOrder` callback gives the epoch's number at its start (an epoch is one pass, or `steps`
+batches: the simulation model's interval between validation checks), so a run is the same for
+the same seed, and a resumed run sees the batches it would have seen. (Windows held in memory
+are shuffled by Keras' own generator, unless they train in epochs of `steps` batches, which
+are these: the two paths give different, each reproducible, numbers.)
 """
 
 from __future__ import annotations
@@ -84,26 +86,40 @@ def sequence_batch(y, u, rel, scaler, lb: int, length: int):
 
 class WindowBatches(keras.utils.PyDataset):
     """Mini-batches `cut(rows)` of the windows (or sequences) at rows `start`, in the order of
-    (seed, epoch) (see the module docstring)."""
+    (seed, pass) (see the module docstring). An epoch is one pass over them, or, with `steps`,
+    that many batches of an endless sequence of passes: batch i of epoch e is the global step
+    g = e * steps + i, batch g mod P of pass g div P (P batches a pass), so that an epoch may end
+    anywhere in a pass and a resumed run still sees the batches it would have seen."""
 
-    def __init__(self, start, cut, batch_size: int, seed: int = 0):
+    def __init__(self, start, cut, batch_size: int, seed: int = 0, steps: int | None = None):
         super().__init__()
         self.start, self.cut, self.batch_size = np.asarray(start), cut, int(batch_size)
+        self.steps = steps
         self._at, self._order = None, None
         self.set_epoch(0, seed)
 
     def set_epoch(self, epoch: int, seed: int):
         """Visit the windows in the order of (seed, epoch) from now on."""
-        if (seed, epoch) != self._at:
-            self._at = (seed, epoch)
-            rng = np.random.default_rng([seed, epoch])
-            self._order = self.start[rng.permutation(self.start.size)]
+        self._epoch, self._seed = epoch, seed
 
-    def __len__(self) -> int:
+    @property
+    def per_pass(self) -> int:
+        """Batches of one pass over the windows."""
         return -(-self.start.size // self.batch_size)
 
+    def _pass_order(self, p: int):
+        if (self._seed, p) != self._at:
+            self._at = (self._seed, p)
+            rng = np.random.default_rng([self._seed, p])
+            self._order = self.start[rng.permutation(self.start.size)]
+        return self._order
+
+    def __len__(self) -> int:
+        return self.steps or self.per_pass
+
     def __getitem__(self, i):
-        return self.cut(self._order[i * self.batch_size : (i + 1) * self.batch_size])
+        p, j = divmod(self._epoch * len(self) + i, self.per_pass)
+        return self.cut(self._pass_order(p)[j * self.batch_size : (j + 1) * self.batch_size])
 
     @property
     def shapes(self):

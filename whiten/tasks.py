@@ -75,8 +75,10 @@ def make_task(run: RunSpec, given: dict | None = None, progress: bool = False) -
     def scoring(model):
         return formulations.scored_model(run, system, model, task.normalization)
 
-    return dataclasses.replace(task, evaluate=_evaluation(run, system, task.series),
-                               scoring=scoring)  # fmt: skip
+    series = task.series
+    checked = _free_run_error(run, system, series, scoring)
+    return dataclasses.replace(task, evaluate=_evaluation(run, system, series), scoring=scoring,
+                               free_run_error=checked)  # fmt: skip
 
 
 def task_key(run: RunSpec) -> tuple:
@@ -92,6 +94,20 @@ def task_key(run: RunSpec) -> tuple:
     elif isinstance(model, SimulationNet):
         form += (model.horizon,)
     return (run.data, run.window, form, run.profile)
+
+
+def _free_run_error(run: RunSpec, system, series: dict, scoring):
+    """`free_run_error(model)`: the free-run error of a model in training
+    (`evaluate.free_run_error`) over the whole longest episode of the validation part, through
+    the predictor and free run of its evaluation (`ensure_data` made sure that the part holds
+    one)."""
+    checked = evaluate.Scoring.of(run, system, free_run_steps=10**12)
+    val = evaluate.Split(series["windows"]["val"], series["frames"]["val"])
+
+    def free_run_error(model) -> float:
+        return evaluate.free_run_error(scoring(model), val, checked)
+
+    return free_run_error
 
 
 def _evaluation(run: RunSpec, system, series: dict):

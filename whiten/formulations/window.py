@@ -43,6 +43,9 @@ class Task:
     stream: object | None = None  # streaming.WindowBatches of the training windows, or None
     refine: Callable | None = None  # refine(model) -> the second stage's model (--rollout), or None
     scoring: Callable | None = None  # scoring(model) -> its Predictor (the formulation's)
+    # free_run_error(model) -> the validation free run's error (`evaluate.free_run_error`): what
+    # keeps the simulation model's weights (`--select free-run`); None for an image
+    free_run_error: Callable | None = None
 
     @property
     def n_train(self) -> int:
@@ -55,16 +58,23 @@ class Task:
         shapes = self.stream.shapes if self.stream else (self.x.shape[1:], self.y.shape[1:])
         return builder(model_config(net), *shapes)
 
-    def fit_data(self, seed: int, batch_size: int) -> dict:
-        """The training part of `model.fit`'s arguments for one run (`callbacks` to add)."""
-        if self.stream is None:
-            return {"x": self.x, "y": self.y, "batch_size": batch_size, "shuffle": True,
-                    "callbacks": []}  # fmt: skip
+    def fit_data(self, seed: int, batch_size: int, steps: int | None = None) -> dict:
+        """The training part of `model.fit`'s arguments for one run (`callbacks` to add).
+        `steps`: epochs of that many batches (`streaming.WindowBatches`, in memory too), not
+        one pass each."""
         from whiten import streaming
 
-        self.stream.batch_size = batch_size
-        order = streaming.EpochOrder(self.stream, seed)
-        return {"x": self.stream, "shuffle": False, "callbacks": [order]}
+        if self.stream is None and steps is None:
+            return {"x": self.x, "y": self.y, "batch_size": batch_size, "shuffle": True,
+                    "callbacks": []}  # fmt: skip
+        if self.stream is None:
+            x, y = self.x, self.y
+            data = streaming.WindowBatches(np.arange(len(y)), lambda rows: (x[rows], y[rows]),
+                                           batch_size, seed, steps)  # fmt: skip
+        else:
+            data = self.stream
+            data.batch_size, data.steps = batch_size, steps
+        return {"x": data, "shuffle": False, "callbacks": [streaming.EpochOrder(data, seed)]}
 
     def scored(self, model):
         """The trained model as `evaluate` scores it (its formulation's `Predictor`); an image

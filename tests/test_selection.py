@@ -1,0 +1,230 @@
+"""The simulation model kept on its validation free run (`--select free-run`, the default):
+which weights are kept, that the check is the evaluation's free run, its budget in checks, a
+run killed during a check, a diverging check, the options that refuse."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import train
+from tests.test_simulation import second_order_log
+from tests.test_train import SIZES, smoke_args
+from whiten import command, core, evaluate, plan, selection, streaming, tasks
+from whiten.data_gen import generate_dataset
+from whiten.recipe import training_budget
+
+
+@pytest.fixture(scope="module")
+def pendulum_dir(tmp_path_factory):
+    return generate_dataset("pendulum", tmp_path_factory.mktemp("data") / "pendulum", 0, SIZES)
+
+
+class Killed(Exception):
+    pass
+
+
+def log_args(tmp_path, n=900, *extra):
+    second_order_log(n, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    return ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u",
+            "--outputs", "y", "--formulation", "simulation", "--loss", "mse", "--seeds", "0",
+            "--nx", "2", "--width", "8", "--horizon", "10", "--batch-size", "32", "--quiet",
+            "--no-references", "--no-report", "--workers", "1", *extra]  # fmt: skip
+
+
+def test_the_kept_weights_are_those_of_the_lowest_validation_free_run(pendulum_dir, tmp_path):
+    """A scripted free-run error that disagrees with the T-step loss: its best check's weights
+    are kept and named the best epoch; a diverged check (inf) is the worst, and is recorded."""
+    args = smoke_args(pendulum_dir, tmp_path, "--formulation", "simulation", "--loss", "mse",
+                      "--epochs", "4", "--es-patience", "100", "--lr-patience", "100")  # fmt: skip
+    (run,) = plan.expand(command.parse_args(args))
+    assert run.budget.monitor == "val_free_run"
+    scores, seen = iter([float("inf"), 0.2, 0.5, 0.7]), []
+
+    def scripted(model):
+        seen.append([w.copy() for w in model.get_weights()])
+        return next(scores)
+
+    task = dataclasses.replace(tasks.make_task(run), free_run_error=scripted)
+    folder = tmp_path / "run"
+    fitted = core.fit_network(run, task, folder)
+    val_loss = fitted.checkpoints[0].history("val_loss")
+    assert int(np.argmin(val_loss)) != 1  # the T-step loss would keep another epoch
+    assert fitted.metrics["best_epoch"] == 2
+    for kept, second in zip(fitted.model.get_weights(), seen[1], strict=True):
+        np.testing.assert_array_equal(kept, second)
+    assert [r["val_free_run"] for r in fitted.history] == [float("inf"), 0.2, 0.5, 0.7]
+    assert (folder / "history.csv").read_text().splitlines()[1].split(",")[4] == "inf"
+
+
+def test_the_check_is_the_evaluations_free_run_of_the_kept_weights(tmp_path):
+    """On a log (whose evaluation runs the whole validation part), the best check's error is the
+    mean free-run RRSE that metrics.json gives the kept model on validation."""
+    out = tmp_path / "o"
+    args = log_args(tmp_path, 900, "--epochs", "5", "--check-every", "7", "--out", str(out))
+    assert train.main(args) == 0
+    (folder,) = (out / "runs/log").glob("mlp-sim*/mse/seed0")
+    m = json.loads((folder / "metrics.json").read_text())
+    rows = (folder / "history.csv").read_text().splitlines()
+    col = rows[0].split(",").index("val_free_run")
+    checks = [float(r.split(",")[col]) for r in rows[1:]]
+    assert m["best_epoch"] == int(np.argmin(checks)) + 1 and len(checks) == 5
+    assert np.mean(m["splits"]["val"]["free_run"]["rrse"]) == pytest.approx(min(checks), abs=1e-7)
+    config = json.loads((folder / "config.json").read_text())
+    assert config["run"]["budget"]["check_every"] == 7 and config["select"] == "free_run"
+
+
+def test_the_free_run_error_is_the_rrse_and_a_diverging_run_the_worst():
+    """`evaluate.free_run_error`: mean over outputs of sqrt(sum e^2 / sum (y - ybar)^2) of the
+    evaluation's free run; inf where the run is not finite."""
+    import pandas as pd
+
+    from whiten.data_gen.windows import WindowSpec
+
+    n, spec = 60, WindowSpec(4, 3, True)
+    rng = np.random.default_rng(0)
+    y = rng.normal(size=(n, 2))
+    frame = pd.DataFrame({"t": np.arange(n, dtype=float), "u": rng.normal(size=n),
+                          "a": y[:, 0], "b": y[:, 1]})  # fmt: skip
+    scoring = evaluate.Scoring(spec, ("u",), ("a", "b"), free_run_steps=10**12)
+    split = evaluate.Split(None, frame)
+
+    class Fixed:
+        look_back, norm = 4, None
+
+        def __init__(self, sim):
+            self.sim = sim
+
+        def free_run(self, seg, spec_in):
+            assert seg.steps == n - 4
+            return self.sim
+
+    truth = y[4:]
+    off = truth + np.array([0.5, -1.0])
+    want = np.mean(np.sqrt(np.sum((truth - off) ** 2, 0) / np.sum((truth - truth.mean(0)) ** 2, 0)))
+    assert evaluate.free_run_error(Fixed(off), split, scoring) == pytest.approx(want, rel=1e-12)
+    assert evaluate.free_run_error(Fixed(truth), split, scoring) == 0.0
+    for bad in (np.inf, np.nan, 1e200):
+        diverged = off.copy()
+        diverged[7, 1] = bad
+        assert evaluate.free_run_error(Fixed(diverged), split, scoring) == float("inf")
+
+
+@pytest.mark.parametrize(
+    "n, batch, checks, every",
+    [(741, 16, 107, 47), (13050, 64, 99, 204), (150000, 256, 47, 250)],
+)
+def test_the_size_rule_counts_checks_of_at_most_250_steps(n, batch, checks, every):
+    """The free-run checks come after every pass or every 250 steps where a pass is longer;
+    the budget is the steps of the rule, counted in checks, all of them at a constant rate:
+    the patiences are the budget."""
+    checked = training_budget(n, simulation=True, checked=True)
+    assert checked == {"batch_size": batch, "epochs": checks, "es_patience": checks,
+                       "lr_patience": checks, "check_every": every}  # fmt: skip
+    epochs = training_budget(n, simulation=True)
+    steps = epochs["epochs"] * -(-n // batch)
+    assert checks * every >= steps > (checks - 1) * every
+
+
+def test_epochs_of_some_steps_see_the_batches_of_whole_passes():
+    """`WindowBatches(steps=k)`: epoch e's batch i is global step e k + i of the passes'
+    sequence, so an epoch may end inside a pass, and a resumed epoch sees the same batches."""
+    start, cut = np.arange(40), lambda rows: rows.copy()
+
+    def batches(steps, epochs):
+        data = streaming.WindowBatches(start, cut, 8, seed=3, steps=steps)
+        out = []
+        for e in epochs:
+            data.set_epoch(e, 3)
+            out += [data[i] for i in range(len(data))]
+        return out
+
+    passes = batches(None, range(3))  # 15 batches: 3 passes of 5
+    assert all(sorted(np.concatenate(passes[i : i + 5])) == list(range(40)) for i in (0, 5, 10))
+    assert not np.array_equal(passes[0], passes[5])  # each pass its own order
+    for a, b in zip(batches(3, range(5)), passes, strict=True):  # 5 epochs of 3 steps
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(batches(3, [4, 2]), passes[12:] + passes[6:9], strict=True):  # any order
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_run_killed_during_a_check_resumes_to_the_numbers_of_one_never_killed(
+    tmp_path, monkeypatch
+):
+    """Killed while the third check runs (its epoch not committed): the resumed run trains the
+    epochs again from the second one's checkpoint and ends with the same history and metrics."""
+    common = ("--epochs", "5", "--check-every", "6", "--es-patience", "100")
+    assert train.main(log_args(tmp_path, 600, *common, "--out", str(tmp_path / "whole"))) == 0
+    real = selection.FreeRunCheck.on_epoch_end
+
+    def dies_in_the_third(self, epoch, logs=None):
+        if epoch == 2:
+            raise Killed
+        real(self, epoch, logs)
+
+    cut = log_args(tmp_path, 600, *common, "--out", str(tmp_path / "cut"))
+    with monkeypatch.context() as m:
+        m.setattr(selection.FreeRunCheck, "on_epoch_end", dies_in_the_third)
+        with pytest.raises(Killed):
+            train.main(cut)
+    assert train.main(cut) == 0
+    runs = [next((tmp_path / k / "runs/log").glob("mlp-sim*/mse/seed0")) for k in ("whole", "cut")]
+    whole, resumed = (json.loads((r / "metrics.json").read_text()) for r in runs)
+    assert resumed["resumed"] is True and resumed["splits"] == whole["splits"]
+    history = [(r / "history.csv").read_text() for r in runs]
+    assert history[1] == history[0]
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--formulation", "window", "--select", "loss"],
+         "--select acts on runs of --formulation simulation only"),
+        (["--select", "loss", "--check-every", "50"],
+         "--check-every acts on runs of --formulation simulation --select free-run only"),
+        (["--check-every", "0"], "--check-every must be >= 1"),
+        (["--select", "last"], "--select: invalid choice"),
+    ],
+)  # fmt: skip
+def test_selection_options_that_cannot_act_are_one_line(tmp_path, capsys, extra, message):
+    second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--inputs", "u", "--outputs",
+            "y", "--loss", "mse", "--formulation", "simulation", *extra, "--out",
+            str(tmp_path / "o")]  # fmt: skip
+    assert train.main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_t_step_selection_is_still_a_choice(tmp_path):
+    """`--select loss` keeps the weights of the lowest T-step validation loss, with epochs of
+    one pass, and its run is remade by its own command."""
+    cfg = command.parse_args(log_args(tmp_path, 900, "--select", "loss"))
+    (run,) = plan.expand(cfg, lambda _: 500)
+    assert (run.budget.select, run.budget.monitor, run.budget.check_every) == (
+        "loss", "val_loss", None)  # fmt: skip
+    base = {"system": "csv", "data": cfg.data, "inputs": "u", "outputs": "y",
+            "formulation": "simulation", "model": "mlp", "loss": "mse", "baseline": False,
+            "seeds": "0"}  # fmt: skip
+    given = plan.options_of(run, 500, base)
+    assert given["select"] == "loss" and "check_every" not in given
+    (free,) = plan.expand(command.parse_args(log_args(tmp_path, 900)), lambda _: 500)
+    assert "select" not in plan.options_of(free, 500, base)
+
+
+def test_a_validation_part_too_short_for_the_check_is_one_line_naming_the_minimum(
+    tmp_path, capsys
+):
+    second_order_log(900, 0.1).to_csv(tmp_path / "log.csv", index=False)
+    second_order_log(25, 0.1).to_csv(tmp_path / "val.csv", index=False)
+    args = ["--system", "csv", "--data", str(tmp_path / "log.csv"), "--val",
+            str(tmp_path / "val.csv"), "--inputs", "u", "--outputs", "y", "--formulation",
+            "simulation", "--out", str(tmp_path / "o")]  # fmt: skip
+    assert train.main(args) == 2
+    err = capsys.readouterr().err
+    assert "the val part" in err and "at least 41 samples in one stretch" in err
+    assert err.count("\n") == 1 and not (tmp_path / "o").exists()
