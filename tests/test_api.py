@@ -353,7 +353,8 @@ def test_a_peer_is_the_cli_peer_and_refuses_the_networks_options(log, tmp_path):
     assert parse_args(shlex.split(m.command)[2:]).report is False  # the run alone, no tables
     for option, flag in (("delta", True), ("dropout", 0.1), ("width", 32), ("rollout", True),
                          ("nx", 4), ("lr", 0.01), ("batch_size", 8), ("epochs", 5),
-                         ("es_patience", 3), ("lr_patience", 2)):  # fmt: skip
+                         ("es_patience", 3), ("lr_patience", 2), ("select", "loss"),
+                         ("check_every", 10)):  # fmt: skip
         with pytest.raises(InputError) as info:
             Identifier(model="arx", profile="smoke", **{option: flag}).fit(data, "u1", "y1")
         assert "\n" not in str(info.value) and option.replace("_", "-") in str(info.value)

@@ -42,7 +42,7 @@ def test_the_kept_weights_are_those_of_the_lowest_validation_free_run(pendulum_d
                       "--epochs", "4", "--es-patience", "100", "--lr-patience", "100")  # fmt: skip
     (run,) = plan.expand(command.parse_args(args))
     assert run.budget.monitor == "val_free_run"
-    scores, seen = iter([float("inf"), 0.2, 0.5, 0.7]), []
+    scores, seen = iter([0.5, float("inf"), 0.2, 0.7]), []
 
     def scripted(model):
         seen.append([w.copy() for w in model.get_weights()])
@@ -52,12 +52,12 @@ def test_the_kept_weights_are_those_of_the_lowest_validation_free_run(pendulum_d
     folder = tmp_path / "run"
     fitted = core.fit_network(run, task, folder)
     val_loss = fitted.checkpoints[0].history("val_loss")
-    assert int(np.argmin(val_loss)) != 1  # the T-step loss would keep another epoch
-    assert fitted.metrics["best_epoch"] == 2
-    for kept, second in zip(fitted.model.get_weights(), seen[1], strict=True):
-        np.testing.assert_array_equal(kept, second)
-    assert [r["val_free_run"] for r in fitted.history] == [float("inf"), 0.2, 0.5, 0.7]
-    assert (folder / "history.csv").read_text().splitlines()[1].split(",")[4] == "inf"
+    assert int(np.argmin(val_loss)) != 2  # the T-step loss would keep another epoch
+    assert fitted.metrics["best_epoch"] == 3
+    for kept, third in zip(fitted.model.get_weights(), seen[2], strict=True):
+        np.testing.assert_array_equal(kept, third)
+    assert [r["val_free_run"] for r in fitted.history] == [0.5, float("inf"), 0.2, 0.7]
+    assert (folder / "history.csv").read_text().splitlines()[2].split(",")[4] == "inf"
 
 
 def test_the_check_is_the_evaluations_free_run_of_the_kept_weights(tmp_path):
@@ -132,7 +132,7 @@ def test_the_size_rule_counts_checks_of_at_most_250_steps(n, batch, checks, ever
 def test_epochs_of_some_steps_see_the_batches_of_whole_passes():
     """`WindowBatches(steps=k)`: epoch e's batch i is global step e k + i of the passes'
     sequence, so an epoch may end inside a pass, and a resumed epoch sees the same batches."""
-    start, cut = np.arange(40), lambda rows: rows.copy()
+    start, cut = np.arange(42), lambda rows: rows.copy()
 
     def batches(steps, epochs):
         data = streaming.WindowBatches(start, cut, 8, seed=3, steps=steps)
@@ -142,13 +142,31 @@ def test_epochs_of_some_steps_see_the_batches_of_whole_passes():
             out += [data[i] for i in range(len(data))]
         return out
 
-    passes = batches(None, range(3))  # 15 batches: 3 passes of 5
-    assert all(sorted(np.concatenate(passes[i : i + 5])) == list(range(40)) for i in (0, 5, 10))
-    assert not np.array_equal(passes[0], passes[5])  # each pass its own order
-    for a, b in zip(batches(3, range(5)), passes, strict=True):  # 5 epochs of 3 steps
+    passes = batches(None, range(4))  # 24 batches: 4 passes of 6, the last of each 2 windows
+    assert [len(b) for b in passes[:6]] == [8, 8, 8, 8, 8, 2]
+    assert all(sorted(np.concatenate(passes[i : i + 6])) == list(range(42)) for i in (0, 6, 12))
+    assert not np.array_equal(passes[0], passes[6])  # each pass its own order
+    for a, b in zip(batches(3, range(8)), passes, strict=True):  # 8 epochs of 3 steps
         np.testing.assert_array_equal(a, b)
-    for a, b in zip(batches(3, [4, 2]), passes[12:] + passes[6:9], strict=True):  # any order
+    # epochs of 4 steps, in any order: epoch 4 is steps 16-19, across the third and fourth pass
+    for a, b in zip(batches(4, [4, 2]), passes[16:20] + passes[8:12], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_tasks_epochs_of_some_steps_follow_the_epoch_keras_begins():
+    """`Task.fit_data(steps=k)`: in-memory windows in epochs of k batches, whose order the
+    callback it returns sets from the epoch Keras begins (a resumed run's first epoch too)."""
+    x = np.arange(42, dtype=np.float32)[:, None]
+    task = tasks.Task(x, 2 * x, x, x, ["y"], {}, None)
+    fit = task.fit_data(seed=3, batch_size=8, steps=4)
+    (order,) = fit["callbacks"]
+    data, ref = fit["x"], streaming.WindowBatches(np.arange(42), lambda r: r, 8, 3)
+    order.on_epoch_begin(4)
+    xb, yb = data[1]  # step 17: the sixth batch of the third pass
+    ref.set_epoch(2, 3)
+    np.testing.assert_array_equal(xb[:, 0], ref[5])
+    np.testing.assert_array_equal(yb, 2 * xb)
+    assert fit["shuffle"] is False and len(data) == 4
 
 
 def test_a_run_killed_during_a_check_resumes_to_the_numbers_of_one_never_killed(
@@ -200,9 +218,16 @@ def test_selection_options_that_cannot_act_are_one_line(tmp_path, capsys, extra,
     assert not (tmp_path / "o").exists()
 
 
-def test_the_t_step_selection_is_still_a_choice(tmp_path):
+def test_the_t_step_selection_is_still_a_choice(pendulum_dir, tmp_path):
     """`--select loss` keeps the weights of the lowest T-step validation loss, with epochs of
-    one pass, and its run is remade by its own command."""
+    one pass and no free-run check, and its run is remade by its own command."""
+    args = smoke_args(pendulum_dir, tmp_path, "--formulation", "simulation", "--loss", "mse",
+                      "--select", "loss", "--epochs", "3", "--es-patience", "100")  # fmt: skip
+    (smoke,) = plan.expand(command.parse_args(args))
+    fitted = core.fit_network(smoke, tasks.make_task(smoke))
+    val_loss = fitted.checkpoints[0].history("val_loss")
+    assert fitted.metrics["best_epoch"] == int(np.argmin(val_loss)) + 1
+    assert all("val_free_run" not in row for row in fitted.history)
     cfg = command.parse_args(log_args(tmp_path, 900, "--select", "loss"))
     (run,) = plan.expand(cfg, lambda _: 500)
     assert (run.budget.select, run.budget.monitor, run.budget.check_every) == (
@@ -228,3 +253,28 @@ def test_a_validation_part_too_short_for_the_check_is_one_line_naming_the_minimu
     err = capsys.readouterr().err
     assert "the val part" in err and "at least 41 samples in one stretch" in err
     assert err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+def test_a_given_check_interval_or_budget_keeps_the_rules_steps_at_a_constant_rate(tmp_path):
+    """`--check-every` given: the rule's steps counted in its checks; `--epochs` given: that
+    many checks, none of them stopped or halved (the patiences are the budget)."""
+    every = training_budget(741, simulation=True, checked=True, check_every=7)
+    assert every["check_every"] == 7 and every["epochs"] == every["es_patience"] == 719
+    cfg = command.parse_args(log_args(tmp_path, 900, "--epochs", "300", "--check-every", "20"))
+    (run,) = plan.expand(cfg, lambda _: 741)
+    b = run.budget
+    assert (b.epochs, b.es_patience, b.lr_patience, b.check_every) == (300, 300, 300, 20)
+
+
+def test_a_stored_simulation_run_without_the_rule_reads_back_as_kept_on_its_loss(tmp_path):
+    """A run stored before `select` existed (its budget without it) is the T-step selection it
+    was trained with."""
+    from whiten import migration
+
+    (run,) = plan.expand(command.parse_args(log_args(tmp_path)), lambda _: 500)
+    stored = {"format": migration.FORMAT, "run": run.to_json()}
+    assert stored["run"]["budget"]["select"] == "free_run"
+    for k in ("select", "check_every"):
+        del stored["run"]["budget"][k]
+    old = migration.run_of(stored).budget
+    assert (old.select, old.check_every, old.monitor) == ("loss", None, "val_loss")

@@ -31,6 +31,7 @@ from whiten.recipe import (
     MODEL_NAMES,
     PEERS,
     PROFILES,
+    SELECTS,
     SIM_HORIZON,
     SIM_LR,
     SIM_MODELS,
@@ -69,6 +70,8 @@ class Config(RunOptions, TrainingOptions, LossOptions, ModelOptions, DataOptions
         self._check_log()
 
     def _check_values(self):
+        _check(self.select in SELECTS, f"--select must be one of {', '.join(SELECTS)}, "
+               f"got {self.select!r}")  # fmt: skip
         w = self.ljb_weight
         _check(
             w is None or (w >= 0 and w < float("inf")),

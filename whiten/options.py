@@ -20,6 +20,7 @@ from whiten.recipe import (
     MODEL_NAMES,
     PAPER_MODELS,
     PROFILES,
+    SELECTS,
     SIM_HORIZON,
     SIM_LR,
     SIM_NX,
@@ -249,7 +250,7 @@ class TrainingOptions:
         "simulation: what keeps its weights and stops it: free-run (the lowest free-run error "
         "over the whole validation part, checked every --check-every gradient steps) or loss "
         "(the lowest validation loss over T steps, each window encoded from the true past)",
-        choices=("free-run", "loss"),
+        choices=SELECTS,
     )
     check_every: int | None = opt(
         None,

@@ -196,7 +196,10 @@ def sized(cfg: Config, n_examples: int) -> Config:
         return cfg
     if cfg.system != CSV and cfg.formulation != "simulation":
         return cfg
+    checked = free_run_selected(cfg)
     budget = training_budget(n_examples, simulation=cfg.formulation == "simulation",
-                             checked=free_run_selected(cfg))  # fmt: skip
+                             checked=checked, check_every=cfg.check_every)  # fmt: skip
+    if checked and cfg.epochs is not None:  # the whole of the budget given, at a constant rate
+        budget.update(es_patience=cfg.epochs, lr_patience=cfg.epochs)
     rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **rule)

@@ -195,6 +195,7 @@ SIM_BATCH, SIM_STEPS_X = 64, 2
 # where a pass is longer (deepSI checks every 250 iterations), over its whole budget at a
 # constant rate (`training_budget`'s `checked`).
 SIM_CHECK_STEPS = 250
+SELECTS = ("free-run", "loss")  # --select: what keeps the simulation model's weights
 SIZED_EPOCHS = (20, 500)
 
 
@@ -204,7 +205,8 @@ def score_lags(lf: int) -> int:
     return min(SCORE_LAGS, lf - 1)
 
 
-def training_budget(n_examples: int, simulation: bool = False, checked: bool = False) -> dict:
+def training_budget(n_examples: int, simulation: bool = False, checked: bool = False,
+                    check_every: int | None = None) -> dict:  # fmt: skip
     """Batch size, epochs and patience of a run with `n_examples` training examples (windows or
     sequences): batch n/64 rounded to a power of two in [16, 256] (at least ~64 batches an epoch
     on a small log, deepSI's 256 on a large one); epochs to reach
@@ -220,8 +222,8 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
     epoch floor would cost it more steps than that time); the patience as above, at batch 64.
 
     `checked`: the simulation model kept on its validation free run (`--select free-run`),
-    checked every `check_every` = min(one pass, `SIM_CHECK_STEPS`) gradient steps: the same
-    steps as above, counted in those checks, all of them at a constant rate (deepSI's protocol:
+    checked every `check_every` gradient steps (given, else min(one pass, `SIM_CHECK_STEPS`)):
+    the same steps as above, counted in those checks, all at a constant rate (deepSI's protocol:
     the patiences are the budget, so nothing halves the rate or stops the run), the best check's
     weights kept. On the development logs' validation parts this beat early stopping and plateau
     halving on the same check (benchmarks/RESULTS.md, "What keeps the simulation model")."""
@@ -242,7 +244,7 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
               "lr_patience": max(5, es // 2)}  # fmt: skip
     if not checked:
         return {"batch_size": batch, **budget}
-    check = min(per_epoch, SIM_CHECK_STEPS)
+    check = check_every or min(per_epoch, SIM_CHECK_STEPS)
     checks = math.ceil(budget["epochs"] * per_epoch / check)
     return {"batch_size": batch, "epochs": checks, "es_patience": checks, "lr_patience": checks,
             "check_every": check}  # fmt: skip

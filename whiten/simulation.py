@@ -44,9 +44,8 @@ def initializer():
     """Kernels drawn from U(-1/sqrt(fan_in), 1/sqrt(fan_in)), PyTorch's `nn.Linear` default and
     so deepSI's. Keras' Glorot default draws them about twice as wide: the state update's
     Jacobian at the origin then starts with a spectral radius of 0.9-1.5 (0.45-0.64 with this, 8
-    seeds), a 50-step simulation blows up before training (a first epoch's NMSE of 224 on the
-    buck converter, against 0.62) and the trained models are worse (the DC generator record's
-    free-run RRSE, mean of 3 seeds: 0.085, against 0.070; results/REPRODUCTION.md)."""
+    seeds), a 50-step simulation blows up before training and the trained models are worse
+    (benchmarks/RESULTS.md, "Our simulation model against deepSI's SUBNET")."""
     return keras.initializers.VarianceScaling(1 / 3, "fan_in", "uniform")
 
 

@@ -95,7 +95,7 @@ class WindowBatches(keras.utils.PyDataset):
         super().__init__()
         self.start, self.cut, self.batch_size = np.asarray(start), cut, int(batch_size)
         self.steps = steps
-        self._at, self._order = None, None
+        self._cached = (None, None)  # ((seed, pass), its order): one assignment, for threads
         self.set_epoch(0, seed)
 
     def set_epoch(self, epoch: int, seed: int):
@@ -108,11 +108,12 @@ class WindowBatches(keras.utils.PyDataset):
         return -(-self.start.size // self.batch_size)
 
     def _pass_order(self, p: int):
-        if (self._seed, p) != self._at:
-            self._at = (self._seed, p)
+        at, order = self._cached
+        if at != (self._seed, p):
             rng = np.random.default_rng([self._seed, p])
-            self._order = self.start[rng.permutation(self.start.size)]
-        return self._order
+            order = self.start[rng.permutation(self.start.size)]
+            self._cached = ((self._seed, p), order)
+        return order
 
     def __len__(self) -> int:
         return self.steps or self.per_pass
