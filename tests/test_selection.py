@@ -111,6 +111,12 @@ def test_the_free_run_error_is_the_rrse_and_a_diverging_run_the_worst():
         diverged = off.copy()
         diverged[7, 1] = bad
         assert evaluate.free_run_error(Fixed(diverged), split, scoring) == float("inf")
+    flat = frame.assign(b=2.0)  # an output constant over the part: left out of the mean
+    a_only = np.sqrt(0.5**2 * (n - 4) / np.sum((truth[:, 0] - truth[:, 0].mean()) ** 2))
+    got = evaluate.free_run_error(Fixed(off), evaluate.Split(None, flat), scoring)
+    assert got == pytest.approx(a_only, rel=1e-12)
+    both = flat.assign(a=1.0)
+    assert evaluate.free_run_error(Fixed(off), evaluate.Split(None, both), scoring) == float("inf")
 
 
 @pytest.mark.parametrize(
@@ -150,6 +156,8 @@ def test_epochs_of_some_steps_see_the_batches_of_whole_passes():
         np.testing.assert_array_equal(a, b)
     # epochs of 4 steps, in any order: epoch 4 is steps 16-19, across the third and fourth pass
     for a, b in zip(batches(4, [4, 2]), passes[16:20] + passes[8:12], strict=True):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(batches(3, [2, 0]), passes[6:9] + passes[:3], strict=True):  # pass 0 again
         np.testing.assert_array_equal(a, b)
 
 

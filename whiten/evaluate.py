@@ -143,16 +143,18 @@ def free_run(model, split: Split, scoring: Scoring):
 
 def free_run_error(model, split: Split, scoring: Scoring) -> float:
     """What keeps the simulation model's weights (`--select free-run`): the RRSE of its free run
-    (`free_run`, the evaluation's, over the split's longest episode), mean over the outputs,
-    sqrt(sum e^2 / sum (y - mean y)^2) (deepSI's NRMS); inf where the run is not finite, the
-    worst score. The episode must hold a free run (`tasks.ensure_data` checks it)."""
+    (`free_run`, the evaluation's, over the split's longest episode), mean over the outputs
+    that vary there, sqrt(sum e^2 / sum (y - mean y)^2) (deepSI's NRMS); inf where the run is
+    not finite, the worst score. The episode must hold a free run (`tasks.ensure_data` checks
+    it)."""
     segment, sim = free_run(model, split, scoring)
     truth = segment[1][scoring.spec.lb :]
     if not np.all(np.isfinite(sim)):
         return float("inf")
     with np.errstate(over="ignore", invalid="ignore"):
-        rrse = float(np.mean(_rrse(truth - sim, truth)))
-    return rrse if np.isfinite(rrse) else float("inf")
+        rrse = _rrse(truth - sim, truth)  # NaN for an output constant over the episode
+    rrse = rrse[~np.isnan(rrse)]  # inf where an error overflowed: the worst, as it should be
+    return float(np.mean(rrse)) if rrse.size else float("inf")
 
 
 def first_windows(w, max_windows=None):
