@@ -168,10 +168,11 @@ def test_the_backfill_keys_a_run_made_before_arx_linear_as_trained_without_it(tm
 
 
 def test_the_migration_reads_every_committed_run_and_todays_format():
-    """Every committed run's config.json is of format 1 (none stores `format`): each migrates
-    to a run (`migration.run_of`) whose key is the one its metrics.json holds, with its stored
-    values kept; a format-1 config that predates --arx-linear gets it off; today's runs store
-    their run, which reads back as it was; a newer format is refused."""
+    """Every committed run's config.json is of format 1 (none stores `format`) or, retrained
+    since, today's: each migrates to a run (`migration.run_of`) whose key is the one its
+    metrics.json holds, with its stored values kept; a format-1 config that predates
+    --arx-linear gets it off, and keeps the weights of its lowest validation loss; today's runs
+    store their run, which reads back as it was; a newer format is refused."""
     from whiten import migration
     from whiten.data_gen.io import DataError
 
@@ -179,12 +180,18 @@ def test_the_migration_reads_every_committed_run_and_todays_format():
     assert len(configs) > 300
     for path in configs:
         stored = json.loads(path.read_text())
-        assert "format" not in stored  # format 1
+        version = stored.get("format", 1)
         new = migration.migrate(stored)
         assert new["format"] == migration.FORMAT and {k: new[k] for k in stored} == stored
         key = json.loads((path.parent / "metrics.json").read_text())["key"]
         run = migration.run_of(stored)
         assert RunKey.of(run) == RunKey.from_json(key) and run.seed == key["seed"], path
+        if version == migration.FORMAT:  # retrained since: a simulation run kept on its
+            # validation free run
+            assert new == stored and run.to_json() == stored["run"]
+            assert run.formulation != "simulation" or run.budget.select == "free_run", path
+            continue
+        assert version == 1 and (run.budget is None or run.budget.select == "loss")
         if run.budget is not None:  # the budget it stored, resolved (None: the profile's)
             settings = stored["profile_settings"]
             assert (run.budget.lr, run.budget.batch_size) == (stored["learning_rate"],
