@@ -640,16 +640,17 @@ def test_streamed_batches_hold_the_in_memory_windows(tmp_path, chunk):
     seen = []
     for i in range(len(data)):
         xb, yb = data[i]
-        idx = [row[s] for s in data._order[i * 64 : (i + 1) * 64]]
+        idx = [row[s] for s in data.pass_order(0)[i * 64 : (i + 1) * 64]]
         np.testing.assert_array_equal(xb, x_all[idx])
         np.testing.assert_array_equal(yb, y_all[idx])
         seen += idx
     assert sorted(seen) == list(range(len(w.start)))  # every window once per epoch
-    first = data._order.copy()
+    first = data.pass_order(0).copy()
     data.set_epoch(1, 5)
-    assert not np.array_equal(first, data._order)
+    assert not np.array_equal(first, data.pass_order(1))
     data.set_epoch(0, 5)
-    np.testing.assert_array_equal(first, data._order)  # the same seed and epoch: the same order
+    np.testing.assert_array_equal(first, data.pass_order(0))  # the same seed and pass: the same
+    np.testing.assert_array_equal(data[0][1], data.cut(first[:64])[1])  # order, the batches too
 
 
 def test_a_streamed_run_is_reproducible(tmp_path):
@@ -982,7 +983,7 @@ def test_streamed_one_step_sequences_are_the_in_memory_ones(tmp_path, chunk):
     data = streaming.WindowBatches(start, streaming.sequence_batch(y, u, rel, scaler, 4, 10), 50)
     row = {s: i for i, s in enumerate(start)}
     xb, yb = data[3]
-    idx = [row[s] for s in data._order[150:200]]
+    idx = [row[s] for s in data.pass_order(0)[150:200]]
     np.testing.assert_array_equal(xb, scaler.inputs(xr[idx]))
     np.testing.assert_array_equal(yb, scaler.targets(yr[idx]))
 

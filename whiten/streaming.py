@@ -107,7 +107,8 @@ class WindowBatches(keras.utils.PyDataset):
         """Batches of one pass over the windows."""
         return -(-self.start.size // self.batch_size)
 
-    def _pass_order(self, p: int):
+    def pass_order(self, p: int):
+        """The windows' start rows in the order of pass p (of the seed set last)."""
         at, order = self._cached
         if at != (self._seed, p):
             rng = np.random.default_rng([self._seed, p])
@@ -120,7 +121,7 @@ class WindowBatches(keras.utils.PyDataset):
 
     def __getitem__(self, i):
         p, j = divmod(self._epoch * len(self) + i, self.per_pass)
-        return self.cut(self._pass_order(p)[j * self.batch_size : (j + 1) * self.batch_size])
+        return self.cut(self.pass_order(p)[j * self.batch_size : (j + 1) * self.batch_size])
 
     @property
     def shapes(self):
