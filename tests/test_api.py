@@ -492,9 +492,9 @@ def test_a_run_made_under_an_older_size_rule_keeps_its_budget(log, tmp_path, mon
 
     rule = plan.training_budget  # the size rule, where plan.expand applies it
     monkeypatch.setattr(
-        plan, "training_budget", lambda n, simulation=False, checked=False: {
-            **rule(n, simulation, checked),
-            "batch_size": 2 * rule(n, simulation, checked)["batch_size"],
+        plan, "training_budget", lambda n, simulation=False, checked=False, check_every=None: {
+            **rule(n, simulation, checked, check_every),
+            "batch_size": 2 * rule(n, simulation, checked, check_every)["batch_size"],
         },
     )  # fmt: skip
     assert f" --batch-size {then} " in m.command
@@ -530,9 +530,9 @@ def test_an_older_rules_budget_is_given_to_that_run_alone(log, fitted, tmp_path,
         assert_made_by_its_command(Identifier.from_run(folder))
     rule = plan.training_budget  # the size rule, where plan.expand applies it
     monkeypatch.setattr(
-        plan, "training_budget", lambda n, simulation=False, checked=False: {
-            **rule(n, simulation, checked),
-            "batch_size": 2 * rule(n, simulation, checked)["batch_size"],
+        plan, "training_budget", lambda n, simulation=False, checked=False, check_every=None: {
+            **rule(n, simulation, checked, check_every),
+            "batch_size": 2 * rule(n, simulation, checked, check_every)["batch_size"],
         },
     )  # fmt: skip
     for (formulation, loss, seed), folder in folders.items():

@@ -122,10 +122,11 @@ def test_the_size_rule_is_applied_in_expand_from_each_formulations_data(tmp_path
     runs = plan.expand(parse_args(log), n_train)
     assert asked == ["simulation", "onestep"]
     for run in runs:
-        rule = training_budget(500 if run.formulation == "simulation" else 23500,
-                               simulation=run.formulation == "simulation")  # fmt: skip
+        sim = run.formulation == "simulation"  # kept on its free run: checked, its budget
+        rule = training_budget(500 if sim else 23500, simulation=sim, checked=sim)
         assert (run.budget.batch_size, run.budget.epochs, run.budget.es_patience,
-                run.budget.lr_patience) == tuple(rule.values())  # fmt: skip
+                run.budget.lr_patience) == tuple(rule.values())[:4]  # fmt: skip
+        assert run.budget.check_every == rule.get("check_every")
     given = plan.expand(parse_args([*log, "--batch-size", "64", "--epochs", "3"]), n_train)
     assert {(r.budget.batch_size, r.budget.epochs) for r in given} == {(64, 3)}
     unsized = plan.expand(parse_args(log))  # no data: the profile's budget, the same folders

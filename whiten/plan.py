@@ -140,7 +140,7 @@ def free_run_selected(cfg: Config) -> bool:
 # The options of one run a command can give (`command.Config`'s names), by where the run holds them.
 _WINDOW = ("lb", "lf", "future_inputs", "delta")
 _MODEL = ("dropout", "recurrent_dropout", "l2", "width", "rollout", "arx_linear", "nx", "horizon")
-BUDGET_OPTIONS = ("lr", "batch_size", "epochs", "es_patience", "lr_patience", "check_every")
+BUDGET_OPTIONS = ("check_every", "lr", "batch_size", "epochs", "es_patience", "lr_patience")
 
 
 def options_of(run: RunSpec, n_train: int | None, base: dict) -> dict:
@@ -170,7 +170,8 @@ def options_of(run: RunSpec, n_train: int | None, base: dict) -> dict:
         given["arx_linear"] = run.model.arx_linear  # the log's default is the other
         made = _made(base, given, n_train, run.model)
     if run.budget is not None:
-        for k in BUDGET_OPTIONS:
+        for k in BUDGET_OPTIONS:  # in order: a given --epochs gives a checked run its patiences
+            made = _made(base, given, n_train, run.model)
             if getattr(made.budget, k) != getattr(run.budget, k):
                 given[k] = getattr(run.budget, k)
         made = _made(base, given, n_train, run.model)
