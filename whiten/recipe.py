@@ -225,8 +225,9 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
     checked every `check_every` gradient steps (given, else min(one pass, `SIM_CHECK_STEPS`)):
     the same steps as above, counted in those checks, all at a constant rate (deepSI's protocol:
     the patiences are the budget, so nothing halves the rate or stops the run), the best check's
-    weights kept. On the development logs' validation parts this beat early stopping and plateau
-    halving on the same check (benchmarks/RESULTS.md, "What keeps the simulation model")."""
+    weights kept. On two development logs' validation parts this beat early stopping and plateau
+    halving on the same check; on the pendulum at T = 50 it does not settle, so the schedule is
+    still open (benchmarks/RESULTS.md, "What keeps the simulation model")."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)
