@@ -265,15 +265,14 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
     where `folder` is None)."""
     import keras
 
+    from whiten import selection
     from whiten.checkpoint import STATE, RunCheckpoint, epoch_lines, verbosity
-    from whiten.selection import FreeRunCheck
 
     budget = run.budget
     model.compile(keras.optimizers.Adam(lr), _loss(run), metrics=["mse"],
                   jit_compile=budget.jit_compile)  # fmt: skip
     monitor = budget.monitor
-    plateau = keras.callbacks.ReduceLROnPlateau(monitor, factor=0.5, patience=budget.lr_patience,
-                                                mode="min")  # fmt: skip
+    plateau = selection.plateau(budget, lr)
     early = keras.callbacks.EarlyStopping(
         monitor, patience=budget.es_patience, restore_best_weights=True, mode="min"
     )
@@ -285,7 +284,7 @@ def fit_stage(run: RunSpec, lr, model, task: Task, folder: Path | None, stage: s
         done, what = json.loads(state.read_text())["epoch"], f"{folder} {stage}".strip()
         print(f"resume {what} after epoch {done} of {budget.epochs}", flush=True)
     data = task.fit_data(run.seed, budget.batch_size, budget.check_every)
-    checks = [FreeRunCheck(task.free_run_error)] if monitor == "val_free_run" else []
+    checks = [selection.FreeRunCheck(task.free_run_error)] if monitor == "val_free_run" else []
     callbacks = [*data.pop("callbacks"), *checks, plateau, early, keras.callbacks.TerminateOnNaN(),
                  ckpt]  # fmt: skip
     if label is not None and not quiet:
