@@ -595,3 +595,47 @@ def test_compare_draws_each_models_free_run_and_fit(log, fitted):
     np.testing.assert_allclose(full.lines[1].get_ydata(), sim[sim.notna()])
     with pytest.raises(InputError, match="compare"):
         fitted.compare(test.drop(columns="y1"))
+
+
+def test_seeds_keep_the_lowest_validation_score_and_report_the_spread(log, in_memory, tmp_path):
+    """`seeds=`: each seed is the one-seed fit (seed 0's numbers are `in_memory`'s), the kept
+    seed has the lowest validation score, and the spread is the test free run's median, min and
+    max over the seeds; the table survives save and load."""
+    data, val, test = log
+    m = Identifier(formulation="onestep", profile="smoke", seeds=[1, 0, 2]).fit(
+        data, inputs="u1", outputs=["y1"], val=val, test=test
+    )
+    table = m.seeds_.set_index("seed")
+    assert list(table.index) == [1, 0, 2] and table["kept"].sum() == 1
+    one = Identifier(formulation="onestep", profile="smoke", seed=0).fit(
+        data, inputs="u1", outputs=["y1"], val=val, test=test
+    )
+    free = one.metrics_["splits"]["test_interp"]["free_run"]["rrse"]
+    np.testing.assert_allclose(table.loc[0, "test_free_run_rrse"], free, rtol=1e-12)
+    v = one.metrics_["splits"]["val"]
+    score = peers.selection_score(v["rmse_norm"], v["free_run"]["rrse"])[0]
+    assert table.loc[0, "val_score"] == pytest.approx(score, rel=1e-12)
+    assert len(set(table["val_score"])) == 3  # the scores differ, so the choice is a real one
+    kept = int(table["val_score"].idxmin())
+    assert table.loc[kept, "kept"] and m.seed == kept
+    assert m.metrics_["seed"] == kept  # the Identifier is the kept seed's run
+    spread = m.seed_spread().loc["y1"]
+    per_seed = np.array([r[0] for r in table["test_free_run_rrse"]])
+    assert spread["median"] == pytest.approx(np.median(per_seed))
+    assert (spread["min"], spread["max"]) == (per_seed.min(), per_seed.max())
+    assert spread["kept"] == per_seed[list(table.index).index(kept)]
+    assert spread["kept_fit_percent"] == pytest.approx(100 * (1 - spread["kept"]))
+    back = Identifier.load(m.save(tmp_path / "m.whiten"))
+    assert back.seed == kept and back.seeds_["val_score"].tolist() == m.seeds_["val_score"].tolist()
+    assert back.seed_spread().equals(m.seed_spread())
+
+
+@pytest.mark.parametrize("seeds", [1, 0, "0-2", [0, 0], [0, -1], True])
+def test_bad_seeds_are_a_one_line_value_error(seeds):
+    with pytest.raises(InputError, match=r"^Identifier: seeds=.*a number of seeds"):
+        Identifier(seeds=seeds)
+
+
+def test_seed_spread_needs_seeds(in_memory):
+    with pytest.raises(InputError, match="fit with seeds="):
+        in_memory.seed_spread()

@@ -8,6 +8,7 @@
     m.compare(df_test, other)        # measured vs free runs with each fit % (MATLAB's compare)
     m.score(df_test)                 # every metric of the tables (RMSE per step, RRSE, free run)
     m.save("m.whiten"); m = Identifier.load("m.whiten")
+    m = Identifier(seeds=3).fit(df, ...)   # seeds 0-2, the one kept on validation; m.seeds_
     m = Identifier.from_run("mine/runs/mylog/narx/mse/seed0")  # a run folder train.py made
     Identifier(model="narx").fit(df, inputs=["u"], outputs=["y"])   # a classical peer
 
@@ -48,6 +49,7 @@ import pandas as pd  # noqa: E402
 
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, check_options_act  # noqa: E402
+from whiten.compare import fit_percent  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
 from whiten.fitted_run import SAVED, FittedRun, _flags  # noqa: E402
@@ -56,6 +58,8 @@ from whiten.recipe import FORMULATIONS, PEERS  # noqa: E402
 from whiten.residuals import Residuals  # noqa: E402
 
 __all__ = ["Identifier", "InputError", "Residuals"]
+
+TEST = "test_interp"  # the split `fit(test=...)` is scored as
 
 # The Config fields an Identifier takes as keyword options (the rest are set by fit).
 OPTIONS = (
@@ -76,6 +80,11 @@ class Identifier(FittedRun):
             "rnn", "cnn", "lstm", "linear"), or a peer: "arx", "narx".
         loss: "mse", "mse+ljb" or "mse+ljb-scaled" (the networks; peers are least squares).
         seed: the run's seed (the same seed gives the same numbers on CPU).
+        seeds: train several seeds instead (`n`: seeds 0 to n-1, or a list) and keep the one
+            with the lowest validation score (`peers.selection_score`, the score REPORT.md
+            keeps a seed by); `seeds_` is then a table of every seed's validation score and
+            validation and test free-run RRSE, and `seed_spread()` the test free run's median,
+            min and max over them beside the kept seed's. `seed` becomes the kept seed.
         profile: "quick" (the default, sized by the log), "smoke" (seconds: two epochs, and
             the window families with 2 hidden layers) or "paper".
         verbose: print Keras' per-epoch progress.
@@ -90,6 +99,7 @@ class Identifier(FittedRun):
         loss: str = "mse",
         *,
         seed: int = 0,
+        seeds: int | list | None = None,
         profile: str = "quick",
         verbose: bool = False,
         **options,
@@ -105,6 +115,8 @@ class Identifier(FittedRun):
             )
         self.formulation, self.model, self.loss = formulation, model or "mlp", loss
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
+        self.seeds = _seed_list(seeds)
+        self.seeds_ = None  # with seeds: one row per seed (`_seed_row`), the kept one marked
         self.config_ = None  # the fitted run (`runspec.RunSpec`): what acts on it, resolved
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
         self._folder = self._keep = self._model = self._fitted = self._out = None
@@ -114,7 +126,8 @@ class Identifier(FittedRun):
         what = f"model={self.model!r}" if self.peer else (
             f"formulation={self.formulation!r}, model={self.model!r}, loss={self.loss!r}"
         )  # fmt: skip
-        return f"Identifier({what}, seed={self.seed}{opts})"
+        seeds = f", seeds={self.seeds!r}" if self.seeds is not None else ""
+        return f"Identifier({what}, seed={self.seed}{seeds}{opts})"
 
     @property
     def peer(self) -> bool:
@@ -130,6 +143,8 @@ class Identifier(FittedRun):
         train.py keeps it (the frames as the log's files under `out/logs/<name>/`, the run
         folder, which `python -m report --out` reads); there, pass `test=` too, or its tables'
         test rows are the validation part. `name`: the log's name. Returns self."""
+        if self.seeds is not None:
+            return self._fit_seeds(data, inputs, outputs, val=val, test=test, out=out, name=name)
         inputs, outputs = _names(inputs), _names(outputs)
         checked = {}
         for role, frame in (("data", data), ("val", val), ("test", test)):
@@ -169,6 +184,39 @@ class Identifier(FittedRun):
         self._load(folder, cfg)
         self._out = out
         return self
+
+    def _fit_seeds(self, data, inputs, outputs, **where):
+        """`fit` once per seed of `seeds`; keeps the lowest validation score's run (the first
+        of equals) and the table of all of them in `seeds_`."""
+        fits = []
+        for seed in self.seeds:
+            one = Identifier(self.formulation, self.model, self.loss, seed=seed,
+                             profile=self.profile, verbose=self.verbose,
+                             **self.options)  # fmt: skip
+            fits.append(one.fit(data, inputs, outputs, **where))
+        rows = [_seed_row(m.seed, m.metrics_) for m in fits]
+        kept = min(range(len(rows)), key=lambda i: rows[i]["val_score"])
+        table = pd.DataFrame(rows).assign(kept=[i == kept for i in range(len(rows))])
+        seeds = self.seeds
+        self.__dict__.update(fits[kept].__dict__)
+        self.seeds, self.seeds_ = seeds, table
+        return self
+
+    def seed_spread(self) -> pd.DataFrame:
+        """Per output, the test free-run RRSE's median, min and max over the seeds that kept a
+        finite free run, beside the kept seed's, and the kept seed's fit (%): how much the
+        model owes to its seed. Needs `seeds=`."""
+        self._check_fitted()
+        if self.seeds_ is None:
+            raise InputError("seed_spread(): fit with seeds= (several seeds) first")
+        outputs = self.metrics_["outputs"]
+        per_seed = [r for r in self.seeds_["test_free_run_rrse"] if r is not None]
+        kept = self.seeds_.loc[self.seeds_["kept"], "test_free_run_rrse"].iloc[0]
+        a = pd.DataFrame(per_seed, columns=outputs) if per_seed else pd.DataFrame(columns=outputs)
+        kept = kept if kept is not None else [float("nan")] * len(outputs)
+        return pd.DataFrame({"median": a.median(), "min": a.min(), "max": a.max(),
+                             "kept": kept, "kept_fit_percent": fit_percent(kept),
+                             "seeds": len(per_seed)}, index=outputs)  # fmt: skip
 
     def _fit(self, cfg: Config, frames: dict):
         """(core.Fitted, its run): the core on the frames in memory."""
@@ -239,7 +287,8 @@ class Identifier(FittedRun):
         return {"identifier": {"formulation": self.formulation, "model": self.model,
                                "loss": self.loss, "seed": self.seed, "profile": self.profile,
                                **self.options},
-                "format": FORMAT}  # fmt: skip
+                "format": FORMAT, **({} if self.seeds_ is None else
+                                     {"seeds": self.seeds_.to_dict("records")})}  # fmt: skip
 
     @classmethod
     def from_run(cls, folder) -> Identifier:
@@ -278,6 +327,10 @@ class Identifier(FittedRun):
                 z.extractall(keep.name)
             m = cls.from_run(keep.name)
             m._keep, m._out = keep, None
+            seeds = json.loads((Path(keep.name) / SAVED).read_text()).get("seeds")
+            if seeds:  # fitted with seeds=: the kept seed's run, and the table of them all
+                m.seeds_ = pd.DataFrame(seeds)
+                m.seeds = list(m.seeds_["seed"])
         except (InputError, UsageError):  # the saved run, refused as predict.py refuses it
             keep.cleanup()
             raise
@@ -286,6 +339,33 @@ class Identifier(FittedRun):
             keep.cleanup()
             raise InputError(f"{path}: not a file written by Identifier.save") from None
         return m
+
+
+def _seed_list(seeds) -> list | None:
+    """`seeds=` as a list of seeds (n: 0 to n-1), refused in one line unless 2 or more."""
+    if seeds is None:
+        return None
+    ok = isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 2
+    listed = not isinstance(seeds, (int, str)) and all(
+        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+    if not ok and not (listed and len(set(seeds)) == len(seeds) >= 2):
+        raise InputError(f"Identifier: seeds={seeds!r}; a number of seeds (2 or more) or a list "
+                         "of distinct seeds (>= 0)")
+    return list(range(seeds)) if ok else list(seeds)
+
+
+def _seed_row(seed: int, metrics: dict) -> dict:
+    """A seed's validation score (what keeps it) and its validation and test free-run RRSE
+    (per output; None where it diverged or has none)."""
+    from whiten.peers import selection_score
+
+    def rrse(split):
+        free = metrics["splits"].get(split, {}).get("free_run", {})
+        return free.get("rrse") if free.get("finite", True) and free.get("rrse") else None
+
+    val = metrics["splits"]["val"]
+    return {"seed": seed, "val_score": selection_score(val["rmse_norm"], rrse("val"))[0],
+            "val_free_run_rrse": rrse("val"), "test_free_run_rrse": rrse(TEST)}  # fmt: skip
 
 
 def _names(cols) -> list:
