@@ -1025,3 +1025,27 @@ def test_predict_takes_a_simulation_run(trained, tmp_path):
     assert_kstep_csv_is_the_stored_rmse(
         pd.read_csv(tmp_path / "ev" / "predictions_kstep.csv"), new, "y1"
     )
+
+
+def test_a_logs_default_simulation_model_trains_three_seeds(tmp_path):
+    """A CSV log's runs (quick profile, no --seeds): the simulation model's seeds 0-2, the
+    one-step MLP's the profile's 0-1; a given --seeds or another profile decides for both."""
+    arx_log(300).to_csv(tmp_path / "log.csv", index=False)
+
+    def seeds(*extra):
+        cfg = command.parse_args(args(tmp_path / "log.csv", tmp_path / "out", *extra))
+        out = {}
+        for r in plan.expand(cfg):
+            out.setdefault((r.formulation, r.loss.name), []).append(r.seed)
+        return out
+
+    assert seeds("--profile", "quick") == {("simulation", "mse"): [0, 1, 2],
+                                           ("simulation", "mse+ljb"): [0, 1, 2],
+                                           ("onestep", "mse"): [0, 1],
+                                           ("onestep", "mse+ljb"): [0, 1]}  # fmt: skip
+    assert set(map(tuple, seeds("--profile", "quick", "--seeds", "4").values())) == {(4,)}
+    assert set(map(tuple, seeds("--profile", "smoke").values())) == {(0,)}
+    alone = ["--profile", "quick", "--formulation", "simulation", "--model", "mlp"]
+    assert seeds(*alone)[("simulation", "mse")] == [0, 1, 2]  # chosen alone, the same
+    one_step = ["--profile", "quick", "--formulation", "onestep", "--model", "mlp"]
+    assert seeds(*one_step)[("onestep", "mse")] == [0, 1]

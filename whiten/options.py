@@ -220,7 +220,12 @@ class TrainingOptions:
         "recipe: 1000 epochs, 10 seeds)",
         choices=tuple(PROFILES),
     )
-    seeds: str | None = opt(None, "seeds, e.g. 0-9 or 0,3 (default: the profile's)", type=str)
+    seeds: str | None = opt(
+        None,
+        "seeds, e.g. 0-9 or 0,3 (default: the profile's; a CSV log's simulation model: 0-2 in "
+        "the quick profile)",
+        type=str,
+    )
     lr: float | None = opt(
         None,
         f"initial Adam learning rate (default: the paper's, {LEARNING_RATE}; {SIM_LR} for the "

@@ -19,7 +19,7 @@ import dataclasses
 from collections.abc import Callable
 
 from whiten.command import Config
-from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, training_budget
+from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, LOG_SIM_SEEDS, training_budget
 from whiten.runspec import (
     LJB,
     MSE,
@@ -63,13 +63,20 @@ def reference_base(cfg: Config) -> RunSpec:
 
 def formulation_plans(cfg: Config) -> list[Config]:
     """One config per formulation of `--formulation` (`Config.formulations`); a CSV log's
-    default formulations (simulation, one-step) each train the MLP family."""
+    default formulations (simulation, one-step) each train the MLP family, and a CSV log's
+    simulation model without --seeds trains `LOG_SIM_SEEDS` of its profile."""
+
+    def seeds(f: str) -> str | None:  # the seeds decide much of a simulation model's free run
+        more = cfg.system == CSV and f == "simulation" and cfg.seeds is None
+        return LOG_SIM_SEEDS.get(cfg.profile, cfg.seeds) if more else cfg.seeds
+
     if len(cfg.formulations) == 1 and cfg.formulation != "auto":
-        return [cfg]
+        return [dataclasses.replace(cfg, seeds=seeds(cfg.formulation))]
     log_default = cfg.formulation == "auto" and cfg.formulations != ("window",)
     model = "mlp" if log_default else cfg.model
+
     return [  # --rollout and --arx-linear act on the one-step formulation only
-        dataclasses.replace(cfg, formulation=f, model=model,
+        dataclasses.replace(cfg, formulation=f, model=model, seeds=seeds(f),
                             rollout=cfg.rollout and f == "onestep",
                             arx_linear=cfg.arx_linear and f == "onestep")  # fmt: skip
         for f in cfg.formulations

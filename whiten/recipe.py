@@ -155,6 +155,13 @@ IMAGE_PROFILES = {
 }
 
 
+# A log's simulation runs (`--system csv` without --seeds): 3 seeds in the quick profile, the
+# other runs the profile's 2. Per seed a small log's free run spans 2-3x
+# and its validation part ranks the seeds only roughly: the report states the spread over them
+# beside the seed kept on validation (REPORT.md, the API's `seed_spread`).
+LOG_SIM_SEEDS = {"quick": "0-2"}
+
+
 def profile_for(system: str, name: str) -> Profile:
     return (IMAGE_PROFILES if system in IMAGE_SYSTEMS else PROFILES)[name]
 
