@@ -286,3 +286,46 @@ def test_a_stored_simulation_run_without_the_rule_reads_back_as_kept_on_its_loss
         del stored["run"]["budget"][k]
     old = migration.run_of(stored).budget
     assert (old.select, old.check_every, old.monitor) == ("loss", None, "val_loss")
+
+
+def test_a_run_whose_every_check_diverged_keeps_its_first_weights(pendulum_dir, tmp_path):
+    args = smoke_args(pendulum_dir, tmp_path, "--formulation", "simulation", "--loss", "mse",
+                      "--epochs", "3", "--es-patience", "100", "--lr-patience", "100")  # fmt: skip
+    (run,) = plan.expand(command.parse_args(args))
+    seen = []
+
+    def diverged(model):
+        seen.append([w.copy() for w in model.get_weights()])
+        return float("inf")
+
+    task = dataclasses.replace(tasks.make_task(run), free_run_error=diverged)
+    fitted = core.fit_network(run, task)
+    assert fitted.metrics["status"] == "ok" and fitted.metrics["best_epoch"] == 1
+    assert "every validation free-run check diverged" in fitted.metrics["selection"]
+    for kept, first in zip(fitted.model.get_weights(), seen[0], strict=True):
+        np.testing.assert_array_equal(kept, first)
+
+
+@pytest.mark.parametrize("threshold, halved_at", [(0.01, 4), (0.0, 6)])
+def test_the_plateau_is_relative_and_floored(threshold, halved_at):
+    """RelativePlateau: a loss falling by 0.2% a check is a plateau at a 1% threshold (halved
+    after `patience` = 3 checks, then every 3, never below the floor), not at 0%."""
+    import keras
+
+    model = keras.Sequential([keras.Input((1,)), keras.layers.Dense(1)])
+    model.compile(keras.optimizers.Adam(1e-3), "mse")
+    plateau = selection.RelativePlateau("loss", threshold, factor=0.5, patience=3,
+                                        min_lr=1e-3 / 16)  # fmt: skip
+    plateau.set_model(model)
+    plateau.on_train_begin()
+    losses = [1.0, 0.8, *(0.8 * 0.998 ** k for k in range(1, 40))]
+    rates = []
+    for epoch, loss in enumerate(losses):
+        plateau.on_epoch_end(epoch, {"loss": loss})
+        rates.append(float(keras.ops.convert_to_numpy(model.optimizer.learning_rate)))
+    first = next((i for i, r in enumerate(rates) if r < 1e-3), None)
+    if threshold == 0.0:
+        assert first is None  # every check improves on the best, by any amount
+    else:
+        assert first == halved_at and rates[first] == pytest.approx(5e-4)
+        assert min(rates) == pytest.approx(1e-3 / 16) and rates[-1] == pytest.approx(1e-3 / 16)
