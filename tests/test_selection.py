@@ -120,16 +120,16 @@ def test_the_free_run_error_is_the_rrse_and_a_diverging_run_the_worst():
 
 
 @pytest.mark.parametrize(
-    "n, batch, checks, every",
-    [(741, 16, 107, 47), (13050, 64, 99, 204), (150000, 256, 47, 250)],
+    "n, batch, checks, every, plateau",
+    [(741, 16, 107, 47, 5), (13050, 64, 99, 204, 5), (150000, 256, 47, 250, 3)],
 )
-def test_the_size_rule_counts_checks_of_at_most_250_steps(n, batch, checks, every):
+def test_the_size_rule_counts_checks_of_at_most_250_steps(n, batch, checks, every, plateau):
     """The free-run checks come after every pass or every 250 steps where a pass is longer;
-    the budget is the steps of the rule, counted in checks, all of them at a constant rate:
-    the patiences are the budget."""
+    the budget is the steps of the rule, counted in checks, all of them run (the early-stopping
+    patience is the budget), the rate halved on a plateau of a twentieth of them (at least 3)."""
     checked = training_budget(n, simulation=True, checked=True)
     assert checked == {"batch_size": batch, "epochs": checks, "es_patience": checks,
-                       "lr_patience": checks, "check_every": every}  # fmt: skip
+                       "lr_patience": plateau, "check_every": every}  # fmt: skip
     epochs = training_budget(n, simulation=True)
     steps = epochs["epochs"] * -(-n // batch)
     assert checks * every >= steps > (checks - 1) * every
@@ -263,15 +263,16 @@ def test_a_validation_part_too_short_for_the_check_is_one_line_naming_the_minimu
     assert err.count("\n") == 1 and not (tmp_path / "o").exists()
 
 
-def test_a_given_check_interval_or_budget_keeps_the_rules_steps_at_a_constant_rate(tmp_path):
+def test_a_given_check_interval_or_budget_keeps_the_rules_steps_and_plateau(tmp_path):
     """`--check-every` given: the rule's steps counted in its checks; `--epochs` given: that
-    many checks, none of them stopped or halved (the patiences are the budget)."""
+    many checks, none of them stopped, the plateau a twentieth of them."""
     every = training_budget(741, simulation=True, checked=True, check_every=7)
     assert every["check_every"] == 7 and every["epochs"] == every["es_patience"] == 719
+    assert every["lr_patience"] == 36
     cfg = command.parse_args(log_args(tmp_path, 900, "--epochs", "300", "--check-every", "20"))
     (run,) = plan.expand(cfg, lambda _: 741)
     b = run.budget
-    assert (b.epochs, b.es_patience, b.lr_patience, b.check_every) == (300, 300, 300, 20)
+    assert (b.epochs, b.es_patience, b.lr_patience, b.check_every) == (300, 300, 15, 20)
 
 
 def test_a_stored_simulation_run_without_the_rule_reads_back_as_kept_on_its_loss(tmp_path):

@@ -19,7 +19,13 @@ import dataclasses
 from collections.abc import Callable
 
 from whiten.command import Config
-from whiten.recipe import CSV, DEFAULT_LJB_WEIGHT, LOG_SIM_SEEDS, training_budget
+from whiten.recipe import (
+    CSV,
+    DEFAULT_LJB_WEIGHT,
+    LOG_SIM_SEEDS,
+    sim_plateau_patience,
+    training_budget,
+)
 from whiten.runspec import (
     LJB,
     MSE,
@@ -207,7 +213,7 @@ def sized(cfg: Config, n_examples: int) -> Config:
     checked = free_run_selected(cfg)
     budget = training_budget(n_examples, simulation=cfg.formulation == "simulation",
                              checked=checked, check_every=cfg.check_every)  # fmt: skip
-    if checked and cfg.epochs is not None:  # the whole of the budget given, at a constant rate
-        budget.update(es_patience=cfg.epochs, lr_patience=cfg.epochs)
+    if checked and cfg.epochs is not None:  # the whole of the budget given, the rule's plateau
+        budget.update(es_patience=cfg.epochs, lr_patience=sim_plateau_patience(cfg.epochs))
     rule = {k: v for k, v in budget.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **rule)

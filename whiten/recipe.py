@@ -199,9 +199,18 @@ SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within th
 SIM_BATCH, SIM_STEPS_X = 64, 2
 # The simulation model's weights are kept on its validation free run (`--select free-run`),
 # checked after every pass over the training windows or every SIM_CHECK_STEPS gradient steps
-# where a pass is longer (deepSI checks every 250 iterations), over its whole budget at a
-# constant rate (`training_budget`'s `checked`).
+# where a pass is longer (deepSI checks every 250 iterations), over its whole budget
+# (`training_budget`'s `checked`), its rate halved where its training loss has not fallen by 1%
+# for a twentieth of the checks (`selection.plateau`; RESULTS.md, "The simulation model's
+# schedule": on the pendulum at T = 50 a constant rate does not settle, a tenth decays too late).
 SIM_CHECK_STEPS = 250
+SIM_PLATEAU = 1 / 20  # of the checks: the plateau patience of a run kept on its free run
+
+
+def sim_plateau_patience(checks: int) -> int:
+    """The plateau patience of a simulation run of `checks` free-run checks: a twentieth of
+    them, at least 3."""
+    return max(3, round(checks * SIM_PLATEAU))
 SELECTS = ("free-run", "loss")  # --select: what keeps the simulation model's weights
 SIZED_EPOCHS = (20, 500)
 
@@ -230,11 +239,13 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
 
     `checked`: the simulation model kept on its validation free run (`--select free-run`),
     checked every `check_every` gradient steps (given, else min(one pass, `SIM_CHECK_STEPS`)):
-    the same steps as above, counted in those checks, all at a constant rate (deepSI's protocol:
-    the patiences are the budget, so nothing halves the rate or stops the run), the best check's
-    weights kept. On two development logs' validation parts this beat early stopping and plateau
-    halving on the same check; on the pendulum at T = 50 it does not settle, so the schedule is
-    still open (benchmarks/RESULTS.md, "What keeps the simulation model")."""
+    the same steps as above, counted in those checks, all of them run (the early-stopping
+    patience is the budget, as deepSI trains), the best check's weights kept; the rate halved
+    where the training loss has not fallen by 1% for `sim_plateau_patience(checks)` checks (a
+    twentieth), down to a sixteenth (`selection.plateau`). Chosen on validation against a
+    constant rate (deepSI's) and a tenth: level on the buck converter, 1.1x worse on the
+    DC-generator record, 2.2x better on the pendulum at T = 50, where a constant rate does not
+    settle (benchmarks/RESULTS.md, "The simulation model's schedule")."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)
@@ -254,5 +265,5 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
         return {"batch_size": batch, **budget}
     check = check_every or min(per_epoch, SIM_CHECK_STEPS)
     checks = math.ceil(budget["epochs"] * per_epoch / check)
-    return {"batch_size": batch, "epochs": checks, "es_patience": checks, "lr_patience": checks,
-            "check_every": check}  # fmt: skip
+    return {"batch_size": batch, "epochs": checks, "es_patience": checks,
+            "lr_patience": sim_plateau_patience(checks), "check_every": check}  # fmt: skip
