@@ -248,7 +248,8 @@ class TrainingOptions:
     )  # fmt: skip
     lr_patience: int | None = opt(
         None, "ReduceLROnPlateau patience in epochs (default: the profile's or the size rule's; "
-        "paper 10)", type=int,
+        "paper 10); the simulation model kept on its free run halves its rate on its training "
+        "loss, a 1%% fall counting, down to 1/16", type=int,
     )  # fmt: skip
     select: str = opt(
         "free-run",
