@@ -3,17 +3,20 @@
     python -m venv ../deepsi-venv
     ../deepsi-venv/bin/pip install torch==2.13.0 deepSI==0.4.4 pandas
     python benchmarks/bench_deepsi.py --deepsi-python ../deepsi-venv/bin/python \\
-        [--buck DIR] [--f16 PATH/f16.csv] [--positioner DIR] [--seeds 0] [--skip-record]
+        [--buck DIR] [--f16 PATH/f16.csv] [--positioner DIR] [--seeds 0-4] [--skip-record]
         [--ours defaults --ours epochs=200]
 
 deepSI (PyTorch) is never a dependency of the project: it runs in its own virtual environment,
 through `benchmarks/deepsi_subnet.py`, with its defaults (nx 10, na = nb = 20, T 50, batch 256,
 Adam 1e-3, n_its 10,000 as its README example, the best model by validation simulation). Ours is
 `whiten.Identifier(formulation="simulation")` with the CSV path's defaults (quick profile: nx 8,
-lb 10, T 50, the size rule's batch and epochs, early stopping on validation), MSE loss. Both get
+lb 10, T 50, the size rule's batch and budget, the weights of the lowest validation free run
+kept), MSE loss. Both get
 the same train / validation / test parts and are scored the same way: the RMSE of the free-run
 simulation of the whole test part after the first 20 samples (the longer of the two
-initialization windows), and the training wall time. The logs:
+initialization windows), and the training wall time. Each seed is one paired fit of each tool;
+a second table gives, per log, each tool's median over the seeds and the paired ratio (ours /
+deepSI, seed by seed): its median, min and max (`paired_summary`). The logs:
 
 - the shipped DC-generator record, its built-in split (first 40% train, 10% validation, second
   half test);
@@ -45,6 +48,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from whiten.cli import parse_seeds  # noqa: E402
 from whiten.data_gen import dc_generator  # noqa: E402
 
 INIT = 20  # samples read before the scored free run (deepSI's max(na, nb); ours needs 10)
@@ -120,7 +124,7 @@ def main(argv=None) -> int:
         help="folder with bench_lookalikes.py's positioner train.csv "
         "and test.csv (written by its --out DIR, under DIR/positioner/data)",
     )
-    p.add_argument("--seeds", default="0", help="comma list of seeds (each tool, each log)")
+    p.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,3 (each tool, each log)")
     p.add_argument("--skip-record", action="store_true", help="leave out the DC-generator record")
     p.add_argument(
         "--ours",
@@ -131,18 +135,21 @@ def main(argv=None) -> int:
         "beside one deepSI fit per seed",
     )
     a = p.parse_args(argv)
-    seeds = [int(s) for s in a.seeds.split(",")]
+    seeds = list(parse_seeds(a.seeds))
     print("| log | samples (train/val/test) | seed | ours | free-run RMSE ours | deepSI | ratio | "
           "training s ours | deepSI | ratio |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")
+    summaries = []
     for name, (train, val, test, inputs, outputs) in logs(a).items():
         if a.skip_record and name == "dc_generator":
             continue
+        paired = {}
         for seed in seeds:
             runs = [(o, ours(train, val, test, inputs, outputs, seed, o)) for o in a.ours or [{}]]
             d = deepsi(a.deepsi_python, train, val, test, inputs, outputs, seed)
             for opts, o in runs:
                 label = ", ".join(f"{k}={v}" for k, v in opts.items()) or "defaults"
+                paired.setdefault(label, []).append((o, d))
                 print(
                     f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | {label} | "
                     f"{o['rmse']:.4g} | {d['rmse']:.4g} | {o['rmse'] / d['rmse']:.2f} | "
@@ -150,7 +157,28 @@ def main(argv=None) -> int:
                     f"{o['train_seconds'] / d['train_seconds']:.2f} |",
                     flush=True,
                 )
+        summaries += [(name, label, pairs) for label, pairs in paired.items()]
+    print("\n| log | ours | seeds | median free-run RMSE ours | deepSI | paired ratio: median "
+          "(min, max) | median training s ours | deepSI | paired ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, label, pairs in summaries:
+        cells = [f"| {name} | {label} | {len(pairs)} "]
+        for what, digits in (("rmse", ".4g"), ("train_seconds", ".0f")):
+            t = paired_summary([o[what] for o, _ in pairs], [d[what] for _, d in pairs])
+            cells.append(f"| {t['ours']:{digits}} | {t['deepsi']:{digits}} | {t['ratio']:.2f} "
+                         f"({t['ratio_min']:.2f}, {t['ratio_max']:.2f}) ")  # fmt: skip
+        print("".join(cells) + "|")
     return 0
+
+
+def paired_summary(ours_values, deepsi_values) -> dict:
+    """Each tool's median over the seeds and the paired ratio ours / deepSI, seed by seed: its
+    median, min and max (the spread a seed gives it)."""
+    a, b = np.asarray(ours_values, dtype=float), np.asarray(deepsi_values, dtype=float)
+    ratio = a / b
+    return {"ours": float(np.median(a)), "deepsi": float(np.median(b)),
+            "ratio": float(np.median(ratio)), "ratio_min": float(ratio.min()),
+            "ratio_max": float(ratio.max())}  # fmt: skip
 
 
 def options(text: str) -> dict:
