@@ -283,10 +283,11 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
             "--formulation", "simulation", "--out", out]  # fmt: skip
     cfg = parse_args([*base, "--loss", "mse", "--seeds", "0"])
     (done,) = plan.expand(cfg, lambda _: 500)
-    assert (done.budget.batch_size, done.budget.es_patience) == (16, 157)  # the size rule's
+    b = done.budget
+    assert (b.batch_size, b.es_patience, b.lr_patience) == (16, 157, 8)  # the size rule's
     folder = run_dir(out, done)
     stored = {"batch_size": 16, "learning_rate": done.budget.lr, "es_patience": 157,
-              "lr_patience": 157, "profile": "quick",
+              "lr_patience": 8, "profile": "quick",
               "profile_settings": dataclasses.asdict(done.settings),
               "log": recipe(done)["log"], "select": "free_run",
               "check_every": done.budget.check_every}  # fmt: skip
