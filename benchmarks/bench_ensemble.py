@@ -20,6 +20,7 @@ test part is shown beside it.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -44,6 +45,18 @@ def answers(sims: list, y: np.ndarray, val_scores: list) -> dict:
             "ensemble": rrse(np.mean(sims, axis=0), y), "per seed": each}  # fmt: skip
 
 
+def finished(folder) -> list:
+    """The finished seed runs of a model folder, in seed order: `seed<k>` folders whose
+    metrics.json says "ok" (not a killed run's `.partial` or `.lock`, nor a failed run)."""
+    out = []
+    for f in Path(folder).glob("seed*"):
+        metrics = f / "metrics.json"
+        if f.name[4:].isdigit() and metrics.is_file():
+            if json.loads(metrics.read_text()).get("status") == "ok":
+                out.append(f)
+    return sorted(out, key=lambda f: int(f.name[4:]))
+
+
 def parts(m) -> dict:
     """{"val", "test"}: the log's parts as train.py split them, frames with `t`."""
     from whiten.tasks import make_task
@@ -62,14 +75,13 @@ def main(argv=None) -> int:
     print("| model folder | seeds | part | one seed (median) | kept seed | ensemble | per seed |")
     print("|---|---|---|---|---|---|---|")
     for folder in a.folders:
-        runs = sorted(Path(folder).glob("seed*"), key=lambda f: int(f.name[4:]))
-        ms = [Identifier.from_run(f) for f in runs]
+        ms = [Identifier.from_run(f) for f in finished(folder)]
         scores = []
         for m in ms:
             v = m.metrics_["splits"]["val"]
             free = v.get("free_run", {})
-            scores.append(selection_score(v["rmse_norm"], free.get("rrse") if free.get("finite")
-                                          else None)[0])  # fmt: skip
+            rrse = free.get("rrse") if free.get("finite", True) else None
+            scores.append(selection_score(v["rmse_norm"], rrse)[0])
         outputs = ms[0].metrics_["outputs"]
         for part, df in parts(ms[0]).items():
             sims = [m.simulate(df)[outputs].to_numpy(dtype=float) for m in ms]

@@ -630,7 +630,7 @@ def test_seeds_keep_the_lowest_validation_score_and_report_the_spread(log, in_me
     assert back.seed_spread().equals(m.seed_spread())
 
 
-@pytest.mark.parametrize("seeds", [1, 0, "0-2", [0, 0], [0, -1], True])
+@pytest.mark.parametrize("seeds", [1, 0, "0-2", [0, 0], [0, -1], True, 2.5, [0, 1.0]])
 def test_bad_seeds_are_a_one_line_value_error(seeds):
     with pytest.raises(InputError, match=r"^Identifier: seeds=.*a number of seeds"):
         Identifier(seeds=seeds)
@@ -639,3 +639,34 @@ def test_bad_seeds_are_a_one_line_value_error(seeds):
 def test_seed_spread_needs_seeds(in_memory):
     with pytest.raises(InputError, match="fit with seeds="):
         in_memory.seed_spread()
+
+
+def test_seeds_with_a_seed_or_for_a_peer_are_refused():
+    assert Identifier(seeds=np.int64(2)).seeds == [0, 1]
+    for kwargs in ({"seed": 3}, {"model": "arx"}):
+        with pytest.raises(InputError, match="seeds= trains a network's seeds in place of seed="):
+            Identifier(seeds=2, **kwargs)
+
+
+def test_a_seed_that_fails_is_the_worst_not_the_end(log, monkeypatch):
+    """A seed whose loss became NaN scores inf and the others are kept; only every seed failing
+    raises."""
+    data, val, _ = log
+    fit = Identifier.fit
+
+    def fails_for_odd_seeds(self, *args, **kwargs):
+        if self.seeds is None and self.seed % 2:
+            raise RuntimeError("the run failed: loss became NaN/inf at epoch 1")
+        return fit(self, *args, **kwargs)
+
+    monkeypatch.setattr(Identifier, "fit", fails_for_odd_seeds)
+    m = Identifier(formulation="onestep", profile="smoke", seeds=[1, 0]).fit(
+        data, inputs="u1", outputs=["y1"], val=val
+    )
+    table = m.seeds_.set_index("seed")
+    assert table.loc[1, "val_score"] == float("inf") and table.loc[0, "kept"] and m.seed == 0
+    assert m.seed_spread().loc["y1", "seeds"] == 1  # the failed seed has no free run
+    with pytest.raises(RuntimeError, match="loss became NaN"):
+        Identifier(formulation="onestep", profile="smoke", seeds=[1, 3]).fit(
+            data, inputs="u1", outputs=["y1"], val=val
+        )

@@ -24,20 +24,38 @@ def test_the_paired_ratio_is_taken_seed_by_seed():
     assert (t["ratio"], t["ratio_min"], t["ratio_max"]) == pytest.approx((1.0, 0.5, 4.0))
 
 
-def test_the_seeds_option_takes_ranges(capsys):
-    with pytest.raises(SystemExit):  # no --deepsi-python: refused before anything is fitted
-        bench().main(["--seeds", "0-4"])
-    assert "--deepsi-python" in capsys.readouterr().err
+def test_each_seed_is_one_paired_row_and_the_summary_pairs_them(monkeypatch, capsys):
+    """`--seeds 0-2` (a range, as train.py takes it): one row per seed, each tool fitted with
+    that seed, and a summary row whose paired ratio is taken seed by seed."""
+    b = bench()
+    seen = []
+
+    def ours(train, val, test, inputs, outputs, seed, options=None):
+        seen.append(("ours", seed))
+        return {"rmse": [1.0, 4.0, 3.0][seed], "train_seconds": 10.0, "epochs": 1}
+
+    def deepsi(python, train, val, test, inputs, outputs, seed):
+        seen.append(("deepsi", seed))
+        return {"rmse": 2.0, "train_seconds": 20.0}
+
+    monkeypatch.setattr(b, "ours", ours)
+    monkeypatch.setattr(b, "deepsi", deepsi)
+    assert b.main(["--deepsi-python", "python", "--seeds", "0-2"]) == 0
+    assert seen == [(tool, s) for s in range(3) for tool in ("ours", "deepsi")]
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| dc_")]
+    assert len(rows) == 4  # three seeds and the summary
+    assert rows[-1].split(" | ")[3:6] == ["3", "2", "1.50 (0.50, 2.00)"]
 
 
 def test_the_ensemble_is_the_mean_simulation_scored_as_one_model():
-    """Two seeds whose errors cancel: each has RRSE 0.5 on y = (1, -1, 1, -1), their mean is
-    perfect; the kept seed is the lowest validation score's; NaN rows (outside the run) are
-    left out."""
+    """Three seeds whose errors cancel: RRSE 0.5, 1.0 and 0.5 on y = (1, -1, 1, -1), their mean
+    is perfect; the kept seed is the lowest validation score's (the second, the worst on this
+    part); NaN rows (outside the run) are left out."""
     y = np.array([[1.0], [-1.0], [1.0], [-1.0], [0.0]])
     a = np.array([[1.5], [-0.5], [1.5], [-0.5], [np.nan]])
-    b = np.array([[0.5], [-1.5], [0.5], [-1.5], [np.nan]])
-    r = bench("bench_ensemble").answers([a, b, y], y, val_scores=[0.3, 0.1, 0.2])
-    assert r["per seed"] == pytest.approx([0.5, 0.5, 0.0])
-    assert r["median seed"] == pytest.approx(0.5) and r["kept seed"] == pytest.approx(0.5)
+    b = np.array([[0.0], [-2.0], [0.0], [-2.0], [np.nan]])
+    perfect = y - (a + b - 2 * y)  # the three errors sum to zero
+    r = bench("bench_ensemble").answers([a, b, perfect], y, val_scores=[0.3, 0.1, 0.2])
+    assert r["per seed"] == pytest.approx([0.5, 1.0, 0.5])
+    assert r["median seed"] == pytest.approx(0.5) and r["kept seed"] == pytest.approx(1.0)
     assert r["ensemble"] == pytest.approx(0.0, abs=1e-12)

@@ -93,3 +93,18 @@ def test_history_of_a_key_never_logged_is_nan(tmp_path):
     ckpt, _, _ = fit(build(), tmp_path, 2)
     assert np.all(np.isfinite(ckpt.history("val_loss")))
     assert np.all(np.isnan(ckpt.history("val_mae")))
+
+
+def test_a_plateau_state_counted_on_another_quantity_is_not_restored():
+    """A resumed run's plateau counters are restored only where they counted what the plateau
+    monitors now: a state saved before the monitor was recorded counted a validation quantity,
+    so the training-loss plateau of a run kept on its free run starts afresh."""
+    from types import SimpleNamespace
+
+    from whiten.checkpoint import _same_monitor
+
+    on = lambda monitor: SimpleNamespace(monitor=monitor)  # noqa: E731
+    assert _same_monitor({"monitor": "loss"}, on("loss"))
+    assert not _same_monitor({"monitor": "val_free_run"}, on("loss"))
+    assert not _same_monitor({}, on("loss"))  # an older state: a validation quantity
+    assert _same_monitor({}, on("val_loss")) and _same_monitor({}, on("val_free_run"))

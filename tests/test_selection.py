@@ -302,7 +302,7 @@ def test_a_run_whose_every_check_diverged_keeps_its_first_weights(pendulum_dir, 
     task = dataclasses.replace(tasks.make_task(run), free_run_error=diverged)
     fitted = core.fit_network(run, task)
     assert fitted.metrics["status"] == "ok" and fitted.metrics["best_epoch"] == 1
-    assert "every validation free-run check diverged" in fitted.metrics["selection"]
+    assert "every validation free-run check diverged" in fitted.metrics["selection_note"]
     for kept, first in zip(fitted.model.get_weights(), seen[0], strict=True):
         np.testing.assert_array_equal(kept, first)
 

@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import numbers
 import os
 import sys
 import tempfile
@@ -116,6 +117,9 @@ class Identifier(FittedRun):
         self.formulation, self.model, self.loss = formulation, model or "mlp", loss
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
         self.seeds = _seed_list(seeds)
+        if self.seeds is not None and (seed != 0 or self.peer):
+            raise InputError("Identifier: seeds= trains a network's seeds in place of seed=; "
+                             "give one of the two (a peer has no seed)")  # fmt: skip
         self.seeds_ = None  # with seeds: one row per seed (`_seed_row`), the kept one marked
         self.config_ = None  # the fitted run (`runspec.RunSpec`): what acts on it, resolved
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
@@ -188,14 +192,23 @@ class Identifier(FittedRun):
     def _fit_seeds(self, data, inputs, outputs, **where):
         """`fit` once per seed of `seeds`; keeps the lowest validation score's run (the first
         of equals) and the table of all of them in `seeds_`."""
-        fits = []
+        fits, rows, failed = [], [], None
         for seed in self.seeds:
             one = Identifier(self.formulation, self.model, self.loss, seed=seed,
                              profile=self.profile, verbose=self.verbose,
                              **self.options)  # fmt: skip
-            fits.append(one.fit(data, inputs, outputs, **where))
-        rows = [_seed_row(m.seed, m.metrics_) for m in fits]
-        kept = min(range(len(rows)), key=lambda i: rows[i]["val_score"])
+            try:
+                fits.append(one.fit(data, inputs, outputs, **where))
+                rows.append(_seed_row(seed, one.metrics_))
+            except RuntimeError as exc:  # its loss became NaN: the worst, the others kept
+                fits.append(None)
+                rows.append({"seed": seed, "val_score": float("inf"), "val_free_run_rrse": None,
+                             "test_free_run_rrse": None})  # fmt: skip
+                failed = exc
+        if all(m is None for m in fits):
+            raise failed
+        kept = min((i for i, m in enumerate(fits) if m is not None),
+                   key=lambda i: rows[i]["val_score"])  # fmt: skip
         table = pd.DataFrame(rows).assign(kept=[i == kept for i in range(len(rows))])
         seeds = self.seeds
         self.__dict__.update(fits[kept].__dict__)
@@ -345,13 +358,13 @@ def _seed_list(seeds) -> list | None:
     """`seeds=` as a list of seeds (n: 0 to n-1), refused in one line unless 2 or more."""
     if seeds is None:
         return None
-    ok = isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 2
-    listed = not isinstance(seeds, (int, str)) and all(
-        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+    whole = lambda s: isinstance(s, numbers.Integral) and not isinstance(s, bool)  # noqa: E731
+    ok = whole(seeds) and seeds >= 2
+    listed = isinstance(seeds, (list, tuple)) and all(whole(s) and s >= 0 for s in seeds)
     if not ok and not (listed and len(set(seeds)) == len(seeds) >= 2):
         raise InputError(f"Identifier: seeds={seeds!r}; a number of seeds (2 or more) or a list "
                          "of distinct seeds (>= 0)")
-    return list(range(seeds)) if ok else list(seeds)
+    return list(range(int(seeds))) if ok else [int(s) for s in seeds]
 
 
 def _seed_row(seed: int, metrics: dict) -> dict:

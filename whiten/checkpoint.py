@@ -81,7 +81,7 @@ class RunCheckpoint(keras.callbacks.Callback):
             es.wait, es.best_epoch, es.best = s["wait"], s["best_epoch"], _num(s["best"])
             if state.get("best_weights"):
                 es.best_weights = load_npz(self.directory / state["best_weights"])
-        if lr is not None and state.get("plateau"):
+        if lr is not None and state.get("plateau") and _same_monitor(state["plateau"], lr):
             s = state["plateau"]
             lr.wait, lr.cooldown_counter = s["wait"], s["cooldown_counter"]
             lr.best = _num(s["best"])
@@ -126,6 +126,7 @@ class RunCheckpoint(keras.callbacks.Callback):
                 "wait": int(p.wait),
                 "cooldown_counter": int(p.cooldown_counter),
                 "best": _json_num(p.best),
+                "monitor": p.monitor,
             }
         write_json(state, self.directory / STATE)  # the commit point
         keep = {STATE, weights, state["best_weights"]}
@@ -218,3 +219,13 @@ def verbosity(quiet: bool) -> int:
     if quiet:
         return 0
     return 1 if sys.stdout.isatty() else 2
+
+
+def _same_monitor(saved: dict, plateau) -> bool:
+    """Whether a saved plateau state counted the quantity `plateau` monitors: a state saved
+    before the monitor was recorded halved on a validation quantity, never the training loss
+    (`selection.plateau`), so a run resumed under the training-loss rule starts its plateau
+    afresh rather than comparing its loss with a free-run error."""
+    if "monitor" in saved:
+        return saved["monitor"] == plateau.monitor
+    return plateau.monitor != "loss"

@@ -112,8 +112,8 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
             splits=task.evaluate(predictor, folder, free_runs),
         )
         if run.budget.select == "free_run" and not np.isfinite(val_hist).any():
-            metrics["selection"] = ("every validation free-run check diverged: the first "
-                                    "check's weights are kept")  # fmt: skip
+            metrics["selection_note"] = ("every validation free-run check diverged: the "
+                                         "first check's weights are kept")  # fmt: skip
     config = run_config(run, task, argv)
     stages = (ckpt, stage) if stage else (ckpt,)
     return Fitted(model, predictor, task.normalization, config, metrics, stages, free_runs)

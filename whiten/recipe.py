@@ -211,6 +211,8 @@ def sim_plateau_patience(checks: int) -> int:
     """The plateau patience of a simulation run of `checks` free-run checks: a twentieth of
     them, at least 3."""
     return max(3, round(checks * SIM_PLATEAU))
+
+
 SELECTS = ("free-run", "loss")  # --select: what keeps the simulation model's weights
 SIZED_EPOCHS = (20, 500)
 
