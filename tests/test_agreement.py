@@ -25,15 +25,16 @@ def test_a_reproduction_is_exact_within_the_spread_or_outside(tmp_path, capsys):
     shutil.copytree(REF / "runs", mine / "runs")
     rows = {r["group"]: r for r in agreement.agreement(mine, REF)}
     assert rows and all(agreement.verdict(r) == "exact" for r in rows.values())
-    seeds = [json.loads((REF / RUN / s / "metrics.json").read_text())["splits"]["test_interp"]
-             ["rmse"][0] for s in ("seed0", "seed1")]  # fmt: skip
-    low, high = sorted(seeds)
-    moved = "seed0" if seeds[0] == high else "seed1"  # the higher seed, a little lower
+    names = sorted(f.name for f in (REF / RUN).glob("seed*"))
+    seeds = {s: json.loads((REF / RUN / s / "metrics.json").read_text())["splits"]["test_interp"]
+             ["rmse"][0] for s in names}  # fmt: skip
+    low, high = min(seeds.values()), max(seeds.values())
+    moved = max(seeds, key=seeds.get)  # the highest seed, a little lower
     _scale(mine, moved, 1 - 0.5 * (high - low) / high)
     row = {r["group"]: r for r in agreement.agreement(mine, REF)}[RUN]
-    assert (row["exact"], row["outside"]) == (1, 0)
+    assert len(names) >= 2 and (row["exact"], row["outside"]) == (len(names) - 1, 0)
     assert agreement.verdict(row) == "within the seeds' spread"
-    _scale(mine, moved, 1 + 4 * (high - low) / high)  # its mean now moves by more than the range
+    _scale(mine, moved, 1 + 8 * (high - low) / high)  # its mean now moves by more than the range
     row = {r["group"]: r for r in agreement.agreement(mine, REF)}[RUN]
     assert agreement.verdict(row) == "outside" and row["outside"] == 1
     assert report_main(["--compare", str(mine), "--out", str(REF)]) == 0
