@@ -51,10 +51,11 @@ def test_workers_get_the_threads_they_are_given():
     """TensorFlow's and the BLAS library's (the peers' least squares), the latter as the loaded
     library holds it (on 2 CPUs OpenBLAS would take 2 in each worker)."""
     before = {k: os.environ.get(k) for k in pools.BLAS_THREADS}
+    driver = pools.THREADS  # None, or 1 where an earlier test in this process fixed them
     with pools.pool(2, n_threads=1) as pool:
         states = [f.result() for f in [pool.submit(worker_state) for _ in range(2)]]
     assert all(threads == 1 and env == "1" for _, threads, env, _ in states)
-    assert os.getpid() not in {s[0] for s in states} and pools.THREADS is None
+    assert os.getpid() not in {s[0] for s in states} and pools.THREADS == driver
     blas = [s[3] for s in states]
     if None not in blas:  # (no OpenBLAS in this numpy: nothing to ask)
         assert blas == [1, 1]
