@@ -86,6 +86,10 @@ class Identifier(FittedRun):
             keeps a seed by); `seeds_` is then a table of every seed's validation score and
             validation and test free-run RRSE, and `seed_spread()` the test free run's median,
             min and max over them beside the kept seed's. `seed` becomes the kept seed.
+            The simulation model's seeds are also averaged into one model (`ensemble`: the
+            mean of their simulations, a row "mean" of `seeds_`), kept instead where its
+            validation score is below the seeds' mean, as REPORT.md chooses between the two
+            rows; `ensemble=False` keeps a seed.
         profile: "quick" (the default, sized by the log), "smoke" (seconds: two epochs, and
             the window families with 2 hidden layers) or "paper".
         verbose: print Keras' per-epoch progress.
@@ -101,6 +105,7 @@ class Identifier(FittedRun):
         *,
         seed: int = 0,
         seeds: int | list | None = None,
+        ensemble: bool = True,
         profile: str = "quick",
         verbose: bool = False,
         **options,
@@ -116,7 +121,7 @@ class Identifier(FittedRun):
             )
         self.formulation, self.model, self.loss = formulation, model or "mlp", loss
         self.seed, self.profile, self.verbose, self.options = seed, profile, verbose, options
-        self.seeds = _seed_list(seeds)
+        self.seeds, self.ensemble = _seed_list(seeds), ensemble
         if self.seeds is not None and (seed != 0 or self.peer):
             raise InputError("Identifier: seeds= trains a network's seeds in place of seed=; "
                              "give one of the two (a peer has no seed)")  # fmt: skip
@@ -124,6 +129,7 @@ class Identifier(FittedRun):
         self.config_ = None  # the fitted run (`runspec.RunSpec`): what acts on it, resolved
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
         self._folder = self._keep = self._model = self._fitted = self._out = None
+        self._task, self._keep_task = None, False  # while seeds= fits: the seeds' data
 
     def __repr__(self):
         opts = "".join(f", {k}={v!r}" for k, v in self.options.items())
@@ -197,6 +203,7 @@ class Identifier(FittedRun):
             one = Identifier(self.formulation, self.model, self.loss, seed=seed,
                              profile=self.profile, verbose=self.verbose,
                              **self.options)  # fmt: skip
+            one._keep_task = self.ensemble  # for the mean of the seeds' models
             try:
                 fits.append(one.fit(data, inputs, outputs, **where))
                 rows.append(_seed_row(seed, one.metrics_))
@@ -207,13 +214,47 @@ class Identifier(FittedRun):
                 failed = exc
         if all(m is None for m in fits):
             raise failed
-        kept = min((i for i, m in enumerate(fits) if m is not None),
-                   key=lambda i: rows[i]["val_score"])  # fmt: skip
+        ok = [i for i, m in enumerate(fits) if m is not None]
+        kept = min(ok, key=lambda i: rows[i]["val_score"])
+        mean = self._mean_of([fits[i] for i in ok]) if self.ensemble and len(ok) > 1 else None
+        if mean is not None:  # REPORT.md's choice between the mean's row and the seeds' row
+            fits.append(mean)
+            rows.append(_seed_row("mean", mean.metrics_))
+            if rows[-1]["val_score"] < sum(rows[i]["val_score"] for i in ok) / len(ok):
+                kept = len(fits) - 1
         table = pd.DataFrame(rows).assign(kept=[i == kept for i in range(len(rows))])
         seeds = self.seeds
         self.__dict__.update(fits[kept].__dict__)
-        self.seeds, self.seeds_ = seeds, table
+        self.seeds, self.seeds_, self._task = seeds, table, None
         return self
+
+    def _mean_of(self, fits: list):
+        """The mean of the fitted seeds' models (`core.fit_ensemble`), as an Identifier; None
+        where the formulation is not averaged (`recipe.ensembled`: the simulation model). With
+        `out=`, train.py's ensemble folder (`train.ensembles`)."""
+        from whiten import core, train
+        from whiten.recipe import ensembled
+        from whiten.run_folders import ensemble_dir
+
+        first = fits[0]
+        if not ensembled(first.config_):
+            return None
+        mean = Identifier(self.formulation, self.model, self.loss, seed=first.seed,
+                          profile=self.profile, verbose=self.verbose, **self.options)  # fmt: skip
+        jobs = [(m.config_, first._task) for m in fits]
+        with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
+            if first._out is None:
+                members = [(m.config_, m._model, m.metrics_) for m in fits]
+                mean._use(core.fit_ensemble(members, first._task), first.config_)
+            else:
+                store = train.Store(str(first._out), (), not self.verbose)
+                train.ensembles(jobs, store)
+                folder = ensemble_dir(first._out, first.config_, [m.seed for m in fits])
+                mean._load(folder, first.config_)
+        mean._out = first._out
+        for m in fits:
+            m._task = None
+        return mean
 
     def seed_spread(self) -> pd.DataFrame:
         """Per output, the test free-run RRSE's median, min and max over the seeds that kept a
@@ -223,7 +264,8 @@ class Identifier(FittedRun):
         if self.seeds_ is None:
             raise InputError("seed_spread(): fit with seeds= (several seeds) first")
         outputs = self.metrics_["outputs"]
-        per_seed = [r for r in self.seeds_["test_free_run_rrse"] if r is not None]
+        seeds = self.seeds_[self.seeds_["seed"] != "mean"]  # the seeds, not their mean
+        per_seed = [r for r in seeds["test_free_run_rrse"] if r is not None]
         kept = self.seeds_.loc[self.seeds_["kept"], "test_free_run_rrse"].iloc[0]
         a = pd.DataFrame(per_seed, columns=outputs) if per_seed else pd.DataFrame(columns=outputs)
         kept = kept if kept is not None else [float("nan")] * len(outputs)
@@ -237,6 +279,7 @@ class Identifier(FittedRun):
         from whiten.tasks import make_task
 
         run, task = self._run(cfg, lambda first: make_task(first, frames))
+        self._task = task if self._keep_task else None
         fitted = core.fit_run(run, task, argv=cfg.argv)  # a network, or a peer
         if fitted.metrics["status"] != "ok":
             raise RuntimeError(f"the run failed: {fitted.metrics.get('reason')}")
@@ -290,6 +333,7 @@ class Identifier(FittedRun):
 
         store = train.Store(cfg.out, tuple(cfg.argv), cfg.quiet)
         run, task = self._run(cfg, make_task)
+        self._task = task if self._keep_task else None
         train._check_conflicts([run], store)
         metrics = train.keep(run, task, store)  # a network, or a peer
         if metrics.get("status") != "ok":
@@ -343,7 +387,7 @@ class Identifier(FittedRun):
             seeds = json.loads((Path(keep.name) / SAVED).read_text()).get("seeds")
             if seeds:  # fitted with seeds=: the kept seed's run, and the table of them all
                 m.seeds_ = pd.DataFrame(seeds)
-                m.seeds = list(m.seeds_["seed"])
+                m.seeds = [s for s in m.seeds_["seed"] if s != "mean"]
         except (InputError, UsageError):  # the saved run, refused as predict.py refuses it
             keep.cleanup()
             raise

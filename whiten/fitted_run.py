@@ -39,7 +39,7 @@ class FittedRun:
         `--model arx` or `narx`, that peer alone)."""
         self._check_fitted()
         run = self.config_
-        fields = {**_data_fields(run), **self._base(run), **self.options_}
+        fields = {**_data_fields(run), **self._base(run), **self._members(), **self.options_}
         if self._out is not None:
             fields["out"] = str(self._out)
         return "python train.py " + " ".join(_flags(fields))
@@ -55,6 +55,13 @@ class FittedRun:
         run = self.config_
         base = {**_data_fields(run), **self._base(run)}
         return plan.options_of(run, self._stored.get("n_train_windows"), base)
+
+    def _members(self) -> dict:
+        """The mean of several seeds' models (`ensemble`): the seeds train.py trains for it."""
+        from whiten.run_folders import seeds_text
+
+        members = (self.metrics_ or {}).get("members")
+        return {"seeds": seeds_text(members)} if members else {}
 
     @staticmethod
     def _base(run) -> dict:
@@ -195,6 +202,9 @@ class FittedRun:
         key, run = RunKey.of(self.config_), self.config_
         if run.budget is None:
             return key.model_variant
+        seeds = self._members().get("seeds")
+        if seeds:
+            return f"{key.model_variant} {key.loss_variant} mean of seeds {seeds}"
         return f"{key.model_variant} {key.loss_variant} seed {run.seed}"
 
     def score(self, data) -> dict:
@@ -230,9 +240,8 @@ class FittedRun:
             with tempfile.TemporaryDirectory(prefix="whiten-") as files:
                 folder = self._folder or _write_run(self._fitted, Path(files))
                 with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-                    for f in sorted(folder.iterdir()):
-                        if f.is_file():
-                            z.write(f, f.name)
+                    for f in _run_files(folder):
+                        z.write(f, f.relative_to(folder).as_posix())
                     z.writestr(SAVED, json.dumps(self._saved(), indent=1))
             os.replace(tmp, path)
         except BaseException:
@@ -255,6 +264,15 @@ def _write_run(fitted, folder: Path) -> Path:
         if ckpt.rows:  # the first stage's, and a --rollout run's second stage's
             atomic_write_text(folder / name, history_text(ckpt.rows))
     return folder
+
+
+def _run_files(folder: Path) -> list:
+    """A run folder's own files: those beside its config.json, and an ensemble's members'
+    (`ensemble.MEMBERS`); not what predict.py wrote into it."""
+    from whiten.ensemble import MEMBERS
+
+    members = sorted((folder / MEMBERS).rglob("*")) if (folder / MEMBERS).is_dir() else []
+    return [f for f in [*sorted(folder.iterdir()), *members] if f.is_file()]
 
 
 def _as_log(frame, label: str) -> pd.DataFrame:

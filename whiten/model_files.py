@@ -62,4 +62,8 @@ def load_model(path):
     )
 
     onestep.Rollout  # noqa: B018  registers the one-step rollout layer
+    if keras.backend.backend() == "tensorflow":
+        import tensorflow as tf
+
+        tf.get_logger().setLevel("ERROR")  # no retracing chatter from scoring several models
     return keras.models.load_model(path, compile=False)

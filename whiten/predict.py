@@ -40,13 +40,14 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from whiten import compare, diagnostics, evaluate, formulations  # noqa: E402
+from whiten import compare, diagnostics, ensemble, evaluate, formulations  # noqa: E402
 from whiten.cli import UsageError, check_writable, from_argv, opt  # noqa: E402
 from whiten.data_gen import SYSTEMS, DataError, csv_log  # noqa: E402
 from whiten.data_gen.io import write_csv, write_json  # noqa: E402
 from whiten.data_gen.windows import make_windows  # noqa: E402
 from whiten.migration import run_of  # noqa: E402
 from whiten.recipe import CSV, ORACLES  # noqa: E402
+from whiten.run_folders import seeds_text  # noqa: E402
 from whiten.runspec import RunSpec  # noqa: E402
 
 
@@ -113,7 +114,7 @@ def load_run(folder: Path):
         _json(folder / "normalization.json")
         stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
         return peer_run(folder, stored), stored
-    if not (folder / "model.keras").is_file():
+    if not (folder / "model.keras").is_file() and not ensemble.is_ensemble(folder):
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     run = run_of(stored)
     if run.data.image:
@@ -201,6 +202,7 @@ def predict(a: PredictConfig) -> Path:
             "model": stored["model"],
             "loss": stored["loss"],
             "seed": stored["seed"],
+            **({"members": stored["members"]} if "members" in stored else {}),
             "outputs": list(system.outputs),
             "command": "python predict.py " + " ".join(a.argv),
         }
@@ -210,7 +212,7 @@ def predict(a: PredictConfig) -> Path:
         write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
             write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")
-            label = f"{stored['model']} {stored['loss']} seed {stored['seed']}"
+            label = f"{stored['model']} {stored['loss']} {_seeds_label(stored)}"
             compare.figure(free, {label: free}, system.outputs, tmp / "compare.png",
                            f"{Path(a.data).name}: measured and free-run simulation", time.get("t"))
         figures(metrics, system, tmp, a.data)
@@ -219,6 +221,13 @@ def predict(a: PredictConfig) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _seeds_label(stored: dict) -> str:
+    """'seed 0', or 'mean of seeds 0-2' (an ensemble's run)."""
+    if "members" in stored:
+        return f"mean of seeds {seeds_text(stored['members'])}"
+    return f"seed {stored['seed']}"
 
 
 def score_log(model, run: RunSpec, system, df, prewhiten=None):

@@ -162,6 +162,19 @@ IMAGE_PROFILES = {
 LOG_SIM_SEEDS = {"quick": "0-2"}
 
 
+# ... and is also answered by the mean of its seeds' simulations (`ensemble.MeanPredictor`),
+# a model of its own in the tables and REPORT.md, chosen on validation as any other: on the
+# development logs' validation parts it was below the median seed on every log
+# (benchmarks/RESULTS.md, "One seed, the kept seed, or the seeds' mean simulation").
+ENSEMBLED_FORMULATIONS = ("simulation",)
+
+
+def ensembled(run) -> bool:
+    """A run whose seeds are also averaged into one model (`train.ensembles`): a CSV log's
+    simulation model."""
+    return run.data.system == CSV and run.formulation in ENSEMBLED_FORMULATIONS
+
+
 def profile_for(system: str, name: str) -> Profile:
     return (IMAGE_PROFILES if system in IMAGE_SYSTEMS else PROFILES)[name]
 

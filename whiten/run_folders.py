@@ -27,6 +27,22 @@ def run_dir(out, run: RunSpec) -> Path:
     return folder / f"seed{run.seed}"
 
 
+def ensemble_dir(out, run: RunSpec, seeds) -> Path:
+    """The folder of the mean of `seeds`' models of `run` (`ensemble`): its key's, with
+    `seed<seeds>` named as --seeds writes them (`seed0-2`, `seed0,3,5`)."""
+    key = dataclasses.replace(RunKey.of(run), members=len(seeds))
+    folder = Path(out) / "runs" / key.system / key.model_variant / key.loss_variant
+    return folder / f"seed{seeds_text(seeds)}"
+
+
+def seeds_text(seeds) -> str:
+    """(0, 1, 2) -> '0-2', (0, 3, 5) -> '0,3,5': as --seeds reads them."""
+    seeds = list(seeds)
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(map(str, seeds))
+
+
 def reference_run(base: RunSpec, name: str) -> RunSpec:
     """The run of the reference `name` (a peer or an oracle) on `plan.reference_base`'s data."""
     return dataclasses.replace(base, model=Reference(name), seed=0)
@@ -73,6 +89,7 @@ class RunKey:
     image: bool = False
     noise: float = 0.0  # an image run's input noise
     spatial_lag: int = 2  # an image run's 2-D LJB lag
+    members: int = 0  # > 0: the mean of that many seeds' models (`ensemble`), not one network
 
     @classmethod
     def of(cls, run: RunSpec) -> RunKey:
@@ -146,6 +163,8 @@ class RunKey:
             out.append(f"pn{self.process_noise:g}")
         if self.delta:
             out.append("delta")
+        if self.members:
+            out.append(f"mean{self.members}")
         return tuple(out)
 
     @property

@@ -20,7 +20,9 @@ folder and key `run_folders`; `whiten.Identifier` calls `train_one` and `run_ref
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
+import filecmp
 import json
 import os
 import shutil
@@ -32,19 +34,21 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-from whiten import compare, core, model_files, plan, pools, report  # noqa: E402
+from whiten import compare, core, ensemble, formulations, model_files, plan, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, parse_args  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import CSV  # noqa: E402
+from whiten.recipe import CSV, ensembled  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
     RunKey,
+    ensemble_dir,
     recipe_conflict,
     reference_run,
     run_dir,
     same_log,
     same_reference_settings,
+    seeds_text,
 )
 from whiten.runspec import Reference, RunSpec  # noqa: E402
 from whiten.tasks import Task, make_task, task_key  # noqa: E402
@@ -86,6 +90,7 @@ def run(cfg: Config) -> list:
         refs = [(reference_run(base, name), task_of(base))
                 for name in core.reference_names(task_of(base))]  # fmt: skip
     results = train_all(jobs, cfg.resolved.workers, store, refs)
+    results += ensembles(jobs, store)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
@@ -278,6 +283,58 @@ def reference(run: RunSpec, task: Task, store: Store) -> dict:
     _publish(partial, final)
     _summary(final, fitted.metrics)
     return fitted.metrics
+
+
+def ensembles(jobs: list, store: Store) -> list:
+    """The mean of each ensembled model's seeds (`recipe.ensembled`: a CSV log's simulation
+    model), once two or more of its seeds have finished (`core.fit_ensemble`, nothing trained):
+    its own run folder (`run_folders.ensemble_dir`), with a copy of each member's files, kept
+    while its members are those seeds' finished models and made again otherwise."""
+    groups = {}
+    for run, task in jobs:
+        if ensembled(run):
+            groups.setdefault(dataclasses.replace(run, seed=0), []).append((run, task))
+    out = []
+    for group in groups.values():
+        done = [(run, task, m) for run, task in group
+                if (m := _finished(run_dir(store.out, run)))]  # fmt: skip
+        if len(done) < 2:
+            continue
+        seeds = tuple(run.seed for run, _, _ in done)
+        final = ensemble_dir(store.out, done[0][0], seeds)
+        if _finished(final) and _same_members(final, [run_dir(store.out, r) for r, _, _ in done]):
+            print(f"skip   {final} (finished)", flush=True)
+            out.append(_finished(final))
+            continue
+        pools.fix_threads()  # as the members were scored (a no-op where TensorFlow has run)
+        task = done[0][1]
+        members = [(run, formulations.load(run_dir(store.out, run), run, task.series["system"]),
+                    m) for run, _, m in done]  # fmt: skip
+        key = RunKey.of(done[0][0])
+        print(f"[ens]  {key.system} {key.model_variant} {key.loss_variant}: the mean of seeds "
+              f"{seeds_text(seeds)}", flush=True)  # fmt: skip
+        fitted = core.fit_ensemble(members, task, store.argv)
+        partial = final.with_name(final.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        ensemble.copy_members(partial, {r.seed: run_dir(store.out, r) for r, _, _ in done})
+        compare.write_free_runs(fitted.free_runs, partial)
+        write_json(fitted.config, partial / "config.json")
+        write_json(fitted.metrics, partial / "metrics.json")
+        _publish(partial, final)
+        _summary(final, fitted.metrics)
+        out.append(fitted.metrics)
+    return out
+
+
+def _same_members(final: Path, folders: list) -> bool:
+    """The ensemble folder's members are the files of these run folders."""
+    seeds = [json.loads((f / "metrics.json").read_text())["seed"] for f in folders]
+    if not ensemble.is_ensemble(final) or list(ensemble.seeds_of(final)) != seeds:
+        return False
+    return all(filecmp.cmp(f / model_files.NETWORK, ensemble.member_dir(final, s) /
+                           model_files.NETWORK, shallow=False)
+               for f, s in zip(folders, seeds, strict=True))  # fmt: skip
 
 
 def _reference_kept(store: Store, run: RunSpec) -> bool:

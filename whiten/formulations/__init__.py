@@ -70,10 +70,17 @@ def scored_model(run: RunSpec, system, model, normalization: dict) -> Predictor:
 
 
 def load(folder, run: RunSpec, system) -> Predictor:
-    """The predictor a folder holds (`Predictor.save`'s files: a run folder's too)."""
-    from whiten import model_files
+    """The predictor a folder holds (`Predictor.save`'s files: a run folder's too); the mean
+    of several seeds' models (`ensemble.MeanPredictor`) where it holds their members."""
+    import dataclasses
+
+    from whiten import ensemble, model_files
     from whiten.data_gen.io import read_json
 
+    if ensemble.is_ensemble(folder):
+        return ensemble.load(
+            folder, lambda f, seed: load(f, dataclasses.replace(run, seed=seed), system)
+        )
     normalization = read_json(folder / model_files.NORMALIZATION)
     return scored_model(run, system, model_files.load(folder), normalization)
 

@@ -20,6 +20,7 @@ a white input only).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -53,6 +54,7 @@ from whiten.report.runs import (
     val_error,
 )
 from whiten.report.tables import _sort_key, free_run_cell, lags_text
+from whiten.run_folders import seeds_text
 
 TEST_SPLITS = {"test_interp": "test set", "test_extrap": "extrapolating test set (--test-extrap)"}
 
@@ -107,6 +109,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
             # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
             "kept_run": "/".join(Path(kept["path"]).parts[-5:]) if kept else None,
             "kept_split": kept["splits"].get(split) if kept else None,  # that seed's metrics
+            "members": kept.get("members") if kept else None,  # an ensemble's seeds
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
             "rrse_1step": np.mean([x["rrse_1step"] for x in s], axis=0),
             "rrse_lf": np.mean([x["rrse_lf"] for x in s], axis=0),
@@ -282,17 +285,16 @@ def _choice_section(table) -> list[str]:
             "(`terms`), its coefficients in peer.json; `python predict.py --run <that folder> "
             "--data NEW.csv` applies it to a new log (in Python: "
             "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(peer) + " The best "
-            f"network's run, the seed of the lowest validation score, is `{net['kept_run']}/`"
-            + _kept_figures(net)
+            f"network's run, {_which_run(net)}, is `{net['kept_run']}/`" + _kept_figures(net)
         )
     elif net["kept_run"]:
         lines.append(
-            f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, the "
-            "seed of the lowest validation score (the figures below are means over seeds): "
+            f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, "
+            f"{_which_run(net)} (the figures below are means over seeds): "
             "`python predict.py --run <that folder> --data NEW.csv` (in Python: "
             "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(net)
         )
-    lines += [*seed_spread(net), ""]
+    lines += [*seed_spread(net, table), ""]
     for what, key in (("k-step RMSE", "rmse"), ("free-run RRSE", "free_run_rrse")):
         a, b = _mean(net[key]), _mean(peer[key])
         if not (np.isfinite(a) and np.isfinite(b)) or b == 0:
@@ -307,9 +309,25 @@ def _choice_section(table) -> list[str]:
     return [*lines, ""]
 
 
-def seed_spread(row) -> list[str]:
+def _which_run(row) -> str:
+    """What the row's run to use is: its seed of the lowest validation score, or the mean of
+    its seeds' models (an ensemble row, `RunKey.members`)."""
+    if row["key"].members:
+        return f"the mean of the simulations of seeds {seeds_text(row['members'])}"
+    return "the seed of the lowest validation score"
+
+
+def seed_spread(row, table=()) -> list[str]:
     """How much the network's test free run owes to its seed: the median, min and max over its
-    seeds of the free-run RRSE, per output, beside the seed kept on validation."""
+    seeds of the free-run RRSE, per output, beside the seed kept on validation; for an ensemble
+    row, over the seeds it averages (their own row in `table`), beside their mean."""
+    kept = "the seed kept on validation"
+    if row["key"].members:
+        single = dataclasses.replace(row["key"], members=0)
+        seeds = next((r for r in table if r["key"] == single), None)
+        if seeds is None:
+            return []
+        kept, row = "the mean of their simulations", {**seeds, "kept_split": row["kept_split"]}
     per_seed = np.array(row["free_run_rrse_seeds"], dtype=float)
     free = (row["kept_split"] or {}).get("free_run", {})
     if len(per_seed) < 2 or not free.get("rrse"):
@@ -320,8 +338,8 @@ def seed_spread(row) -> list[str]:
     return ["", (
         f"Over the best network's {plural(len(per_seed), 'seed')} with a "
         f"finite free run{f' ({left} diverged)' if left else ''}, its test free-run RRSE is "
-        f"{text(med)} at the median (min {text(lo)}, max {text(hi)}); the seed kept on "
-        f"validation has {text(free['rrse'])} (fit {' / '.join(map(fit_text, free['rrse']))} %)."
+        f"{text(med)} at the median (min {text(lo)}, max {text(hi)}); {kept} has "
+        f"{text(free['rrse'])} (fit {' / '.join(map(fit_text, free['rrse']))} %)."
     )]
 
 
@@ -344,7 +362,8 @@ def _diverged_note(row) -> str:
 
 def _ljb_section(ok, system, split=SPLIT) -> list[str]:
     ljb = default_ljb_variant(system)
-    pairs = [p for metric in ("rmse", "sum_autocorr") for p in paired(ok, split, ljb, metric)]
+    single = [m for m in ok if not m["key"].members]  # an ensemble's seeds are paired already
+    pairs = [p for metric in ("rmse", "sum_autocorr") for p in paired(single, split, ljb, metric)]
     lines = [f"## Does MSE+LJB beat MSE? ({TEST_SPLITS[split]})", ""]
     if not pairs:
         return [*lines, f"No network was trained with both MSE and MSE+LJB ({ljb}).", ""]

@@ -6,6 +6,7 @@ that generated sentences are tested in one place.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -100,9 +101,11 @@ def ljb_twin(key: RunKey) -> RunKey:
 
 
 def model_label(key: RunKey) -> str:
-    """'LSTM', 'LSTM [do0.1-rd0.25]'."""
+    """'LSTM', 'LSTM [do0.1-rd0.25]', 'MLP [sim], mean of 3 seeds' (`RunKey.members`)."""
     label = LABELS.get(key.model, key.model)
-    return label + (" [" + "-".join(key.options) + "]" if key.options else "")
+    options = dataclasses.replace(key, members=0).options
+    label += " [" + "-".join(options) + "]" if options else ""
+    return label + (f", mean of {key.members} seeds" if key.members else "")
 
 
 def row_label(key: RunKey) -> str:

@@ -1,0 +1,175 @@
+"""The mean of several seeds' models (`whiten.ensemble`): one predictor, kept in its own run folder
+by train.py, chosen on validation by REPORT.md like any row, run by predict.py and the API."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tests.test_csv_log import arx_log
+from whiten import Identifier, api, predict, report, train
+from whiten.ensemble import MeanPredictor, member_dir
+from whiten.run_folders import RunKey, seeds_text
+
+MEAN = Path("runs/log/mlp-sim-mean2/mse/seed0-1")
+
+
+class Constant:
+    """A fake member: every prediction is `value`."""
+
+    norm, look_back = None, 3
+
+    def __init__(self, value, params=5):
+        self.value, self.params = value, params
+
+    def predict_windows(self, w, spec, batch_size=None):
+        return np.full((4, 2, 1), self.value)
+
+    def free_run(self, segment, spec):
+        return np.full((6, 1), self.value)
+
+    def count_params(self):
+        return self.params
+
+
+def test_the_mean_predictor_is_the_mean_of_its_members():
+    p = MeanPredictor([Constant(1.0), Constant(2.0, 7), Constant(6.0)], (0, 1, 2))
+    assert np.all(p.predict_windows(None, None) == 3.0) and p.predict_windows(None, None).shape == (
+        4, 2, 1)  # fmt: skip
+    assert np.all(p.free_run(None, None) == 3.0)
+    assert p.count_params() == 17 and p.look_back == 3
+    p = MeanPredictor([Constant(1.0), Constant(np.inf)], (0, 1))
+    assert not np.isfinite(p.free_run(None, None)).any()  # a diverged member: the mean diverges
+    with pytest.raises(ValueError, match="two members"):
+        MeanPredictor([Constant(1.0)], (0,))
+
+
+def test_seeds_text_is_what_seeds_reads():
+    from whiten.cli import parse_seeds
+
+    for seeds in [(0, 1, 2), (0, 3, 5), (4,), (2, 3)]:
+        assert parse_seeds(seeds_text(seeds)) == seeds
+    assert seeds_text((0, 1, 2)) == "0-2"
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """A CSV log's simulation model, seeds 0-1, MSE, through train.py (with its peers)."""
+    root = tmp_path_factory.mktemp("ens")
+    df = arx_log(n=900, seed=5)
+    df.to_csv(root / "log.csv", index=False)
+    argv = ["--system", "csv", "--data", str(root / "log.csv"), "--inputs", "u1", "--outputs",
+            "y1", "--name", "log", "--formulation", "simulation", "--loss", "mse", "--seeds",
+            "0-1", "--profile", "smoke", "--out", str(root / "out"), "--quiet"]  # fmt: skip
+    assert train.main(argv) == 0
+    return root, argv
+
+
+def test_train_py_keeps_the_mean_of_the_seeds_simulations(store):
+    """The mean's folder holds its members' models (the seeds' own files), and its stored free
+    run is the mean of theirs, sample by sample."""
+    root, _ = store
+    out = root / "out"
+    mean = out / MEAN
+    metrics = json.loads((mean / "metrics.json").read_text())
+    assert metrics["members"] == [0, 1] and RunKey.from_json(metrics["key"]).members == 2
+    seeds = [out / "runs/log/mlp-sim/mse" / f"seed{k}" for k in (0, 1)]
+    for k, seed in enumerate(seeds):
+        own = member_dir(mean, k) / "model.keras"
+        assert own.read_bytes() == (seed / "model.keras").read_bytes()
+    free = [pd.read_csv(f / "free_run_test_interp.csv") for f in [mean, *seeds]]
+    np.testing.assert_allclose(free[0]["y1_sim"], (free[1]["y1_sim"] + free[2]["y1_sim"]) / 2,
+                               rtol=1e-6, atol=1e-9)  # fmt: skip
+    params = [json.loads((f / "metrics.json").read_text())["n_params"] for f in seeds]
+    assert metrics["n_params"] == sum(params)
+
+
+def test_a_kept_mean_is_skipped_and_remade_when_a_member_changes(store, tmp_path, capsys):
+    root, argv = store
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    argv = [*argv[: argv.index("--out") + 1], str(out), "--quiet", "--no-report"]
+    capsys.readouterr()
+    assert train.main(argv) == 0
+    assert f"skip   {out / MEAN} (finished)" in capsys.readouterr().out
+    seed1 = out / "runs/log/mlp-sim/mse/seed1/model.keras"  # seed 1 made again (here: seed 0's)
+    shutil.copy(out / "runs/log/mlp-sim/mse/seed0/model.keras", seed1)
+    assert train.main(argv) == 0
+    assert "the mean of seeds 0-1" in capsys.readouterr().out
+    assert (member_dir(out / MEAN, 1) / "model.keras").read_bytes() == seed1.read_bytes()
+
+
+def test_predict_py_and_the_api_run_the_mean(store, tmp_path):
+    """predict.py on the mean's folder: its free run is the mean of the seeds' free runs on the
+    new log; `Identifier.from_run` gives the same, and the command that makes it."""
+    root, _ = store
+    new = arx_log(n=300, seed=8)
+    new.to_csv(tmp_path / "new.csv", index=False)
+    assert predict.main(["--run", str(root / "out" / MEAN), "--data", str(tmp_path / "new.csv"),
+                         "--out", str(tmp_path / "p")]) == 0  # fmt: skip
+    about = json.loads((tmp_path / "p/metrics.json").read_text())
+    assert about["members"] == [0, 1]
+    sims = [Identifier.from_run(root / "out/runs/log/mlp-sim/mse" / f"seed{k}").simulate(new)
+            for k in (0, 1)]  # fmt: skip
+    mean = Identifier.from_run(root / "out" / MEAN)
+    expected = (sims[0]["y1"] + sims[1]["y1"]) / 2
+    np.testing.assert_allclose(mean.simulate(new)["y1"], expected, rtol=1e-6, atol=1e-9)
+    written = pd.read_csv(tmp_path / "p/predictions_free_run.csv")["y1_sim"].dropna()
+    np.testing.assert_allclose(written, expected.dropna(), rtol=1e-6, atol=1e-9)
+    assert "--seeds 0-1" in mean.command and "mean of seeds 0-1" in mean._label()
+
+
+def test_report_names_the_mean_where_it_scores_lowest_on_validation(store, tmp_path):
+    """REPORT.md's rows include the mean's; made the lowest validation score (by hand, in a
+    copy), it is the network to use, named as a mean, with the spread of the seeds it averages."""
+    root, _ = store
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    text = (out / "reports/log/REPORT.md").read_text()
+    assert "| MLP [sim], mean of 2 seeds | 1 |" in text
+    path = out / MEAN / "metrics.json"
+    m = json.loads(path.read_text())
+    m["splits"]["val"]["rmse_norm"] = [1e-4]
+    m["splits"]["val"]["free_run"]["rrse"] = [1e-4]
+    m["splits"]["val"]["rmse"] = [1e-6]
+    path.write_text(json.dumps(m))
+    for _ in report.write(out, ["log"]):
+        pass
+    text = (out / "reports/log/REPORT.md").read_text()
+    assert "the best network is **MLP [sim], mean of 2 seeds**" in text
+    assert f"`{MEAN.as_posix()}/`" in text and "the mean of the simulations of seeds 0-1" in text
+    assert "the mean of their simulations has" in text  # beside the spread over its 2 seeds
+    assert "| MLP [sim], mean of 2 seeds | rmse |" not in text  # not paired: one run
+
+
+def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatch, tmp_path):
+    """`Identifier(seeds=2)` on the simulation model: a row "mean"; kept where its validation
+    score is below the seeds' mean (forced here), it simulates the mean of the seeds' free runs,
+    saves and loads; `ensemble=False` has no such row."""
+    df = arx_log(n=900, seed=5)
+    data, test = df.iloc[:700], df.iloc[700:]
+    row = api._seed_row
+
+    def mean_lowest(seed, metrics):
+        r = row(seed, metrics)
+        return {**r, "val_score": 0.0} if seed == "mean" else r
+
+    monkeypatch.setattr(api, "_seed_row", mean_lowest)
+    m = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)
+    table = m.seeds_.set_index("seed")
+    assert list(table.index) == [0, 1, "mean"] and table.loc["mean", "kept"]
+    assert m.metrics_["members"] == [0, 1] and "--seeds 0-1" in m.command
+    members = m._model.members
+    sims = [predict.simulated(p, m.config_, m._system, test.reset_index(drop=True))["y1_sim"]
+            for p in members]  # fmt: skip
+    np.testing.assert_allclose(m.simulate(test)["y1"].dropna(), ((sims[0] + sims[1]) / 2),
+                               rtol=1e-6, atol=1e-9)  # fmt: skip
+    back = Identifier.load(m.save(tmp_path / "m.whiten"))
+    np.testing.assert_allclose(back.simulate(test)["y1"], m.simulate(test)["y1"])
+    assert back.seeds == [0, 1] and back.seed_spread().loc["y1", "seeds"] == 2
+    monkeypatch.setattr(api, "_seed_row", row)
+    one = Identifier(seeds=2, profile="smoke", ensemble=False).fit(data, "u1", "y1", test=test)
+    assert list(one.seeds_["seed"]) == [0, 1] and "members" not in one.metrics_
