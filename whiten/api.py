@@ -53,6 +53,7 @@ from whiten.command import Config, check_options_act  # noqa: E402
 from whiten.compare import fit_percent  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
+from whiten.evaluate import seed_spread  # noqa: E402
 from whiten.fitted_run import SAVED, FittedRun, _flags  # noqa: E402
 from whiten.migration import FORMAT  # noqa: E402
 from whiten.recipe import FORMULATIONS, PEERS  # noqa: E402
@@ -258,8 +259,8 @@ class Identifier(FittedRun):
 
     def seed_spread(self) -> pd.DataFrame:
         """Per output, the test free-run RRSE's median, min and max over the seeds that kept a
-        finite free run, beside the kept seed's, and the kept seed's fit (%): how much the
-        model owes to its seed. Needs `seeds=`."""
+        finite free run, beside the kept model's (a seed, or their mean) and its fit (%): how
+        much the model owes to its seed. Needs `seeds=`."""
         self._check_fitted()
         if self.seeds_ is None:
             raise InputError("seed_spread(): fit with seeds= (several seeds) first")
@@ -267,10 +268,10 @@ class Identifier(FittedRun):
         seeds = self.seeds_[self.seeds_["seed"] != "mean"]  # the seeds, not their mean
         per_seed = [r for r in seeds["test_free_run_rrse"] if r is not None]
         kept = self.seeds_.loc[self.seeds_["kept"], "test_free_run_rrse"].iloc[0]
-        a = pd.DataFrame(per_seed, columns=outputs) if per_seed else pd.DataFrame(columns=outputs)
-        kept = kept if kept is not None else [float("nan")] * len(outputs)
-        return pd.DataFrame({"median": a.median(), "min": a.min(), "max": a.max(),
-                             "kept": kept, "kept_fit_percent": fit_percent(kept),
+        nan = [float("nan")] * len(outputs)
+        spread = seed_spread(per_seed) if per_seed else dict.fromkeys(("median", "min", "max"), nan)
+        kept = kept if kept is not None else nan
+        return pd.DataFrame({**spread, "kept": kept, "kept_fit_percent": fit_percent(kept),
                              "seeds": len(per_seed)}, index=outputs)  # fmt: skip
 
     def _fit(self, cfg: Config, frames: dict):
