@@ -102,6 +102,25 @@ def test_a_kept_mean_is_skipped_and_remade_when_a_member_changes(store, tmp_path
     assert (member_dir(out / MEAN, 1) / "model.keras").read_bytes() == seed1.read_bytes()
 
 
+def test_runs_without_weights_keep_their_mean_or_say_why_there_is_none(store, tmp_path, capsys):
+    """Committed runs keep no model.keras (.gitignore): a finished mean is kept as it is, and a
+    mean not yet made is named in one line, not a traceback."""
+    root, argv = store
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    for f in out.glob("runs/log/**/model.keras"):
+        f.unlink()  # as a fresh clone has them
+    argv = [*argv[: argv.index("--out") + 1], str(out), "--quiet", "--no-report"]
+    capsys.readouterr()
+    assert train.main(argv) == 0
+    assert f"skip   {out / MEAN} (finished)" in capsys.readouterr().out
+    shutil.rmtree(out / MEAN)
+    assert train.main(argv) == 0
+    assert f"skip   {out / MEAN}: no weights (model.keras) in the run folder of seeds 0-1" in (
+        capsys.readouterr().out)  # fmt: skip
+    assert not (out / MEAN).exists()
+
+
 def test_predict_py_and_the_api_run_the_mean(store, tmp_path):
     """predict.py on the mean's folder: its free run is the mean of the seeds' free runs on the
     new log; `Identifier.from_run` gives the same, and the command that makes it."""

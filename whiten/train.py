@@ -302,9 +302,17 @@ def ensembles(jobs: list, store: Store) -> list:
             continue
         seeds = tuple(run.seed for run, _, _ in done)
         final = ensemble_dir(store.out, done[0][0], seeds)
-        if _finished(final) and _same_members(final, [run_dir(store.out, r) for r, _, _ in done]):
-            print(f"skip   {final} (finished)", flush=True)
+        folders = [run_dir(store.out, r) for r, _, _ in done]
+        missing = [r.seed for (r, _, _), f in zip(done, folders, strict=True)
+                   if not (f / model_files.NETWORK).exists()]  # fmt: skip
+        if _finished(final) and (missing or _same_members(final, folders)):
+            print(f"skip   {final} (finished)", flush=True)  # weights not at hand: trusted as is
             out.append(_finished(final))
+            continue
+        if missing:  # committed runs keep no weights (.gitignore): nothing to average
+            print(f"skip   {final}: no weights ({model_files.NETWORK}) in the run folder of "
+                  f"seed{'s' * (len(missing) > 1)} {seeds_text(missing)}; retrain the seeds to "
+                  "make their mean", flush=True)  # fmt: skip
             continue
         pools.fix_threads()  # as the members were scored (a no-op where TensorFlow has run)
         task = done[0][1]
@@ -332,9 +340,9 @@ def _same_members(final: Path, folders: list) -> bool:
     seeds = [json.loads((f / "metrics.json").read_text())["seed"] for f in folders]
     if not ensemble.is_ensemble(final) or list(ensemble.seeds_of(final)) != seeds:
         return False
-    return all(filecmp.cmp(f / model_files.NETWORK, ensemble.member_dir(final, s) /
-                           model_files.NETWORK, shallow=False)
-               for f, s in zip(folders, seeds, strict=True))  # fmt: skip
+    pairs = [(f / model_files.NETWORK, ensemble.member_dir(final, s) / model_files.NETWORK)
+             for f, s in zip(folders, seeds, strict=True)]  # fmt: skip
+    return all(b.exists() and filecmp.cmp(a, b, shallow=False) for a, b in pairs)
 
 
 def _reference_kept(store: Store, run: RunSpec) -> bool:
