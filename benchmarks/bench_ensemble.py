@@ -32,10 +32,11 @@ import numpy as np  # noqa: E402
 
 def rrse(sim: np.ndarray, y: np.ndarray) -> float:
     """Mean over the outputs of sqrt(sum (y - sim)^2 / sum (y - mean y)^2), over the rows that
-    are simulated (non-NaN)."""
+    are simulated (non-NaN): `evaluate.free_run_scores`, as the runs are scored."""
+    from whiten.evaluate import free_run_scores
+
     rows = ~np.isnan(sim).any(axis=1)
-    sim, y = sim[rows], y[rows]
-    return float(np.mean(np.linalg.norm(y - sim, axis=0) / np.linalg.norm(y - y.mean(0), axis=0)))
+    return float(np.mean(free_run_scores(sim[rows], y[rows])["rrse"]))
 
 
 def answers(sims: list, y: np.ndarray, val_scores: list) -> dict:
