@@ -98,7 +98,9 @@ def test_a_kept_mean_is_skipped_and_remade_when_a_member_changes(store, tmp_path
     seed1 = out / "runs/log/mlp-sim/mse/seed1/model.keras"  # seed 1 made again (here: seed 0's)
     shutil.copy(out / "runs/log/mlp-sim/mse/seed0/model.keras", seed1)
     assert train.main(argv) == 0
-    assert "the mean of seeds 0-1" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "the mean of seeds 0-1" in printed
+    assert f"done   {out / MEAN}  the mean of seeds 0-1 (" in printed  # not its members' epochs
     assert (member_dir(out / MEAN, 1) / "model.keras").read_bytes() == seed1.read_bytes()
 
 
@@ -114,11 +116,32 @@ def test_runs_without_weights_keep_their_mean_or_say_why_there_is_none(store, tm
     capsys.readouterr()
     assert train.main(argv) == 0
     assert f"skip   {out / MEAN} (finished)" in capsys.readouterr().out
+    arx_log(n=300, seed=8).to_csv(tmp_path / "new.csv", index=False)
+    assert predict.main(["--run", str(out / MEAN), "--data", str(tmp_path / "new.csv"), "--out",
+                         str(tmp_path / "p")]) == 2  # fmt: skip
+    assert "holds no model.keras for seeds 0-1" in capsys.readouterr().err
     shutil.rmtree(out / MEAN)
     assert train.main(argv) == 0
     assert f"skip   {out / MEAN}: no weights (model.keras) in the run folder of seeds 0-1" in (
         capsys.readouterr().out)  # fmt: skip
     assert not (out / MEAN).exists()
+
+
+def test_a_seed_trained_again_alone_removes_the_mean_made_from_it(store, tmp_path, capsys):
+    root, argv = store
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    argv = [*argv[: argv.index("--out") + 1], str(out), "--quiet", "--no-report"]
+    shutil.rmtree(out / "runs/log/mlp-sim/mse/seed1")
+    one = [*argv[: argv.index("--seeds") + 1], "1", *argv[argv.index("--seeds") + 2 :]]
+    capsys.readouterr()
+    assert train.main(one) == 0  # too few seeds to average: the old mean would be kept
+    assert f"remove {out / MEAN}" in capsys.readouterr().out
+    assert not (out / MEAN).exists()
+    assert train.main(argv) == 0  # the whole command makes it again
+    assert "the mean of seeds 0-1" in capsys.readouterr().out
+    assert (member_dir(out / MEAN, 1) / "model.keras").read_bytes() == (
+        out / "runs/log/mlp-sim/mse/seed1/model.keras").read_bytes()  # fmt: skip
 
 
 def test_predict_py_and_the_api_run_the_mean(store, tmp_path):
@@ -161,7 +184,7 @@ def test_report_names_the_mean_where_it_scores_lowest_on_validation(store, tmp_p
     assert "the best network is **MLP [sim], mean of 2 seeds**" in text
     assert f"`{MEAN.as_posix()}/`" in text and "the mean of the simulations of seeds 0-1" in text
     assert "the mean of their simulations has" in text  # beside the spread over its 2 seeds
-    assert "| MLP [sim], mean of 2 seeds | rmse |" not in text  # not paired: one run
+    # (that a mean is not paired MSE against MSE+LJB, test_golden checks on the example log)
 
 
 def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatch, tmp_path):

@@ -196,16 +196,14 @@ class FittedRun:
 
     def _label(self) -> str:
         """The model's name in a legend: its folder's name (`RunKey`), loss and seed."""
-        from whiten.run_folders import RunKey
+        from whiten.run_folders import RunKey, seeds_label
 
         self._check_fitted()
         key, run = RunKey.of(self.config_), self.config_
         if run.budget is None:
             return key.model_variant
-        seeds = self._members().get("seeds")
-        if seeds:
-            return f"{key.model_variant} {key.loss_variant} mean of seeds {seeds}"
-        return f"{key.model_variant} {key.loss_variant} seed {run.seed}"
+        members = (self.metrics_ or {}).get("members")
+        return f"{key.model_variant} {key.loss_variant} {seeds_label(run.seed, members)}"
 
     def score(self, data) -> dict:
         """Every metric of a split (`evaluate.evaluate_split`): RMSE per output and step,

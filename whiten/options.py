@@ -127,7 +127,11 @@ class ModelOptions:
         "simulation (a neural state-space model), a comma list, or auto (a CSV log: "
         "simulation,onestep; else window); docs/training.md",
     )
-    lb: int = opt(10, "lookback window (samples)")
+    lb: int = opt(
+        10,
+        "lookback window (samples): the past outputs and inputs a window model reads; the "
+        "simulation model's encoder reads them to estimate its initial state (deepSI's na = nb)",
+    )
     lf: int = opt(10, "look-forward window (samples, >= 2)")
     future_inputs: bool = opt(
         True,

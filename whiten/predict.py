@@ -5,8 +5,10 @@
         --out evaluations/dcg
     python predict.py --run results/runs/mylog/narx/mse/seed0 --data new_log.csv   # a peer
 
-The run is a network's (its `model.keras`) or a classical peer's, ARX or NARX (its `peer.json`:
-the fitted terms and coefficients; REPORT.md names the peer's run when it is the model to use).
+The run is a network's (its `model.keras`), the mean of several seeds' simulation models (a
+`runs/<log>/mlp-sim-meanK/<loss>/seed0-K/` folder: `members.json` and each member's files under
+`members/`, `whiten.ensemble`) or a classical peer's, ARX or NARX (its `peer.json`: the fitted
+terms and coefficients; REPORT.md names the run to use, whichever of these it is).
 Nothing is retrained: the model and the run's `normalization.json` (training statistics) are
 applied to the new file, which must have the run's input and output columns (others are ignored)
 and its sampling time after the run's `--decimate`; otherwise the command stops with one line
@@ -47,7 +49,7 @@ from whiten.data_gen.io import write_csv, write_json  # noqa: E402
 from whiten.data_gen.windows import make_windows  # noqa: E402
 from whiten.migration import run_of  # noqa: E402
 from whiten.recipe import CSV, ORACLES  # noqa: E402
-from whiten.run_folders import seeds_text  # noqa: E402
+from whiten.run_folders import seeds_label, seeds_text  # noqa: E402
 from whiten.runspec import RunSpec  # noqa: E402
 
 
@@ -55,8 +57,8 @@ from whiten.runspec import RunSpec  # noqa: E402
 class PredictConfig:
     run: str | None = opt(
         None,
-        "required: a finished run folder: a network's (holds model.keras) or a peer's, ARX or "
-        "NARX (holds peer.json)",
+        "required: a finished run folder: a network's (holds model.keras), the mean of several "
+        "seeds' (holds members.json and members/) or a peer's, ARX or NARX (holds peer.json)",
         type=str,
     )
     data: str | None = opt(
@@ -114,7 +116,16 @@ def load_run(folder: Path):
         _json(folder / "normalization.json")
         stored = {**stored, **{k: metrics[k] for k in ("loss", "seed")}}
         return peer_run(folder, stored), stored
-    if not (folder / "model.keras").is_file() and not ensemble.is_ensemble(folder):
+    if ensemble.is_ensemble(folder):
+        lacking = [k for k in ensemble.seeds_of(folder)
+                   if not (ensemble.member_dir(folder, k) / "model.keras").is_file()]  # fmt: skip
+        if lacking:  # committed runs keep no weights (.gitignore)
+            raise UsageError(
+                f"{folder}: the mean of seeds {seeds_text(ensemble.seeds_of(folder))} holds no "
+                f"model.keras for seed{'s' * (len(lacking) > 1)} {seeds_text(lacking)}; train "
+                "them again with its train.py command (config.json) into another --out"
+            )
+    elif not (folder / "model.keras").is_file():
         raise UsageError(f"{folder}: no model.keras; --run must name a finished run folder")
     run = run_of(stored)
     if run.data.image:
@@ -212,7 +223,8 @@ def predict(a: PredictConfig) -> Path:
         write_csv(kstep.rename(columns=time), tmp / "predictions_kstep.csv")
         if free is not None:
             write_csv(free.rename(columns=time), tmp / "predictions_free_run.csv")
-            label = f"{stored['model']} {stored['loss']} {_seeds_label(stored)}"
+            which = seeds_label(stored["seed"], stored.get("members"))
+            label = f"{stored['model']} {stored['loss']} {which}"
             compare.figure(free, {label: free}, system.outputs, tmp / "compare.png",
                            f"{Path(a.data).name}: measured and free-run simulation", time.get("t"))
         figures(metrics, system, tmp, a.data)
@@ -221,13 +233,6 @@ def predict(a: PredictConfig) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
-
-
-def _seeds_label(stored: dict) -> str:
-    """'seed 0', or 'mean of seeds 0-2' (an ensemble's run)."""
-    if "members" in stored:
-        return f"mean of seeds {seeds_text(stored['members'])}"
-    return f"seed {stored['seed']}"
 
 
 def score_log(model, run: RunSpec, system, df, prewhiten=None):

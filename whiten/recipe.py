@@ -26,7 +26,10 @@ PEERS = ("arx", "narx")
 # SUBNET defaults are T = 50 and residual MLPs of width 64; nx "about the system order": 8 covers
 # the built-in systems (the double pendulum has 4 states, the DC motor with backlash 5).
 SCORE_LAGS = 5  # the tables' ΣAutoCorr and Ljung-Box Q: lags 1-5 (the paper's L), `score_lags`
-SIM_NX = 8  # state dimension
+SIM_NX = 8  # state dimension; the encoder reads --lb (10) samples. deepSI's 10 states were worse
+# on both development logs' validation parts, its 20 samples better on one (0.80x) and worse on
+# the other (1.42x) (benchmarks/RESULTS.md, "The simulation model's budget in window passes,
+# its look-back and its state size")
 SIM_HORIZON = 50  # T: simulated steps per training window (truncating keeps gradients stable)
 MLP_WIDTH = 64  # the mlp family's hidden units: its tanh layers, and the simulation model's
 # encoder, state update and output map
@@ -208,7 +211,11 @@ SIZED_BATCH = (16, 256)  # batch = n / 64 to the nearest power of two, within th
 # step"), so sqrt(256 / 64) = 2. Measured on the pendulum and two development logs of
 # 19,600-25,000 training windows: validation error 1.4x lower, free run 1.1-2.3x; at a batch of
 # 128 (a 10,000-sample log), batch 64 with sqrt(2) times the steps was worse (RESULTS.md, "The
-# simulation model's budget"), so a smaller batch than 256 is left as it is.
+# simulation model's budget"), so a smaller batch than 256 is left as it is. In window passes
+# (steps x batch) a small log's simulation model gets 5,000 x 16 = 80,000 (deepSI: 10,000 x 256);
+# 4-16 times as many, by more steps or a larger batch, did not lower the validation free run of
+# the buck converter or the DC-generator record (RESULTS.md, "The simulation model's budget in
+# window passes, its look-back and its state size"), so the small log's rule stays.
 SIM_BATCH, SIM_STEPS_X = 64, 2
 # The simulation model's weights are kept on its validation free run (`--select free-run`),
 # checked after every pass over the training windows or every SIM_CHECK_STEPS gradient steps

@@ -11,7 +11,9 @@ when complete; a finished run is skipped when run again, an interrupted one resu
 epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and history, written
 atomically), and a run whose loss became NaN is kept, marked failed. The runs train
 `--workers` at a time (default for the quick and paper profiles of a time series: one per
-CPU), each in a process of its own (`pools.py`).
+CPU), each in a process of its own (`pools.py`). On a CSV log the simulation model's finished
+seeds are then averaged into one model (`ensembles`: `runs/<log>/mlp-sim-meanK/<loss>/seed0-K/`,
+a copy of each member's files, nothing trained; removed when one of its seeds is trained again).
 
 It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
 `tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its
@@ -20,6 +22,7 @@ folder and key `run_folders`; `whiten.Identifier` calls `train_one` and `run_ref
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import fcntl
 import filecmp
@@ -43,6 +46,7 @@ from whiten.recipe import CSV, ensembled  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
     RunKey,
     ensemble_dir,
+    ensembles_of,
     recipe_conflict,
     reference_run,
     run_dir,
@@ -207,6 +211,14 @@ def train_one(run: RunSpec, task: Task, store: Store, label: str | None = None) 
     one-line error (exit 2) instead of interleaving its checkpoints with the first one's.
     """
     final = run_dir(store.out, run)
+    with _locked(final, "trained"):
+        return _train_one_locked(run, task, store, final, label)
+
+
+@contextlib.contextmanager
+def _locked(final: Path, doing: str):
+    """An advisory flock on `seed<k>.lock` beside a run folder while it is made; a second
+    process gets a one-line error (exit 2)."""
     final.parent.mkdir(parents=True, exist_ok=True)
     lock_path = final.with_name(final.name + ".lock")
     with open(lock_path, "w") as lock:
@@ -214,10 +226,10 @@ def train_one(run: RunSpec, task: Task, store: Store, label: str | None = None) 
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise UsageError(
-                f"{final} is being trained by another process; wait for it or stop it"
+                f"{final} is being {doing} by another process; wait for it or stop it"
             ) from None
         try:
-            return _train_one_locked(run, task, store, final, label)
+            yield
         finally:
             lock_path.unlink(missing_ok=True)
 
@@ -247,6 +259,9 @@ def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label
         (partial / core.FIRST_STAGE).unlink(missing_ok=True)
     ckpt.discard()
     _publish(partial, final)
+    for mean in ensembles_of(store.out, run):  # made from the seed this run replaces
+        shutil.rmtree(mean)
+        print(f"remove {mean} (seed {run.seed} trained again: `ensembles` makes it anew)")
     if metrics["status"] == "ok":
         _summary(final, metrics)
     return metrics
@@ -300,39 +315,47 @@ def ensembles(jobs: list, store: Store) -> list:
                 if (m := _finished(run_dir(store.out, run)))]  # fmt: skip
         if len(done) < 2:
             continue
-        seeds = tuple(run.seed for run, _, _ in done)
-        final = ensemble_dir(store.out, done[0][0], seeds)
-        folders = [run_dir(store.out, r) for r, _, _ in done]
-        missing = [r.seed for (r, _, _), f in zip(done, folders, strict=True)
-                   if not (f / model_files.NETWORK).exists()]  # fmt: skip
-        if _finished(final) and (missing or _same_members(final, folders)):
-            print(f"skip   {final} (finished)", flush=True)  # weights not at hand: trusted as is
-            out.append(_finished(final))
-            continue
-        if missing:  # committed runs keep no weights (.gitignore): nothing to average
-            print(f"skip   {final}: no weights ({model_files.NETWORK}) in the run folder of "
-                  f"seed{'s' * (len(missing) > 1)} {seeds_text(missing)}; retrain the seeds to "
-                  "make their mean", flush=True)  # fmt: skip
-            continue
-        pools.fix_threads()  # as the members were scored (a no-op where TensorFlow has run)
-        task = done[0][1]
-        members = [(run, formulations.load(run_dir(store.out, run), run, task.series["system"]),
-                    m) for run, _, m in done]  # fmt: skip
-        key = RunKey.of(done[0][0])
-        print(f"[ens]  {key.system} {key.model_variant} {key.loss_variant}: the mean of seeds "
-              f"{seeds_text(seeds)}", flush=True)  # fmt: skip
-        fitted = core.fit_ensemble(members, task, store.argv)
-        partial = final.with_name(final.name + ".partial")
-        shutil.rmtree(partial, ignore_errors=True)
-        partial.mkdir(parents=True)
-        ensemble.copy_members(partial, {r.seed: run_dir(store.out, r) for r, _, _ in done})
-        compare.write_free_runs(fitted.free_runs, partial)
-        write_json(fitted.config, partial / "config.json")
-        write_json(fitted.metrics, partial / "metrics.json")
-        _publish(partial, final)
-        _summary(final, fitted.metrics)
-        out.append(fitted.metrics)
+        done.sort(key=lambda d: d[0].seed)  # one folder whatever order --seeds gave them
+        final = ensemble_dir(store.out, done[0][0], [run.seed for run, _, _ in done])
+        with _locked(final, "made"):
+            metrics = _mean(done, final, store)
+        out += [metrics] if metrics else []
     return out
+
+
+def _mean(done: list, final: Path, store: Store) -> dict | None:
+    """Make (or keep) the folder of the mean of these finished seeds `(run, task, metrics)`;
+    its metrics, None where their weights are not at hand."""
+    seeds = tuple(run.seed for run, _, _ in done)
+    folders = [run_dir(store.out, r) for r, _, _ in done]
+    missing = [r.seed for (r, _, _), f in zip(done, folders, strict=True)
+               if not (f / model_files.NETWORK).exists()]  # fmt: skip
+    if _finished(final) and (missing or _same_members(final, folders)):
+        print(f"skip   {final} (finished)", flush=True)  # weights not at hand: trusted as is
+        return _finished(final)
+    if missing:  # committed runs keep no weights (.gitignore): nothing to average
+        print(f"skip   {final}: no weights ({model_files.NETWORK}) in the run folder of "
+              f"seed{'s' * (len(missing) > 1)} {seeds_text(missing)}; train them again into "
+              "another --out to make their mean", flush=True)  # fmt: skip
+        return None
+    pools.fix_threads()  # as the members were scored (a no-op where TensorFlow has run)
+    task = done[0][1]
+    members = [(run, formulations.load(f, run, task.series["system"]), m)
+               for (run, _, m), f in zip(done, folders, strict=True)]  # fmt: skip
+    key = RunKey.of(done[0][0])
+    print(f"[ens]  {key.system} {key.model_variant} {key.loss_variant}: the mean of seeds "
+          f"{seeds_text(seeds)}", flush=True)  # fmt: skip
+    fitted = core.fit_ensemble(members, task, store.argv)
+    partial = final.with_name(final.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    ensemble.copy_members(partial, dict(zip(seeds, folders, strict=True)))
+    compare.write_free_runs(fitted.free_runs, partial)
+    write_json(fitted.config, partial / "config.json")
+    write_json(fitted.metrics, partial / "metrics.json")
+    _publish(partial, final)
+    _summary(final, fitted.metrics)
+    return fitted.metrics
 
 
 def _same_members(final: Path, folders: list) -> bool:
@@ -375,7 +398,11 @@ def _publish(partial: Path, final: Path):
 
 
 def _summary(final: Path, m: dict):
-    parts = [f"done   {final}  {m['epochs_run']} ep {m['train_seconds']:.0f}s"]
+    if m.get("members"):  # an ensemble: nothing trained, its members' time summed
+        parts = [f"done   {final}  the mean of seeds {seeds_text(m['members'])} "
+                 f"({m['train_seconds']:.0f}s of training in all)"]  # fmt: skip
+    else:
+        parts = [f"done   {final}  {m['epochs_run']} ep {m['train_seconds']:.0f}s"]
     for split in ("test_interp", "test_extrap"):
         if split in m["splits"]:
             s = m["splits"][split]

@@ -289,9 +289,10 @@ def _choice_section(table) -> list[str]:
             f"network's run, {_which_run(net)}, is `{net['kept_run']}/`" + _kept_figures(net)
         )
     elif net["kept_run"]:
+        means = "" if net["key"].members else " (the figures below are means over seeds)"
         lines.append(
             f"Its run to use on a new log is `{net['kept_run']}/` in this results folder, "
-            f"{_which_run(net)} (the figures below are means over seeds): "
+            f"{_which_run(net)}{means}: "
             "`python predict.py --run <that folder> --data NEW.csv` (in Python: "
             "`whiten.Identifier.from_run(<that folder>)`)" + _kept_figures(net)
         )

@@ -31,6 +31,8 @@ def load_runs(out: Path, system: str | None = None) -> list[dict]:
     pattern = f"{system}/*/*/seed*/metrics.json" if system else "*/*/*/seed*/metrics.json"
     runs = []
     for path in sorted(root.glob(pattern)):
+        if path.parent.name.endswith(".partial"):  # a run killed before it was published
+            continue
         m = json.loads(path.read_text())
         m["path"] = str(path.parent)
         if "key" not in m:
