@@ -15,7 +15,6 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from whiten import ensemble
 from whiten.data_gen import csv_log
 from whiten.recipe import MLP_WIDTH, ORACLES, REFERENCES, SIM_HORIZON, SIM_NX, score_lags
 from whiten.runspec import LJB, Reference, RunSpec
@@ -34,14 +33,6 @@ def ensemble_dir(out, run: RunSpec, seeds) -> Path:
     key = dataclasses.replace(RunKey.of(run), members=len(seeds))
     folder = Path(out) / "runs" / key.system / key.model_variant / key.loss_variant
     return folder / f"seed{seeds_text(seeds)}"
-
-
-def ensembles_of(out, run: RunSpec) -> list[Path]:
-    """The folders of the means (`ensemble_dir`) whose members include `run`'s seed."""
-    key = RunKey.of(run)
-    folder = Path(out) / "runs" / key.system
-    return [f for f in sorted(folder.glob(f"{key.model_variant}-mean*/{key.loss_variant}/seed*"))
-            if ensemble.is_ensemble(f) and run.seed in ensemble.seeds_of(f)]  # fmt: skip
 
 
 def seeds_label(seed: int, members=None) -> str:

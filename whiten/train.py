@@ -46,7 +46,6 @@ from whiten.recipe import CSV, ensembled  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
     RunKey,
     ensemble_dir,
-    ensembles_of,
     recipe_conflict,
     reference_run,
     run_dir,
@@ -259,7 +258,7 @@ def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label
         (partial / core.FIRST_STAGE).unlink(missing_ok=True)
     ckpt.discard()
     _publish(partial, final)
-    for mean in ensembles_of(store.out, run):  # made from the seed this run replaces
+    for mean in _means_of(store.out, run):  # made from the seed this run replaces
         shutil.rmtree(mean)
         print(f"remove {mean} (seed {run.seed} trained again: `ensembles` makes it anew)")
     if metrics["status"] == "ok":
@@ -356,6 +355,14 @@ def _mean(done: list, final: Path, store: Store) -> dict | None:
     _publish(partial, final)
     _summary(final, fitted.metrics)
     return fitted.metrics
+
+
+def _means_of(out, run: RunSpec) -> list[Path]:
+    """The folders of the means (`ensemble_dir`) whose members include `run`'s seed."""
+    key = RunKey.of(run)
+    folder = Path(out) / "runs" / key.system
+    return [f for f in sorted(folder.glob(f"{key.model_variant}-mean*/{key.loss_variant}/seed*"))
+            if ensemble.is_ensemble(f) and run.seed in ensemble.seeds_of(f)]  # fmt: skip
 
 
 def _same_members(final: Path, folders: list) -> bool:
