@@ -189,15 +189,15 @@ def test_report_names_the_mean_where_it_scores_lowest_on_validation(store, tmp_p
 
 def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatch, tmp_path):
     """`Identifier(seeds=2)` on the simulation model: a row "mean"; kept where its validation
-    score is below the seeds' mean (forced here), it simulates the mean of the seeds' free runs,
-    saves and loads; `ensemble=False` has no such row."""
+    score is below the seeds' mean (forced here: 1.5 against seeds of 1 and 3, so above the best
+    seed's, as REPORT.md compares it with the seeds' row), it simulates the mean of the seeds'
+    free runs, saves and loads; `ensemble=False` has no such row."""
     df = arx_log(n=900, seed=5)
     data, test = df.iloc[:700], df.iloc[700:]
     row = api._seed_row
 
     def mean_lowest(seed, metrics):
-        r = row(seed, metrics)
-        return {**r, "val_score": 0.0} if seed == "mean" else r
+        return {**row(seed, metrics), "val_score": {0: 1.0, 1: 3.0, "mean": 1.5}[seed]}
 
     monkeypatch.setattr(api, "_seed_row", mean_lowest)
     m = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)

@@ -86,7 +86,8 @@ class Identifier(FittedRun):
             with the lowest validation score (`peers.selection_score`, the score REPORT.md
             keeps a seed by); `seeds_` is then a table of every seed's validation score and
             validation and test free-run RRSE, and `seed_spread()` the test free run's median,
-            min and max over them beside the kept seed's. `seed` becomes the kept seed.
+            min and max over them beside the kept seed's. `seed` becomes the kept seed (a kept
+            mean's: its first member's).
             The simulation model's seeds are also averaged into one model (`ensemble`: the
             mean of their simulations, a row "mean" of `seeds_`), kept instead where its
             validation score is below the seeds' mean, as REPORT.md chooses between the two
