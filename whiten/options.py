@@ -227,7 +227,8 @@ class TrainingOptions:
     seeds: str | None = opt(
         None,
         "seeds, e.g. 0-9 or 0,3 (default: the profile's; a CSV log's simulation model: 0-2 in "
-        "the quick profile)",
+        "the quick profile, and the mean of its seeds' simulations as one more model, "
+        "<model>-meanK/)",
         type=str,
     )
     lr: float | None = opt(
