@@ -185,7 +185,10 @@ def test_the_migration_reads_every_committed_run_and_todays_format():
         assert new["format"] == migration.FORMAT and {k: new[k] for k in stored} == stored
         key = json.loads((path.parent / "metrics.json").read_text())["key"]
         run = migration.run_of(stored)
-        assert RunKey.of(run) == RunKey.from_json(key) and run.seed == key["seed"], path
+        # a mean of seeds (`ensemble`): its first member's run, its key that of K members
+        members = len(stored.get("members", ()))
+        assert dataclasses.replace(RunKey.of(run), members=members) == RunKey.from_json(key), path
+        assert run.seed == key["seed"], path
         if version == migration.FORMAT:  # retrained since: a simulation run kept on its
             # validation free run
             assert new == stored and run.to_json() == stored["run"]

@@ -50,10 +50,9 @@ import pandas as pd  # noqa: E402
 
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, check_options_act  # noqa: E402
-from whiten.compare import fit_percent  # noqa: E402
+from whiten.compare import fit_percent, seed_spread  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
-from whiten.evaluate import seed_spread  # noqa: E402
 from whiten.fitted_run import SAVED, FittedRun, _flags  # noqa: E402
 from whiten.migration import FORMAT  # noqa: E402
 from whiten.recipe import FORMULATIONS, PEERS  # noqa: E402

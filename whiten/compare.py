@@ -48,6 +48,14 @@ def fit_percent(rrse):
     return 100.0 * (1.0 - np.asarray(rrse, dtype=float))
 
 
+def seed_spread(per_seed) -> dict:
+    """Per output, the median, min and max over seeds of a per-seed metric `(seeds, outputs)`
+    (the test free run's RRSE): how much a model owes to its seed, as REPORT.md and the API's
+    `seed_spread` state it beside the kept model's fit."""
+    a = np.asarray(per_seed, dtype=float).reshape(len(per_seed), -1)
+    return {"median": np.median(a, axis=0), "min": a.min(axis=0), "max": a.max(axis=0)}
+
+
 def fit_of(y, sim) -> np.ndarray:
     """The fit `(C,)` of simulated outputs `sim` `(N, C)` against the measured `y` `(N, C)`:
     100 (1 - ||y - ŷ|| / ||y - ȳ||) per output (NaN for a constant output)."""

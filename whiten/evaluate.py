@@ -266,13 +266,6 @@ def free_run_scores(sim, truth) -> dict:
 # ---- images (the CIFAR-10 autoencoder) ---------------------------------------------------------
 
 
-def seed_spread(per_seed) -> dict:
-    """Per output, the median, min and max over seeds of a per-seed metric `(seeds, outputs)`:
-    how much a model owes to its seed (REPORT.md's and the API's `seed_spread`)."""
-    a = np.asarray(per_seed, dtype=float).reshape(len(per_seed), -1)
-    return {"median": np.median(a, axis=0), "min": a.min(axis=0), "max": a.max(axis=0)}
-
-
 def evaluate_images(model, x_in, x_clean, max_lag: int = 2, batch_size: int = 500):
     """Reconstruction metrics on one image split; pixels in [0, 1].
 

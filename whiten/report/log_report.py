@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whiten import evaluate
+from whiten.compare import seed_spread as seed_spread_of
 from whiten.data_gen.io import atomic_write_text
 from whiten.peers import selection_score
 from whiten.report.log_compare import compare_figure, compare_section
@@ -335,7 +335,7 @@ def seed_spread(row, table=()) -> list[str]:
     if len(per_seed) < 2 or not free.get("rrse"):
         return []
     text = lambda a: " / ".join(map(fmt, a))  # noqa: E731  (per output)
-    med, lo, hi = evaluate.seed_spread(per_seed).values()
+    med, lo, hi = seed_spread_of(per_seed).values()
     left = row["free_run_diverged"]
     return ["", (
         f"Over the best network's {plural(len(per_seed), 'seed')} with a "
