@@ -11,7 +11,7 @@ import pytest
 
 from tests.test_csv_log import arx_log
 from whiten import Identifier, api, predict, report, train
-from whiten.ensemble import MeanPredictor, member_dir
+from whiten.ensemble import MeanPredictor, averaged, member_dir
 from whiten.run_folders import RunKey, seeds_text
 
 MEAN = Path("runs/log/mlp-sim-mean2/mse/seed0-1")
@@ -187,6 +187,29 @@ def test_report_names_the_mean_where_it_scores_lowest_on_validation(store, tmp_p
     # (that a mean is not paired MSE against MSE+LJB, test_golden checks on the example log)
 
 
+def test_a_seed_whose_validation_free_run_diverged_is_averaged_in_no_mean(store, tmp_path, capsys):
+    """It would make the mean diverge: train.py leaves it out in one line, and with one seed left
+    there is nothing to average."""
+    free = {"finite": False, "rmse": [None], "rrse": [None], "steps": 90}
+    assert not averaged({"splits": {"val": {"free_run": free}}})
+    assert averaged({"splits": {"val": {"free_run": {**free, "finite": True}}}})
+    assert averaged({"splits": {"test": {}}})  # stored without a validation free run
+    root, argv = store
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    shutil.rmtree(out / MEAN)
+    path = out / "runs/log/mlp-sim/mse/seed1/metrics.json"
+    metrics = json.loads(path.read_text())
+    metrics["splits"]["val"]["free_run"] = free
+    path.write_text(json.dumps(metrics))
+    argv = [*argv[: argv.index("--out") + 1], str(out), "--quiet", "--no-report"]
+    capsys.readouterr()
+    assert train.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "leave  seed 1 of mlp-sim out of the mean: its validation free run diverged" in printed
+    assert not (out / MEAN).exists() and "the mean of seeds" not in printed
+
+
 def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatch, tmp_path):
     """`Identifier(seeds=2)` on the simulation model: a row "mean"; kept where its validation
     score is below the seeds' mean (forced here: 1.5 against seeds of 1 and 3, so above the best
@@ -215,3 +238,6 @@ def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatc
     monkeypatch.setattr(api, "_seed_row", row)
     one = Identifier(seeds=2, profile="smoke", ensemble=False).fit(data, "u1", "y1", test=test)
     assert list(one.seeds_["seed"]) == [0, 1] and "members" not in one.metrics_
+    monkeypatch.setattr(api, "averaged", lambda metrics: metrics["seed"] == 0)  # seed 1 diverged
+    left = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)
+    assert list(left.seeds_["seed"]) == [0, 1] and "members" not in left.metrics_

@@ -53,6 +53,7 @@ from whiten.command import Config, check_options_act  # noqa: E402
 from whiten.compare import fit_percent, seed_spread  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
+from whiten.ensemble import averaged  # noqa: E402
 from whiten.fitted_run import SAVED, FittedRun, _flags  # noqa: E402
 from whiten.migration import FORMAT  # noqa: E402
 from whiten.recipe import FORMULATIONS, PEERS  # noqa: E402
@@ -217,7 +218,8 @@ class Identifier(FittedRun):
             raise failed
         ok = [i for i, m in enumerate(fits) if m is not None]
         kept = min(ok, key=lambda i: rows[i]["val_score"])
-        mean = self._mean_of([fits[i] for i in ok]) if self.ensemble and len(ok) > 1 else None
+        members = [fits[i] for i in ok if averaged(fits[i].metrics_)]  # as train.ensembles
+        mean = self._mean_of(members) if self.ensemble and len(members) > 1 else None
         if mean is not None:  # REPORT.md's choice between the mean's row and the seeds' row
             fits.append(mean)
             rows.append(_seed_row("mean", mean.metrics_))

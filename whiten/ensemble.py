@@ -6,8 +6,10 @@
     p.save(folder); load(folder, load_one)   # members/seed<k>/ holds each member's files
 
 The K members are runs that differ only in their seed (the same data, windows and
-normalization): averaging their simulations cancels what each owes to its seed. A member
-whose free run diverges makes the mean diverge, and the evaluation counts it so.
+normalization): averaging their simulations cancels what each owes to its seed. A seed whose
+free run over the validation part diverged is left out (`averaged`): it would make the mean
+diverge; a member that diverges only on a test part still makes the mean diverge there, and the
+evaluation counts it so.
 """
 
 from __future__ import annotations
@@ -30,6 +32,12 @@ def member_dir(folder: Path, seed: int) -> Path:
 def is_ensemble(folder: Path) -> bool:
     """A folder that holds the mean of several seeds' models (`MeanPredictor.save`)."""
     return (Path(folder) / MEMBERS_JSON).is_file()
+
+
+def averaged(metrics: dict) -> bool:
+    """Whether a finished seed joins the mean: its free run over the validation part stayed
+    finite (a run stored without that free run does)."""
+    return bool(metrics["splits"].get("val", {}).get("free_run", {}).get("finite", True))
 
 
 def mean_of(values: list) -> np.ndarray:

@@ -301,7 +301,8 @@ def reference(run: RunSpec, task: Task, store: Store) -> dict:
 
 def ensembles(jobs: list, store: Store) -> list:
     """The mean of each ensembled model's seeds (`recipe.ensembled`: a CSV log's simulation
-    model), once two or more of its seeds have finished (`core.fit_ensemble`, nothing trained):
+    model), once two or more of its seeds have finished with a finite validation free run
+    (`ensemble.averaged`; `core.fit_ensemble`, nothing trained):
     its own run folder (`run_folders.ensemble_dir`), with a copy of each member's files, kept
     while its members are those seeds' finished models and made again otherwise."""
     groups = {}
@@ -312,6 +313,12 @@ def ensembles(jobs: list, store: Store) -> list:
     for group in groups.values():
         done = [(run, task, m) for run, task in group
                 if (m := _finished(run_dir(store.out, run)))]  # fmt: skip
+        diverged = [run.seed for run, _, m in done if not ensemble.averaged(m)]
+        if diverged:
+            print(f"leave  seed{'s' * (len(diverged) > 1)} {seeds_text(diverged)} of "
+                  f"{RunKey.of(group[0][0]).model_variant} out of the mean: "
+                  "its validation free run diverged", flush=True)  # fmt: skip
+        done = [d for d in done if ensemble.averaged(d[2])]
         if len(done) < 2:
             continue
         done.sort(key=lambda d: d[0].seed)  # one folder whatever order --seeds gave them
