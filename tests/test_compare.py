@@ -84,3 +84,21 @@ def test_the_run_store_keeps_the_evaluations_free_run(tmp_path):
     assert "figures/log_compare.png" in report
     assert (tmp_path / "out/figures/log_compare.png").is_file()
     assert "fit % free run" in report
+
+
+def test_the_figure_names_a_seed_of_a_network_but_not_of_a_mean_or_a_peer():
+    """A mean's label names its seeds already ("mean of 3 seeds"), a peer has one fit."""
+    from pathlib import Path
+
+    from whiten.report.log_compare import _compare_label
+    from whiten.run_folders import RunKey
+
+    runs = Path(__file__).parent.parent / "results/example_log/runs/dc_generator_log"
+
+    def row(folder):
+        key = RunKey.from_json(json.loads((runs / folder / "metrics.json").read_text())["key"])
+        return {"key": key, "kept_run": f"runs/dc_generator_log/{folder}"}
+
+    assert _compare_label(row("mlp-sim/mse/seed1")) == "MLP [sim] seed1"
+    assert _compare_label(row("mlp-sim-mean3/mse/seed0-2")) == "MLP [sim], mean of 3 seeds"
+    assert _compare_label(row("arx/mse/seed0")) == "ARX"

@@ -35,8 +35,12 @@ def compare_figure(out: Path, system: str, rows_: list, log: dict):
 
 
 def _compare_label(row) -> str:
-    seed = Path(row["kept_run"]).name  # seed<N>
-    return f"{row_label(row['key'])} {seed}" if row["key"].network else row_label(row["key"])
+    """A network's label and its kept seed ("seed<N>"); a peer's, or a mean's (which names its
+    seeds already), alone."""
+    key = row["key"]
+    if not key.network or key.members:
+        return row_label(key)
+    return f"{row_label(key)} {Path(row['kept_run']).name}"
 
 
 def compare_section(rows_: list, figures) -> list[str]:
