@@ -318,7 +318,7 @@ def ensembles(jobs: list, store: Store) -> list:
             print(f"leave  seed{'s' * (len(diverged) > 1)} {seeds_text(diverged)} of "
                   f"{RunKey.of(group[0][0]).model_variant} out of the mean: "
                   "its validation free run diverged", flush=True)  # fmt: skip
-        done = [d for d in done if ensemble.averaged(d[2])]
+            done = [d for d in done if d[0].seed not in diverged]
         if len(done) < 2:
             continue
         done.sort(key=lambda d: d[0].seed)  # one folder whatever order --seeds gave them
