@@ -11,7 +11,10 @@ through `benchmarks/deepsi_subnet.py`, with its defaults (nx 10, na = nb = 20, T
 Adam 1e-3, n_its 10,000 as its README example, the best model by validation simulation). Ours is
 `whiten.Identifier(formulation="simulation")` with the CSV path's defaults (quick profile: nx 8,
 lb 10, T 50, the size rule's batch and budget, the weights of the lowest validation free run
-kept), MSE loss. Both get
+kept), MSE loss, one seed. `--ours seeds=K` is instead the model a user gets from K seeds, as
+the CSV defaults train 3: `Identifier(seeds=...)` over seeds K*s to K*s+K-1 beside deepSI's
+seed s (so no two pairs share a seed), keeping the mean of their simulations or one seed as
+REPORT.md chooses on validation; its training time is all K fits and the mean's. Both get
 the same train / validation / test parts and are scored the same way: the RMSE of the free-run
 simulation of the whole test part after the first 20 samples (the longer of the two
 initialization windows), and the training wall time. Each seed is one paired fit of each tool;
@@ -90,14 +93,18 @@ def ours(train, val, test, inputs, outputs, seed, options=None):
     frames = [
         f.drop(columns=["t"], errors="ignore").reset_index(drop=True) for f in (train, val, test)
     ]  # fmt: skip  (rows are consecutive samples)
+    options = dict(options or {})
+    k = options.pop("seeds", None)  # K: seeds K*seed .. K*seed+K-1, disjoint between pairs
+    which = {"seed": seed} if k is None else {"seeds": [k * seed + j for j in range(k)]}
     start = time.perf_counter()
-    m = Identifier(formulation="simulation", seed=seed, **(options or {})).fit(
+    m = Identifier(formulation="simulation", **which, **options).fit(
         frames[0], inputs, outputs, val=frames[1]
     )
     seconds = time.perf_counter() - start
     sim = m.simulate(frames[2])[outputs].to_numpy()
+    kept = "" if k is None else m.seeds_.loc[m.seeds_["kept"], "seed"].iloc[0]
     return {"rmse": rmse(sim, frames[2][outputs]), "train_seconds": seconds,
-            "epochs": m.metrics_["epochs_run"]}  # fmt: skip
+            "kept": "" if k is None else f" (kept: {'seed ' if kept != 'mean' else ''}{kept})"}
 
 
 def deepsi(python, train, val, test, inputs, outputs, seed):
@@ -151,7 +158,8 @@ def main(argv=None) -> int:
                 label = ", ".join(f"{k}={v}" for k, v in opts.items()) or "defaults"
                 paired.setdefault(label, []).append((o, d))
                 print(
-                    f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | {label} | "
+                    f"| {name} | {len(train)}/{len(val)}/{len(test)} | {seed} | "
+                    f"{label}{o.get('kept', '')} | "
                     f"{o['rmse']:.4g} | {d['rmse']:.4g} | {o['rmse'] / d['rmse']:.2f} | "
                     f"{o['train_seconds']:.0f} | {d['train_seconds']:.0f} | "
                     f"{o['train_seconds'] / d['train_seconds']:.2f} |",

@@ -47,6 +47,34 @@ def test_each_seed_is_one_paired_row_and_the_summary_pairs_them(monkeypatch, cap
     assert rows[-1].split(" | ")[3:6] == ["3", "2", "1.50 (0.50, 2.00)"]
 
 
+def test_ours_with_seeds_k_fits_k_seeds_of_its_own_beside_each_deepsi_seed(monkeypatch):
+    """`--ours seeds=3` beside deepSI's seed s: Identifier(seeds=[3s, 3s+1, 3s+2]) and no seed=,
+    so no two pairs share a seed; the row names what it kept."""
+    import pandas as pd
+
+    import whiten
+
+    made = []
+
+    class Fake:
+        def __init__(self, **kw):
+            made.append(kw)
+            self.seeds_ = pd.DataFrame({"seed": [3, 4, 5, "mean"],
+                                        "kept": [False, False, False, True]})  # fmt: skip
+
+        def fit(self, *a, **kw):
+            return self
+
+        def simulate(self, frame):
+            return frame
+
+    monkeypatch.setattr(whiten, "Identifier", Fake)
+    f = pd.DataFrame({"u": [0.0] * 30, "y": [1.0] * 30})
+    r = bench().ours(f, f, f, ["u"], ["y"], 1, {"seeds": 3, "lr": 0.01})
+    assert made == [{"formulation": "simulation", "seeds": [3, 4, 5], "lr": 0.01}]
+    assert r["rmse"] == 0.0 and r["kept"] == " (kept: mean)"
+
+
 def test_the_ensemble_is_the_mean_simulation_scored_as_one_model():
     """Three seeds whose errors cancel: RRSE 0.5, 1.0 and 0.5 on y = (1, -1, 1, -1), their mean
     is perfect; the kept seed is the lowest validation score's (the second, the worst on this
