@@ -794,7 +794,7 @@ def test_a_network_that_fails_in_the_pool_ends_every_worker_at_once(tmp_path):
     ref = train.reference_run(plan.reference_base(cfg), "narx")
     with pytest.raises(DataError):
         train.train_all([(gone, None), (run, None)], 2, train.Store(cfg.out), refs=[(ref, None)])
-    assert not train._finished(train.run_dir(cfg.out, run))
+    assert not train.finished(train.run_dir(cfg.out, run))
 
 
 def test_runs_train_on_every_cpu_by_default(monkeypatch):

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from tests.test_csv_log import arx_log
-from whiten import Identifier, api, predict, report, train
+from whiten import Identifier, api, means, predict, report, train
 from whiten.ensemble import MeanPredictor, averaged, member_dir
 from whiten.run_folders import RunKey, seeds_text
 
@@ -217,12 +217,12 @@ def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatc
     free runs, saves and loads; `ensemble=False` has no such row."""
     df = arx_log(n=900, seed=5)
     data, test = df.iloc[:700], df.iloc[700:]
-    row = api._seed_row
+    row = means.seed_row
 
-    def mean_lowest(seed, metrics):
-        return {**row(seed, metrics), "val_score": {0: 1.0, 1: 3.0, "mean": 1.5}[seed]}
+    def mean_lowest(seed, metrics, test):
+        return {**row(seed, metrics, test), "val_score": {0: 1.0, 1: 3.0, "mean": 1.5}[seed]}
 
-    monkeypatch.setattr(api, "_seed_row", mean_lowest)
+    monkeypatch.setattr(means, "seed_row", mean_lowest)
     m = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)
     table = m.seeds_.set_index("seed")
     assert list(table.index) == [0, 1, "mean"] and table.loc["mean", "kept"]
@@ -235,9 +235,24 @@ def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatc
     back = Identifier.load(m.save(tmp_path / "m.whiten"))
     np.testing.assert_allclose(back.simulate(test)["y1"], m.simulate(test)["y1"])
     assert back.seeds == [0, 1] and back.seed_spread().loc["y1", "seeds"] == 2
-    monkeypatch.setattr(api, "_seed_row", row)
+    monkeypatch.setattr(means, "seed_row", row)
     one = Identifier(seeds=2, profile="smoke", ensemble=False).fit(data, "u1", "y1", test=test)
     assert list(one.seeds_["seed"]) == [0, 1] and "members" not in one.metrics_
     monkeypatch.setattr(api, "averaged", lambda metrics: metrics["seed"] == 0)  # seed 1 diverged
     left = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)
     assert list(left.seeds_["seed"]) == [0, 1] and "members" not in left.metrics_
+
+
+def test_api_seeds_in_any_order_keep_the_mean_train_py_made_with_out(tmp_path):
+    """`Identifier(seeds=[1, 0]).fit(out=...)`: the mean is train.py's folder of seeds 0-1 (its
+    seeds in order, whatever order `seeds=` gave), read back as the row "mean" of `seeds_`."""
+    df = arx_log(n=900, seed=5)
+    data, test = df.iloc[:700], df.iloc[700:]
+    m = Identifier(seeds=[1, 0], profile="smoke").fit(data, "u1", "y1", test=test,
+                                                      out=tmp_path)  # fmt: skip
+    table = m.seeds_.set_index("seed")
+    assert list(table.index) == [1, 0, "mean"]
+    made = json.loads((tmp_path / MEAN / "metrics.json").read_text())
+    assert made["members"] == [0, 1]
+    val = Identifier.from_run(tmp_path / MEAN).metrics_["splits"]["val"]
+    assert table.loc["mean", "val_free_run_rrse"] == val["free_run"]["rrse"]

@@ -151,7 +151,11 @@ def test_each_stage_imports_only_earlier_stages(graph):
     report_side = closure(graph, "report")
     assert not report_side & {"train", "sweep", "tasks", "evaluate", "checkpoint", "models"}
     # the core fits in memory: the run store (train), the CLI and the API sit on it
-    assert not closure(graph, "core") & {"train", "sweep", "predict", "api", "report"}
+    assert not closure(graph, "core") & {"train", "sweep", "predict", "api", "report", "means"}
+    # the mean of a model's seeds sits on the core; a run folder is made by run_store alone
+    assert not closure(graph, "means") & {"train", "sweep", "predict", "api", "report"}
+    assert "core" in graph["means"] and {"run_store", "means"} <= graph["train"]
+    assert {m.split(".")[0] for m in closure(graph, "run_store")} <= run_side | {"run_folders"}
     importers = {name for name, deps in graph.items() if "train" in deps}
     assert importers <= {"sweep", "api"}, importers
     assert "sweep" not in {d for deps in graph.values() for d in deps}

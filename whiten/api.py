@@ -50,7 +50,6 @@ import pandas as pd  # noqa: E402
 
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, check_options_act  # noqa: E402
-from whiten.compare import fit_percent, seed_spread  # noqa: E402
 from whiten.data_gen import csv_log  # noqa: E402
 from whiten.data_gen.io import InputError, atomic_write_text  # noqa: E402
 from whiten.ensemble import averaged  # noqa: E402
@@ -127,7 +126,7 @@ class Identifier(FittedRun):
         if self.seeds is not None and (seed != 0 or self.peer):
             raise InputError("Identifier: seeds= trains a network's seeds in place of seed=; "
                              "give one of the two (a peer has no seed)")  # fmt: skip
-        self.seeds_ = None  # with seeds: one row per seed (`_seed_row`), the kept one marked
+        self.seeds_ = None  # with seeds: one row per seed (`means.seed_row`), the kept one marked
         self.config_ = None  # the fitted run (`runspec.RunSpec`): what acts on it, resolved
         self.metrics_ = None  # its metrics.json: the validation and test splits' metrics
         self._folder = self._keep = self._model = self._fitted = self._out = None
@@ -199,7 +198,9 @@ class Identifier(FittedRun):
 
     def _fit_seeds(self, data, inputs, outputs, **where):
         """`fit` once per seed of `seeds`; keeps the lowest validation score's run (the first
-        of equals) and the table of all of them in `seeds_`."""
+        of equals), or their mean (`means`), and the table of all of them in `seeds_`."""
+        from whiten import means
+
         fits, rows, failed = [], [], None
         for seed in self.seeds:
             one = Identifier(self.formulation, self.model, self.loss, seed=seed,
@@ -208,7 +209,7 @@ class Identifier(FittedRun):
             one._keep_task = self.ensemble  # for the mean of the seeds' models
             try:
                 fits.append(one.fit(data, inputs, outputs, **where))
-                rows.append(_seed_row(seed, one.metrics_))
+                rows.append(means.seed_row(seed, one.metrics_, TEST))
             except RuntimeError as exc:  # its loss became NaN: the worst, the others kept
                 fits.append(None)
                 rows.append({"seed": seed, "val_score": float("inf"), "val_free_run_rrse": None,
@@ -218,12 +219,12 @@ class Identifier(FittedRun):
             raise failed
         ok = [i for i, m in enumerate(fits) if m is not None]
         kept = min(ok, key=lambda i: rows[i]["val_score"])
-        members = [fits[i] for i in ok if averaged(fits[i].metrics_)]  # as train.ensembles
+        members = [fits[i] for i in ok if averaged(fits[i].metrics_)]  # as means.ensembles
         mean = self._mean_of(members) if self.ensemble and len(members) > 1 else None
         if mean is not None:  # REPORT.md's choice between the mean's row and the seeds' row
             fits.append(mean)
-            rows.append(_seed_row("mean", mean.metrics_))
-            if rows[-1]["val_score"] < sum(rows[i]["val_score"] for i in ok) / len(ok):
+            rows.append(means.seed_row("mean", mean.metrics_, TEST))
+            if means.keeps_mean(rows[-1], [rows[i] for i in ok]):
                 kept = len(fits) - 1
         table = pd.DataFrame(rows).assign(kept=[i == kept for i in range(len(rows))])
         seeds = self.seeds
@@ -232,28 +233,25 @@ class Identifier(FittedRun):
         return self
 
     def _mean_of(self, fits: list):
-        """The mean of the fitted seeds' models (`core.fit_ensemble`), as an Identifier; None
-        where the formulation is not averaged (`recipe.ensembled`: the simulation model). With
-        `out=`, train.py's ensemble folder (`train.ensembles`)."""
-        from whiten import core, train
+        """The mean of the fitted seeds' models (`means`), as an Identifier; None where the
+        formulation is not averaged (`recipe.ensembled`: the simulation model). In memory, or
+        with `out=` train.py's folder of the mean (`means.ensemble_folder`)."""
+        from whiten import means
         from whiten.recipe import ensembled
-        from whiten.run_folders import ensemble_dir
 
         first = fits[0]
         if not ensembled(first.config_):
             return None
         mean = Identifier(self.formulation, self.model, self.loss, seed=first.seed,
                           profile=self.profile, verbose=self.verbose, **self.options)  # fmt: skip
-        jobs = [(m.config_, first._task) for m in fits]
         with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
             if first._out is None:
                 members = [(m.config_, m._model, m.metrics_) for m in fits]
-                mean._use(core.fit_ensemble(members, first._task), first.config_)
+                mean._use(means.fit_ensemble(members, first._task), first.config_)
             else:
-                store = train.Store(str(first._out), (), not self.verbose)
-                train.ensembles(jobs, store)
-                folder = ensemble_dir(first._out, first.config_, [m.seed for m in fits])
-                mean._load(folder, first.config_)
+                jobs = [(m.config_, first._task) for m in fits]
+                mean._load(means.ensemble_folder(jobs, first._out, not self.verbose),
+                           first.config_)  # fmt: skip
         mean._out = first._out
         for m in fits:
             m._task = None
@@ -266,15 +264,9 @@ class Identifier(FittedRun):
         self._check_fitted()
         if self.seeds_ is None:
             raise InputError("seed_spread(): fit with seeds= (several seeds) first")
-        outputs = self.metrics_["outputs"]
-        seeds = self.seeds_[self.seeds_["seed"] != "mean"]  # the seeds, not their mean
-        per_seed = [r for r in seeds["test_free_run_rrse"] if r is not None]
-        kept = self.seeds_.loc[self.seeds_["kept"], "test_free_run_rrse"].iloc[0]
-        nan = [float("nan")] * len(outputs)
-        spread = seed_spread(per_seed) if per_seed else dict.fromkeys(("median", "min", "max"), nan)
-        kept = kept if kept is not None else nan
-        return pd.DataFrame({**spread, "kept": kept, "kept_fit_percent": fit_percent(kept),
-                             "seeds": len(per_seed)}, index=outputs)  # fmt: skip
+        from whiten import means
+
+        return means.spread(self.seeds_, self.metrics_["outputs"])
 
     def _fit(self, cfg: Config, frames: dict):
         """(core.Fitted, its run): the core on the frames in memory."""
@@ -412,20 +404,6 @@ def _seed_list(seeds) -> list | None:
         raise InputError(f"Identifier: seeds={seeds!r}; a number of seeds (2 or more) or a list "
                          "of distinct seeds (>= 0)")
     return list(range(int(seeds))) if ok else [int(s) for s in seeds]
-
-
-def _seed_row(seed: int, metrics: dict) -> dict:
-    """A seed's validation score (what keeps it) and its validation and test free-run RRSE
-    (per output; None where it diverged or has none)."""
-    from whiten.peers import selection_score
-
-    def rrse(split):
-        free = metrics["splits"].get(split, {}).get("free_run", {})
-        return free.get("rrse") if free.get("finite", True) and free.get("rrse") else None
-
-    val = metrics["splits"]["val"]
-    return {"seed": seed, "val_score": selection_score(val["rmse_norm"], rrse("val"))[0],
-            "val_free_run_rrse": rrse("val"), "test_free_run_rrse": rrse(TEST)}  # fmt: skip
 
 
 def _names(cols) -> list:

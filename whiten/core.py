@@ -12,7 +12,6 @@ memory. Both give the same numbers: the checkpoint only records.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 import warnings
@@ -88,7 +87,7 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
         "seed": run.seed,
         "model_variant": key.model_variant,
         "loss_variant": key.loss_variant,
-        "ljb_weight": _weight(run),
+        "ljb_weight": ljb_weight(run),
         "profile": run.profile,
         "outputs": task.outputs,
         # this process's, and the finished epochs' of the processes before a resume
@@ -180,48 +179,6 @@ def fit_reference(run: RunSpec, task: Task, argv=()) -> Fitted:
         "splits": splits,
     }
     return Fitted(peer, predictor, task.normalization, config, metrics, free_runs=free_runs)
-
-
-def fit_ensemble(members: list, task: Task, argv=()) -> Fitted:
-    """The mean of several seeds' models (`ensemble.MeanPredictor`), scored on every split as
-    one model. `members`: `(run, predictor, metrics)` of finished runs that differ only in their
-    seed; nothing is trained. Its key is their key with `members` = K; its metrics name the
-    seeds and sum their training time."""
-    from whiten.ensemble import MeanPredictor
-
-    runs = [r for r, _, _ in members]
-    seeds = tuple(r.seed for r in runs)
-    first = runs[0]
-    if len(set(seeds)) != len(seeds) or any(
-        dataclasses.replace(r, seed=first.seed) != first for r in runs
-    ):
-        raise ValueError("fit_ensemble: the members must be runs that differ only in their seed")
-    predictor = MeanPredictor([p for _, p, _ in members], seeds)
-    key = dataclasses.replace(RunKey.of(first), members=len(seeds))
-    free_runs = {}
-    metrics = {
-        "key": key.to_json(),
-        "system": first.data.name,
-        "model": first.family,
-        "loss": first.loss.name,
-        "seed": first.seed,
-        "members": list(seeds),  # the seeds whose models are averaged
-        "model_variant": key.model_variant,
-        "loss_variant": key.loss_variant,
-        "ljb_weight": _weight(first),
-        "profile": first.profile,
-        "outputs": task.outputs,
-        "train_seconds": round(sum(m["train_seconds"] for _, _, m in members), 2),
-        "epochs_run": int(max(m["epochs_run"] for _, _, m in members)),
-        "resumed": False,
-        "status": "ok",
-        "best_epoch": None,
-        "n_params": predictor.count_params(),
-        "splits": task.evaluate(predictor, None, free_runs),
-    }
-    config = {**run_config(first, task, argv), "members": list(seeds),
-              "model_variant": key.model_variant}  # fmt: skip
-    return Fitted(None, predictor, task.normalization, config, metrics, free_runs=free_runs)
 
 
 def _fit_peer(run: RunSpec, task: Task, name: str):
@@ -386,10 +343,11 @@ def _loss(run: RunSpec):
 
     loss = run.loss  # an MSE loss has no lags nor estimator: get_loss's defaults, unused
     lags, estimator = getattr(loss, "lags", 5), getattr(loss, "estimator", "pooled")
-    return losses.get_loss(loss.name, _weight(run), lags, estimator, spatial=run.data.image)
+    return losses.get_loss(loss.name, ljb_weight(run), lags, estimator, spatial=run.data.image)
 
 
-def _weight(run: RunSpec) -> float:
+def ljb_weight(run: RunSpec) -> float:
+    """The run's LJB weight (0 for an MSE loss)."""
     return run.loss.weight if isinstance(run.loss, LJB) else 0.0
 
 
@@ -416,7 +374,7 @@ def run_config(run: RunSpec, task: Task, argv=()) -> dict:
         "formulation": run.formulation,
         "loss": run.loss.name,
         "seed": run.seed,
-        "ljb_weight": _weight(run),
+        "ljb_weight": ljb_weight(run),
         **recipe(run),
         "epochs": run.budget.epochs,
         "model_variant": key.model_variant,

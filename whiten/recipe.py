@@ -173,7 +173,7 @@ ENSEMBLED_FORMULATIONS = ("simulation",)
 
 
 def ensembled(run) -> bool:
-    """A run whose seeds are also averaged into one model (`train.ensembles`): a CSV log's
+    """A run whose seeds are also averaged into one model (`means.ensembles`): a CSV log's
     simulation model."""
     return run.data.system == CSV and run.formulation in ENSEMBLED_FORMULATIONS
 

@@ -12,59 +12,42 @@ epoch (`checkpoint.RunCheckpoint`: weights, optimizer, early-stopping state and 
 atomically), and a run whose loss became NaN is kept, marked failed. The runs train
 `--workers` at a time (default for the quick and paper profiles of a time series: one per
 CPU), each in a process of its own (`pools.py`). On a CSV log the simulation model's finished
-seeds are then averaged into one model (`ensembles`: `runs/<log>/mlp-sim-meanK/<loss>/seed0-K/`,
-a copy of each member's files, nothing trained; removed when one of its seeds is trained again).
+seeds are then averaged into one model (`means.ensembles`:
+`runs/<log>/mlp-sim-meanK/<loss>/seed0-K/`, a copy of each member's files, nothing trained;
+removed when one of its seeds is trained again).
 
 It builds a run's model from `models.MODELS` and its loss from `losses.get_loss`, on the data
 `tasks` makes from a system (`data_gen.SYSTEMS`). What a run's options mean is `recipe`, its
-folder and key `run_folders`; `whiten.Identifier` calls `train_one` and `run_references` too.
+folder and key `run_folders`, how a folder is made once `run_store`; `whiten.Identifier` calls
+`train_one` and `run_references` too.
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
-import fcntl
-import filecmp
-import json
 import os
 import shutil
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
-import numpy as np  # noqa: E402
-
-from whiten import compare, core, ensemble, formulations, model_files, plan, pools, report  # noqa: E402
+from whiten import compare, core, means, model_files, plan, pools, report  # noqa: E402
 from whiten.cli import UsageError, check_writable  # noqa: E402
 from whiten.command import Config, parse_args  # noqa: E402
 from whiten.data_gen import DataError  # noqa: E402
 from whiten.data_gen.io import write_json  # noqa: E402
-from whiten.recipe import CSV, ensembled  # noqa: E402
+from whiten.recipe import CSV  # noqa: E402
 from whiten.run_folders import (  # noqa: E402
     RunKey,
-    ensemble_dir,
     recipe_conflict,
     reference_run,
     run_dir,
     same_log,
     same_reference_settings,
-    seeds_text,
 )
+from whiten.run_store import Store, finished, locked, publish, stored, summary  # noqa: E402
 from whiten.runspec import Reference, RunSpec  # noqa: E402
 from whiten.tasks import Task, make_task, task_key  # noqa: E402
-
-
-@dataclass(frozen=True)
-class Store:
-    """Where and how runs are kept: the results root, the command that made them (its words,
-    into each run's config.json) and whether to print one line per epoch."""
-
-    out: str
-    argv: tuple = ()
-    quiet: bool = False
 
 
 def run(cfg: Config) -> list:
@@ -93,7 +76,7 @@ def run(cfg: Config) -> list:
         refs = [(reference_run(base, name), task_of(base))
                 for name in core.reference_names(task_of(base))]  # fmt: skip
     results = train_all(jobs, cfg.resolved.workers, store, refs)
-    results += ensembles(jobs, store)
+    results += means.ensembles(jobs, store)
     if cfg.report:
         for path in report.write(Path(cfg.out), [cfg.system_name]):
             print(f"wrote  {path}")
@@ -117,7 +100,7 @@ def train_all(jobs: list, workers: int, store: Store, refs=()) -> list:
     reference's error is raised once every network has finished, so that a peer
     that cannot be fitted costs no network its training."""
     labels = [f"[{i}/{len(jobs)}] {label_of(run)}" for i, (run, _) in enumerate(jobs, 1)]
-    todo = [i for i, (run, _) in enumerate(jobs) if not _finished(run_dir(store.out, run))]
+    todo = [i for i, (run, _) in enumerate(jobs) if not finished(run_dir(store.out, run))]
     ref_todo = [i for i, (run, _) in enumerate(refs) if not _reference_kept(store, run)]
     results, ref_results = [None] * len(jobs), [None] * len(refs)
     if workers <= 1 and todo + ref_todo:
@@ -210,31 +193,12 @@ def train_one(run: RunSpec, task: Task, store: Store, label: str | None = None) 
     one-line error (exit 2) instead of interleaving its checkpoints with the first one's.
     """
     final = run_dir(store.out, run)
-    with _locked(final, "trained"):
+    with locked(final, "trained"):
         return _train_one_locked(run, task, store, final, label)
 
 
-@contextlib.contextmanager
-def _locked(final: Path, doing: str):
-    """An advisory flock on `seed<k>.lock` beside a run folder while it is made; a second
-    process gets a one-line error (exit 2)."""
-    final.parent.mkdir(parents=True, exist_ok=True)
-    lock_path = final.with_name(final.name + ".lock")
-    with open(lock_path, "w") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise UsageError(
-                f"{final} is being {doing} by another process; wait for it or stop it"
-            ) from None
-        try:
-            yield
-        finally:
-            lock_path.unlink(missing_ok=True)
-
-
 def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label) -> dict:
-    done = _finished(final)
+    done = finished(final)
     if done:
         print(f"skip   {final} (finished)", flush=True)
         return done
@@ -257,12 +221,12 @@ def _train_one_locked(run: RunSpec, task: Task, store: Store, final: Path, label
         stage[0].discard()
         (partial / core.FIRST_STAGE).unlink(missing_ok=True)
     ckpt.discard()
-    _publish(partial, final)
-    for mean in _means_of(store.out, run):  # made from the seed this run replaces
+    publish(partial, final)
+    for mean in means.means_of(store.out, run):  # made from the seed this run replaces
         shutil.rmtree(mean)
         print(f"remove {mean} (seed {run.seed} trained again: `ensembles` makes it anew)")
     if metrics["status"] == "ok":
-        _summary(final, metrics)
+        summary(final, metrics)
     return metrics
 
 
@@ -282,7 +246,7 @@ def reference(run: RunSpec, task: Task, store: Store) -> dict:
     final = run_dir(store.out, run)
     if _reference_kept(store, run):
         print(f"skip   {final} (finished)", flush=True)
-        return _finished(final)
+        return finished(final)
     print(f"[ref]  {run.data.name} {run.family}", flush=True)
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
@@ -294,139 +258,16 @@ def reference(run: RunSpec, task: Task, store: Store) -> dict:
     write_json(fitted.config, partial / "config.json")
     write_json(task.normalization, partial / "normalization.json")
     write_json(fitted.metrics, partial / "metrics.json")
-    _publish(partial, final)
-    _summary(final, fitted.metrics)
+    publish(partial, final)
+    summary(final, fitted.metrics)
     return fitted.metrics
-
-
-def ensembles(jobs: list, store: Store) -> list:
-    """The mean of each ensembled model's seeds (`recipe.ensembled`: a CSV log's simulation
-    model), once two or more of its seeds have finished with a finite validation free run
-    (`ensemble.averaged`; `core.fit_ensemble`, nothing trained):
-    its own run folder (`run_folders.ensemble_dir`), with a copy of each member's files, kept
-    while its members are those seeds' finished models and made again otherwise."""
-    groups = {}
-    for run, task in jobs:
-        if ensembled(run):
-            groups.setdefault(dataclasses.replace(run, seed=0), []).append((run, task))
-    out = []
-    for group in groups.values():
-        done = [(run, task, m) for run, task in group
-                if (m := _finished(run_dir(store.out, run)))]  # fmt: skip
-        diverged = [run.seed for run, _, m in done if not ensemble.averaged(m)]
-        if diverged:
-            print(f"leave  seed{'s' * (len(diverged) > 1)} {seeds_text(diverged)} of "
-                  f"{RunKey.of(group[0][0]).model_variant} out of the mean: "
-                  "its validation free run diverged", flush=True)  # fmt: skip
-            done = [d for d in done if d[0].seed not in diverged]
-        if len(done) < 2:
-            continue
-        done.sort(key=lambda d: d[0].seed)  # one folder whatever order --seeds gave them
-        final = ensemble_dir(store.out, done[0][0], [run.seed for run, _, _ in done])
-        with _locked(final, "made"):
-            metrics = _mean(done, final, store)
-        out += [metrics] if metrics else []
-    return out
-
-
-def _mean(done: list, final: Path, store: Store) -> dict | None:
-    """Make (or keep) the folder of the mean of these finished seeds `(run, task, metrics)`;
-    its metrics, None where their weights are not at hand."""
-    seeds = tuple(run.seed for run, _, _ in done)
-    folders = [run_dir(store.out, r) for r, _, _ in done]
-    missing = [r.seed for (r, _, _), f in zip(done, folders, strict=True)
-               if not (f / model_files.NETWORK).exists()]  # fmt: skip
-    if _finished(final) and (missing or _same_members(final, folders)):
-        print(f"skip   {final} (finished)", flush=True)  # weights not at hand: trusted as is
-        return _finished(final)
-    if missing:  # committed runs keep no weights (.gitignore): nothing to average
-        print(f"skip   {final}: no weights ({model_files.NETWORK}) in the run folder of "
-              f"seed{'s' * (len(missing) > 1)} {seeds_text(missing)}; train them again into "
-              "another --out to make their mean", flush=True)  # fmt: skip
-        return None
-    pools.fix_threads()  # as the members were scored (a no-op where TensorFlow has run)
-    task = done[0][1]
-    members = [(run, formulations.load(f, run, task.series["system"]), m)
-               for (run, _, m), f in zip(done, folders, strict=True)]  # fmt: skip
-    key = RunKey.of(done[0][0])
-    print(f"[ens]  {key.system} {key.model_variant} {key.loss_variant}: the mean of seeds "
-          f"{seeds_text(seeds)}", flush=True)  # fmt: skip
-    fitted = core.fit_ensemble(members, task, store.argv)
-    partial = final.with_name(final.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    partial.mkdir(parents=True)
-    ensemble.copy_members(partial, dict(zip(seeds, folders, strict=True)))
-    compare.write_free_runs(fitted.free_runs, partial)
-    write_json(fitted.config, partial / "config.json")
-    write_json(fitted.metrics, partial / "metrics.json")
-    _publish(partial, final)
-    _summary(final, fitted.metrics)
-    return fitted.metrics
-
-
-def _means_of(out, run: RunSpec) -> list[Path]:
-    """The folders of the means (`ensemble_dir`) whose members include `run`'s seed."""
-    key = RunKey.of(run)
-    folder = Path(out) / "runs" / key.system
-    return [f for f in sorted(folder.glob(f"{key.model_variant}-mean*/{key.loss_variant}/seed*"))
-            if ensemble.is_ensemble(f) and run.seed in ensemble.seeds_of(f)]  # fmt: skip
-
-
-def _same_members(final: Path, folders: list) -> bool:
-    """The ensemble folder's members are the files of these run folders."""
-    seeds = [json.loads((f / "metrics.json").read_text())["seed"] for f in folders]
-    if not ensemble.is_ensemble(final) or list(ensemble.seeds_of(final)) != seeds:
-        return False
-    pairs = [(f / model_files.NETWORK, ensemble.member_dir(final, s) / model_files.NETWORK)
-             for f, s in zip(folders, seeds, strict=True)]  # fmt: skip
-    return all(b.exists() and filecmp.cmp(a, b, shallow=False) for a, b in pairs)
 
 
 def _reference_kept(store: Store, run: RunSpec) -> bool:
     """A finished reference run made with the same profile settings, on the same log."""
     final = run_dir(store.out, run)
-    stored = _stored(final)
-    return bool(_finished(final) and same_reference_settings(run, stored) and same_log(run, stored))
-
-
-def _finished(folder: Path) -> dict | None:
-    path = folder / "metrics.json"
-    if path.is_file():
-        metrics = json.loads(path.read_text())
-        if metrics.get("status") == "ok":
-            return metrics
-    return None
-
-
-def _stored(folder: Path) -> dict:
-    try:
-        return json.loads((folder / "config.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return {}
-
-
-def _publish(partial: Path, final: Path):
-    if final.exists():
-        shutil.rmtree(final)
-    partial.rename(final)
-
-
-def _summary(final: Path, m: dict):
-    if m.get("members"):  # an ensemble: nothing trained, its members' time summed
-        parts = [f"done   {final}  the mean of seeds {seeds_text(m['members'])} "
-                 f"({m['train_seconds']:.0f}s of training in all)"]  # fmt: skip
-    else:
-        parts = [f"done   {final}  {m['epochs_run']} ep {m['train_seconds']:.0f}s"]
-    for split in ("test_interp", "test_extrap"):
-        if split in m["splits"]:
-            s = m["splits"][split]
-            parts.append(
-                f"{split} rmse={np.mean(s['rmse']):.4g} sumAC={np.mean(s['sum_autocorr']):.3f}"
-            )
-    if "test" in m["splits"]:
-        s = m["splits"]["test"]
-        parts.append(f"test mse={s['mse']:.4g} Q2D={s['ljb_q2d']:.3g} psnr={s['psnr']:.2f}")
-    print("  ".join(parts), flush=True)
+    config = stored(final)
+    return bool(finished(final) and same_reference_settings(run, config) and same_log(run, config))
 
 
 def main(argv=None) -> int:
