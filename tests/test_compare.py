@@ -97,8 +97,8 @@ def test_the_figure_names_a_seed_of_a_network_but_not_of_a_mean_or_a_peer():
 
     def row(folder):
         key = RunKey.from_json(json.loads((runs / folder / "metrics.json").read_text())["key"])
-        return {"key": key, "kept_run": f"runs/dc_generator_log/{folder}"}
+        return {"key": key, "kept_run": f"runs/dc_generator_log/{folder}", "kept_seed": key.seed}
 
-    assert _compare_label(row("mlp-sim/mse/seed1")) == "MLP [sim] seed1"
+    assert _compare_label(row("mlp-sim/mse/seed1")) == "MLP [sim] seed 1"  # as predict.py's
     assert _compare_label(row("mlp-sim-mean3/mse/seed0-2")) == "MLP [sim], mean of 3 seeds"
     assert _compare_label(row("arx/mse/seed0")) == "ARX"

@@ -183,7 +183,9 @@ def test_report_names_the_mean_where_it_scores_lowest_on_validation(store, tmp_p
     text = (out / "reports/log/REPORT.md").read_text()
     assert "the best network is **MLP [sim], mean of 2 seeds**" in text
     assert f"`{MEAN.as_posix()}/`" in text and "the mean of the simulations of seeds 0-1" in text
-    assert "the mean of their simulations has" in text  # beside the spread over its 2 seeds
+    # beside the spread over the seeds' row, the mean names the seeds it averages
+    assert "2 seeds with a finite free run" in text
+    assert "; the mean of the simulations of seeds 0-1 has" in text
     # (that a mean is not paired MSE against MSE+LJB, test_golden checks on the example log)
 
 

@@ -10,6 +10,7 @@ from whiten import compare
 from whiten.compare import read_free_run
 from whiten.report.log_residuals import SPLIT, figure
 from whiten.report.runs import row_label
+from whiten.run_folders import seeds_label
 
 
 def compare_figure(out: Path, system: str, rows_: list, log: dict):
@@ -35,12 +36,12 @@ def compare_figure(out: Path, system: str, rows_: list, log: dict):
 
 
 def _compare_label(row) -> str:
-    """A network's label and its kept seed ("seed<N>"); a peer's, or a mean's (which names its
-    seeds already), alone."""
+    """A network's label and its kept seed ("seed 1", as predict.py and the API name it); a
+    peer's, or a mean's (which names its seeds already), alone."""
     key = row["key"]
     if not key.network or key.members:
         return row_label(key)
-    return f"{row_label(key)} {Path(row['kept_run']).name}"
+    return f"{row_label(key)} {seeds_label(row['kept_seed'])}"
 
 
 def compare_section(rows_: list, figures) -> list[str]:

@@ -109,6 +109,7 @@ def rows(ok, split=SPLIT) -> list[dict]:
             "val_score": float(np.mean(scores)) if scores else np.nan,
             # the seed a user keeps: its folder under the results root, runs/<log>/<model>/...
             "kept_run": "/".join(Path(kept["path"]).parts[-5:]) if kept else None,
+            "kept_seed": kept["key"].seed if kept else None,
             "kept_split": kept["splits"].get(split) if kept else None,  # that seed's metrics
             "members": kept.get("members") if kept else None,  # an ensemble's seeds
             "rmse": np.mean([x["rmse"] for x in s], axis=0),
@@ -329,7 +330,8 @@ def seed_spread(row, table=()) -> list[str]:
         seeds = next((r for r in table if r["key"] == single), None)
         if seeds is None:
             return []
-        kept, row = "the mean of their simulations", {**seeds, "kept_split": row["kept_split"]}
+        kept = f"the mean of the simulations of seeds {seeds_text(row['members'])}"
+        row = {**seeds, "kept_split": row["kept_split"]}
     per_seed = np.array(row["free_run_rrse_seeds"], dtype=float)
     free = (row["kept_split"] or {}).get("free_run", {})
     if len(per_seed) < 2 or not free.get("rrse"):
