@@ -1,6 +1,7 @@
 """The mean of several seeds' models (`whiten.ensemble`): one predictor, kept in its own run folder
 by train.py, chosen on validation by REPORT.md like any row, run by predict.py and the API."""
 
+import gc
 import json
 import shutil
 from pathlib import Path
@@ -13,6 +14,7 @@ from tests.test_csv_log import arx_log
 from whiten import Identifier, api, means, predict, report, train
 from whiten.ensemble import MeanPredictor, averaged, member_dir
 from whiten.run_folders import RunKey, seeds_text
+from whiten.tasks import Task
 
 MEAN = Path("runs/log/mlp-sim-mean2/mse/seed0-1")
 
@@ -225,7 +227,17 @@ def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatc
         return {**row(seed, metrics, test), "val_score": {0: 1.0, 1: 3.0, "mean": 1.5}[seed]}
 
     monkeypatch.setattr(means, "seed_row", mean_lowest)
+    fit_ensemble, alive = means.fit_ensemble, []
+
+    def counted(members, task, argv=()):  # the seeds' data, held once while the mean is made
+        gc.collect()
+        alive.append(sum(type(o) is Task for o in gc.get_objects()))
+        return fit_ensemble(members, task, argv)
+
+    monkeypatch.setattr(means, "fit_ensemble", counted)
     m = Identifier(seeds=2, profile="smoke").fit(data, "u1", "y1", test=test)
+    assert alive == [1]
+    monkeypatch.setattr(means, "fit_ensemble", fit_ensemble)
     table = m.seeds_.set_index("seed")
     assert list(table.index) == [0, 1, "mean"] and table.loc["mean", "kept"]
     assert m.metrics_["members"] == [0, 1] and "--seeds 0-1" in m.command

@@ -201,14 +201,15 @@ class Identifier(FittedRun):
         of equals), or their mean (`means`), and the table of all of them in `seeds_`."""
         from whiten import means
 
-        fits, rows, failed = [], [], None
+        fits, rows, failed, task = [], [], None, None
         for seed in self.seeds:
             one = Identifier(self.formulation, self.model, self.loss, seed=seed,
                              profile=self.profile, verbose=self.verbose,
                              **self.options)  # fmt: skip
-            one._keep_task = self.ensemble  # for the mean of the seeds' models
+            one._keep_task = self.ensemble and task is None  # one copy of the data, for the mean
             try:
                 fits.append(one.fit(data, inputs, outputs, **where))
+                task = one._task if task is None else task
                 rows.append(means.seed_row(seed, one.metrics_, TEST))
             except RuntimeError as exc:  # its loss became NaN: the worst, the others kept
                 fits.append(None)
@@ -220,7 +221,7 @@ class Identifier(FittedRun):
         ok = [i for i, m in enumerate(fits) if m is not None]
         kept = min(ok, key=lambda i: rows[i]["val_score"])
         members = [fits[i] for i in ok if averaged(fits[i].metrics_)]  # as means.ensembles
-        mean = self._mean_of(members) if self.ensemble and len(members) > 1 else None
+        mean = self._mean_of(members, task) if self.ensemble and len(members) > 1 else None
         if mean is not None:  # REPORT.md's choice between the mean's row and the seeds' row
             fits.append(mean)
             rows.append(means.seed_row("mean", mean.metrics_, TEST))
@@ -232,10 +233,11 @@ class Identifier(FittedRun):
         self.seeds, self.seeds_, self._task = seeds, table, None
         return self
 
-    def _mean_of(self, fits: list):
+    def _mean_of(self, fits: list, task):
         """The mean of the fitted seeds' models (`means`), as an Identifier; None where the
         formulation is not averaged (`recipe.ensembled`: the simulation model). In memory, or
-        with `out=` train.py's folder of the mean (`means.ensemble_folder`)."""
+        with `out=` train.py's folder of the mean (`means.ensemble_folder`). `task`: the data
+        the seeds share, which the first fitted seed kept (the others keep none)."""
         from whiten import means
         from whiten.recipe import ensembled
 
@@ -247,14 +249,12 @@ class Identifier(FittedRun):
         with contextlib.redirect_stdout(sys.stdout if self.verbose else io.StringIO()):
             if first._out is None:
                 members = [(m.config_, m._model, m.metrics_) for m in fits]
-                mean._use(means.fit_ensemble(members, first._task), first.config_)
+                mean._use(means.fit_ensemble(members, task), first.config_)
             else:
-                jobs = [(m.config_, first._task) for m in fits]
+                jobs = [(m.config_, task) for m in fits]
                 mean._load(means.ensemble_folder(jobs, first._out, not self.verbose),
                            first.config_)  # fmt: skip
         mean._out = first._out
-        for m in fits:
-            m._task = None
         return mean
 
     def seed_spread(self) -> pd.DataFrame:

@@ -71,9 +71,10 @@ def make_task(run: RunSpec, given: dict | None = None, progress: bool = False) -
         return image_task(run)
     system, frames = ensure_data(run, progress, given)
     task = formulations.FORMULATIONS[run.formulation].task(run, system, frames)
+    normalization = task.normalization  # the closure holds this, not a second Task
 
     def scoring(model):
-        return formulations.scored_model(run, system, model, task.normalization)
+        return formulations.scored_model(run, system, model, normalization)
 
     series = task.series
     checked = _free_run_error(run, system, series, scoring)
