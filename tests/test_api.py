@@ -670,3 +670,26 @@ def test_a_seed_that_fails_is_the_worst_not_the_end(log, monkeypatch):
         Identifier(formulation="onestep", profile="smoke", seeds=[1, 3]).fit(
             data, inputs="u1", outputs=["y1"], val=val
         )
+
+
+def test_a_first_fit_sets_train_pys_threads(tmp_path):
+    """In a fresh process, `fit` leaves TensorFlow on `pools.RUN_THREADS` intra-op threads and
+    one inter-op thread, as train.py trains (its numbers depend on them)."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import tensorflow as tf\n"
+        "from tests.test_csv_log import arx_log\n"
+        "from whiten import Identifier, pools\n"
+        "Identifier(model='arx').fit(arx_log(n=600, seed=3), 'u1', 'y1')\n"
+        "t = tf.config.threading\n"
+        "print(t.get_intra_op_parallelism_threads(), t.get_inter_op_parallelism_threads(),"
+        " pools.RUN_THREADS)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
+                          check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    intra, inter, run_threads = map(int, done.stdout.split()[-3:])
+    assert (intra, inter) == (run_threads, 1)

@@ -282,9 +282,12 @@ class Identifier(FittedRun):
 
     def _run(self, cfg: Config, make):
         """(the one run of `cfg`, as train.py expands it, sized by its data; its task, `make`
-        of the run's first, unsized form): a network's or a peer's (`--model arx`)."""
-        from whiten import plan
+        of the run's first, unsized form): a network's or a peer's (`--model arx`). Fixes
+        TensorFlow's threads first, as train.py does (`pools.fix_threads`: a no-op where
+        TensorFlow has run an op already), so that a fit gives train.py's numbers."""
+        from whiten import plan, pools
 
+        pools.fix_threads()
         (first,) = plan.expand(cfg)
         task = make(first)
         (run,) = plan.expand(cfg, lambda _: task.n_train)  # the size rule, as train.run applies it
