@@ -53,6 +53,7 @@ import pandas as pd  # noqa: E402
 
 from whiten.cli import parse_seeds  # noqa: E402
 from whiten.data_gen import dc_generator  # noqa: E402
+from whiten.machine import describe, machine  # noqa: E402
 
 INIT = 20  # samples read before the scored free run (deepSI's max(na, nb); ours needs 10)
 
@@ -143,6 +144,7 @@ def main(argv=None) -> int:
     )
     a = p.parse_args(argv)
     seeds = list(parse_seeds(a.seeds))
+    print(f"machine: {describe(machine())}\n")  # where ours' digits come from
     print("| log | samples (train/val/test) | seed | ours | free-run RMSE ours | deepSI | ratio | "
           "training s ours | deepSI | ratio |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")

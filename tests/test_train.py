@@ -12,7 +12,7 @@ import keras
 import numpy as np
 import pytest
 
-from whiten import checkpoint, cli, command, plan, run_folders, train
+from whiten import checkpoint, cli, command, machine, plan, run_folders, train
 from whiten.data_gen import generate_dataset
 from whiten.models import MODELS, ModelConfig
 
@@ -112,6 +112,7 @@ def test_smoke_run_writes_a_complete_run_and_a_table(pendulum_dir, tmp_path, cap
         ]
         m = json.loads((run / "metrics.json").read_text())
         assert m["status"] == "ok" and set(m["splits"]) == {"val", "test_interp", "test_extrap"}
+        assert m["machine"] == machine.machine()  # where its digits come from
         s = m["splits"]["test_extrap"]
         assert len(s["rmse"]) == 3 and np.all(np.isfinite(s["rmse"]))
         assert np.array(s["rmse_per_step"]).shape == (10, 3)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from whiten.machine import describe
 from whiten.report.runs import fmt, load_runs, row_label
 
 RTOL = 1e-6
@@ -107,4 +108,24 @@ def markdown(rows: list[dict], mine, ref) -> str:
     counts = {v: sum(verdict(r) == v for r in rows) for v in ("exact", "within the seeds' spread",
                                                              "outside")}  # fmt: skip
     lines += ["", ", ".join(f"{n} {v}" for v, n in counts.items()) + f" of {len(rows)} rows."]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ["", *machine_lines(Path(mine), Path(ref))]) + "\n"
+
+
+def machines(root: Path) -> set[str]:
+    """The machines (`whiten.machine.describe`) that a root's networks record in their
+    metrics.json; empty where none does (runs made before machines were recorded)."""
+    return {describe(m["machine"]) for m in load_runs(root) if m.get("machine")}
+
+
+def machine_lines(mine: Path, ref: Path) -> list[str]:
+    """Where each root's networks trained, and what that lets a reader expect."""
+    a, b = machines(mine), machines(ref)
+    where = "; ".join(f"{root}: {'; '.join(sorted(m)) or 'not recorded'}"
+                      for root, m in ((mine, a), (ref, b)))  # fmt: skip
+    if len(a) == 1 and a == b:
+        expect = ("the same CPU, instruction sets and TensorFlow: a network row that is not exact "
+                  "differs for another reason than the machine.")  # fmt: skip
+    else:
+        expect = ("not known to be the same CPU, instruction sets and TensorFlow: expect the peers "
+                  "and the oracle exact, the networks within their seeds' spread.")  # fmt: skip
+    return [f"Networks trained on {where}. {expect[0].upper()}{expect[1:]}"]

@@ -1,0 +1,52 @@
+"""The machine a network trained on, as its metrics.json records it (`machine`).
+
+    machine() -> {"cpu": "AMD EPYC", "isa": ["avx", "avx2", "fma"], "tensorflow": "2.20.0"}
+
+A network's numbers repeat to the last digit only where the CPU rounds as the one that made
+them: TensorFlow's CPU kernels pick their code by the instruction sets the CPU has (AVX-512 or
+not), and the rounding then differs from the first epoch on. `python -m report --compare` reads
+this to say whether a reproduction's networks can be expected to match exactly. `isa` is None
+where the CPU's flags cannot be read (no /proc/cpuinfo)."""
+
+from __future__ import annotations
+
+import functools
+import platform
+from importlib import metadata
+from pathlib import Path
+
+# The instruction sets that change which CPU kernels TensorFlow (oneDNN, Eigen) runs.
+ISA = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512_vnni", "avx512_bf16", "amx_tile")
+
+
+def cpu_info(text: str) -> tuple[str | None, list | None]:
+    """(the first `model name`, the listed `ISA` among its `flags`) of /proc/cpuinfo's text."""
+    name = flags = None
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() == "model name" and name is None:
+            name = value.strip()
+        elif key.strip() == "flags" and flags is None:
+            flags = set(value.split())
+    return name, None if flags is None else [f for f in ISA if f in flags]
+
+
+@functools.cache
+def machine() -> dict:
+    """This machine's CPU model, its instruction sets among `ISA`, and TensorFlow's version."""
+    try:
+        name, isa = cpu_info(Path("/proc/cpuinfo").read_text())
+    except OSError:
+        name, isa = None, None
+    try:
+        tensorflow = metadata.version("tensorflow")
+    except metadata.PackageNotFoundError:
+        tensorflow = None
+    return {"cpu": name or platform.processor() or platform.machine(), "isa": isa,
+            "tensorflow": tensorflow}  # fmt: skip
+
+
+def describe(m: dict) -> str:
+    """One machine in words: 'AMD EPYC (avx, avx2, fma), TensorFlow 2.20.0'."""
+    isa = "instruction sets unknown" if m.get("isa") is None else ", ".join(m["isa"]) or "none"
+    return f"{m.get('cpu')} ({isa}), TensorFlow {m.get('tensorflow')}"
