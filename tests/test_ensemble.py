@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from tests.test_csv_log import arx_log
-from whiten import Identifier, api, means, predict, report, train
+from whiten import Identifier, api, machine, means, predict, report, train
 from whiten.ensemble import MeanPredictor, averaged, member_dir
 from whiten.run_folders import RunKey, seeds_text
 from whiten.tasks import Task
@@ -241,6 +241,7 @@ def test_api_seeds_keep_the_mean_where_it_scores_below_the_seeds_mean(monkeypatc
     table = m.seeds_.set_index("seed")
     assert list(table.index) == [0, 1, "mean"] and table.loc["mean", "kept"]
     assert m.metrics_["members"] == [0, 1] and "--seeds 0-1" in m.command
+    assert m.metrics_["machine"] == machine.machine()  # where its members trained
     members = m._model.members
     sims = [predict.simulated(p, m.config_, m._system, test.reset_index(drop=True))["y1_sim"]
             for p in members]  # fmt: skip

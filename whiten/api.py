@@ -215,7 +215,7 @@ class Identifier(FittedRun):
                 fits.append(None)
                 rows.append({"seed": seed, "val_score": float("inf"), "val_free_run_rrse": None,
                              "test_free_run_rrse": None})  # fmt: skip
-                failed = exc
+                failed = exc.with_traceback(None)  # its frames held that seed's data
         if all(m is None for m in fits):
             raise failed
         ok = [i for i, m in enumerate(fits) if m is not None]

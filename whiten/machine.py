@@ -1,18 +1,19 @@
 """The machine a network trained on, as its metrics.json records it (`machine`).
 
-    machine() -> {"cpu": "AMD EPYC", "isa": ["avx", "avx2", "fma"], "tensorflow": "2.20.0"}
+    machine() -> {"cpu": "AMD EPYC", "isa": ["avx", "avx2", "fma"], "tensorflow": "2.20.0",
+                  "keras": "3.12.0 (tensorflow)", "gpus": []}
 
 A network's numbers repeat to the last digit only where the CPU rounds as the one that made
 them: TensorFlow's CPU kernels pick their code by the instruction sets the CPU has (AVX-512 or
 not), and the rounding then differs from the first epoch on. `python -m report --compare` reads
 this to say whether a reproduction's networks can be expected to match exactly. `isa` is None
-where the CPU's flags cannot be read (no /proc/cpuinfo)."""
+where the CPU's flags cannot be read (no /proc/cpuinfo). `machine()` is called once a network
+has trained, after `pools.fix_threads`."""
 
 from __future__ import annotations
 
 import functools
 import platform
-from importlib import metadata
 from pathlib import Path
 
 # The instruction sets that change which CPU kernels TensorFlow (oneDNN, Eigen) runs.
@@ -33,20 +34,26 @@ def cpu_info(text: str) -> tuple[str | None, list | None]:
 
 @functools.cache
 def machine() -> dict:
-    """This machine's CPU model, its instruction sets among `ISA`, and TensorFlow's version."""
+    """This machine's CPU model, its instruction sets among `ISA`, TensorFlow's and Keras'
+    versions (and Keras' backend), and the GPUs TensorFlow runs on."""
     try:
         name, isa = cpu_info(Path("/proc/cpuinfo").read_text())
     except OSError:
         name, isa = None, None
-    try:
-        tensorflow = metadata.version("tensorflow")
-    except metadata.PackageNotFoundError:
-        tensorflow = None
+    import keras
+    import tensorflow as tf
+
+    gpus = [tf.config.experimental.get_device_details(d).get("device_name", d.name)
+            for d in tf.config.list_physical_devices("GPU")]  # fmt: skip
     return {"cpu": name or platform.processor() or platform.machine(), "isa": isa,
-            "tensorflow": tensorflow}  # fmt: skip
+            "tensorflow": tf.__version__,
+            "keras": f"{keras.__version__} ({keras.config.backend()})", "gpus": gpus}  # fmt: skip
 
 
 def describe(m: dict) -> str:
-    """One machine in words: 'AMD EPYC (avx, avx2, fma), TensorFlow 2.20.0'."""
+    """One machine in words: 'AMD EPYC (avx, avx2, fma), TensorFlow 2.20.0, Keras 3.12.0
+    (tensorflow), no GPU'."""
     isa = "instruction sets unknown" if m.get("isa") is None else ", ".join(m["isa"]) or "none"
-    return f"{m.get('cpu')} ({isa}), TensorFlow {m.get('tensorflow')}"
+    gpus = ", ".join(m.get("gpus") or []) or "no GPU"
+    return (f"{m.get('cpu')} ({isa}), TensorFlow {m.get('tensorflow')}, Keras {m.get('keras')}, "
+            f"{gpus}")  # fmt: skip

@@ -68,6 +68,9 @@ def fit_ensemble(members: list, task: Task, argv=()) -> Fitted:
         "n_params": predictor.count_params(),
         "splits": task.evaluate(predictor, None, free_runs),
     }
+    machines = [m.get("machine") for _, _, m in members]
+    if machines[0] and all(m == machines[0] for m in machines):  # where its members trained
+        metrics["machine"] = machines[0]
     config = {**run_config(first, task, argv), "members": list(seeds),
               "model_variant": key.model_variant}  # fmt: skip
     return Fitted(None, predictor, task.normalization, config, metrics, free_runs=free_runs)

@@ -24,9 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from whiten.machine import describe
+from whiten.recipe import ORACLES, PEERS
 from whiten.report.runs import fmt, load_runs, row_label
 
 RTOL = 1e-6
+UNRECORDED = "not recorded"
 
 
 def values(split: dict) -> np.ndarray:
@@ -112,17 +114,20 @@ def markdown(rows: list[dict], mine, ref) -> str:
 
 
 def machines(root: Path) -> set[str]:
-    """The machines (`whiten.machine.describe`) that a root's networks record in their
-    metrics.json; empty where none does (runs made before machines were recorded)."""
-    return {describe(m["machine"]) for m in load_runs(root) if m.get("machine")}
+    """The machines (`whiten.machine.describe`) that a root's networks (not the peers nor the
+    oracle, which give the same numbers anywhere) record in their metrics.json, and
+    `UNRECORDED` for those that record none (runs made before machines were recorded)."""
+    return {describe(m["machine"]) if m.get("machine") else UNRECORDED
+            for m in load_runs(root) if m.get("model") not in PEERS + ORACLES}  # fmt: skip
 
 
 def machine_lines(mine: Path, ref: Path) -> list[str]:
-    """Where each root's networks trained, and what that lets a reader expect."""
+    """Where each root's networks trained, and what that lets a reader expect: the same
+    machine only where every network of both roots records one and the same."""
     a, b = machines(mine), machines(ref)
-    where = "; ".join(f"{root}: {'; '.join(sorted(m)) or 'not recorded'}"
+    where = "; ".join(f"{root}: {'; '.join(sorted(m)) or UNRECORDED}"
                       for root, m in ((mine, a), (ref, b)))  # fmt: skip
-    if len(a) == 1 and a == b:
+    if len(a) == 1 and a == b and UNRECORDED not in a:
         expect = ("the same CPU, instruction sets and TensorFlow: a network row that is not exact "
                   "differs for another reason than the machine.")  # fmt: skip
     else:
