@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whiten import pools
-from whiten.machine import machine
+from whiten import machine, pools
 from whiten.migration import FORMAT
 from whiten.recipe import ORACLES, PEERS, ROLLOUT_LR_FACTOR
 from whiten.run_folders import RunKey, log_recipe, recipe
@@ -97,7 +96,7 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
         ),
         "epochs_run": int(len(losses_seen)),
         "resumed": ckpt.resumed_from > 0 or bool(stage and stage.resumed_from > 0),
-        "machine": machine(),  # where its digits come from (`python -m report --compare`)
+        "machine": machine.machine(),  # where its digits come from (`python -m report --compare`)
     }
     if refined:
         metrics["rollout"] = refined  # the second stage (--rollout): kept or not, and why

@@ -128,9 +128,9 @@ def machine_lines(mine: Path, ref: Path) -> list[str]:
     where = "; ".join(f"{root}: {'; '.join(sorted(m)) or UNRECORDED}"
                       for root, m in ((mine, a), (ref, b)))  # fmt: skip
     if len(a) == 1 and a == b and UNRECORDED not in a:
-        expect = ("the same CPU, instruction sets and TensorFlow: a network row that is not exact "
+        expect = ("The same CPU, instruction sets and TensorFlow: a network row that is not exact "
                   "differs for another reason than the machine.")  # fmt: skip
     else:
-        expect = ("not known to be the same CPU, instruction sets and TensorFlow: expect the peers "
+        expect = ("Not known to be the same CPU, instruction sets and TensorFlow: expect the peers "
                   "and the oracle exact, the networks within their seeds' spread.")  # fmt: skip
-    return [f"Networks trained on {where}. {expect[0].upper()}{expect[1:]}"]
+    return [f"Networks trained on {where}. {expect}"]
