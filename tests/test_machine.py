@@ -62,3 +62,43 @@ def test_compare_says_whether_the_networks_trained_on_the_same_machine(tmp_path)
     assert "Not known to be the same CPU" in partly
     _record(mine, {**here, "isa": [*here["isa"], "avx512f"]})
     assert "Not known to be the same CPU" in agreement.markdown(rows, mine, ref)
+
+
+def test_a_run_resumed_on_another_machine_records_each(tmp_path, monkeypatch):
+    """A run killed on one machine and resumed on another records both (`machines_before`,
+    then `machine`), --compare names both and expects no exact match; resumed on the same
+    machine it records one; a checkpoint that predates the record is 'not recorded'."""
+    from tests.test_checkpoint import build, fit
+    from whiten import checkpoint
+    from whiten.checkpoint import STATE
+
+    a = {"cpu": "Intel Xeon", "isa": ["avx", "avx2", "avx512f"], "tensorflow": "2.20.0",
+         "keras": "3.12.0 (tensorflow)", "gpus": []}
+    b = {**a, "cpu": "AMD EPYC", "isa": ["avx", "avx2"]}
+    monkeypatch.setattr(checkpoint, "this_machine", lambda: a)
+    fit(build(), tmp_path / "run", 2)  # "killed" after 2 epochs on a
+    monkeypatch.setattr(checkpoint, "this_machine", lambda: b)
+    monkeypatch.setattr(machine, "machine", lambda: b)
+    ck, _, _ = fit(build(), tmp_path / "run", 4)  # resumed on b
+    assert ck.resumed_from == 2 and ck.machines_before == [a]
+    two = machine.recorded([ck.machines_before])
+    assert two == {"machine": b, "machines_before": [a]} and machine.trained_on(two) == [a, b]
+    ck, _, _ = fit(build(), tmp_path / "run", 6)  # resumed on b again
+    assert machine.recorded([ck.machines_before]) == two  # a once, b the last
+    assert machine.recorded([[b, b]]) == {"machine": b}
+    state = tmp_path / "run" / "backup" / STATE
+    old = json.loads(state.read_text())
+    del old["machines"]  # a checkpoint written before machines were recorded
+    state.write_text(json.dumps(old))
+    ck, _, _ = fit(build(), tmp_path / "run", 7)
+    assert machine.recorded([ck.machines_before]) == {"machine": b, "machines_before": [None]}
+
+    mine, ref = tmp_path / "mine", tmp_path / "ref"
+    shutil.copytree(REF / "runs", mine / "runs")
+    shutil.copytree(REF / "runs", ref / "runs")
+    _record(mine, b), _record(ref, b)
+    one = json.loads((mine / RUN / "metrics.json").read_text())
+    (mine / RUN / "metrics.json").write_text(json.dumps({**one, **two}))
+    text = agreement.markdown(agreement.agreement(mine, ref), mine, ref)
+    assert f"{mine}: {machine.describe(b)}; {machine.describe(a)}; {ref}" in text
+    assert "Not known to be the same CPU" in text

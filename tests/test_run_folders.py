@@ -169,29 +169,40 @@ def test_the_backfill_keys_a_run_made_before_arx_linear_as_trained_without_it(tm
 
 def test_the_migration_reads_every_committed_run_and_todays_format():
     """Every committed run's config.json is of format 1 (none stores `format`) or, retrained
-    since, today's: each migrates to a run (`migration.run_of`) whose key is the one its
+    since, 3: each migrates to a run (`migration.run_of`) whose key is the one its
     metrics.json holds, with its stored values kept; a format-1 config that predates
-    --arx-linear gets it off, and keeps the weights of its lowest validation loss; today's runs
-    store their run, which reads back as it was; a newer format is refused."""
+    --arx-linear gets it off, and keeps the weights of its lowest validation loss; a format-3
+    run reads back as it was, its budget stating the plateau halving it trained with (that of
+    today's plan); today's runs store their run, which reads back as it was; a newer format is
+    refused."""
     from whiten import migration
     from whiten.data_gen.io import DataError
+    from whiten.run_folders import PLATEAU
 
+    sim, window = (plan.expand(parse_args(["--formulation", f, "--loss", "mse", "--seeds", "0"]))[0]
+                   for f in ("simulation", "window"))  # fmt: skip
+    halving = {b.select: {k: getattr(b, k) for k in PLATEAU} for b in (sim.budget, window.budget)}
     configs = sorted((ROOT / "results").rglob("runs/*/*/*/seed*/config.json"))
     assert len(configs) > 300
     for path in configs:
         stored = json.loads(path.read_text())
         version = stored.get("format", 1)
         new = migration.migrate(stored)
-        assert new["format"] == migration.FORMAT and {k: new[k] for k in stored} == stored
+        assert new["format"] == migration.FORMAT
+        assert {k: new[k] for k in stored if k not in ("format", "run")} == {
+            k: v for k, v in stored.items() if k not in ("format", "run")}  # fmt: skip
         key = json.loads((path.parent / "metrics.json").read_text())["key"]
         run = migration.run_of(stored)
         # a mean of seeds (`ensemble`): its first member's run, its key that of K members
         members = len(stored.get("members", ()))
         assert dataclasses.replace(RunKey.of(run), members=members) == RunKey.from_json(key), path
         assert run.seed == key["seed"], path
-        if version == migration.FORMAT:  # retrained since: a simulation run kept on its
-            # validation free run
-            assert new == stored and run.to_json() == stored["run"]
+        if version == 3:  # retrained since: a simulation run kept on its validation free run
+            budget = stored["run"]["budget"]
+            if budget is not None:
+                assert not set(PLATEAU) & set(budget)  # left to the code then
+                budget = {**budget, **halving[budget["select"]]}
+            assert run.to_json() == {**stored["run"], "budget": budget}, path
             assert run.formulation != "simulation" or run.budget.select == "free_run", path
             continue
         assert version == 1 and (run.budget is None or run.budget.select == "loss")
@@ -205,6 +216,6 @@ def test_the_migration_reads_every_committed_run_and_todays_format():
                                      "--loss", "mse", "--seeds", "2"]))  # fmt: skip
     today = {"format": migration.FORMAT, "run": run.to_json()}
     assert migration.migrate(today) == today and migration.run_of(today) == run
-    with pytest.raises(DataError, match="format 4"):
-        migration.migrate({"format": 4})
+    with pytest.raises(DataError, match="format 5"):
+        migration.migrate({"format": 5})
 

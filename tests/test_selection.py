@@ -276,17 +276,73 @@ def test_a_given_check_interval_or_budget_keeps_the_rules_steps_and_plateau(tmp_
 
 
 def test_a_stored_simulation_run_without_the_rule_reads_back_as_kept_on_its_loss(tmp_path):
-    """A run stored before `select` existed (its budget without it) is the T-step selection it
-    was trained with."""
+    """A run stored before `select` existed (format 3, its budget without it) is the T-step
+    selection it was trained with, halved as Keras halves on the validation loss."""
     from whiten import migration
+    from whiten.run_folders import PLATEAU
 
     (run,) = plan.expand(command.parse_args(log_args(tmp_path)), lambda _: 500)
-    stored = {"format": migration.FORMAT, "run": run.to_json()}
+    stored = {"format": 3, "run": run.to_json()}
     assert stored["run"]["budget"]["select"] == "free_run"
-    for k in ("select", "check_every"):
+    for k in ("select", "check_every", *PLATEAU):
         del stored["run"]["budget"][k]
     old = migration.run_of(stored).budget
     assert (old.select, old.check_every, old.monitor) == ("loss", None, "val_loss")
+    assert (old.lr_monitor, old.lr_threshold, old.lr_relative, old.lr_floor) == (
+        "val_loss", 1e-4, False, 0.0)  # fmt: skip
+
+
+def test_the_plateau_halving_is_the_one_the_runs_budget_states(tmp_path):
+    """The simulation model kept on its free run halves on its training loss, 1% relative, never
+    below 1/16 of the rate; one kept on its loss as Keras does (the validation loss, 1e-4
+    absolute, no floor); the callback takes another budget's values as they are."""
+    import keras
+
+    from whiten.runspec import RunSpec
+
+    (sim,) = plan.expand(command.parse_args(log_args(tmp_path)), lambda _: 500)
+    b = sim.budget
+    assert (b.lr_monitor, b.lr_threshold, b.lr_relative, b.lr_floor) == ("loss", 0.01, True, 1 / 16)
+    assert RunSpec.from_json(json.loads(json.dumps(sim.to_json()))) == sim
+    p = selection.plateau(b, 1e-3)
+    assert isinstance(p, selection.RelativePlateau) and (p.monitor, p.threshold) == ("loss", 0.01)
+    assert (p.patience, p.min_lr) == (b.lr_patience, pytest.approx(1e-3 / 16))
+    args = log_args(tmp_path, 900, "--select", "loss")
+    (by_loss,) = plan.expand(command.parse_args(args), lambda _: 500)
+    p = selection.plateau(by_loss.budget, 1e-3)
+    assert type(p) is keras.callbacks.ReduceLROnPlateau
+    assert (p.monitor, p.min_delta, p.min_lr) == ("val_loss", 1e-4, 0.0)
+    other = dataclasses.replace(by_loss.budget, lr_threshold=0.05, lr_floor=0.5)
+    p = selection.plateau(other, 1e-3)
+    assert (p.min_delta, p.min_lr) == (0.05, 5e-4)
+    with pytest.raises(TypeError, match="lr_threshold"):
+        dataclasses.replace(b, lr_threshold=1.0)
+
+
+def test_a_version_3_run_reads_back_with_the_plateau_it_trained_with(tmp_path):
+    """A simulation run stored in format 3 (its plateau halving left to the code, the rule
+    today's plan still gives) is today's run, and the same recipe for its folder; a run folder
+    stored with another plateau is another recipe, one line naming it."""
+    from whiten import migration
+    from whiten.data_gen.io import write_json
+    from whiten.run_folders import PLATEAU, recipe, recipe_conflict, run_dir
+
+    (run,) = plan.expand(command.parse_args(log_args(tmp_path)), lambda _: 500)
+    v3 = {"format": 3, **recipe(run), "run": run.to_json()}
+    del v3["plateau"]
+    for k in PLATEAU:
+        del v3["run"]["budget"][k]
+    assert migration.run_of(v3) == run
+    out = tmp_path / "o"
+    write_json(v3, run_dir(out, run) / "config.json")
+    assert recipe_conflict(out, run) is None
+    on_val = dataclasses.replace(run, budget=dataclasses.replace(run.budget, lr_monitor="val_loss"))
+    write_json({"format": migration.FORMAT, **recipe(run), "run": run.to_json()},
+               run_dir(out, run) / "config.json")  # fmt: skip
+    assert recipe_conflict(out, run) is None
+    why = recipe_conflict(out, on_val)
+    assert "another recipe: plateau {" in why and "(now {" in why and "lr_monitor=val_loss" in why
+    assert "\n" not in why
 
 
 def test_a_run_whose_every_check_diverged_keeps_its_first_weights(pendulum_dir, tmp_path):

@@ -290,7 +290,8 @@ def test_a_sized_run_is_its_own_recipe_when_rerun(tmp_path):
               "lr_patience": 8, "profile": "quick",
               "profile_settings": dataclasses.asdict(done.settings),
               "log": recipe(done)["log"], "select": "free_run",
-              "check_every": done.budget.check_every}  # fmt: skip
+              "check_every": done.budget.check_every,
+              "plateau": recipe(done)["plateau"]}  # fmt: skip
     write_json(stored, folder / "config.json")
     assert recipe_conflict(out, done) is None
     assert recipe_conflict(out, plan.expand(cfg)[0], budget=False) is None  # before sizing

@@ -37,6 +37,7 @@ import keras
 import numpy as np
 
 from whiten.data_gen.io import atomic_write_text, write_json
+from whiten.machine import machine as this_machine
 
 STATE = "state.json"
 
@@ -63,6 +64,7 @@ class RunCheckpoint(keras.callbacks.Callback):
         self.rows: list[dict] = []
         self.resumed_from = 0  # epochs restored from disk (0: fresh start)
         self.seconds_before = 0.0  # training seconds of those epochs, in earlier processes
+        self.machines_before: list = []  # the machines that trained them (None: not recorded)
         self._start = time.perf_counter()
 
     # ---- restore ---------------------------------------------------------------------------
@@ -88,6 +90,7 @@ class RunCheckpoint(keras.callbacks.Callback):
         self.rows = state["history"]
         self.resumed_from = state["epoch"]
         self.seconds_before = float(state.get("seconds", 0.0))
+        self.machines_before = state.get("machines", [None])
         self.model._initial_epoch = state["epoch"]  # what BackupAndRestore sets; fit() reads it
 
     # ---- save ------------------------------------------------------------------------------
@@ -107,7 +110,8 @@ class RunCheckpoint(keras.callbacks.Callback):
         weights = f"epoch{n_epochs:05d}.weights.h5"
         self.model.save_weights(self.directory / weights, overwrite=True)
         state = {"epoch": n_epochs, "weights": weights, "best_weights": None, "history": self.rows,
-                 "seconds": self.seconds_before + time.perf_counter() - self._start}  # fmt: skip
+                 "seconds": self.seconds_before + time.perf_counter() - self._start,
+                 "machines": [*self.machines_before, this_machine()]}  # fmt: skip
         es = self.early_stopping
         if es is not None:
             state["early_stopping"] = {
@@ -155,6 +159,7 @@ class RunCheckpoint(keras.callbacks.Callback):
             state = json.loads(state_path.read_text())
             self.rows, self.resumed_from = state["history"], len(state["history"])
             self.seconds_before = float(state.get("seconds", 0.0))
+            self.machines_before = state.get("machines", [None])
 
     def history(self, key: str) -> np.ndarray:
         """All epochs' values of one logged quantity, e.g. "val_loss" (NaN where missing)."""

@@ -8,7 +8,8 @@ them: TensorFlow's CPU kernels pick their code by the instruction sets the CPU h
 not), and the rounding then differs from the first epoch on. `python -m report --compare` reads
 this to say whether a reproduction's networks can be expected to match exactly. `isa` is None
 where the CPU's flags cannot be read (no /proc/cpuinfo). `machine()` is called once a network
-has trained, after `pools.fix_threads`."""
+has trained, after `pools.fix_threads`. A run resumed on another machine records the machines
+of its earlier epochs too (`machines_before`, from its checkpoint: `recorded`, `trained_on`)."""
 
 from __future__ import annotations
 
@@ -57,3 +58,19 @@ def describe(m: dict) -> str:
     gpus = ", ".join(m.get("gpus") or []) or "no GPU"
     return (f"{m.get('cpu')} ({isa}), TensorFlow {m.get('tensorflow')}, Keras {m.get('keras')}, "
             f"{gpus}")  # fmt: skip
+
+
+def recorded(before) -> dict:
+    """The metrics.json entries of a network this process finished: its `machine`, and
+    `machines_before`, the other machines that trained epochs it resumed from (`before`: each
+    checkpoint's `machines_before`; None: one that recorded none), where there are any."""
+    here = machine()
+    others = [m for ms in before for m in ms if m != here]
+    others = [m for i, m in enumerate(others) if m not in others[:i]]
+    return {"machine": here, **({"machines_before": others} if others else {})}
+
+
+def trained_on(metrics: dict) -> list:
+    """Every machine a network's epochs trained on, as its metrics.json records them (None:
+    not recorded; a run made before machines were recorded has only that)."""
+    return [*metrics.get("machines_before", []), metrics.get("machine")]

@@ -11,6 +11,12 @@ Versions:
 - 2: `format` is stored, and every option of the command (the flat `command.Config`, with what
   its defaults resolved to for the run).
 - 3: the run itself (`run`: `runspec.RunSpec.to_json`), which holds only what acts on it.
+- 4: the run's budget states its plateau halving (`Budget.lr_monitor`, `lr_threshold`,
+  `lr_relative`, `lr_floor`), which version 3 left to the code: Keras' own on the validation
+  loss, or, for a simulation model kept on its free run, on its training loss with a 1%
+  relative threshold and a floor of 1/16 of the rate (`PLATEAU_V3`; the committed runs of
+  version 3 were all trained so, and the kept-on-the-free-run runs of the night before that
+  rule, none committed, read back as if they were).
 
 `run_of(stored)` is the run of a stored config of any version: `RunSpec.from_json` of its
 `run`; an older config's run is made from its options as `plan.expand` makes it, with the
@@ -24,9 +30,15 @@ import shlex
 
 from whiten.data_gen.io import DataError
 
-FORMAT = 3
+FORMAT = 4
 # What a version-1 config meant by leaving an option out (the options it predates).
 FILLED = {1: {"arx_linear": False}}
+# A version-3 run's plateau halving, by what kept its weights (its budget's `select`).
+PLATEAU_V3 = {
+    "loss": {"lr_monitor": "val_loss", "lr_threshold": 1e-4, "lr_relative": False, "lr_floor": 0.0},
+    "free_run": {"lr_monitor": "loss", "lr_threshold": 0.01, "lr_relative": True,
+                 "lr_floor": 1 / 16},
+}  # fmt: skip
 
 
 def migrate(config: dict) -> dict:
@@ -42,6 +54,10 @@ def migrate(config: dict) -> dict:
             out.setdefault(k, value)
     if version < 3:
         out["run"] = _run_v2(out).to_json()
+    elif version == 3 and out["run"].get("budget") is not None:
+        budget = out["run"]["budget"]
+        filled = {**PLATEAU_V3[budget.get("select", "loss")], **budget}
+        out["run"] = {**out["run"], "budget": filled}
     out["format"] = FORMAT
     return out
 

@@ -23,6 +23,8 @@ from whiten.recipe import (
     CSV,
     DEFAULT_LJB_WEIGHT,
     LOG_SIM_SEEDS,
+    SIM_PLATEAU_FLOOR,
+    SIM_PLATEAU_THRESHOLD,
     sim_plateau_patience,
     training_budget,
 )
@@ -137,10 +139,12 @@ def budget_of(cfg: Config) -> Budget:
     """The run's budget; the simulation model's weights are kept on its validation free run
     unless `--select loss` (`Budget.select`)."""
     r = cfg.resolved
-    free_run = free_run_selected(cfg)
-    select, every = ("free_run", r.check_every) if free_run else ("loss", None)
+    if not free_run_selected(cfg):
+        return Budget(r.lr, r.batch_size, r.epochs, r.es_patience, r.lr_patience, cfg.jit_compile)
+    # halved where the training loss has stalled: the free-run check is too noisy to time it
     return Budget(r.lr, r.batch_size, r.epochs, r.es_patience, r.lr_patience, cfg.jit_compile,
-                  select, every)  # fmt: skip
+                  "free_run", r.check_every, lr_monitor="loss", lr_relative=True,
+                  lr_threshold=SIM_PLATEAU_THRESHOLD, lr_floor=SIM_PLATEAU_FLOOR)  # fmt: skip
 
 
 def free_run_selected(cfg: Config) -> bool:

@@ -225,6 +225,8 @@ SIM_BATCH, SIM_STEPS_X = 64, 2
 # schedule": on the pendulum at T = 50 a constant rate does not settle, a tenth decays too late).
 SIM_CHECK_STEPS = 250
 SIM_PLATEAU = 1 / 20  # of the checks: the plateau patience of a run kept on its free run
+SIM_PLATEAU_THRESHOLD = 0.01  # a check improves on the best training loss when 1% below it
+SIM_PLATEAU_FLOOR = 1 / 16  # the rate is halved at most four times
 
 
 def sim_plateau_patience(checks: int) -> int:

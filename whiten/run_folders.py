@@ -261,9 +261,20 @@ def recipe(run: RunSpec) -> dict:
         "lr_patience": b.lr_patience,
         **({"log": log_recipe(run.data.log)} if run.data.log is not None else {}),
         **({"stream": run.data.stream} if run.data.stream != "auto" else {}),
-        # kept on the validation free run (the simulation model's default), checked so often
-        **({"select": b.select, "check_every": b.check_every} if b.select != "loss" else {}),
-    }
+        # kept on the validation free run (the simulation model's default), checked so often,
+        # its rate halved so (`Budget`'s lr_* fields)
+        **({"select": b.select, "check_every": b.check_every, "plateau": _plateau(b)}
+           if b.select != "loss" else {}),
+    }  # fmt: skip
+
+
+PLATEAU = ("lr_monitor", "lr_threshold", "lr_relative", "lr_floor")
+
+
+def _plateau(budget) -> dict:
+    """A budget's plateau halving (a `Budget` or its stored dict), as the recipe states it."""
+    get = budget.get if isinstance(budget, dict) else lambda k: getattr(budget, k)
+    return {k: get(k) for k in PLATEAU}
 
 
 def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
@@ -285,7 +296,10 @@ def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
             stored = _resolved(json.loads(path.read_text()))
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
-        diff = [k for k in want if not _same(k, stored.get(k), want[k])]
+        # a recipe stored before its `plateau` entry (format 3) is not compared on it: the
+        # halving of those runs (`migration.PLATEAU_V3`) is today's rule, which tests check
+        diff = [k for k in want if not _same(k, stored.get(k), want[k])
+                and (k != "plateau" or k in stored)]  # fmt: skip
         if diff:
             was = ", ".join(f"{k} {_short(stored.get(k))} (now {_short(want[k])})" for k in diff)
             return (

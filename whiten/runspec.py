@@ -202,7 +202,13 @@ class Budget:
     stopping and of plateau halving, XLA, and what keeps its weights and stops it: `select`
     "loss" (the lowest validation loss) or "free_run" (the simulation model's: the lowest
     validation free-run error, `Task.free_run_error`, checked after each epoch); `check_every`:
-    epochs of that many gradient steps (the epochs and patiences count them), else one pass."""
+    epochs of that many gradient steps (the epochs and patiences count them), else one pass.
+
+    The plateau halving (`selection.plateau`): the rate is halved after `lr_patience` epochs in
+    which the logged `lr_monitor` has not improved on its best by `lr_threshold`, absolute
+    (`value < best - lr_threshold`, Keras' `min_delta`) or, `lr_relative`, a fraction of the
+    best (`value < best (1 - lr_threshold)`), and never below `lr_floor` times the rate. The
+    defaults are Keras' own (the validation loss, 1e-4 absolute, no floor)."""
 
     lr: float
     batch_size: int
@@ -212,6 +218,15 @@ class Budget:
     jit_compile: bool = False
     select: str = "loss"
     check_every: int | None = None
+    lr_monitor: str = "val_loss"
+    lr_threshold: float = 1e-4
+    lr_relative: bool = False
+    lr_floor: float = 0.0
+
+    def __post_init__(self):
+        _refuse(0.0 <= self.lr_threshold < (1.0 if self.lr_relative else float("inf")),
+                "Budget: lr_threshold is at least 0 (below 1 where relative)")  # fmt: skip
+        _refuse(0.0 <= self.lr_floor <= 1.0, "Budget: lr_floor is a fraction of the rate")
 
     @property
     def monitor(self) -> str:

@@ -29,10 +29,6 @@ class FreeRunCheck(keras.callbacks.Callback):
             logs["val_free_run"] = self.error(self.model)
 
 
-PLATEAU_THRESHOLD = 0.01  # a check improves on the best training loss when 1% below it
-PLATEAU_FLOOR = 1 / 16  # the rate is halved at most four times
-
-
 class RelativePlateau(keras.callbacks.ReduceLROnPlateau):
     """ReduceLROnPlateau with a relative threshold: an epoch's `monitor` value (positive)
     improves on the best when `value < best * (1 - threshold)`; after `patience` epochs
@@ -50,14 +46,14 @@ class RelativePlateau(keras.callbacks.ReduceLROnPlateau):
 
 
 def plateau(budget, lr: float) -> keras.callbacks.ReduceLROnPlateau:
-    """The run's plateau halving. The simulation model kept on its free run (`select`
-    "free_run") halves the rate when its *training* loss has not fallen by
-    `PLATEAU_THRESHOLD` (relative) for `lr_patience` checks, down to `PLATEAU_FLOOR` times
-    `lr`: the free-run check is too noisy to time a halving, the training loss says when the
-    rate is too high to go on descending. Any other run halves on its validation loss, Keras'
+    """The run's plateau halving, as its budget states it (`runspec.Budget`: `lr_monitor`,
+    `lr_patience`, `lr_threshold`, absolute or `lr_relative`, and `lr_floor` times `lr`). The
+    simulation model kept on its free run halves on its *training* loss with a relative
+    threshold and a floor (`plan.budget_of`); any other run on its validation loss, Keras'
     absolute threshold, no floor."""
-    if budget.select == "free_run":
-        return RelativePlateau("loss", PLATEAU_THRESHOLD, factor=0.5, patience=budget.lr_patience,
-                               min_lr=lr * PLATEAU_FLOOR)  # fmt: skip
-    return keras.callbacks.ReduceLROnPlateau(budget.monitor, factor=0.5,
-                                             patience=budget.lr_patience, mode="min")  # fmt: skip
+    b = budget
+    common = dict(factor=0.5, patience=b.lr_patience, min_lr=lr * b.lr_floor)
+    if b.lr_relative:
+        return RelativePlateau(b.lr_monitor, b.lr_threshold, **common)
+    return keras.callbacks.ReduceLROnPlateau(b.lr_monitor, mode="min", min_delta=b.lr_threshold,
+                                             **common)  # fmt: skip

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whiten.machine import describe
+from whiten.machine import describe, trained_on
 from whiten.recipe import ORACLES, PEERS
 from whiten.report.runs import fmt, load_runs, row_label
 
@@ -116,9 +116,10 @@ def markdown(rows: list[dict], mine, ref) -> str:
 def machines(root: Path) -> set[str]:
     """The machines (`whiten.machine.describe`) that a root's networks (not the peers nor the
     oracle, which give the same numbers anywhere) record in their metrics.json, and
-    `UNRECORDED` for those that record none (runs made before machines were recorded)."""
-    return {describe(m["machine"]) if m.get("machine") else UNRECORDED
-            for m in load_runs(root) if m.get("model") not in PEERS + ORACLES}  # fmt: skip
+    `UNRECORDED` for those that record none (runs made before machines were recorded); a run
+    resumed on another machine names each (`whiten.machine.trained_on`)."""
+    return {describe(x) if x else UNRECORDED for m in load_runs(root)
+            if m.get("model") not in PEERS + ORACLES for x in trained_on(m)}  # fmt: skip
 
 
 def machine_lines(mine: Path, ref: Path) -> list[str]:
