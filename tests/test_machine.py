@@ -69,24 +69,26 @@ def test_a_run_resumed_on_another_machine_records_each(tmp_path, monkeypatch):
     then `machine`), --compare names both and expects no exact match; resumed on the same
     machine it records one; a checkpoint that predates the record is 'not recorded'."""
     from tests.test_checkpoint import build, fit
-    from whiten import checkpoint
     from whiten.checkpoint import STATE
 
     a = {"cpu": "Intel Xeon", "isa": ["avx", "avx2", "avx512f"], "tensorflow": "2.20.0",
          "keras": "3.12.0 (tensorflow)", "gpus": []}
     b = {**a, "cpu": "AMD EPYC", "isa": ["avx", "avx2"]}
-    monkeypatch.setattr(checkpoint, "this_machine", lambda: a)
+    state = tmp_path / "run" / "backup" / STATE
+    monkeypatch.setattr(machine, "machine", lambda: a)
     fit(build(), tmp_path / "run", 2)  # "killed" after 2 epochs on a
-    monkeypatch.setattr(checkpoint, "this_machine", lambda: b)
+    assert json.loads(state.read_text())["machines"] == [a]
     monkeypatch.setattr(machine, "machine", lambda: b)
     ck, _, _ = fit(build(), tmp_path / "run", 4)  # resumed on b
     assert ck.resumed_from == 2 and ck.machines_before == [a]
     two = machine.recorded([ck.machines_before])
     assert two == {"machine": b, "machines_before": [a]} and machine.trained_on(two) == [a, b]
     ck, _, _ = fit(build(), tmp_path / "run", 6)  # resumed on b again
-    assert machine.recorded([ck.machines_before]) == two  # a once, b the last
-    assert machine.recorded([[b, b]]) == {"machine": b}
-    state = tmp_path / "run" / "backup" / STATE
+    assert ck.machines_before == [a, b] and machine.recorded([ck.machines_before]) == two
+    assert json.loads(state.read_text())["machines"] == [a, b]  # b once for its epochs
+    assert machine.recorded([[b], [a]]) == two  # a stage's machines after the first's
+    assert machine.recorded([[b, a]]) == two  # a, then b, once each
+    assert machine.entries([None, a, None, a]) == {"machine": a, "machines_before": [None]}
     old = json.loads(state.read_text())
     del old["machines"]  # a checkpoint written before machines were recorded
     state.write_text(json.dumps(old))

@@ -229,7 +229,10 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, capsys, 
     state_json = history.parent / "backup/state.json"
     state = json.loads(state_json.read_text())
     assert 0 < state["seconds"] < 120  # the finished epochs' training time, kept
-    state_json.write_text(json.dumps({**state, "seconds": 1e6}))  # as if they had taken long
+    assert state["machines"] == [machine.machine()]
+    other = {**machine.machine(), "cpu": "another CPU"}
+    # as if they had taken long, on another machine
+    state_json.write_text(json.dumps({**state, "seconds": 1e6, "machines": [other]}))
     # Resume with a short budget: it must pick up after the epochs already done, and say so.
     args[args.index("400")] = str(done_before + 2)
     assert train.main(args) == 0
@@ -241,6 +244,7 @@ def test_killed_run_resumes_from_its_last_epoch(pendulum_dir, tmp_path, capsys, 
     m = json.loads((run / "metrics.json").read_text())
     assert m["resumed"] is True
     assert 1e6 < m["train_seconds"] < 1e6 + 120  # the epochs before the kill count too
+    assert (m["machines_before"], m["machine"]) == ([other], machine.machine())
     rows = (run / "history.csv").read_text().splitlines()
     epochs = [int(line.split(",")[0]) for line in rows[1:]]
     assert epochs == list(range(done_before + 2))  # continued, not restarted

@@ -10,7 +10,8 @@ and it keeps neither EarlyStopping's best weights nor the history of the epochs 
     best<NNNNN>.npz          EarlyStopping's best weights, when it keeps them
     state.json               the commit point: the epoch count, the two file names above, the
                              EarlyStopping and ReduceLROnPlateau counters, one history row per
-                             epoch, the training seconds of those epochs (all processes)
+                             epoch, the training seconds of those epochs (all processes),
+                             the machines that trained them (`whiten.machine`)
 
 Each data file is written under a new name and `state.json` is replaced last with `os.replace`, so
 a kill at any instant leaves either the previous complete state or the new one. Files no state
@@ -36,8 +37,8 @@ from pathlib import Path
 import keras
 import numpy as np
 
+from whiten import machine
 from whiten.data_gen.io import atomic_write_text, write_json
-from whiten.machine import machine as this_machine
 
 STATE = "state.json"
 
@@ -111,7 +112,7 @@ class RunCheckpoint(keras.callbacks.Callback):
         self.model.save_weights(self.directory / weights, overwrite=True)
         state = {"epoch": n_epochs, "weights": weights, "best_weights": None, "history": self.rows,
                  "seconds": self.seconds_before + time.perf_counter() - self._start,
-                 "machines": [*self.machines_before, this_machine()]}  # fmt: skip
+                 "machines": self._machines()}  # fmt: skip
         es = self.early_stopping
         if es is not None:
             state["early_stopping"] = {
@@ -138,6 +139,11 @@ class RunCheckpoint(keras.callbacks.Callback):
             if f.name not in keep:
                 f.unlink(missing_ok=True)
         self.write_history()
+
+    def _machines(self) -> list:
+        """The machines that trained its epochs, this one last (once for consecutive epochs)."""
+        here, before = machine.machine(), self.machines_before
+        return before if before and before[-1] == here else [*before, here]
 
     def discard(self):
         """Delete the checkpoint once the run is published: the commit point first, so a kill

@@ -7,9 +7,10 @@ A network's numbers repeat to the last digit only where the CPU rounds as the on
 them: TensorFlow's CPU kernels pick their code by the instruction sets the CPU has (AVX-512 or
 not), and the rounding then differs from the first epoch on. `python -m report --compare` reads
 this to say whether a reproduction's networks can be expected to match exactly. `isa` is None
-where the CPU's flags cannot be read (no /proc/cpuinfo). `machine()` is called once a network
-has trained, after `pools.fix_threads`. A run resumed on another machine records the machines
-of its earlier epochs too (`machines_before`, from its checkpoint: `recorded`, `trained_on`)."""
+where the CPU's flags cannot be read (no /proc/cpuinfo). `machine()` is first called once a
+network has trained an epoch, after `pools.fix_threads` (it is cached). A run resumed on another
+machine records the machines of its earlier epochs too (`machines_before`, from its checkpoint:
+`recorded`, `trained_on`)."""
 
 from __future__ import annotations
 
@@ -60,14 +61,17 @@ def describe(m: dict) -> str:
             f"{gpus}")  # fmt: skip
 
 
+def entries(machines: list) -> dict:
+    """metrics.json's entries for the machines that trained a network's epochs, in order (None:
+    one that recorded none): the last is `machine`, each other one, once, `machines_before`."""
+    last = [m for i, m in enumerate(machines) if m not in machines[i + 1 :]]
+    return {"machine": last[-1], **({"machines_before": last[:-1]} if len(last) > 1 else {})}
+
+
 def recorded(before) -> dict:
-    """The metrics.json entries of a network this process finished: its `machine`, and
-    `machines_before`, the other machines that trained epochs it resumed from (`before`: each
-    checkpoint's `machines_before`; None: one that recorded none), where there are any."""
-    here = machine()
-    others = [m for ms in before for m in ms if m != here]
-    others = [m for i, m in enumerate(others) if m not in others[:i]]
-    return {"machine": here, **({"machines_before": others} if others else {})}
+    """The entries (`entries`) of a network this process finished, after the machines of the
+    epochs it resumed from (`before`: each checkpoint's `machines_before`)."""
+    return entries([*(m for ms in before for m in ms), machine()])
 
 
 def trained_on(metrics: dict) -> list:

@@ -27,7 +27,7 @@ import pandas as pd
 from whiten import compare, ensemble, formulations, model_files, pools
 from whiten.core import Fitted, ljb_weight, run_config
 from whiten.data_gen.io import write_json
-from whiten.machine import trained_on
+from whiten.machine import entries, trained_on
 from whiten.recipe import ensembled
 from whiten.run_folders import RunKey, ensemble_dir, run_dir, seeds_text
 from whiten.run_store import Store, finished, locked, publish, summary
@@ -69,9 +69,7 @@ def fit_ensemble(members: list, task: Task, argv=()) -> Fitted:
         "n_params": predictor.count_params(),
         "splits": task.evaluate(predictor, None, free_runs),
     }
-    trained = [trained_on(m) for _, _, m in members]  # where its members trained: all on one
-    if len(trained[0]) == 1 and trained[0][0] and all(t == trained[0] for t in trained):
-        metrics["machine"] = trained[0][0]
+    metrics.update(entries([x for _, _, m in members for x in trained_on(m)]))  # its members'
     config = {**run_config(first, task, argv), "members": list(seeds),
               "model_variant": key.model_variant}  # fmt: skip
     return Fitted(None, predictor, task.normalization, config, metrics, free_runs=free_runs)

@@ -265,11 +265,12 @@ def training_budget(n_examples: int, simulation: bool = False, checked: bool = F
     checked every `check_every` gradient steps (given, else min(one pass, `SIM_CHECK_STEPS`)):
     the same steps as above, counted in those checks, all of them run (the early-stopping
     patience is the budget, as deepSI trains), the best check's weights kept; the rate halved
-    where the training loss has not fallen by 1% for `sim_plateau_patience(checks)` checks (a
-    twentieth), down to a sixteenth (`selection.plateau`). Chosen on validation against a
-    constant rate (deepSI's) and a tenth: level on the buck converter, 1.1x worse on the
-    DC-generator record, 2.2x better on the pendulum at T = 50, where a constant rate does not
-    settle (benchmarks/RESULTS.md, "The simulation model's schedule")."""
+    where the training loss has not fallen by `SIM_PLATEAU_THRESHOLD` (relative) for
+    `sim_plateau_patience(checks)` checks (a twentieth), down to `SIM_PLATEAU_FLOOR` times the
+    rate (`plan.budget_of` puts them in the run's budget, `selection.plateau` acts). Chosen on
+    validation against a constant rate (deepSI's) and a tenth: level on the buck converter, 1.1x
+    worse on the DC-generator record, 2.2x better on the pendulum at T = 50, where a constant
+    rate does not settle (benchmarks/RESULTS.md, "The simulation model's schedule")."""
     batch = 2 ** round(math.log2(max(n_examples, 1) / 64)) if n_examples >= 64 else 1
     batch = min(max(batch, SIZED_BATCH[0]), SIZED_BATCH[1])
     growth = min(max(n_examples / SIZED_GROWS_FROM, 1.0), SIZED_GROWTH)

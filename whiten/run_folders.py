@@ -248,9 +248,9 @@ BUDGET = ("learning_rate", "batch_size", "es_patience", "lr_patience", "check_ev
 
 def recipe(run: RunSpec) -> dict:
     """What a run folder's name does not say but its numbers depend on: the profile (epochs,
-    patience, training-window stride), learning rate, batch size and patiences, the log, the
-    batches' making, what keeps the weights. `epochs` is left out on purpose: raising it
-    resumes or extends a run."""
+    patience, training-window stride), learning rate, batch size and patiences, the plateau
+    halving, the log, the batches' making, what keeps the weights. `epochs` is left out on
+    purpose: raising it resumes or extends a run."""
     b = run.budget
     return {
         "profile": run.profile,
@@ -261,20 +261,13 @@ def recipe(run: RunSpec) -> dict:
         "lr_patience": b.lr_patience,
         **({"log": log_recipe(run.data.log)} if run.data.log is not None else {}),
         **({"stream": run.data.stream} if run.data.stream != "auto" else {}),
-        # kept on the validation free run (the simulation model's default), checked so often,
-        # its rate halved so (`Budget`'s lr_* fields)
-        **({"select": b.select, "check_every": b.check_every, "plateau": _plateau(b)}
-           if b.select != "loss" else {}),
-    }  # fmt: skip
+        "plateau": {k: getattr(b, k) for k in PLATEAU},  # how its rate is halved
+        # kept on the validation free run (the simulation model's default), checked so often
+        **({"select": b.select, "check_every": b.check_every} if b.select != "loss" else {}),
+    }
 
 
-PLATEAU = ("lr_monitor", "lr_threshold", "lr_relative", "lr_floor")
-
-
-def _plateau(budget) -> dict:
-    """A budget's plateau halving (a `Budget` or its stored dict), as the recipe states it."""
-    get = budget.get if isinstance(budget, dict) else lambda k: getattr(budget, k)
-    return {k: get(k) for k in PLATEAU}
+PLATEAU = ("lr_monitor", "lr_threshold", "lr_relative", "lr_floor")  # `Budget`'s halving
 
 
 def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
@@ -296,8 +289,9 @@ def recipe_conflict(out, run: RunSpec, budget: bool = True) -> str | None:
             stored = _resolved(json.loads(path.read_text()))
         except json.JSONDecodeError:
             return f"{path}: not valid JSON; remove {folder}"
-        # a recipe stored before its `plateau` entry (format 3) is not compared on it: the
-        # halving of those runs (`migration.PLATEAU_V3`) is today's rule, which tests check
+        # a recipe stored before its `plateau` entry (formats 1-3) is not compared on it: the
+        # halving of those runs (`migration.PLATEAU_V3`) is today's rule, as a test checks
+        # (test_selection: a version-3 run reads back with the plateau it trained with)
         diff = [k for k in want if not _same(k, stored.get(k), want[k])
                 and (k != "plateau" or k in stored)]  # fmt: skip
         if diff:
