@@ -96,8 +96,7 @@ def fit_network(run: RunSpec, task: Task, folder: Path | None = None, label: str
         ),
         "epochs_run": int(len(losses_seen)),
         "resumed": ckpt.resumed_from > 0 or bool(stage and stage.resumed_from > 0),
-        # where its digits come from (`python -m report --compare`), a resumed run's every machine
-        **machine.recorded(c.machines_before for c in (ckpt, stage) if c),
+        **machine.recorded(c.machines_before for c in (ckpt, stage) if c),  # for --compare
     }
     if refined:
         metrics["rollout"] = refined  # the second stage (--rollout): kept or not, and why
